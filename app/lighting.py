@@ -1,0 +1,95 @@
+"""The lighting equation in float64 numpy: the reference every image test uses.
+
+This is one of the two places the equation is written (the other is
+shaders/lighting.glsl). For each light, in eye space:
+
+    term  = f_att · f_spot · (Ia·ka + Id·kd·max(N·L, 0) + Is·ks·S)
+    S     = max(N·H, 0)^n  if N·L > 0 else 0      (0^0 = 1)
+    f_att = 1 / max(c1 + c2·d + c3·d², 1)          (1 for directional lights)
+    f_spot: 0 if α >= cutoff, 1 if α <= beam_width, else (cutoff − α)/(cutoff − beam_width)
+    colour = clamp(ke + Σ term, 0, 1)
+"""
+
+import numpy as np
+
+from app.frame import EyeLight
+from app.scene import Material
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """Normalise along the last axis; the zero vector stays zero (never NaN)."""
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+
+
+def attenuation(c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """f_att = 1 / max(c1 + c2·d + c3·d², 1): the lecture's min(1/(…), 1), finite at c = 0."""
+    with np.errstate(over="ignore"):
+        denom = c[0] + c[1] * d + c[2] * d * d
+    return 1.0 / np.maximum(denom, 1.0)
+
+
+def spot_factor(alpha: np.ndarray, cutoff: float, beam_width: float) -> np.ndarray:
+    """X3D SpotLight ramp; alpha, cutoff and beam_width in radians."""
+    ramp_width = cutoff - beam_width
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ramp = np.where(ramp_width > 0, (cutoff - alpha) / (ramp_width if ramp_width > 0 else 1), 1)
+    return np.where(alpha >= cutoff, 0.0, np.where(alpha <= beam_width, 1.0, ramp))
+
+
+def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float) -> np.ndarray:
+    """S = max(N·H, 0)^n where N·L > 0, else 0; with 0^0 = 1."""
+    base = np.maximum(n_dot_h, 0.0)
+    s = np.ones_like(base) if shininess == 0 else np.power(base, shininess)
+    return np.where(n_dot_l > 0, s, 0.0)
+
+
+def _light_vector(light: EyeLight, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit L towards the light, and the distance d (inf for directional lights)."""
+    if light.type == "directional":
+        return np.broadcast_to(-light.direction, p.shape), np.full(p.shape[:-1], np.inf)
+    to_light = light.position - p
+    return _unit(to_light), np.linalg.norm(to_light, axis=-1)
+
+
+def light_term(light: EyeLight, material: Material, p: np.ndarray, n: np.ndarray,
+               v: np.ndarray) -> np.ndarray:
+    """One light's contribution at eye-space points p with unit normals n and view vectors v."""
+    l_vec, d = _light_vector(light, p)
+    h = _unit(l_vec + v)
+    n_dot_l = np.sum(n * l_vec, axis=-1)
+    n_dot_h = np.sum(n * h, axis=-1)
+    # ambient, diffuse, specular
+    ambient = light.ambient * material.ambient
+    diffuse = light.diffuse * material.diffuse * np.maximum(n_dot_l, 0.0)[..., None]
+    specular = (light.specular * material.specular
+                * specular_factor(n_dot_h, n_dot_l, material.shininess)[..., None])
+    factor = np.ones(p.shape[:-1])
+    if light.type != "directional":
+        factor = attenuation(light.attenuation, d)
+    if light.type == "spot":
+        cos_alpha = np.clip(np.sum(-l_vec * light.direction, axis=-1), -1.0, 1.0)
+        factor = factor * spot_factor(np.arccos(cos_alpha), light.cutoff, light.beam_width)
+    return factor[..., None] * (ambient + diffuse + specular)
+
+
+def shade(p: np.ndarray, n: np.ndarray, lights: list[EyeLight], material: Material,
+          clamp: bool = True) -> np.ndarray:
+    """Colour at eye-space points p (…,3) with normals n (…,3), in float64.
+
+    n is renormalised here, as the Phong fragment shader does; the eye sits at
+    the eye-space origin, so V = normalize(−p).
+    """
+    p = np.asarray(p, dtype=np.float64)
+    n = _unit(np.asarray(n, dtype=np.float64))
+    v = _unit(-p)
+    colour = np.broadcast_to(material.emission, p.shape).astype(np.float64)
+    for light in lights:
+        colour = colour + light_term(light, material, p, n, v)
+    return np.clip(colour, 0.0, 1.0) if clamp else colour
+
+
+def to_8bit(colour: np.ndarray) -> np.ndarray:
+    """round(clamp(c, 0, 1) · 255), the contract's colour encoding."""
+    return np.round(np.clip(colour, 0.0, 1.0) * 255.0).astype(np.uint8)

@@ -1,0 +1,21 @@
+"""The CPU mesh of a scene object: built-in shape or file, with its normals resolved."""
+
+from app.errors import MeshError, SceneError
+from app.mesh import Mesh, prepare_mesh
+from app.mesh_io import load_mesh_file
+from app.scene import SceneObject
+from app.shapes import make_shape
+
+
+def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:
+    """Load or build `obj`'s mesh and give it vertex normals per its options."""
+    path = obj.mesh_path()
+    try:
+        raw = make_shape(obj.mesh, obj.params, source) if path is None else load_mesh_file(path)
+    except ValueError as exc:
+        raise SceneError(source, key, str(exc)) from None
+    name = obj.mesh if path is None else str(path)
+    try:
+        return prepare_mesh(raw, obj.normals, obj.weighting, obj.crease_angle, name)
+    except ValueError as exc:
+        raise MeshError(name, str(exc)) from None

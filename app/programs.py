@@ -1,0 +1,99 @@
+"""The shading programs, compiled once per (mode, defines) and cached.
+
+Shading mode names where lighting is evaluated; the reflectance model
+(shaders/lighting.glsl) is the same in all three.
+"""
+
+from pathlib import Path
+
+import moderngl
+import numpy as np
+
+from app.resources import shader_dir as default_shader_dir
+from app.shader_source import ShaderCompileError, ShaderSource, load_source
+
+# The stages of each shading mode: where the lighting equation runs differs.
+STAGES: dict[str, dict[str, str]] = {
+    "flat": {"vertex_shader": "flat.vert", "geometry_shader": "flat.geom",
+             "fragment_shader": "flat.frag"},
+    "gouraud": {"vertex_shader": "gouraud.vert", "fragment_shader": "gouraud.frag"},
+    "phong": {"vertex_shader": "phong.vert", "fragment_shader": "phong.frag"},
+}
+
+ProgramKey = tuple[str, tuple[tuple[str, object], ...]]
+
+
+def program_key(mode: str, defines: dict[str, object] | None = None) -> ProgramKey:
+    """Hashable cache key: the mode plus its sorted defines."""
+    return mode, tuple(sorted((defines or {}).items()))
+
+
+class ProgramLibrary:
+    """Compiles programs on first use and keeps them; counts compilations."""
+
+    def __init__(self, ctx: moderngl.Context, shader_dir: Path | None = None) -> None:
+        self.ctx = ctx
+        self.shader_dir = Path(shader_dir) if shader_dir else default_shader_dir()
+        self.programs: dict[ProgramKey, moderngl.Program] = {}
+        self.sources: dict[ProgramKey, dict[str, ShaderSource]] = {}
+        self.compile_count = 0
+
+    def get(self, mode: str, defines: dict[str, object] | None = None) -> moderngl.Program:
+        """The program for this mode and defines, compiling it the first time."""
+        key = program_key(mode, defines)
+        if key not in self.programs:
+            self.programs[key] = self._compile(key)
+        return self.programs[key]
+
+    def _compile(self, key: ProgramKey) -> moderngl.Program:
+        mode, defines = key
+        sources = {stage: load_source(self.shader_dir, name, dict(defines))
+                   for stage, name in STAGES[mode].items()}
+        try:
+            program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
+        except moderngl.Error as exc:
+            raise ShaderCompileError(_describe(str(exc), sources)) from None
+        self.compile_count += 1
+        self.sources[key] = sources
+        return program
+
+    def reload(self) -> None:
+        """Recompile every cached program from disk; on error keep the old ones and raise."""
+        fresh = {key: self._compile(key) for key in self.programs}
+        for program in self.programs.values():
+            program.release()
+        self.programs = fresh
+
+    def release(self) -> None:
+        for program in self.programs.values():
+            program.release()
+        self.programs.clear()
+
+
+def _describe(message: str, sources: dict[str, ShaderSource]) -> str:
+    """First error line of the driver's log, with file:line instead of string:line."""
+    stage_names = {"vertex_shader": "vertex", "geometry_shader": "geometry",
+                   "fragment_shader": "fragment"}
+    lines = [ln.strip() for ln in message.splitlines() if ln.strip()]
+    stage = next((s for s, label in stage_names.items() if any(label in ln.lower() for ln in lines)),
+                 None)
+    detail = next((ln for ln in lines if "error" in ln.lower() and ln[:1].isdigit()),
+                  lines[-1] if lines else "unknown error")
+    if stage in sources:
+        return sources[stage].locate(detail)
+    for src in sources.values():  # link errors name no stage: try each mapping
+        located = src.locate(detail)
+        if located != detail:
+            return located
+    return detail
+
+
+def set_uniform(program: moderngl.Program, name: str, value: object) -> None:
+    """Set a uniform if the program really has it (unused ones are optimised away)."""
+    if name not in program:
+        return
+    if isinstance(value, np.ndarray):
+        if value.shape in ((4, 4), (3, 3)):
+            value = value.T  # moderngl takes matrices column-major
+        value = tuple(float(x) for x in value.astype(np.float32).ravel())
+    program[name].value = value

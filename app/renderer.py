@@ -1,0 +1,208 @@
+"""The shading renderer: draws a scene in one mode into a given moderngl context.
+
+It never creates a context (the headless module and the viewer do), so the
+same drawing code runs in CI and in a window.
+"""
+
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+
+from app.frame import Frame, ObjectFrame, frame_camera, prepare_frame
+from app.gpu_mesh import GpuMesh
+from app.mesh import Mesh
+from app.object_mesh import object_mesh
+from app.programs import ProgramLibrary, set_uniform
+from app.scene import MODES, Camera, Material, Scene
+from app.targets import OffscreenTarget
+
+
+@dataclass
+class RenderTargets:
+    """One render read back: the image and the float inputs the equation used."""
+
+    color: np.ndarray     # (H, W, 3) uint8, row 0 at the top
+    position: np.ndarray  # (H, W, 4) float32 eye-space position, w = 1 where covered
+    normal: np.ndarray    # (H, W, 4) float32 unit normal used, w = face index (flat)
+
+    @property
+    def covered(self) -> np.ndarray:
+        """Pixels some triangle covers."""
+        return self.position[..., 3] > 0
+
+
+@dataclass
+class DrawStats:
+    """What the last draw cost, in lighting evaluations and geometry."""
+
+    mode: str = ""
+    faces: int = 0
+    vertices: int = 0
+    fragments: int = 0    # samples that passed the depth test (occlusion query)
+    evaluations: int = 0  # of the lighting equation, per light loop
+    per: str = ""         # what one evaluation is for: face, vertex or fragment
+    extra: dict = field(default_factory=dict)
+
+
+class Renderer:
+    """Flat, Gouraud and Phong programs over the same GPU meshes."""
+
+    def __init__(self, ctx: moderngl.Context, shader_dir=None) -> None:
+        self.ctx = ctx
+        self.programs = ProgramLibrary(ctx, shader_dir)
+        self.scene: Scene | None = None
+        self.camera: Camera | None = None
+        self.meshes: list[Mesh] = []
+        self.gpu_meshes: list[GpuMesh] = []
+        self.stats = DrawStats()
+        self._target: OffscreenTarget | None = None
+        self._query = ctx.query(samples=True)
+
+    # ------------------------------------------------------------ scene
+
+    def load(self, scene: Scene) -> None:
+        """Build the meshes of `scene` (CPU then GPU) and choose its camera."""
+        meshes = [object_mesh(obj, scene.source, f"object[{i}].mesh")
+                  for i, obj in enumerate(scene.objects)]
+        self._release_meshes()
+        self.scene, self.meshes = scene, meshes
+        self.gpu_meshes = [GpuMesh(self.ctx, m) for m in meshes]
+        self.camera = scene.camera or self.framing_camera()
+
+    def framing_camera(self) -> Camera:
+        """A camera that frames every object of the loaded scene."""
+        lo, hi = self.world_bounds()
+        return frame_camera(lo, hi)
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of all objects."""
+        frame = prepare_frame(self.scene, self._any_camera(), 1.0)
+        corners = []
+        for mesh, of in zip(self.meshes, frame.objects, strict=True):
+            p = mesh.positions @ of.model[:3, :3].T + of.model[:3, 3]
+            corners += [p.min(axis=0), p.max(axis=0)]
+        return np.min(corners, axis=0), np.max(corners, axis=0)
+
+    def _any_camera(self) -> Camera:
+        return self.camera or Camera(eye=np.array([0.0, 0.0, 1.0]), target=np.zeros(3),
+                                     up=np.array([0.0, 1.0, 0.0]))
+
+    def frame(self, aspect: float) -> Frame:
+        """Matrices and eye-space lights for the current camera."""
+        return prepare_frame(self.scene, self.camera, aspect)
+
+    # ------------------------------------------------------------ drawing
+
+    def draw(self, mode: str, width: int, height: int, count_fragments: bool = False) -> DrawStats:
+        """Draw the scene into the bound framebuffer's (0, 0, width, height) viewport."""
+        if mode not in MODES:
+            raise ValueError(f"unknown shading mode {mode!r}; expected one of {', '.join(MODES)}")
+        ctx, scene = self.ctx, self.scene
+        ctx.viewport = (0, 0, width, height)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE)
+        frame = self.frame(width / height)
+        program = self.programs.get(mode)
+        _set_lights(program, frame)
+        set_uniform(program, "u_two_sided", scene.render.two_sided)
+        if count_fragments:
+            with self._query:
+                self._draw_objects(program, frame, mode)
+        else:
+            self._draw_objects(program, frame, mode)
+        ctx.front_face = "ccw"
+        self.stats = self._stats(mode, self._query.samples if count_fragments else 0)
+        return self.stats
+
+    def _draw_objects(self, program: moderngl.Program, frame: Frame, mode: str) -> None:
+        for obj, of, gpu in zip(self.scene.objects, frame.objects, self.gpu_meshes, strict=True):
+            _set_object(program, of)
+            _set_material(program, obj.material)
+            self.ctx.front_face = "cw" if of.mirrored else "ccw"
+            gpu.vao(program).render(moderngl.TRIANGLES)
+
+    def _stats(self, mode: str, fragments: int) -> DrawStats:
+        faces = sum(g.face_count for g in self.gpu_meshes)
+        vertices = sum(g.vertex_count for g in self.gpu_meshes)
+        sides = 2 if self.scene.render.two_sided else 1
+        per, evaluations = {
+            "flat": ("face", faces),
+            "gouraud": ("vertex", vertices * sides),
+            "phong": ("fragment", fragments),
+        }[mode]
+        return DrawStats(mode=mode, faces=faces, vertices=vertices, fragments=fragments,
+                         evaluations=evaluations, per=per)
+
+    # ------------------------------------------------------------ offscreen
+
+    def _offscreen(self, size: tuple[int, int], samples: int, floats: bool) -> OffscreenTarget:
+        t = self._target
+        if t is None or not t.matches(size, samples, floats):
+            if t is not None:
+                t.release()
+            t = self._target = OffscreenTarget(self.ctx, size, samples, floats)
+        return t
+
+    def render(self, mode: str | None = None, size: tuple[int, int] | None = None) -> np.ndarray:
+        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top."""
+        mode, size = self._defaults(mode, size)
+        target = self._offscreen(size, self.scene.render.samples, floats=False)
+        target.clear(self.scene.render.background)
+        self.draw(mode, *size, count_fragments=True)
+        return target.read_color()
+
+    def render_targets(self, mode: str | None = None,
+                       size: tuple[int, int] | None = None) -> RenderTargets:
+        """Render without multisampling and read back colour, position and normal."""
+        mode, size = self._defaults(mode, size)
+        target = self._offscreen(size, 0, floats=True)
+        target.clear(self.scene.render.background)
+        self.draw(mode, *size, count_fragments=True)
+        return RenderTargets(color=target.read_color(), position=target.read_float(1),
+                             normal=target.read_float(2))
+
+    def _defaults(self, mode: str | None, size: tuple[int, int] | None) -> tuple[str, tuple]:
+        if self.scene is None:
+            raise RuntimeError("Renderer.load(scene) must be called before rendering")
+        return mode or self.scene.render.mode, tuple(size or self.scene.render.size)
+
+    # ------------------------------------------------------------ lifetime
+
+    def _release_meshes(self) -> None:
+        for gpu in self.gpu_meshes:
+            gpu.release()
+        self.gpu_meshes = []
+
+    def release(self) -> None:
+        """Release every GL object this renderer allocated."""
+        self._release_meshes()
+        if self._target is not None:
+            self._target.release()
+            self._target = None
+        self.programs.release()
+        self._query.release() if hasattr(self._query, "release") else None
+
+
+def _set_object(program: moderngl.Program, of: ObjectFrame) -> None:
+    set_uniform(program, "u_mvp", of.mvp)
+    set_uniform(program, "u_model_view", of.model_view)
+    set_uniform(program, "u_normal_matrix", of.normal_matrix)
+    set_uniform(program, "u_winding", -1.0 if of.mirrored else 1.0)
+
+
+def _set_material(program: moderngl.Program, m: Material) -> None:
+    for name in ("ambient", "diffuse", "specular", "emission"):
+        set_uniform(program, f"u_material.{name}", getattr(m, name))
+    set_uniform(program, "u_material.shininess", float(m.shininess))
+
+
+def _set_lights(program: moderngl.Program, frame: Frame) -> None:
+    set_uniform(program, "u_num_lights", len(frame.lights))
+    for i, light in enumerate(frame.lights):
+        prefix = f"u_lights[{i}]."
+        set_uniform(program, prefix + "type", light.code)
+        for name in ("position", "direction", "ambient", "diffuse", "specular", "attenuation"):
+            set_uniform(program, prefix + name, getattr(light, name))
+        set_uniform(program, prefix + "cutoff", light.cutoff)
+        set_uniform(program, prefix + "beam_width", light.beam_width)

@@ -1,0 +1,343 @@
+"""The scene contract: TOML scene files parsed and validated into dataclasses.
+
+Every key has a default except an object's `mesh`. Errors name the file and
+the dotted key (`light[1].cutoff`) and are raised as SceneError, which the CLI
+prints as one line with exit code 2.
+"""
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.errors import SceneError
+
+MODES = ("flat", "gouraud", "phong")
+LIGHT_TYPES = ("directional", "point", "spot")
+LIGHT_SPACES = ("world", "camera")
+NORMAL_SOURCES = ("auto", "file", "computed")
+WEIGHTINGS = ("uniform", "area", "angle")
+MAX_LIGHTS = 16
+MAX_SIZE = 16384
+
+
+@dataclass
+class Camera:
+    eye: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    fov_y: float = 40.0
+    near: float = 0.1
+    far: float = 50.0
+
+
+@dataclass
+class RenderSettings:
+    mode: str = "phong"
+    size: tuple[int, int] = (640, 480)
+    background: np.ndarray = field(default_factory=lambda: np.array([0.1, 0.1, 0.15]))
+    two_sided: bool = True
+    samples: int = 0
+
+
+@dataclass
+class Light:
+    type: str = "point"
+    position: np.ndarray = field(default_factory=lambda: np.array([2.0, 4.0, 4.0]))
+    direction: np.ndarray = field(default_factory=lambda: np.array([-0.4, -0.8, -0.8]))
+    ambient: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    diffuse: np.ndarray = field(default_factory=lambda: np.ones(3))
+    specular: np.ndarray = field(default_factory=lambda: np.ones(3))
+    attenuation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    cutoff: float = 30.0
+    beam_width: float = 20.0
+    space: str = "world"
+    enabled: bool = True
+
+
+@dataclass
+class Material:
+    ambient: np.ndarray = field(default_factory=lambda: np.full(3, 0.2))
+    diffuse: np.ndarray = field(default_factory=lambda: np.full(3, 0.8))
+    specular: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
+    emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    shininess: float = 32.0
+
+
+@dataclass
+class SceneObject:
+    mesh: str
+    params: dict[str, Any] = field(default_factory=dict)
+    normals: str = "auto"
+    weighting: str = "angle"
+    crease_angle: float = 180.0
+    translate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    scale: np.ndarray = field(default_factory=lambda: np.ones(3))
+    material: Material = field(default_factory=Material)
+    base_dir: Path = field(default_factory=Path.cwd)
+
+    def mesh_path(self) -> Path | None:
+        """The mesh file this object loads, or None for a built-in shape."""
+        from app.shapes import BUILTIN_PARAMS
+
+        return None if self.mesh in BUILTIN_PARAMS else (self.base_dir / self.mesh)
+
+
+@dataclass
+class Scene:
+    objects: list[SceneObject]
+    lights: list[Light] = field(default_factory=list)
+    camera: Camera | None = None
+    render: RenderSettings = field(default_factory=RenderSettings)
+    source: str = "<scene>"
+
+
+def headlight() -> Light:
+    """The light used when a scene has none: travels along the view direction."""
+    return Light(type="directional", direction=np.array([0.0, 0.0, -1.0]), space="camera",
+                 ambient=np.full(3, 0.1), diffuse=np.full(3, 0.9), specular=np.full(3, 0.6))
+
+
+# ---------------------------------------------------------------- loading
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a TOML scene file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise SceneError(source, None, "no such scene file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(source, None, f"cannot read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(source, None, f"invalid TOML: {exc}") from None
+    return parse_scene(data, source, path.resolve().parent)
+
+
+def parse_scene(data: dict, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
+    """Validate a scene given as a dict (the TOML's structure)."""
+    r = _Reader(source)
+    base_dir = base_dir or Path.cwd()
+    r.keys(data, "", {"camera", "render", "light", "object"})
+    objects = [_object(r, o, f"object[{i}]", base_dir) for i, o in enumerate(r.tables(data, "object"))]
+    if not objects:
+        raise SceneError(source, "object", "a scene needs at least one [[object]] with a mesh")
+    lights = [_light(r, t, f"light[{i}]") for i, t in enumerate(r.tables(data, "light"))]
+    if len(lights) > MAX_LIGHTS:
+        raise SceneError(source, "light", f"{len(lights)} lights; at most {MAX_LIGHTS} are supported")
+    camera = _camera(r, data["camera"]) if "camera" in data else None
+    render = _render(r, data.get("render", {}))
+    return Scene(objects=objects, lights=lights, camera=camera, render=render, source=source)
+
+
+def _camera(r: "_Reader", t: Any) -> Camera:
+    r.keys(t, "camera", {"eye", "target", "up", "fov_y", "near", "far"})
+    cam = Camera(
+        eye=r.vec3(t, "camera", "eye", [0.0, 1.0, 4.0]),
+        target=r.vec3(t, "camera", "target", [0.0, 0.0, 0.0]),
+        up=r.vec3(t, "camera", "up", [0.0, 1.0, 0.0]),
+        fov_y=r.number(t, "camera", "fov_y", 40.0, lo=0.0, hi=180.0, open_lo=True, open_hi=True),
+        near=r.number(t, "camera", "near", 0.1, lo=0.0, open_lo=True),
+        far=r.number(t, "camera", "far", 50.0, lo=0.0, open_lo=True),
+    )
+    if cam.far <= cam.near:
+        raise SceneError(r.source, "camera.far", f"must be greater than near ({cam.near:g})")
+    check_camera(cam, r.source)
+    return cam
+
+
+def check_camera(cam: Camera, source: str) -> None:
+    """Reject a camera whose view direction is undefined."""
+    view = cam.target - cam.eye
+    if np.linalg.norm(view) <= 1e-12 * max(1.0, np.abs(cam.eye).max()):
+        raise SceneError(source, "camera.target", "equals camera.eye: the view direction is undefined")
+    if np.linalg.norm(cam.up) == 0:
+        raise SceneError(source, "camera.up", "must not be the zero vector")
+    sin = np.linalg.norm(np.cross(view, cam.up)) / (np.linalg.norm(view) * np.linalg.norm(cam.up))
+    if sin < 1e-9:
+        raise SceneError(source, "camera.up", "is parallel to the view direction (target - eye)")
+
+
+def _render(r: "_Reader", t: Any) -> RenderSettings:
+    r.keys(t, "render", {"mode", "size", "background", "two_sided", "samples"})
+    return RenderSettings(
+        mode=r.choice(t, "render", "mode", "phong", MODES),
+        size=r.size(t, "render", "size", (640, 480)),
+        background=r.colour(t, "render", "background", [0.1, 0.1, 0.15]),
+        two_sided=r.boolean(t, "render", "two_sided", True),
+        samples=int(r.integer(t, "render", "samples", 0, lo=0, hi=64)),
+    )
+
+
+_LIGHT_KEYS = {"type", "position", "direction", "ambient", "diffuse", "specular",
+               "attenuation", "cutoff", "beam_width", "space", "enabled"}
+
+
+def _light(r: "_Reader", t: Any, key: str) -> Light:
+    r.keys(t, key, _LIGHT_KEYS)
+    d = Light()
+    light = Light(
+        type=r.choice(t, key, "type", d.type, LIGHT_TYPES),
+        position=r.vec3(t, key, "position", d.position),
+        direction=r.vec3(t, key, "direction", d.direction),
+        ambient=r.colour(t, key, "ambient", d.ambient),
+        diffuse=r.colour(t, key, "diffuse", d.diffuse),
+        specular=r.colour(t, key, "specular", d.specular),
+        attenuation=r.colour(t, key, "attenuation", d.attenuation),
+        cutoff=r.number(t, key, "cutoff", d.cutoff, lo=0.0, hi=90.0, open_lo=True),
+        beam_width=r.number(t, key, "beam_width", d.beam_width, lo=0.0),
+        space=r.choice(t, key, "space", d.space, LIGHT_SPACES),
+        enabled=r.boolean(t, key, "enabled", True),
+    )
+    if light.type != "point" and np.linalg.norm(light.direction) == 0:
+        raise SceneError(r.source, f"{key}.direction", "must not be the zero vector")
+    return light
+
+
+_OBJECT_KEYS = {"mesh", "normals", "weighting", "crease_angle", "translate", "rotate", "scale",
+                "material"}
+
+
+def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
+    from app.shapes import BUILTIN_PARAMS
+
+    if not isinstance(t, dict) or "mesh" not in t:
+        raise SceneError(r.source, f"{key}.mesh", "is required (a built-in shape or a mesh file)")
+    mesh = t["mesh"]
+    if not isinstance(mesh, str) or not mesh:
+        raise SceneError(r.source, f"{key}.mesh", "must be a non-empty string")
+    shape_params = BUILTIN_PARAMS.get(mesh, {})
+    r.keys(t, key, _OBJECT_KEYS | set(shape_params))
+    obj = SceneObject(
+        mesh=mesh,
+        params={p: t[p] for p in shape_params if p in t},
+        normals=r.choice(t, key, "normals", "auto", NORMAL_SOURCES),
+        weighting=r.choice(t, key, "weighting", "angle", WEIGHTINGS),
+        crease_angle=r.number(t, key, "crease_angle", 180.0, lo=0.0, hi=180.0),
+        translate=r.vec3(t, key, "translate", [0.0, 0.0, 0.0]),
+        rotate=r.vec3(t, key, "rotate", [0.0, 0.0, 0.0]),
+        scale=r.vec3(t, key, "scale", [1.0, 1.0, 1.0]),
+        material=_material(r, t.get("material", {}), f"{key}.material"),
+        base_dir=base_dir,
+    )
+    path = obj.mesh_path()
+    if path is None:
+        _check_shape_params(r, obj, key)
+    elif not path.is_file():
+        raise SceneError(r.source, f"{key}.mesh", f"'{mesh}' is neither a built-in shape "
+                         f"({', '.join(BUILTIN_PARAMS)}) nor an existing file ({path})")
+    return obj
+
+
+def _check_shape_params(r: "_Reader", obj: SceneObject, key: str) -> None:
+    from app.shapes import make_shape
+
+    try:  # build once at load time so a bad parameter fails here, not mid-render
+        make_shape(obj.mesh, obj.params, r.source)
+    except ValueError as exc:
+        raise SceneError(r.source, key, str(exc)) from None
+
+
+def _material(r: "_Reader", t: Any, key: str) -> Material:
+    r.keys(t, key, {"ambient", "diffuse", "specular", "emission", "shininess"})
+    d = Material()
+    return Material(
+        ambient=r.colour(t, key, "ambient", d.ambient),
+        diffuse=r.colour(t, key, "diffuse", d.diffuse),
+        specular=r.colour(t, key, "specular", d.specular),
+        emission=r.colour(t, key, "emission", d.emission),
+        shininess=r.number(t, key, "shininess", d.shininess, lo=0.0),
+    )
+
+
+class _Reader:
+    """Typed, range-checked access to TOML tables, with errors naming the key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, message: str) -> SceneError:
+        return SceneError(self.source, key, message)
+
+    def keys(self, t: Any, where: str, allowed: set[str]) -> None:
+        if not isinstance(t, dict):
+            raise self.fail(where or "<top>", "must be a table")
+        for k in t:
+            if k not in allowed:
+                near = difflib.get_close_matches(k, sorted(allowed), n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else ""
+                raise self.fail(f"{where}.{k}" if where else k, f"unknown key{hint}")
+
+    def tables(self, data: dict, name: str) -> list:
+        value = data.get(name, [])
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.fail(name, f"must be an array of tables ([[{name}]])")
+        return value
+
+    def number(self, t: dict, where: str, k: str, default: float, lo: float | None = None,
+               hi: float | None = None, open_lo: bool = False, open_hi: bool = False) -> float:
+        v = t.get(k, default)
+        key = f"{where}.{k}"
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise self.fail(key, f"must be a finite number, got {v!r}")
+        v = float(v)
+        if lo is not None and (v < lo or (open_lo and v == lo)):
+            raise self.fail(key, f"must be {'>' if open_lo else '>='} {lo:g}, got {v:g}")
+        if hi is not None and (v > hi or (open_hi and v == hi)):
+            raise self.fail(key, f"must be {'<' if open_hi else '<='} {hi:g}, got {v:g}")
+        return v
+
+    def integer(self, t: dict, where: str, k: str, default: int, lo: int, hi: int) -> int:
+        v = t.get(k, default)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise self.fail(f"{where}.{k}", f"must be an integer in [{lo}, {hi}], got {v!r}")
+        return v
+
+    def vec3(self, t: dict, where: str, k: str, default: Any) -> np.ndarray:
+        v = t.get(k, default)
+        key = f"{where}.{k}"
+        if isinstance(v, np.ndarray):
+            v = v.tolist()
+        ok = isinstance(v, list) and len(v) == 3
+        if not ok or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+            raise self.fail(key, f"must be an array of 3 numbers, got {v!r}")
+        arr = np.array(v, dtype=np.float64)
+        if not np.isfinite(arr).all():
+            raise self.fail(key, f"must be finite, got {v!r}")
+        return arr
+
+    def colour(self, t: dict, where: str, k: str, default: Any) -> np.ndarray:
+        arr = self.vec3(t, where, k, default)
+        if (arr < 0).any():
+            raise self.fail(f"{where}.{k}", f"must be >= 0 in every component, got {arr.tolist()}")
+        return arr
+
+    def choice(self, t: dict, where: str, k: str, default: str, options: tuple[str, ...]) -> str:
+        v = t.get(k, default)
+        if v not in options:
+            raise self.fail(f"{where}.{k}", f"must be one of {', '.join(options)}; got {v!r}")
+        return v
+
+    def boolean(self, t: dict, where: str, k: str, default: bool) -> bool:
+        v = t.get(k, default)
+        if not isinstance(v, bool):
+            raise self.fail(f"{where}.{k}", f"must be true or false, got {v!r}")
+        return v
+
+    def size(self, t: dict, where: str, k: str, default: tuple[int, int]) -> tuple[int, int]:
+        v = t.get(k, list(default))
+        ok = isinstance(v, list) and len(v) == 2
+        if not ok or not all(isinstance(x, int) and not isinstance(x, bool) for x in v) \
+                or not all(1 <= x <= MAX_SIZE for x in v):
+            raise self.fail(f"{where}.{k}", f"must be [width, height], integers in 1..{MAX_SIZE}, "
+                            f"got {v!r}")
+        return int(v[0]), int(v[1])

@@ -1,0 +1,85 @@
+"""GLSL sources from shaders/: #include resolved, #defines injected, #line kept.
+
+The files on disk stay plain, readable GLSL. Each included file gets its own
+source-string number in `#line` directives, so a driver's error such as
+`2:14(7): error: ...` maps back to `lighting.glsl:14`.
+"""
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from app.errors import ShadelabError
+
+_INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
+_VERSION = re.compile(r"^\s*#version\b")
+# Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."; both start with string:line.
+_ERROR_LOCATION = re.compile(r"(\d+)[:(](\d+)")
+
+
+class ShaderCompileError(ShadelabError):
+    """A shader failed to compile or link; the message names the file and line."""
+
+
+@dataclass
+class ShaderSource:
+    """One stage's final text plus the files behind each source-string number."""
+
+    text: str
+    files: list[str] = field(default_factory=list)
+
+    def locate(self, driver_message: str) -> str:
+        """Rewrite the driver's `N:line` locations as `file:line`."""
+
+        def repl(m: re.Match) -> str:
+            index, line = int(m.group(1)), m.group(2)
+            return f"{self.files[index]}:{line}" if index < len(self.files) else m.group(0)
+
+        return _ERROR_LOCATION.sub(repl, driver_message, count=1)
+
+
+def format_defines(defines: dict[str, object]) -> str:
+    """`#define NAME VALUE` lines, sorted so equal dicts give equal text."""
+    lines = []
+    for name, value in sorted(defines.items()):
+        if value is True:
+            lines.append(f"#define {name} 1")
+        elif value is not False and value is not None:
+            lines.append(f"#define {name} {value}")
+    return "\n".join(lines)
+
+
+def load_source(shader_dir: Path, name: str, defines: dict[str, object] | None = None) -> ShaderSource:
+    """Read `name` from shader_dir with includes inlined and defines after #version."""
+    src = ShaderSource(text="")
+    src.text = _expand(shader_dir, name, src.files, format_defines(defines or {}), stack=())
+    return src
+
+
+def _expand(shader_dir: Path, name: str, files: list[str], defines: str, stack: tuple) -> str:
+    if name in stack:
+        raise ShaderCompileError(f"{name}: #include cycle through {' -> '.join(stack)}")
+    path = shader_dir / name
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        where = f"{stack[-1]}: " if stack else ""
+        raise ShaderCompileError(f"{where}cannot read shader {path}: {exc.strerror}") from None
+    index = len(files)
+    files.append(name)
+    out = []
+    for number, line in enumerate(lines, start=1):
+        include = _INCLUDE.match(line)
+        if include:
+            out.append(_expand(shader_dir, include.group(1), files, "", stack + (name,)))
+            out.append(f"#line {number + 1} {index}")
+        elif _VERSION.match(line) and not stack:
+            out.append(line)
+            if defines:
+                out.append(defines)
+            out.append(f"#line {number + 1} {index}")
+        else:
+            out.append(line)
+    if stack:  # an included file starts at its own line 1
+        out.insert(0, f"#line 1 {index}")
+    return "\n".join(out)

@@ -1,0 +1,58 @@
+"""Offscreen framebuffers: RGBA8 colour (optionally multisampled), float targets, depth."""
+
+import moderngl
+import numpy as np
+
+
+class OffscreenTarget:
+    """A framebuffer of one size; colour plus, on request, two RGBA32F targets.
+
+    Multisampled colour is resolved into a single-sample copy before reading.
+    Readbacks flip rows so that row 0 is the top of the image (GL's is the bottom).
+    """
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], samples: int = 0,
+                 floats: bool = False) -> None:
+        self.ctx, self.size, self.samples, self.floats = ctx, tuple(size), samples, floats
+        color = [ctx.renderbuffer(self.size, 4, samples=samples)]
+        if floats:
+            color += [ctx.renderbuffer(self.size, 4, dtype="f4", samples=samples) for _ in range(2)]
+        depth = ctx.depth_renderbuffer(self.size, samples=samples)
+        self._objects = [*color, depth]
+        self.fbo = ctx.framebuffer(color_attachments=color, depth_attachment=depth)
+        self._resolved = None
+        if samples:
+            rb = ctx.renderbuffer(self.size, 4)
+            self._resolved = ctx.framebuffer(color_attachments=[rb])
+            self._objects.append(rb)
+
+    def matches(self, size: tuple[int, int], samples: int, floats: bool) -> bool:
+        return self.size == tuple(size) and self.samples == samples and self.floats == floats
+
+    def clear(self, background: np.ndarray) -> None:
+        """Bind and clear; background alpha 0 so coverage is visible in alpha."""
+        self.fbo.use()
+        self.fbo.clear(*[float(c) for c in background], 0.0, depth=1.0)
+
+    def read_color(self) -> np.ndarray:
+        """(H, W, 3) uint8, row 0 at the top."""
+        fbo = self.fbo
+        if self._resolved is not None:
+            self.ctx.copy_framebuffer(self._resolved, self.fbo)
+            fbo = self._resolved
+        w, h = self.size
+        data = fbo.read(components=3, attachment=0, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def read_float(self, attachment: int) -> np.ndarray:
+        """(H, W, 4) float32 of a float target, row 0 at the top."""
+        w, h = self.size
+        data = self.fbo.read(components=4, attachment=attachment, dtype="f4", alignment=1)
+        return np.frombuffer(data, np.float32).reshape(h, w, 4)[::-1].copy()
+
+    def release(self) -> None:
+        if self._resolved is not None:
+            self._resolved.release()
+        self.fbo.release()
+        for obj in self._objects:
+            obj.release()

@@ -1,0 +1,19 @@
+#version 330 core
+// Gouraud shading: the lighting equation per vertex, colour interpolated.
+#include "transform.glsl"
+#include "lighting.glsl"
+
+out vec3 v_front;     // colour lit with N (clamped per vertex, as OpenGL does)
+out vec3 v_back;      // colour lit with -N, for back faces when two-sided
+out vec3 v_position;  // eye space, for the float targets only
+out vec3 v_normal;
+
+void main() {
+    vec3 P = (u_model_view * vec4(in_position, 1.0)).xyz;
+    vec3 N = safe_normalize(u_normal_matrix * in_normal);
+    v_front = shade(P, N);
+    v_back = u_two_sided ? shade(P, -N) : v_front;
+    v_position = P;
+    v_normal = N;
+    gl_Position = u_mvp * vec4(in_position, 1.0);
+}
