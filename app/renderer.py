@@ -94,12 +94,18 @@ class Renderer:
 
     # ------------------------------------------------------------ drawing
 
-    def draw(self, mode: str, width: int, height: int, count_fragments: bool = False) -> DrawStats:
-        """Draw the scene into the bound framebuffer's (0, 0, width, height) viewport."""
+    def draw(self, mode: str, width: int, height: int, count_fragments: bool = False,
+             origin: tuple[int, int] = (0, 0)) -> DrawStats:
+        """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
+
+        The caller binds and clears the framebuffer; the aspect ratio is width / height.
+        """
         if mode not in MODES:
             raise ValueError(f"unknown shading mode {mode!r}; expected one of {', '.join(MODES)}")
+        if width < 1 or height < 1:
+            raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
         ctx, scene = self.ctx, self.scene
-        ctx.viewport = (0, 0, width, height)
+        ctx.viewport = (*origin, width, height)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE)
         frame = self.frame(width / height)

@@ -1,0 +1,44 @@
+"""The Python API for tests and notebooks: load a scene, render it, get pixels.
+
+    >>> from app.api import load_scene, render
+    >>> image = render("assets/scenes/default.toml", mode="gouraud")   # (H, W, 3) uint8
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from app.headless import create_context
+from app.renderer import Renderer
+from app.resources import default_scene_path
+from app.scene import MODES, Scene, load_scene
+
+__all__ = ["load_scene", "render", "render_modes", "default_scene_path"]
+
+
+def _as_scene(scene: Scene | str | Path | None) -> Scene:
+    if scene is None:
+        return load_scene(default_scene_path())
+    return scene if isinstance(scene, Scene) else load_scene(scene)
+
+
+def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...] = MODES,
+                 size: tuple[int, int] | None = None,
+                 backend: str = "auto") -> dict[str, np.ndarray]:
+    """Render a scene (default: the bundled one) headless in each mode."""
+    scene = _as_scene(scene)
+    with create_context(backend) as headless:
+        renderer = Renderer(headless.ctx)
+        try:
+            renderer.load(scene)
+            return {mode: renderer.render(mode, size) for mode in modes}
+        finally:
+            renderer.release()
+
+
+def render(scene: Scene | str | Path | None = None, mode: str | None = None,
+           size: tuple[int, int] | None = None, backend: str = "auto") -> np.ndarray:
+    """Render one mode (default: the scene's) and return an (H, W, 3) uint8 image."""
+    scene = _as_scene(scene)
+    mode = mode or scene.render.mode
+    return render_modes(scene, (mode,), size, backend)[mode]

@@ -1,0 +1,131 @@
+"""The `shadelab` command: render, info, view, bench.
+
+User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
+"""
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from app.errors import ShadelabError
+from app.scene import MODES, SceneError
+
+EXIT_USAGE = 2
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise argparse.ArgumentTypeError(f"width and height must be in 1..16384, got {text!r}")
+    return w, h
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="shadelab", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command")
+
+    render = sub.add_parser("render", help="render a scene headless to PNG")
+    render.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+    render.add_argument("--mode", choices=[*MODES, "all"], help="shading mode (default: scene's)")
+    render.add_argument("--size", type=_size, help="WxH in pixels (default: scene's)")
+    render.add_argument("--out", type=Path, help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
+    render.add_argument("--separate", action="store_true",
+                        help="with --mode all: one file per mode instead of a labelled strip")
+    render.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    _backend_option(render)
+
+    info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
+    _backend_option(info)
+
+    view = sub.add_parser("view", help="open the interactive viewer")
+    view.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+
+    bench = sub.add_parser("bench", help="measure speed and accuracy (see README)",
+                           add_help=False)
+    bench.add_argument("args", nargs=argparse.REMAINDER)
+    return parser
+
+
+def _backend_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto",
+                   help="headless OpenGL backend (default: EGL, then OSMesa)")
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from app.api import default_scene_path, render_modes
+    from app.images import labelled_strip, unique_path, write_png
+    from app.scene import load_scene
+
+    scene_path = Path(args.scene) if args.scene else default_scene_path()
+    scene = load_scene(scene_path)
+    mode = args.mode or scene.render.mode
+    modes = MODES if mode == "all" else (mode,)
+    images = render_modes(scene, modes, args.size, args.backend)
+    outputs = []
+    if mode == "all" and not args.separate:
+        outputs.append((labelled_strip(images), args.out or Path(f"{scene_path.stem}-all.png")))
+    else:
+        for m, img in images.items():
+            out = args.out if args.out and len(modes) == 1 else None
+            if args.out and len(modes) > 1:
+                out = args.out.with_name(f"{args.out.stem}-{m}{args.out.suffix or '.png'}")
+            outputs.append((img, out or Path(f"{scene_path.stem}-{m}.png")))
+    if args.out is None:  # a default name never replaces a file: take the next free one
+        outputs = [(img, unique_path(path)) for img, path in outputs]
+    for _, path in outputs:  # check every target before writing any
+        if path.exists() and not args.force:
+            raise ShadelabError(f"{path}: already exists (use --force to overwrite)")
+    for img, path in outputs:
+        print(write_png(img, path, overwrite=args.force))
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from app.headless import create_context, gl_info
+
+    with create_context(args.backend) as headless:
+        print(f"backend: {headless.backend}")
+        for key, value in gl_info(headless.ctx).items():
+            print(f"{key}: {value}")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from app.viewer import run_viewer
+
+    return run_viewer(args.scene)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from app.bench import main as bench_main
+
+    return bench_main(args.args)
+
+
+def _has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `shadelab` console script and `python -m app`."""
+    args = build_parser().parse_args(argv)
+    if args.command is None:  # plain `shadelab`: the viewer, or headless without a display
+        if _has_display():
+            args = build_parser().parse_args(["view"])
+        else:
+            print("shadelab: no display found; rendering the default scene headless instead",
+                  file=sys.stderr)
+            args = build_parser().parse_args(["render", "--mode", "all"])
+    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench}
+    try:
+        return handler[args.command](args)
+    except (ShadelabError, SceneError) as exc:
+        print(f"shadelab: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("shadelab: interrupted", file=sys.stderr)
+        return 130
