@@ -1,0 +1,225 @@
+"""Every shading mode against the float64 numpy reference, pixel by pixel.
+
+- Phong: the float targets hold the eye-space position and normal each
+  fragment was shaded with; the reference shades the same inputs in float64,
+  and the inputs themselves are checked against the geometry.
+- Gouraud: the reference lights every vertex in float64 on the CPU; a tiny
+  test-only program lets GL interpolate those colours over the same triangles.
+- Flat: the float target holds the face index; the reference lights each
+  face's centroid with its face normal, computed on the CPU from the vertices.
+
+Tolerance: at least 99.5 % of covered pixels within 2/255 (float32 on the GPU
+against float64 here; pow() at high exponents and acos() at the spot's edge
+are where the last bits differ).
+"""
+
+import numpy as np
+import pytest
+
+from app.lighting import shade, to_8bit
+from app.renderer import Renderer
+from app.scene import parse_scene
+
+SIZE = (160, 120)
+TOL, SHARE = 2, 0.995
+
+LIGHTS = {
+    "directional": [{"type": "directional", "direction": [0.3, -0.6, -1.0],
+                     "ambient": [0.1, 0.1, 0.1], "diffuse": [0.8, 0.7, 0.6],
+                     "specular": [0.9, 0.9, 0.9]}],
+    "point": [{"type": "point", "position": [1.5, 2.0, 2.5], "attenuation": [0.5, 0.1, 0.05],
+               "ambient": [0.05, 0.05, 0.05], "diffuse": [1.0, 0.9, 0.8],
+               "specular": [1.0, 1.0, 1.0]}],
+    "spot": [{"type": "spot", "position": [-1.0, 2.5, 2.0], "direction": [0.35, -0.8, -0.6],
+              "cutoff": 25.0, "beam_width": 12.0, "attenuation": [1.0, 0.05, 0.0],
+              "ambient": [0.1, 0.1, 0.1], "diffuse": [0.9, 0.8, 0.5],
+              "specular": [1.0, 1.0, 1.0]}],
+}
+# f_att's clamp at 1 matters here: c1 + c3·d² crosses 1 across the object
+LIGHTS["point_clamped"] = [dict(LIGHTS["point"][0], attenuation=[0.2, 0.0, 0.045])]
+LIGHTS["mixed"] = LIGHTS["directional"] + LIGHTS["point"] + LIGHTS["spot"]
+
+SHAPES = {
+    "sphere": {"mesh": "sphere", "segments": 40, "rings": 20},
+    "torus": {"mesh": "torus", "segments": 40, "rings": 16},
+}
+
+
+def make_scene(lights: list, shape: str = "sphere", scale=(1.4, 0.8, 1.0),
+               rotate=(20.0, 35.0, 10.0), shininess: float = 40.0, two_sided: bool = True):
+    obj = dict(SHAPES[shape], rotate=list(rotate), scale=list(scale),
+               material={"ambient": [0.3, 0.2, 0.2], "diffuse": [0.8, 0.3, 0.25],
+                         "specular": [0.7, 0.7, 0.7], "emission": [0.02, 0.0, 0.05],
+                         "shininess": shininess})
+    return parse_scene({
+        "camera": {"eye": [0.0, 1.2, 4.5], "target": [0, 0, 0], "fov_y": 40.0},
+        "render": {"size": list(SIZE), "two_sided": two_sided},
+        "light": lights, "object": [obj],
+    })
+
+
+@pytest.fixture
+def renderer(gl_ctx):
+    r = Renderer(gl_ctx)
+    yield r
+    r.release()
+
+
+def assert_matches(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> None:
+    assert mask.sum() > 1500, "the object covers too few pixels for a meaningful test"
+    diff = np.abs(image.astype(int) - to_8bit(reference).astype(int)).max(axis=-1)[mask]
+    share = float(np.mean(diff <= TOL))
+    assert share >= SHARE, f"only {share:.4%} of covered pixels within {TOL}/255 (max {diff.max()})"
+
+
+def inverse_transpose(model_view: np.ndarray) -> np.ndarray:
+    """The textbook normal matrix, written independently of app.transforms."""
+    return np.linalg.inv(model_view[:3, :3]).T
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("lights", LIGHTS)
+def test_phong_matches_reference(renderer, lights, shape):
+    scene = make_scene(LIGHTS[lights], shape)
+    renderer.load(scene)
+    t = renderer.render_targets("phong")
+    frame = renderer.frame(SIZE[0] / SIZE[1])
+    mask = t.covered
+    p, n = t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64)
+    reference = shade(p, n, frame.lights, scene.objects[0].material)
+    assert_matches(t.color, reference, mask)
+    # The shaded inputs are the geometry's: unit normals, points on the tessellated surface
+    # (every covered point maps back inside the object's bounding box).
+    np.testing.assert_allclose(np.linalg.norm(n[mask], axis=-1), 1.0, atol=1e-5)
+    obj = np.linalg.inv(frame.objects[0].model_view) @ np.c_[p[mask], np.ones(mask.sum())].T
+    lo, hi = renderer.meshes[0].positions.min(0), renderer.meshes[0].positions.max(0)
+    assert ((obj[:3].T >= lo - 1e-3) & (obj[:3].T <= hi + 1e-3)).all()
+
+
+GOURAUD_CHECK_VS = """
+#version 330 core
+uniform mat4 u_mvp;
+in vec3 in_position;
+in vec3 in_front;
+in vec3 in_back;
+out vec3 v_front;
+out vec3 v_back;
+void main() {
+    v_front = in_front;
+    v_back = in_back;
+    gl_Position = u_mvp * vec4(in_position, 1.0);
+}
+"""
+GOURAUD_CHECK_FS = """
+#version 330 core
+in vec3 v_front;
+in vec3 v_back;
+out vec4 f_color;
+void main() { f_color = vec4(gl_FrontFacing ? v_front : v_back, 1.0); }
+"""
+
+
+def interpolate_vertex_colours(ctx, mesh, mvp, front, back) -> np.ndarray:
+    """Rasterise CPU-computed vertex colours over the same triangles (test oracle)."""
+    prog = ctx.program(vertex_shader=GOURAUD_CHECK_VS, fragment_shader=GOURAUD_CHECK_FS)
+    prog["u_mvp"].write(mvp.T.astype("f4").tobytes())
+    data = np.hstack([mesh.positions, front, back]).astype("f4")
+    vbo, ibo = ctx.buffer(data.tobytes()), ctx.buffer(mesh.faces.astype("u4").tobytes())
+    vao = ctx.vertex_array(prog, [(vbo, "3f 3f 3f", "in_position", "in_front", "in_back")],
+                           index_buffer=ibo, index_element_size=4)
+    rb, depth = ctx.renderbuffer(SIZE, 4), ctx.depth_renderbuffer(SIZE)
+    fbo = ctx.framebuffer([rb], depth)
+    fbo.use()
+    fbo.clear(0, 0, 0, 0, depth=1.0)
+    ctx.viewport = (0, 0, *SIZE)
+    vao.render()
+    img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(SIZE[1], SIZE[0], 4)
+    for obj in (vao, vbo, ibo, fbo, rb, depth, prog):
+        obj.release()
+    return img[::-1]
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("lights", LIGHTS)
+def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
+    scene = make_scene(LIGHTS[lights], shape)
+    renderer.load(scene)
+    image = renderer.render("gouraud")
+    of = renderer.frame(SIZE[0] / SIZE[1]).objects[0]
+    frame = renderer.frame(SIZE[0] / SIZE[1])
+    mesh, material = renderer.meshes[0], scene.objects[0].material
+    p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
+    n = mesh.normals @ inverse_transpose(of.model_view).T
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    front = shade(p, n, frame.lights, material)
+    back = shade(p, -n, frame.lights, material)
+    oracle = interpolate_vertex_colours(gl_ctx, mesh, of.mvp, front, back)
+    mask = oracle[..., 3] > 0
+    diff = np.abs(image.astype(int) - oracle[..., :3].astype(int)).max(axis=-1)[mask]
+    assert mask.sum() > 1500
+    assert np.mean(diff <= TOL) >= SHARE, f"max diff {diff.max()}"
+
+
+def flat_reference(renderer, scene, two_sided=True) -> np.ndarray:
+    """Per-face colour: centroid, normalize((v1-v0)x(v2-v0)), in float64 eye space."""
+    frame = renderer.frame(SIZE[0] / SIZE[1])
+    of, mesh = frame.objects[0], renderer.meshes[0]
+    p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
+    v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
+    n = np.cross(v1 - v0, v2 - v0)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    if of.mirrored:
+        n = -n
+    centroid = (v0 + v1 + v2) / 3
+    if two_sided:  # seen from behind (eye at the origin): lit with -N
+        n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
+    return shade(centroid, n, frame.lights, scene.objects[0].material)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("lights", LIGHTS)
+def test_flat_matches_reference_and_has_one_colour_per_face(renderer, lights, shape):
+    scene = make_scene(LIGHTS[lights], shape)
+    renderer.load(scene)
+    t = renderer.render_targets("flat")
+    mask = t.covered
+    face = t.normal[..., 3][mask].astype(np.int64)
+    colours = t.color[mask]
+    reference = flat_reference(renderer, scene)[face]
+    diff = np.abs(colours.astype(int) - to_8bit(reference).astype(int)).max(axis=-1)
+    assert np.mean(diff <= TOL) >= SHARE, f"max diff {diff.max()}"
+    # every pixel of a face has exactly that face's colour
+    packed = colours.astype(np.int64) @ np.array([1 << 16, 1 << 8, 1])
+    order = np.argsort(face, kind="stable")
+    face_sorted, packed_sorted = face[order], packed[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(face_sorted)) + 1]
+    lo = np.minimum.reduceat(packed_sorted, starts)
+    hi = np.maximum.reduceat(packed_sorted, starts)
+    assert (lo == hi).all()
+    assert len(starts) > 100  # many faces visible
+
+
+def test_the_three_modes_differ_where_the_lecture_says(renderer):
+    """Gouraud misses a small sharp highlight that Phong shows; flat shows facets."""
+    scene = make_scene(LIGHTS["point"], scale=(1, 1, 1), rotate=(0, 0, 0), shininess=400.0)
+    scene.objects[0].params = {"segments": 12, "rings": 6}
+    renderer.load(scene)
+    images = {m: renderer.render(m).astype(int) for m in ("flat", "gouraud", "phong")}
+    assert images["phong"].max() - images["gouraud"].max() > 40
+    assert np.abs(images["flat"] - images["phong"]).mean() > 1.0
+
+
+@pytest.mark.parametrize("mode", ["flat", "gouraud", "phong"])
+def test_mirror_transform_keeps_the_lit_side_outside(renderer, mode):
+    """A mirroring scale (det < 0) must light the outside, like the unmirrored sphere."""
+    lights = LIGHTS["directional"]
+    plain = make_scene(lights, scale=(1, 1, 1), rotate=(0, 0, 0), two_sided=False)
+    mirrored = make_scene(lights, scale=(-1, 1, 1), rotate=(0, 0, 0), two_sided=False)
+    renderer.load(plain)
+    a = renderer.render(mode).astype(int)
+    renderer.load(mirrored)
+    b = renderer.render(mode).astype(int)
+    # the sphere is symmetric in x, so the mirrored image is the plain one up to facet placement
+    assert np.abs(a.mean() - b.mean()) < 2.0
+    if mode == "phong":
+        assert np.mean(np.abs(a - b) <= 2) > 0.99
