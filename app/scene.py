@@ -244,7 +244,8 @@ def _check_shape_params(r: "_Reader", obj: SceneObject, key: str) -> None:
     try:  # build once at load time so a bad parameter fails here, not mid-render
         make_shape(obj.mesh, obj.params, r.source)
     except ValueError as exc:
-        raise SceneError(r.source, key, str(exc)) from None
+        param = getattr(exc, "param", None)
+        raise SceneError(r.source, f"{key}.{param}" if param else f"{key}.mesh", str(exc)) from None
 
 
 def _material(r: "_Reader", t: Any, key: str) -> Material:
