@@ -32,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
     render.add_argument("--mode", choices=[*MODES, "all"], help="shading mode (default: scene's)")
     render.add_argument("--size", type=_size, help="WxH in pixels (default: scene's)")
-    render.add_argument("--out", type=Path, help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
+    render.add_argument("--out", type=Path,
+                        help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
     render.add_argument("--separate", action="store_true",
                         help="with --mode all: one file per mode instead of a labelled strip")
     render.add_argument("--force", action="store_true", help="overwrite an existing output file")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.frame import EyeLight
-from app.lighting import attenuation, shade, spot_factor, specular_factor, to_8bit
+from app.lighting import attenuation, shade, specular_factor, spot_factor, to_8bit
 from app.scene import Material
 
 

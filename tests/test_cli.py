@@ -1,0 +1,114 @@
+"""`shadelab` as a user runs it: real subprocesses, real files, exit codes."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def shadelab(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=300, env=_env())
+
+
+def _env() -> dict:
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env.pop("DISPLAY", None)
+    return env
+
+
+def png(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def test_render_default_scene_one_mode(tmp_path):
+    out = tmp_path / "phong.png"
+    r = shadelab("render", "--mode", "phong", "--size", "96x64", "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    img = png(out)
+    assert img.shape == (64, 96, 3)
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # a lit scene, not a flat fill
+
+
+def test_render_all_writes_a_labelled_strip_or_separate_files(tmp_path):
+    r = shadelab("render", "--mode", "all", "--size", "80x60", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    strip = png(tmp_path / "default-all.png")
+    assert strip.shape == (60, 3 * 80 + 2 * 4, 3)
+    r = shadelab("render", "--mode", "all", "--separate", "--size", "80x60",
+                 "--out", str(tmp_path / "s.png"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    images = [png(tmp_path / f"s-{m}.png") for m in ("flat", "gouraud", "phong")]
+    assert all(i.shape == (60, 80, 3) for i in images)
+    assert not np.array_equal(images[0], images[2])
+
+
+def test_default_names_never_overwrite_and_explicit_out_is_protected(tmp_path):
+    for _ in range(2):
+        assert shadelab("render", "--size", "32x24", cwd=tmp_path).returncode == 0
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["default-phong-1.png",
+                                                             "default-phong.png"]
+    keep = tmp_path / "mine.png"
+    keep.write_bytes(b"precious")
+    r = shadelab("render", "--size", "32x24", "--out", str(keep), cwd=tmp_path)
+    assert r.returncode == 2 and "already exists" in r.stderr
+    assert keep.read_bytes() == b"precious"
+    assert shadelab("render", "--size", "32x24", "--out", str(keep), "--force",
+                    cwd=tmp_path).returncode == 0
+    assert png(keep).shape == (24, 32, 3)
+
+
+@pytest.mark.parametrize(("scene", "expected"), [
+    ("[[object]]\nmesh = 'sphere'\nrotate = [0, 0]\n", "object[0].rotate"),
+    ("[[light]]\ntype = 'laser'\n[[object]]\nmesh = 'sphere'\n", "light[0].type"),
+    ("[[object]\n", "invalid TOML"),
+    ("[[object]]\nmesh = 'garbage.obj'\n", "garbage.obj"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, scene, expected):
+    (tmp_path / "garbage.obj").write_bytes(b"\x00\x01 not an obj \xff" * 10)
+    path = tmp_path / "bad.toml"
+    path.write_text(scene)
+    out = tmp_path / "out.png"
+    r = shadelab("render", str(path), "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert expected in lines[0]
+    assert not out.exists()
+
+
+def test_bad_size_option_is_a_usage_error(tmp_path):
+    r = shadelab("render", "--size", "big", cwd=tmp_path)
+    assert r.returncode == 2 and "WxH" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_info_names_backend_renderer_and_glsl(tmp_path):
+    r = shadelab("info", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "backend: egl" in r.stdout
+    assert "llvmpipe" in r.stdout.lower() or "GL_RENDERER" in r.stdout
+    assert "GLSL" in r.stdout or "SHADING_LANGUAGE" in r.stdout
+
+
+def test_plain_shadelab_without_display_renders_headless(tmp_path):
+    r = shadelab(cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "no display" in r.stderr
+    assert (tmp_path / "default-all.png").exists()
+
+
+def test_egl_and_osmesa_give_the_same_image(tmp_path):
+    for backend in ("egl", "osmesa"):
+        r = shadelab("render", "--mode", "all", "--separate", "--size", "120x80", "--backend",
+                     backend, "--out", str(tmp_path / f"{backend}.png"), cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+    for mode in ("flat", "gouraud", "phong"):
+        a, b = png(tmp_path / f"egl-{mode}.png"), png(tmp_path / f"osmesa-{mode}.png")
+        assert np.array_equal(a, b), f"{mode}: {np.abs(a.astype(int) - b).max()}"

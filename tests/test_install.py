@@ -1,0 +1,32 @@
+"""`pip install .` into a fresh venv: the wheel carries shaders/ and assets/."""
+
+import subprocess
+import venv
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_pip_install_renders_from_another_directory(tmp_path):
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True)
+    py = env_dir / "bin" / "python"
+    pip = subprocess.run([py, "-m", "pip", "install", "-q", str(REPO)], capture_output=True,
+                         text=True, timeout=900)
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    clean_env = {"PATH": f"{env_dir / 'bin'}:/usr/bin:/bin", "HOME": str(tmp_path)}
+    r = subprocess.run([env_dir / "bin" / "shadelab", "render", "--size", "64x48", "--out",
+                        "x.png"], cwd=work, capture_output=True, text=True, timeout=300,
+                       env=clean_env)
+    assert r.returncode == 0, r.stderr
+    img = np.asarray(Image.open(work / "x.png"))
+    assert img.shape == (48, 64, 3) and img.std() > 5
+    # the installed package really uses its own copy, not this checkout
+    where = subprocess.run([py, "-c", "import app.resources as r; print(r.shader_dir())"],
+                           cwd=work, capture_output=True, text=True, env=clean_env)
+    assert str(REPO) not in where.stdout and "site-packages" in where.stdout
