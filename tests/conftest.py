@@ -1,0 +1,43 @@
+"""Shared fixtures. GL contexts for tests are created here and in tests/test_headless.py only."""
+
+from collections.abc import Iterator
+
+import moderngl
+import pytest
+
+from app.headless import HeadlessContext, create_context
+
+
+@pytest.fixture(scope="session")
+def gl_headless() -> Iterator[HeadlessContext]:
+    """The session's EGL context, wrapped; most tests want `gl_ctx` instead."""
+    hc = create_context("egl")
+    yield hc
+    hc.release()
+
+
+@pytest.fixture(scope="session")
+def gl_ctx(gl_headless: HeadlessContext) -> moderngl.Context:
+    """A moderngl context (EGL, core 3.3+, no screen: render into FBOs) shared by the session.
+
+    Pixel (0, 0) of anything read back from it is GL's bottom-left.
+    """
+    return gl_headless.ctx
+
+
+@pytest.fixture(autouse=True)
+def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
+    """For tests that use `gl_ctx`: make it current first, delete their dropped GL objects after.
+
+    The session context uses gc_mode "context_gc" (see app/headless.py), so a
+    GL object a test drops is only queued; deleting the queue after each test
+    keeps GL memory flat over the session. Making it current guards against a
+    test that left another context current.
+    """
+    if not {"gl_ctx", "gl_headless"} & set(request.fixturenames):
+        yield
+        return
+    hc: HeadlessContext = request.getfixturevalue("gl_headless")
+    hc.make_current()
+    yield
+    hc.gc()
