@@ -1,0 +1,116 @@
+"""The triangle mesh type and the resolution of a scene's normal options."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app import normals as nrm
+from app.errors import MeshError
+
+NORMAL_MODES = ("auto", "file", "computed")
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh; faces are counter-clockwise when seen from the front.
+
+    ``positions`` (V,3) float64, ``faces`` (F,3) int64, ``normals`` (V,3) float64
+    unit vertex normals or None when the source had none.  Arrays are coerced
+    to those dtypes (without copying when they already match).
+    """
+
+    positions: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        self.positions = _rows(self.positions, np.float64, "positions")
+        self.faces = _rows(self.faces, np.int64, "faces")
+        if self.normals is not None:
+            self.normals = _rows(self.normals, np.float64, "normals")
+            if self.normals.shape != self.positions.shape:
+                raise ValueError(
+                    f"normals {self.normals.shape} do not match positions {self.positions.shape}"
+                )
+
+
+def _rows(values: object, dtype: type, what: str) -> np.ndarray:
+    """``values`` as an (N,3) array of ``dtype``; an empty input becomes (0,3)."""
+    array = np.asarray(values, dtype=dtype)
+    if array.size == 0:
+        return array.reshape(0, 3)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise ValueError(f"{what} must be an (N, 3) array, got shape {array.shape}")
+    return array
+
+
+def usable_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Boolean mask (F,) of faces whose three vertex positions are all finite."""
+    finite_vertex = np.all(np.isfinite(positions), axis=1)
+    return np.all(finite_vertex[faces], axis=1) if len(faces) else np.zeros(0, dtype=bool)
+
+
+def prepare_mesh(
+    mesh: Mesh, normals: str, weighting: str, crease_angle: float, source: str
+) -> Mesh:
+    """Resolve the scene's normal options into a mesh ready to upload.
+
+    ``normals``: ``auto`` (the mesh's own normals if it has them, else computed),
+    ``file`` (require the mesh's own normals), ``computed`` (always compute:
+    weld by exact position, then split creases at ``crease_angle`` degrees with
+    ``weighting`` = uniform|area|angle).
+
+    Faces touching non-finite positions are dropped, and so are vertices no
+    face uses.  The mesh's own normals are renormalised; zero or non-finite ones
+    are replaced by the computed normal of that vertex (over its own faces).
+    Raises MeshError naming ``source`` when no usable triangle remains or
+    ``file`` normals are missing; ValueError for an unknown option value.
+    """
+    if normals not in NORMAL_MODES:
+        raise ValueError(f"normals must be one of {', '.join(NORMAL_MODES)}, got {normals!r}")
+    nrm.check_weighting(weighting)
+    if not 0.0 <= float(crease_angle) <= 180.0:
+        raise ValueError(f"crease angle must be between 0 and 180 degrees, got {crease_angle}")
+    clean = _drop_unusable(mesh, source)
+    if normals == "file" and clean.normals is None:
+        raise MeshError(source, "has no vertex normals (normals: file); use auto or computed")
+    if normals == "computed" or clean.normals is None:
+        return _computed(clean, weighting, crease_angle)
+    return _repaired(clean, weighting)
+
+
+def _drop_unusable(mesh: Mesh, source: str) -> Mesh:
+    """Keep faces with finite, in-range vertices; drop unreferenced vertices."""
+    positions, faces = mesh.positions, mesh.faces
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(positions)):
+        raise MeshError(source, "a face refers to a vertex that does not exist")
+    faces = faces[usable_faces(positions, faces)]
+    _, double_area = nrm.face_normals(positions, faces)
+    if not np.any(double_area > 0):
+        raise MeshError(source, "has no non-degenerate triangles")
+    used, new_faces = np.unique(faces, return_inverse=True)
+    new_normals = None if mesh.normals is None else mesh.normals[used]
+    return Mesh(positions[used], new_faces.reshape(-1, 3), new_normals, mesh.name)
+
+
+def _computed(mesh: Mesh, weighting: str, crease_angle: float) -> Mesh:
+    positions, faces = nrm.weld(mesh.positions, mesh.faces)
+    positions, faces, normals = nrm.split_creases(positions, faces, crease_angle, weighting)
+    return Mesh(positions, faces, normals, mesh.name)
+
+
+def _repaired(mesh: Mesh, weighting: str) -> Mesh:
+    """Renormalise the mesh's own normals; replace zero/non-finite ones by computed ones."""
+    given = mesh.normals
+    with np.errstate(invalid="ignore", over="ignore"):
+        length = np.linalg.norm(given, axis=1)
+        good = np.isfinite(length) & (length > 0)
+    fixed = np.empty_like(given)
+    fixed[good] = given[good] / length[good, None]
+    if not good.all():
+        computed = nrm.vertex_normals(mesh.positions, mesh.faces, weighting)
+        fixed[~good] = computed[~good]
+    return Mesh(mesh.positions, mesh.faces, fixed, mesh.name)
