@@ -1,0 +1,158 @@
+"""Reading mesh files (OBJ, PLY, STL, OFF, glTF/GLB) through trimesh, without its processing.
+
+Files are loaded with ``process=False`` so vertex order and the file's own
+normals survive.  trimesh is never asked for normals it would have to compute
+(``vertex_normals`` computes them on demand, slowly without scipy): file
+normals are taken only from trimesh's cache, where its loaders put what the
+file provided (OBJ ``vn``, PLY ``nx ny nz``, glTF ``NORMAL``).  STL holds face
+normals only, so STL meshes come back without vertex normals (triangle soup,
+welded later by :func:`app.mesh.prepare_mesh`).
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from app.errors import MeshError
+from app.mesh import Mesh, usable_faces
+
+SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+_TEXT_FORMATS = ("obj", "off")
+
+
+def load_mesh_file(path: Path) -> Mesh:
+    """Load the triangles of a mesh file as one Mesh (glTF scenes are flattened).
+
+    Raises MeshError(str(path), one-line message) for a missing file, an
+    unknown extension, unreadable content, no triangles (empty file, point
+    cloud, lines) or no triangle with finite vertex positions.  Faces that
+    touch a non-finite position are kept here and dropped by prepare_mesh.
+    """
+    path = Path(path)
+    source = str(path)
+    suffix = path.suffix.lower()
+    if not path.exists():
+        raise MeshError(source, "file not found")
+    if not path.is_file():
+        raise MeshError(source, "not a file")
+    if suffix not in SUPPORTED_SUFFIXES:
+        raise MeshError(source, f"unsupported mesh format {suffix or '(no extension)'!r} "
+                                f"(supported: {', '.join(SUPPORTED_SUFFIXES)})")
+    if path.stat().st_size == 0:
+        raise MeshError(source, "file is empty")
+    try:
+        scene = _load_scene(path, suffix[1:])
+        positions, faces, normals = _flatten(scene)
+    except MeshError as exc:  # raised by _flatten, which does not know the path
+        raise MeshError(source, exc.message) from None
+    except Exception as exc:  # trimesh raises many types (ValueError, IndexError, KeyError...)
+        raise MeshError(source, f"cannot read {suffix[1:].upper()} file: {_describe(exc)}") from exc
+    _check(source, positions, faces)
+    return Mesh(positions, faces, normals, path.stem)
+
+
+def _load_scene(path: Path, file_type: str) -> trimesh.Scene:
+    """trimesh.load_scene without processing; text formats that are not UTF-8 read as Latin-1.
+
+    trimesh guesses the encoding of non-UTF-8 text with the optional package
+    charset_normalizer, which is not a dependency, so an OBJ with one accented
+    comment would fail.  Latin-1 decodes any bytes, and the keywords and numbers
+    of OBJ/OFF are ASCII, so re-encoding as UTF-8 loses nothing that matters.
+    """
+    if file_type in _TEXT_FORMATS:
+        data = path.read_bytes()
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError:
+            text = io.BytesIO(data.decode("latin-1").encode("utf-8"))
+            resolver = trimesh.resolvers.FilePathResolver(str(path))  # finds .mtl files
+            return trimesh.load_scene(text, file_type=file_type, resolver=resolver, process=False)
+    return trimesh.load_scene(path, file_type=file_type, process=False)
+
+
+def file_vertex_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """The vertex normals the file provided, or None; never computes any.
+
+    trimesh's loaders store file normals in ``mesh._cache['vertex_normals']``
+    (the cache only, not ``vertex_attributes``).  ``Cache.__getitem__`` returns
+    None for a missing key instead of computing it, unlike the property.
+    """
+    cache = getattr(mesh, "_cache", None)
+    try:
+        stored = cache["vertex_normals"] if cache is not None else None
+    except Exception:  # a private API: if it changes, treat the file as having none
+        return None
+    if stored is None:
+        return None
+    stored = np.asarray(stored, dtype=np.float64)
+    return stored.copy() if stored.shape == mesh.vertices.shape else None
+
+
+def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Concatenate every triangle mesh instance in the scene, with its node transform.
+
+    Done here rather than with ``Scene.to_geometry()`` so that normals are
+    transformed by the inverse transpose explicitly and nothing is computed.
+    Parts without file normals get zero normals, which prepare_mesh replaces
+    with computed ones; if no part has normals the result has none.
+    """
+    parts = []
+    kinds = set()
+    for node in scene.graph.nodes_geometry:
+        transform, geometry_name = scene.graph[node]
+        geometry = scene.geometry[geometry_name]
+        kinds.add(type(geometry).__name__)
+        if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces):
+            parts.append(_transformed(geometry, np.asarray(transform, dtype=np.float64)))
+    if not parts:
+        found = ", ".join(sorted(kinds)) if kinds else "nothing"
+        raise MeshError("", f"contains no triangles (found: {found})")
+    offsets = np.cumsum([0] + [len(p) for p, _, _ in parts[:-1]])
+    positions = np.concatenate([p for p, _, _ in parts])
+    faces = np.concatenate([f + o for (_, f, _), o in zip(parts, offsets, strict=True)])
+    if all(n is None for _, _, n in parts):
+        return positions, faces, None
+    normals = np.concatenate([np.zeros_like(p) if n is None else n for p, _, n in parts])
+    return positions, faces, normals
+
+
+def _transformed(
+    geometry: trimesh.Trimesh, transform: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    positions = np.asarray(geometry.vertices, dtype=np.float64)
+    faces = np.asarray(geometry.faces, dtype=np.int64)
+    normals = file_vertex_normals(geometry)
+    if np.allclose(transform, np.eye(4)):
+        return positions.copy(), faces.copy(), normals
+    linear, offset = transform[:3, :3], transform[:3, 3]
+    positions = positions @ linear.T + offset
+    if normals is not None:
+        # normals take the inverse transpose (pinv: a singular node must not raise);
+        # prepare_mesh renormalises them and replaces any that became zero
+        normals = normals @ np.linalg.pinv(linear)
+    if np.linalg.det(linear) < 0:  # a mirroring node would turn the faces inside out
+        faces = faces[:, [0, 2, 1]]
+    return positions, faces.copy(), normals
+
+
+def _check(source: str, positions: np.ndarray, faces: np.ndarray) -> None:
+    if len(faces) == 0:
+        raise MeshError(source, "contains no triangles")
+    if faces.min() < 0 or faces.max() >= len(positions):
+        raise MeshError(source, "a face refers to a vertex that does not exist")
+    if not usable_faces(positions, faces).any():
+        raise MeshError(source, "no triangle has finite vertex positions")
+
+
+def _describe(exc: BaseException) -> str:
+    """One line for the user: trimesh's message, or a plain one where it would confuse."""
+    if isinstance(exc, ImportError):  # trimesh reaching for charset_normalizer on binary junk
+        return "content is neither valid binary data nor UTF-8 text"
+    if isinstance(exc, KeyError):  # str(KeyError('x')) is just "'x'"
+        return f"missing or unexpected entry {exc}"
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
