@@ -34,6 +34,12 @@ def unique_path(path: Path) -> Path:
     return candidate
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_png(image: np.ndarray, path: Path, overwrite: bool = False) -> Path:
     """Write atomically (temp file then rename); refuse to replace a file unless asked."""
     path = Path(path)
@@ -45,6 +51,7 @@ def write_png(image: np.ndarray, path: Path, overwrite: bool = False) -> Path:
     try:
         with os.fdopen(fd, "wb") as f:
             Image.fromarray(image).save(f, format="PNG")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         if overwrite:
             os.replace(tmp, path)
         else:  # link fails if the name was taken meanwhile: never clobbers
