@@ -32,9 +32,9 @@ def attenuation(c: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def spot_factor(alpha: np.ndarray, cutoff: float, beam_width: float) -> np.ndarray:
     """X3D SpotLight ramp; alpha, cutoff and beam_width in radians."""
-    ramp_width = cutoff - beam_width
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ramp = np.where(ramp_width > 0, (cutoff - alpha) / (ramp_width if ramp_width > 0 else 1), 1)
+    alpha = np.asarray(alpha, dtype=np.float64)
+    # the ramp is only reached when beam_width < alpha < cutoff, so its width is > 0 there
+    ramp = (cutoff - alpha) / (cutoff - beam_width) if cutoff > beam_width else np.ones_like(alpha)
     return np.where(alpha >= cutoff, 0.0, np.where(alpha <= beam_width, 1.0, ramp))
 
 

@@ -187,7 +187,7 @@ class Renderer:
             self._target.release()
             self._target = None
         self.programs.release()
-        self._query.release() if hasattr(self._query, "release") else None
+        # moderngl 5.x Query objects have no release(); the context frees them
 
 
 def _set_object(program: moderngl.Program, of: ObjectFrame) -> None:
