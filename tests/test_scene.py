@@ -104,3 +104,24 @@ def test_mesh_paths_are_relative_to_the_scene_file(tmp_path):
     (sub / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     s = load_scene(write(tmp_path, "[[object]]\nmesh = 'meshes/tri.obj'\n"))
     assert s.objects[0].mesh_path() == sub / "tri.obj"
+
+
+def test_samples_turns_on_multisampling_and_zero_means_none(gl_ctx):
+    """Without samples every pixel is background or an exact object colour; with 4 the
+    silhouette gets blended in-between values."""
+    r = Renderer(gl_ctx)
+    base = {"render": {"background": [0.0, 0.0, 0.0]},
+            "light": [{"type": "directional", "direction": [0, 0, -1], "specular": [0, 0, 0]}],
+            "object": [{"mesh": "cube", "rotate": [0.0, 0.0, 30.0],
+                        "material": {"ambient": [0, 0, 0], "diffuse": [1.0, 1.0, 1.0],
+                                     "specular": [0, 0, 0]}}],
+            "camera": {"eye": [0.0, 0.0, 6.0]}}
+    counts = {}
+    for samples in (0, 4):
+        base["render"]["samples"] = samples
+        r.load(parse_scene(base))
+        img = r.render("flat", (64, 64))
+        counts[samples] = len(np.unique(img[..., 0]))
+    r.release()
+    assert counts[0] == 2  # background and the one face seen head-on
+    assert counts[4] > 3
