@@ -1,0 +1,90 @@
+"""The viewer's key map, as data: shown on screen with H / F1 and listed in docs/viewer.md.
+
+Key names are GLFW's key tokens without the ``KEY_`` prefix (``"M"``, ``"TAB"``,
+``"LEFT_BRACKET"``, ``"KP_ADD"``). GLFW reports physical keys in US layout, so
+``+`` is the ``EQUAL`` key (with or without Shift) or the keypad's ``KP_ADD``.
+A key written ``"shift+S"`` only matches with Shift held; a plain ``"S"``
+matches with or without it unless a shift binding of the same key exists.
+"""
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Binding:
+    """Keys that trigger one action, and the line shown in the help overlay."""
+
+    keys: tuple[str, ...]
+    action: str           # a ViewerController action name, optionally "name argument"
+    label: str            # how the keys are written for people
+    help: str
+    repeat: bool = False  # also fires on key auto-repeat (adjustments, not toggles)
+
+
+KEYMAP: tuple[Binding, ...] = (
+    Binding(("1", "KP_1", "F"), "mode flat", "1 / F", "flat shading (lighting once per face)"),
+    Binding(("2", "KP_2", "G"), "mode gouraud", "2 / G", "Gouraud shading (once per vertex)"),
+    Binding(("3", "KP_3", "P"), "mode phong", "3 / P", "Phong shading (once per fragment)"),
+    Binding(("M", "TAB"), "cycle_mode", "M / Tab", "cycle flat -> Gouraud -> Phong"),
+    Binding(("B",), "split", "B", "split view: the three modes side by side"),
+    Binding(("D",), "difference", "D", "difference view: |mode - Phong| as a heat map"),
+    Binding(("N",), "normals", "N", "normals: off / vertex / face / both"),
+    Binding(("W",), "wireframe", "W", "wireframe overlay"),
+    Binding(("C",), "crease", "C", "crease splitting on / off (recomputes normals)"),
+    Binding(("LEFT_BRACKET",), "crease_angle -5", "[", "crease angle down 5 degrees", True),
+    Binding(("RIGHT_BRACKET",), "crease_angle 5", "]", "crease angle up 5 degrees", True),
+    Binding(("EQUAL", "KP_ADD"), "shininess 1", "+", "shininess up (all materials)", True),
+    Binding(("MINUS", "KP_SUBTRACT"), "shininess -1", "-", "shininess down", True),
+    Binding(("L",), "next_light", "L", "select the next light"),
+    Binding(("LEFT",), "move_light yaw -1", "Left", "swing the selected light left", True),
+    Binding(("RIGHT",), "move_light yaw 1", "Right", "swing the selected light right", True),
+    Binding(("UP",), "move_light pitch 1", "Up", "swing the selected light up", True),
+    Binding(("DOWN",), "move_light pitch -1", "Down", "swing the selected light down", True),
+    Binding(("O",), "toggle_light", "O", "selected light on / off"),
+    Binding(("S",), "screenshot", "S", "screenshot of the 3D view (no HUD) to a new PNG"),
+    Binding(("shift+S",), "screenshot hud", "Shift+S", "screenshot of the window, HUD included"),
+    Binding(("R",), "reset_camera", "R", "reset the camera"),
+    Binding(("V",), "vsync", "V", "vsync on / off"),
+    Binding(("H", "F1"), "help", "H / F1", "show / hide this help"),
+    Binding(("U",), "hud", "U", "show / hide the HUD"),
+    Binding(("F12",), "debug_stats", "F12", "print debug counters (GL objects, memory) as JSON"),
+    Binding(("ESCAPE", "Q"), "quit", "Esc / Q", "quit"),
+)
+
+MOUSE_HELP: tuple[tuple[str, str], ...] = (
+    ("left drag", "orbit around the target"),
+    ("right / middle drag", "pan"),
+    ("scroll", "zoom"),
+    ("drop a file", "load a mesh (or a .toml scene)"),
+)
+
+
+def _index(keymap: tuple[Binding, ...]) -> dict[tuple[str, bool | None], Binding]:
+    table: dict[tuple[str, bool | None], Binding] = {}
+    for binding in keymap:
+        for key in binding.keys:
+            shift = key.startswith("shift+")
+            table[(key.removeprefix("shift+"), True if shift else None)] = binding
+    return table
+
+
+_TABLE = _index(KEYMAP)
+
+
+def lookup(key: str, shift: bool = False) -> Binding | None:
+    """The binding of a key (GLFW token name), preferring a shift binding when Shift is held."""
+    if shift and (key, True) in _TABLE:
+        return _TABLE[(key, True)]
+    return _TABLE.get((key, None))
+
+
+def help_lines() -> list[str]:
+    """The key and mouse map as "keys<TAB>what" lines (the HUD aligns the columns)."""
+    lines = ["keys\t(H / F1 hides this)"]
+    lines += [f"{b.label}\t{b.help}" for b in KEYMAP]
+    return lines + [""] + [f"{m}\t{h}" for m, h in MOUSE_HELP]
+
+
+def all_key_names() -> set[str]:
+    """Every key token the map uses (without modifiers), for the window's code table."""
+    return {key.removeprefix("shift+") for b in KEYMAP for key in b.keys}

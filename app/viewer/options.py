@@ -1,0 +1,73 @@
+"""Options of `shadelab view`, shared by the CLI's parser and `python -m app.viewer`.
+
+Importing this module must stay cheap (no GLFW, no GL): app/cli.py builds its
+parser from it on every run.
+"""
+
+import argparse
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from app.scene import MODES
+
+SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
+
+
+@dataclass
+class ViewerOptions:
+    size: tuple[int, int] | None = None   # window size in screen units (default: the scene's)
+    mode: str | None = None               # starting mode (default: the scene's)
+    screenshot_dir: Path | None = None    # default: $SHADELAB_SCREENSHOT_DIR, else the cwd
+    vsync: bool = True
+    hud: bool = True
+    shader_dir: Path | None = None        # default: the bundled shaders/
+    script: Path | None = None            # debug: actions to play (see app/viewer/script.py)
+    poll_interval: float = 0.25           # seconds between hot-reload checks
+
+    def screenshots(self) -> Path:
+        if self.screenshot_dir is not None:
+            return self.screenshot_dir
+        return Path(os.environ.get(SCREENSHOT_DIR_ENV) or ".")
+
+
+def window_size(text: str) -> tuple[int, int]:
+    """argparse type for WxH."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 800x600, got {text!r}") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise argparse.ArgumentTypeError(f"width and height must be in 1..16384, got {text!r}")
+    return w, h
+
+
+def add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    """The viewer's options (not the SCENE positional, which the caller adds)."""
+    parser.add_argument("--size", type=window_size, help="window size WxH (default: the scene's)")
+    parser.add_argument("--mode", choices=MODES, help="starting shading mode (default: scene's)")
+    parser.add_argument("--screenshot-dir", type=Path,
+                        help=f"folder for S screenshots (default: ${SCREENSHOT_DIR_ENV} or .)")
+    parser.add_argument("--no-vsync", dest="vsync", action="store_false",
+                        help="start with vsync off (V toggles it)")
+    parser.add_argument("--hud", action=argparse.BooleanOptionalAction, default=True,
+                        help="show the HUD (U toggles it; default: on)")
+    parser.add_argument("--shader-dir", type=Path,
+                        help="GLSL folder to load and watch (default: the bundled shaders)")
+    parser.add_argument("--script", type=Path, help=argparse.SUPPRESS)  # debug and soak tests
+    parser.add_argument("--poll-interval", type=float, default=0.25, help=argparse.SUPPRESS)
+
+
+def options_from_args(args: argparse.Namespace) -> ViewerOptions:
+    return ViewerOptions(size=args.size, mode=args.mode, screenshot_dir=args.screenshot_dir,
+                         vsync=args.vsync, hud=args.hud, shader_dir=args.shader_dir,
+                         script=args.script, poll_interval=args.poll_interval)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """`python -m app.viewer [SCENE] [options]`: the same as `shadelab view`."""
+    parser = argparse.ArgumentParser(prog="shadelab view",
+                                     description="Interactive flat / Gouraud / Phong viewer.")
+    parser.add_argument("scene", nargs="?", help="scene TOML or mesh file (default: bundled scene)")
+    add_view_arguments(parser)
+    return parser
