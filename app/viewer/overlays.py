@@ -1,0 +1,306 @@
+"""Extra passes over the renderer's output: wireframe, normals, difference heat map, split layout.
+
+Everything here draws *around* `Renderer.draw`, never instead of it: the
+shading itself is always the headless renderer's. GL objects are allocated
+through a GLRegistry and released by the class that allocated them.
+"""
+
+from pathlib import Path
+
+import moderngl
+import numpy as np
+
+from app.frame import Frame
+from app.programs import set_uniform
+from app.renderer import DrawStats, Renderer
+from app.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.viewer.glstate import GLRegistry
+
+# Overlay programs and their stages, from the same shader folder as the renderer's.
+OVERLAY_STAGES: dict[str, dict[str, str]] = {
+    "wire": {"vertex_shader": "overlay_line.vert", "fragment_shader": "overlay_color.frag"},
+    "vertex_normals": {"vertex_shader": "overlay_normals.vert",
+                       "geometry_shader": "overlay_vertex_normals.geom",
+                       "fragment_shader": "overlay_color.frag"},
+    "face_normals": {"vertex_shader": "overlay_normals.vert",
+                     "geometry_shader": "overlay_face_normals.geom",
+                     "fragment_shader": "overlay_color.frag"},
+    "text": {"vertex_shader": "overlay_quad.vert", "fragment_shader": "overlay_text.frag"},
+    "difference": {"vertex_shader": "overlay_quad.vert",
+                   "fragment_shader": "overlay_difference.frag"},
+}
+
+NORMALS_MODES = ("off", "vertex", "face", "both")
+WIRE_COLOR = (0.92, 0.92, 0.92, 1.0)
+VERTEX_NORMAL_COLOR = (1.0, 0.8, 0.2, 1.0)
+FACE_NORMAL_COLOR = (0.2, 0.85, 1.0, 1.0)
+DEPTH_BIAS = 4e-4        # NDC depth: lines on a surface must pass its depth test
+NORMAL_LENGTH = 0.04     # of the scene's bounding-box diagonal
+DIFFERENCE_GAIN = 4.0    # a largest-channel difference of 0.25 is full scale
+SPLIT_GAP = 2            # pixels between split-view panels
+
+Rect = tuple[int, int, int, int]  # x, y (bottom-left, GL window pixels), width, height
+
+
+def split_rects(width: int, height: int, gap: int = SPLIT_GAP) -> list[Rect]:
+    """Three side-by-side panels filling the window, `gap` pixels apart.
+
+    Widths differ by at most one pixel; in a window narrower than the gaps
+    the gaps go first, and panels can be 0 wide (the caller skips them).
+    """
+    if width - 2 * gap < 3:
+        gap = 0
+    usable = max(width - 2 * gap, 0)
+    base, extra = divmod(usable, 3)
+    rects, x = [], 0
+    for i in range(3):
+        w = base + (1 if i < extra else 0)
+        rects.append((x, 0, w, height))
+        x += w + gap
+    return rects
+
+
+def _compile_error(exc: moderngl.Error, sources: dict[str, ShaderSource]) -> str:
+    """The driver's first error line with `file:line` (as app.programs reports it)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    detail = next((ln for ln in lines if "error" in ln.lower() and ln[:1].isdigit()),
+                  lines[-1] if lines else "unknown error")
+    stage = next((s for s in sources if s.split("_")[0] in str(exc).lower()), None)
+    candidates = [sources[stage]] if stage else list(sources.values())
+    for src in candidates:
+        located = src.locate(detail)
+        if located != detail:
+            return located
+    return detail
+
+
+class OverlayPrograms:
+    """The overlay programs, compiled together; reload() swaps all or none."""
+
+    def __init__(self, ctx: moderngl.Context, shader_dir: Path, registry: GLRegistry) -> None:
+        self.ctx, self.shader_dir, self.registry = ctx, Path(shader_dir), registry
+        self.generation = 0  # bumped on reload: vertex arrays built for old programs are stale
+        self.programs = self._compile_all()
+
+    def __getitem__(self, name: str) -> moderngl.Program:
+        return self.programs[name]
+
+    def _compile(self, name: str) -> moderngl.Program:
+        sources = {stage: load_source(self.shader_dir, file)
+                   for stage, file in OVERLAY_STAGES[name].items()}
+        try:
+            program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
+        except moderngl.Error as exc:
+            raise ShaderCompileError(_compile_error(exc, sources)) from None
+        return self.registry.track(program)
+
+    def _compile_all(self) -> dict[str, moderngl.Program]:
+        fresh: dict[str, moderngl.Program] = {}
+        try:
+            for name in OVERLAY_STAGES:
+                fresh[name] = self._compile(name)
+        except ShaderCompileError:
+            for program in fresh.values():  # half a set is useless: release what compiled
+                self.registry.release(program)
+            raise
+        return fresh
+
+    def reload(self) -> None:
+        """Recompile from disk; on error keep the old programs and raise ShaderCompileError."""
+        fresh = self._compile_all()
+        self.release()
+        self.programs = fresh
+        self.generation += 1
+
+    def release(self) -> None:
+        for program in self.programs.values():
+            self.registry.release(program)
+        self.programs = {}
+
+
+class ScreenQuad:
+    """Draws rectangles in window pixels with a quad program (no vertex buffer)."""
+
+    def __init__(self, ctx: moderngl.Context, programs: OverlayPrograms,
+                 registry: GLRegistry) -> None:
+        self.ctx, self.programs, self.registry = ctx, programs, registry
+        self._vaos: dict[str, moderngl.VertexArray] = {}
+        self._generation = programs.generation
+
+    def program(self, name: str) -> moderngl.Program:
+        return self.programs[name]
+
+    def draw(self, name: str, rect: Rect, viewport: tuple[int, int]) -> None:
+        """Draw program `name` over `rect` of a viewport of this size (its uniforms set)."""
+        if self._generation != self.programs.generation:
+            self.release()
+            self._generation = self.programs.generation
+        if name not in self._vaos:
+            self._vaos[name] = self.registry.track(self.ctx.vertex_array(self.programs[name], []))
+        x, y, w, h = rect
+        vw, vh = viewport
+        ndc = (2 * x / vw - 1, 2 * y / vh - 1, 2 * (x + w) / vw - 1, 2 * (y + h) / vh - 1)
+        set_uniform(self.programs[name], "u_rect", ndc)
+        self._vaos[name].render(moderngl.TRIANGLE_STRIP, vertices=4)
+
+    def release(self) -> None:
+        for vao in self._vaos.values():
+            self.registry.release(vao)
+        self._vaos.clear()
+
+
+class MeshOverlays:
+    """Wireframe and normal lines over the renderer's meshes.
+
+    Built from the CPU meshes (`renderer.meshes`) into buffers of our own,
+    float32 position + normal: the renderer's vertex buffers may store normals
+    encoded, and the overlays should not depend on that layout. Allocated only
+    while an overlay is on; rebuilt when the renderer loads other meshes.
+    """
+
+    def __init__(self, ctx: moderngl.Context, programs: OverlayPrograms,
+                 registry: GLRegistry) -> None:
+        self.ctx, self.programs, self.registry = ctx, programs, registry
+        self._buffers: list[tuple[moderngl.Buffer, moderngl.Buffer]] = []
+        self._vaos: dict[tuple[int, str], moderngl.VertexArray] = {}
+        self._meshes: list | None = None  # the renderer's list the buffers were built for
+        self._generation = -1
+
+    def _sync(self, renderer: Renderer) -> None:
+        """Drop buffers of replaced meshes, and vertex arrays of replaced programs."""
+        if renderer.meshes is not self._meshes:
+            self.release()
+            self._meshes = renderer.meshes
+            for mesh in renderer.meshes:
+                data = np.hstack([mesh.positions, mesh.normals]).astype("f4")
+                vbo = self.registry.track(self.ctx.buffer(data.tobytes()))
+                ibo = self.registry.track(self.ctx.buffer(mesh.faces.astype("u4").tobytes()))
+                self._buffers.append((vbo, ibo))
+        if self._generation != self.programs.generation:
+            self._release_vaos()
+            self._generation = self.programs.generation
+
+    def _vao(self, index: int, kind: str) -> moderngl.VertexArray:
+        key = (index, kind)
+        if key not in self._vaos:
+            vbo, ibo = self._buffers[index]
+            program = self.programs[kind]
+            names = [n for n in ("in_position", "in_normal") if n in program]
+            fmt = " ".join("3f" if n in program else "12x" for n in ("in_position", "in_normal"))
+            indices = None if kind == "vertex_normals" else ibo  # one line per vertex, not corner
+            self._vaos[key] = self.registry.track(self.ctx.vertex_array(
+                program, [(vbo, fmt, *names)], index_buffer=indices, index_element_size=4))
+        return self._vaos[key]
+
+    def draw(self, renderer: Renderer, frame: Frame, wireframe: bool, normals: str,
+             length: float) -> None:
+        """Draw the enabled overlays into the current viewport (depth test on, as left by draw)."""
+        if not wireframe and normals == "off":
+            return
+        self._sync(renderer)
+        passes = [("wire", WIRE_COLOR)] if wireframe else []
+        if normals in ("vertex", "both"):
+            passes.append(("vertex_normals", VERTEX_NORMAL_COLOR))
+        if normals in ("face", "both"):
+            passes.append(("face_normals", FACE_NORMAL_COLOR))
+        for kind, color in passes:
+            self._draw_pass(renderer, frame, kind, color, length)
+
+    def _draw_pass(self, renderer: Renderer, frame: Frame, kind: str, color: tuple,
+                   length: float) -> None:
+        program = self.programs[kind]
+        set_uniform(program, "u_color", color)
+        set_uniform(program, "u_depth_bias", DEPTH_BIAS)
+        set_uniform(program, "u_projection", frame.projection)
+        set_uniform(program, "u_length", float(length))
+        self.ctx.wireframe = kind == "wire"  # glPolygonMode(GL_LINE): real edges, no geometry
+        try:
+            for i, (mesh, of) in enumerate(zip(renderer.meshes, frame.objects, strict=True)):
+                set_uniform(program, "u_mvp", of.mvp)
+                set_uniform(program, "u_model_view", of.model_view)
+                set_uniform(program, "u_normal_matrix", of.normal_matrix)
+                set_uniform(program, "u_winding", -1.0 if of.mirrored else 1.0)
+                vao = self._vao(i, kind)
+                if kind == "vertex_normals":
+                    vao.render(moderngl.POINTS, vertices=len(mesh.positions))
+                else:
+                    vao.render(moderngl.TRIANGLES)
+        finally:
+            self.ctx.wireframe = False
+
+    def _release_vaos(self) -> None:
+        for vao in self._vaos.values():
+            self.registry.release(vao)
+        self._vaos.clear()
+
+    def release(self) -> None:
+        self._release_vaos()
+        for vbo, ibo in self._buffers:
+            self.registry.release(vbo)
+            self.registry.release(ibo)
+        self._buffers = []
+        self._meshes = None
+
+
+class ColorTarget:
+    """An offscreen RGBA8 texture with a depth buffer, to render a mode into and sample."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], registry: GLRegistry) -> None:
+        self.size, self.registry = tuple(size), registry
+        self.texture = registry.track(ctx.texture(self.size, 4))
+        self.depth = registry.track(ctx.depth_renderbuffer(self.size))
+        self.fbo = registry.track(ctx.framebuffer([self.texture], self.depth))
+
+    def release(self) -> None:
+        for obj in (self.fbo, self.texture, self.depth):
+            self.registry.release(obj)
+
+
+class DifferenceView:
+    """|mode - Phong| as a heat map: both rendered offscreen, composited by a quad."""
+
+    def __init__(self, ctx: moderngl.Context, quad: ScreenQuad, registry: GLRegistry) -> None:
+        self.ctx, self.quad, self.registry = ctx, quad, registry
+        self._targets: list[ColorTarget] = []
+
+    def _ensure(self, size: tuple[int, int]) -> list[ColorTarget]:
+        if not self._targets or self._targets[0].size != tuple(size):
+            self.release()  # a resize replaces the pair; the old one is released first
+            self._targets = [ColorTarget(self.ctx, size, self.registry) for _ in range(2)]
+        return self._targets
+
+    def draw(self, renderer: Renderer, mode: str, screen: moderngl.Framebuffer, rect: Rect,
+             background: np.ndarray, count_fragments: bool) -> DrawStats:
+        """Render `mode` and Phong offscreen, then the heat map into `rect` of `screen`."""
+        x, y, w, h = rect
+        current, reference = self._ensure((w, h))
+        stats = None
+        for target, m in ((current, mode), (reference, "phong")):
+            target.fbo.use()
+            target.fbo.clear(*[float(c) for c in background], 1.0, depth=1.0)
+            drawn = renderer.draw(m, w, h, count_fragments=count_fragments)
+            stats = stats or drawn  # the HUD reports the current mode's draw
+        screen.use()
+        self.ctx.viewport = (x, y, w, h)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        current.texture.use(0)
+        reference.texture.use(1)
+        program = self.quad.program("difference")
+        set_uniform(program, "u_current", 0)
+        set_uniform(program, "u_reference", 1)
+        set_uniform(program, "u_origin", (x, y))
+        set_uniform(program, "u_gain", DIFFERENCE_GAIN)
+        set_uniform(program, "u_legend", False)
+        self.quad.draw("difference", (0, 0, w, h), (w, h))
+        return stats
+
+    def draw_legend(self, rect: Rect, viewport: tuple[int, int]) -> None:
+        """The colour scale, 0 at the left to 1/gain at the right, in window pixels."""
+        self.ctx.viewport = (0, 0, *viewport)
+        set_uniform(self.quad.program("difference"), "u_legend", True)
+        self.quad.draw("difference", rect, viewport)
+
+    def release(self) -> None:
+        for target in self._targets:
+            target.release()
+        self._targets = []

@@ -1,0 +1,115 @@
+"""The HUD's text: mode, timing, geometry, lighting cost, light, material, messages."""
+
+from typing import TYPE_CHECKING
+
+from app.renderer import DrawStats
+from app.viewer import keymap
+from app.viewer.hud import ERROR_PREFIX, HudLayout, count, vec
+from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
+
+if TYPE_CHECKING:
+    from app.viewer.controller import ViewerController
+
+MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
+
+
+def hud_layout(c: "ViewerController", now: float) -> HudLayout:
+    """Everything the HUD draws this frame."""
+    layout = HudLayout(status=status_lines(c, now),
+                       help=keymap.help_lines() if c.state.help else None)
+    w, h = c.size
+    if c.state.view == "split":
+        layout.labels = [(_panel_label(s), r) for s, r in zip(c.state.panels, split_rects(w, h),
+                                                              strict=False)]
+    if c.state.view == "difference":
+        scale = c.hud.scale
+        lw, lh = round(160 * scale), round(10 * scale)
+        margin = round(12 * scale)
+        layout.legend = (w - lw - margin, margin, lw, lh)
+        layout.legend_text = f"|{c.state.mode} - Phong|: 0 .. {1 / DIFFERENCE_GAIN:g}+"
+    return layout
+
+
+def _panel_label(stats: DrawStats) -> str:
+    return f"{MODE_NAMES[stats.mode]}: {count(stats.evaluations)} per {stats.per}"
+
+
+def status_lines(c: "ViewerController", now: float) -> list[str]:
+    state = c.state
+    ms, fps = c.timer.snapshot(now)
+    lines = [
+        f"{MODE_NAMES[state.mode].upper()} ({state.view} view)   {ms:.1f} ms/frame (median 1 s)"
+        f"   {fps:.0f} fps   vsync {_on(state.vsync)}   H: keys",
+        _geometry_line(c),
+        _lighting_cost_line(state.panels),
+        _light_line(c),
+        *_material_lines(c.renderer.scene),
+        _normals_line(c),
+        f"programs: {len(c.renderer.programs.programs)} live, "
+        f"{c.renderer.programs.compile_count} compiled (mode switches compile nothing)",
+    ]
+    if state.message:
+        lines.append((ERROR_PREFIX if state.message.startswith("error") else "") + state.message)
+    if state.shader_error:
+        lines.append(f"{ERROR_PREFIX}shader error (last good program kept): {state.shader_error}")
+    if state.scene_error:
+        lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {state.scene_error}")
+    return lines
+
+
+def _on(flag: bool) -> str:
+    return "on" if flag else "off"
+
+
+def _geometry_line(c: "ViewerController") -> str:
+    faces = sum(g.face_count for g in c.renderer.gpu_meshes)
+    vertices = sum(g.vertex_count for g in c.renderer.gpu_meshes)
+    fragments = max((s.fragments for s in c.state.panels), default=0)
+    covered = f", {count(fragments)} covered fragments" if fragments else ""
+    return (f"{c.source.path.name}: {len(c.renderer.gpu_meshes)} objects, {count(faces)} faces, "
+            f"{count(vertices)} vertices{covered}")
+
+
+def _lighting_cost_line(panels: list[DrawStats]) -> str:
+    """Lighting evaluations per frame (per light loop): what each mode pays for."""
+    if len(panels) == 1:
+        return f"lighting evaluations/frame: {count(panels[0].evaluations)} " \
+               f"(one per {panels[0].per})"
+    return "lighting evaluations/frame: " + ",  ".join(
+        f"{MODE_NAMES[s.mode]} {count(s.evaluations)}/{s.per}" for s in panels)
+
+
+def _light_line(c: "ViewerController") -> str:
+    lights = c.renderer.scene.lights
+    if not lights:
+        return "light: headlight (the scene has none)"
+    i = c.state.light % len(lights)
+    light = lights[i]
+    where = (f"dir {vec(light.direction)}" if light.type == "directional"
+             else f"at {vec(light.position, 1)}")
+    return (f"light {i + 1}/{len(lights)} (L): {light.type} {_on(light.enabled)}, {where} "
+            f"({light.space}), diffuse {vec(light.diffuse)}")
+
+
+def _material_lines(scene) -> list[str]:
+    first = scene.objects[0]
+    m = first.material
+    shininess = " ".join(f"{o.material.shininess:.0f}" for o in scene.objects[:8])
+    more = " ..." if len(scene.objects) > 8 else ""
+    return [f"material ({first.mesh.split('/')[-1]}): ka {vec(m.ambient)} kd {vec(m.diffuse)} "
+            f"ks {vec(m.specular)}",
+            f"shininess n (+/-): {shininess}{more}"]
+
+
+def _normals_line(c: "ViewerController") -> str:
+    state = c.state
+    if state.crease is None:
+        crease = "scene's own"
+    elif state.crease:
+        crease = f"split at {state.crease_angle:.0f} deg"
+    else:
+        crease = "off (smooth)"
+    return (f"normals: {crease} (C, [ ])  show normals: {state.normals} (N)  "
+            f"wireframe: {_on(state.wireframe)} (W)")
+
+
