@@ -1,0 +1,3 @@
+from app.viewer import main
+
+raise SystemExit(main())

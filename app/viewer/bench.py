@@ -1,0 +1,180 @@
+"""`shadelab bench viewer`: frame time per mode through the real window path.
+
+Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
+off unless --hud), timing poll + draw + swap + glFinish per frame; the same
+scene is then drawn headless (EGL/OSMesa, FBO of the same size, draw +
+glFinish) in a child process — a GLX and an EGL context in one process would
+share Mesa's dispatch table (see app/headless.py). The difference is what
+the window layer costs over headless rendering.
+"""
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from app.errors import ShadelabError
+from app.scene import MODES
+
+DEFAULT_SIZE = (1280, 720)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from app.viewer.options import window_size
+
+    p = argparse.ArgumentParser(prog="shadelab bench viewer", description=__doc__.splitlines()[0])
+    p.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+    p.add_argument("--size", type=window_size, default=DEFAULT_SIZE, help="WxH (default 1280x720)")
+    p.add_argument("--frames", type=int, default=60, help="timed frames per mode (default 60)")
+    p.add_argument("--warmup", type=int, default=5, help="untimed frames per mode (default 5)")
+    p.add_argument("--hud", action="store_true", help="draw the HUD too (adds its cost)")
+    p.add_argument("--no-headless", dest="headless", action="store_false",
+                   help="skip the headless comparison")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--headless-worker", action="store_true", help=argparse.SUPPRESS)
+    return p
+
+
+def _summary(seconds: list[float]) -> dict[str, float]:
+    ms = sorted(s * 1000.0 for s in seconds)
+    return {"median_ms": statistics.median(ms), "p90_ms": ms[int(0.9 * (len(ms) - 1))],
+            "mean_ms": statistics.fmean(ms), "frames": len(ms)}
+
+
+def _scene_path(scene: str | None) -> Path:
+    from app.resources import default_scene_path
+
+    return Path(scene) if scene else default_scene_path()
+
+
+def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
+                   hud: bool) -> dict:
+    """Per-mode frame times through Window + ViewerController, as the viewer draws."""
+    import glfw
+
+    from app.viewer.controller import SceneSource, ViewerController
+    from app.viewer.options import ViewerOptions
+    from app.viewer.window import Window
+
+    window = Window("shadelab bench", size, vsync=False)
+    try:
+        options = ViewerOptions(size=size, hud=hud, vsync=False)
+        controller = ViewerController(window.ctx, SceneSource(scene), options, window.hooks())
+        try:
+            window.attach(controller)
+            result = {"framebuffer": list(controller.size),
+                      "renderer": window.ctx.info["GL_RENDERER"], "modes": {}}
+            for mode in MODES:
+                controller.perform(f"mode {mode}")
+                times = []
+                for i in range(warmup + frames):
+                    start = time.perf_counter()
+                    glfw.poll_events()
+                    controller.on_render(window.ctx.screen, start)
+                    glfw.swap_buffers(window.handle)
+                    window.ctx.finish()
+                    if i >= warmup:
+                        times.append(time.perf_counter() - start)
+                result["modes"][mode] = _summary(times)
+            return result
+        finally:
+            controller.release()
+    finally:
+        window.release()
+
+
+def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: int) -> dict:
+    """Per-mode frame times of Renderer.draw into an FBO of the same size (this process)."""
+    from app.headless import create_context
+    from app.renderer import Renderer
+    from app.scene import load_scene
+
+    with create_context("auto") as hc:
+        ctx = hc.ctx
+        renderer = Renderer(ctx)
+        color, depth = ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)
+        fbo = ctx.framebuffer([color], depth)
+        try:
+            renderer.load(load_scene(scene))
+            background = [float(c) for c in renderer.scene.render.background]
+            result = {"backend": hc.backend, "renderer": ctx.info["GL_RENDERER"], "modes": {}}
+            for mode in MODES:
+                times = []
+                for i in range(warmup + frames):
+                    start = time.perf_counter()
+                    fbo.use()
+                    fbo.clear(*background, 1.0, depth=1.0)
+                    renderer.draw(mode, *size)
+                    ctx.finish()
+                    if i >= warmup:
+                        times.append(time.perf_counter() - start)
+                result["modes"][mode] = _summary(times)
+            return result
+        finally:
+            for obj in (fbo, color, depth):
+                obj.release()
+            renderer.release()
+
+
+def _headless_in_child(args: argparse.Namespace, scene: Path) -> dict:
+    cmd = [sys.executable, "-m", "app.viewer.bench", str(scene), "--headless-worker",
+           "--size", f"{args.size[0]}x{args.size[1]}", "--frames", str(args.frames),
+           "--warmup", str(args.warmup)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise ShadelabError(f"headless comparison failed: {done.stderr.strip().splitlines()[-1:]}")
+    return json.loads(done.stdout)
+
+
+def format_table(report: dict) -> str:
+    """The report as the text `shadelab bench viewer` prints."""
+    win, head = report["window"], report.get("headless")
+    w, h = win["framebuffer"]
+    lines = [f"shadelab bench viewer: {report['scene']} at {w}x{h}, {report['frames']} frames per "
+             f"mode, vsync off, HUD {'on' if report['hud'] else 'off'}",
+             f"window: GLFW/GLX, {win['renderer']}"]
+    if head:
+        lines.append(f"headless: {head['backend']}, {head['renderer']}")
+    lines.append(f"{'mode':<9}{'window ms':>11}{'p90':>8}{'fps':>8}"
+                 + (f"{'headless ms':>13}{'window layer':>14}" if head else ""))
+    for mode in MODES:
+        m = win["modes"][mode]
+        row = f"{mode:<9}{m['median_ms']:>11.2f}{m['p90_ms']:>8.2f}{1000 / m['median_ms']:>8.0f}"
+        if head:
+            hm = head["modes"][mode]["median_ms"]
+            extra = m["median_ms"] - hm
+            row += f"{hm:>13.2f}{extra:>+10.2f} ms"
+        lines.append(row)
+    lines.append("(medians; window = poll + draw + swap + glFinish, headless = draw + glFinish)")
+    return "\n".join(lines)
+
+
+def bench_viewer(argv: list[str] | None = None) -> int:
+    """Entry point of `shadelab bench viewer [SCENE] [--size WxH] [--frames N] ...`; 0 on success.
+
+    Needs a display (DISPLAY, e.g. Xvfb). Prints a table, or JSON with --json;
+    returns 2 with a one-line message when no window can be opened.
+    """
+    args = _parser().parse_args(argv)
+    scene = _scene_path(args.scene)
+    if args.headless_worker:
+        print(json.dumps(measure_headless(scene, args.size, args.frames, args.warmup)))
+        return 0
+    try:
+        report = {"scene": scene.name, "size": list(args.size), "frames": args.frames,
+                  "hud": args.hud,
+                  "window": measure_window(scene, args.size, args.frames, args.warmup, args.hud)}
+        if args.headless:
+            report["headless"] = _headless_in_child(args, scene)
+    except ShadelabError as exc:
+        print(f"shadelab bench viewer: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(report) if args.json else format_table(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(bench_viewer())
