@@ -1,0 +1,160 @@
+"""`shadelab bench [matrix]`: options, output folder, and the run's report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from app.bench.machine import machine_info
+from app.bench.matrix import PRESETS, Plan, cells, rings_for_faces, with_overrides
+from app.bench.progress import Progress, clock
+from app.bench.recommend import recommend
+from app.bench.report import CsvLog, summary_markdown, write_json
+from app.bench.run import Run, cell_costs, output_paths, plan_dict, run_matrix
+from app.errors import ShadelabError
+from app.scene import MODES
+
+MIN_FRAMES = 30
+EXIT_INTERRUPTED = 130
+
+
+def csv_of(kind):
+    """An argparse type: a comma-separated list of `kind`."""
+    def parse(text: str) -> tuple:
+        try:
+            return tuple(kind(v) for v in text.split(",") if v.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}") from None
+    return parse
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'WxH' -> (W, H)."""
+    w, _, h = text.lower().partition("x")
+    if not (w.isdigit() and h.isdigit() and int(w) > 0 and int(h) > 0):
+        raise ValueError(text)
+    return int(w), int(h)
+
+
+def _mode(text: str) -> str:
+    if text not in MODES:
+        raise ValueError(text)
+    return text
+
+
+def common_options(parser: argparse.ArgumentParser, out: str) -> None:
+    """--out, --force and --backend, shared by every benchmark."""
+    parser.add_argument("--out", type=Path, default=Path(out), help=f"output folder (default: {out})")
+    parser.add_argument("--force", action="store_true", help="replace this benchmark's files in --out")
+    parser.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto",
+                        help="headless OpenGL backend (default: EGL, then OSMesa)")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="shadelab bench", description="Frame time against error "
+                                "for every mode, tessellation, shininess and image size.")
+    preset = p.add_mutually_exclusive_group()
+    preset.add_argument("--quick", action="store_true", help="CI's smoke run (under a minute)")
+    preset.add_argument("--full", action="store_true", help="a larger matrix (tens of minutes)")
+    common_options(p, "out/bench")
+    p.add_argument("--modes", type=csv_of(_mode), help="e.g. gouraud,phong")
+    p.add_argument("--faces", type=csv_of(int), help="approximate sphere face counts, e.g. 80,6000,500000")
+    p.add_argument("--shininess", type=csv_of(float), help="e.g. 8,64,512")
+    p.add_argument("--sizes", type=csv_of(parse_size), help="e.g. 512x512,1920x1080")
+    p.add_argument("--frames", type=int, help=f"timed frames per cell (at least {MIN_FRAMES})")
+    p.add_argument("--warmup", type=int, help="untimed frames before them")
+    p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the recommendation")
+    return p
+
+
+def build_plan(args: argparse.Namespace) -> Plan:
+    """The preset with the command line's overrides."""
+    plan = PRESETS["quick" if args.quick else "full" if args.full else "default"]
+    if args.frames is not None and args.frames < MIN_FRAMES:
+        raise ShadelabError(f"bench: --frames must be at least {MIN_FRAMES} (a median and spread "
+                            f"need them), got {args.frames}")
+    rings = tuple(sorted({rings_for_faces(f) for f in args.faces})) if args.faces else None
+    return with_overrides(plan, modes=args.modes, rings=rings, shininess=args.shininess,
+                          sizes=args.sizes, frames=args.frames, warmup=args.warmup)
+
+
+def require_optional() -> None:
+    """Fail early, in one line, when the benchmark's extras are missing."""
+    missing = []
+    for module, package in (("matplotlib", "matplotlib"), ("flip_evaluator", "flip-evaluator")):
+        try:
+            __import__(module)
+        except ImportError:
+            missing.append(package)
+    if missing:
+        raise ShadelabError(f"bench: needs {' and '.join(missing)}: pip install 'shadelab[bench]'")
+
+
+def prepare_out(out: Path, paths: list[Path], force: bool) -> None:
+    """Create the folder; refuse to replace a previous run's files unless --force."""
+    taken = [p for p in paths if p.exists()]
+    if taken and not force:
+        raise ShadelabError(f"{taken[0]}: already exists (use --force to replace the bench files in {out})")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ShadelabError(f"{out}: cannot create the output folder: {exc.strerror or exc}") from None
+
+
+def matrix_command(argv: list[str]) -> int:
+    """Run the matrix and write CSV, JSON, summary, plot and strip into --out."""
+    from app.headless import create_context
+
+    args = parser().parse_args(argv)
+    plan = build_plan(args)
+    require_optional()
+    paths = output_paths(args.out)
+    prepare_out(args.out, list(paths.values()), args.force)
+    todo = cells(plan)
+    costs = cell_costs(plan, todo)
+    print(f"shadelab bench ({plan.name}): {len(todo)} cells = {len(plan.modes)} modes x "
+          f"{len(plan.rings)} tessellations x {len(plan.shininess)} shininess x {len(plan.sizes)} "
+          f"sizes, {plan.frames} frames each; estimated {clock(sum(costs))} before calibration",
+          flush=True)
+    start = time.perf_counter()
+    with create_context(args.backend) as headless:
+        machine = machine_info(headless.ctx, headless.backend, argv)
+        log = CsvLog(paths["csv"])
+        try:
+            run = run_matrix(headless.ctx, plan, log.write, Progress(costs))
+        finally:
+            log.close()
+    return finish(run, machine, time.perf_counter() - start, args, paths)
+
+
+def finish(run: Run, machine: dict, seconds: float, args: argparse.Namespace, paths: dict) -> int:
+    """Write JSON, summary, plot and strip; print where they are and the recommendation."""
+    from app.bench.machine import load_average
+    from app.bench.plot import pareto_plot
+    from app.bench.strip import write_strip
+
+    machine["load_average_end"] = load_average()
+    shared = not run.plan.time_each_shininess and len(run.plan.shininess) > 1
+    meta = {"plan": plan_dict(run.plan), "machine": machine, "seconds": seconds,
+            "complete": run.complete, "cells_planned": len(cells(run.plan)),
+            "gpu_timer": run.gpu_timer or {"meaningful": False, "reason": "not probed"},
+            "timing_note": ("Each (mode, faces, size) is timed once, at the first shininess, and "
+                            "that timing is given to every shininess (the exponent adds no work)."
+                            if shared else "Every cell is timed on its own.")}
+    written = [paths["csv"]]
+    if run.rows:
+        rec = recommend(run.rows, args.budget)
+        write_json(paths["json"], meta, run.rows, rec)
+        paths["markdown"].write_text(summary_markdown(meta, run.rows, rec) + "\n")
+        written += [paths["json"], paths["markdown"], pareto_plot(run.rows, paths["plot"], args.budget)]
+        strip = write_strip(run.strips, paths["strip"], overwrite=True)
+        written += [strip] if strip else []
+        print("\n".join(rec["lines"]))
+    state = "done" if run.complete else f"interrupted after {len(run.rows)} cells"
+    print(f"{state} in {clock(seconds)}; wrote " + ", ".join(str(p) for p in written))
+    if not run.complete:
+        print("shadelab bench: interrupted; the cells done so far are written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0

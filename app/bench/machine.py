@@ -1,0 +1,94 @@
+"""What a result was measured on: GL renderer, CPU, versions, command."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+
+import moderngl
+
+from app.headless import gl_info
+
+_PACKAGES = ("shadelab", "numpy", "moderngl", "glcontext", "trimesh", "flip-evaluator",
+             "matplotlib", "scipy", "pyrender", "pyvista", "vtk")
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else platform's best guess."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def versions() -> dict[str, str]:
+    """Installed versions of the packages a result depends on (absent ones left out)."""
+    found = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return found
+
+
+def git_commit() -> str | None:
+    """The checkout's commit, if this runs from one."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             timeout=5, cwd=Path(__file__).resolve().parent)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    commit = out.stdout.strip() if out.returncode == 0 else ""
+    return commit or None
+
+
+def load_average() -> list[float] | None:
+    """The 1, 5 and 15 minute load averages: how busy the shared machine was."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return None
+
+
+def machine_info(ctx: moderngl.Context | None, backend: str | None, argv: list[str]) -> dict:
+    """Everything a reader needs to judge where the numbers came from."""
+    info = {
+        "load_average_start": load_average(),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": "shadelab bench " + " ".join(argv),
+        "cpu": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python_executable": sys.executable,
+        "versions": versions(),
+        "commit": git_commit(),
+    }
+    if ctx is not None:
+        info["backend"] = backend
+        info["gl"] = gl_info(ctx)
+    return info
+
+
+def machine_lines(info: dict) -> list[str]:
+    """The machine as a few Markdown lines."""
+    gl = info.get("gl", {})
+    lines = [f"- command: `{info['command']}`",
+             f"- CPU: {info['cpu']} ({info['cpu_count']} cores), {info['platform']}"]
+    if gl:
+        lines.append(f"- OpenGL: {gl['GL_RENDERER']}, {gl['GL_VERSION']} ({info['backend']})")
+    lines.append("- versions: " + ", ".join(f"{k} {v}" for k, v in info["versions"].items()))
+    lines.append(f"- date: {info['date']}" + (f", commit {info['commit']}" if info.get("commit") else ""))
+    if info.get("load_average_start"):
+        end = info.get("load_average_end")
+        lines.append(f"- load average (1/5/15 min) at start {info['load_average_start']}"
+                     + (f", at end {end}" if end else ""))
+    return lines

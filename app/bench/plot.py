@@ -1,0 +1,51 @@
+"""The Pareto plot: error against frame time, one curve per mode, one panel per
+(image size, shininess), each point labelled with its face count."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from app.bench.report import faces_label
+
+_COLOURS = {"flat": "#1f77b4", "gouraud": "#2ca02c", "phong": "#d62728"}
+
+
+def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "total_flip") -> Path:
+    """Write the plot as PNG (matplotlib, an optional dependency: shadelab[bench])."""
+    from matplotlib.figure import Figure  # no pyplot: no global state, no GUI backend
+
+    sizes = sorted({(r["width"], r["height"]) for r in rows})
+    shininess = sorted({r["shininess"] for r in rows})
+    fig = Figure(figsize=(4.2 * len(shininess), 3.6 * len(sizes)), layout="constrained")
+    axes = fig.subplots(len(sizes), len(shininess), squeeze=False, sharey=True)
+    for i, size in enumerate(sizes):
+        for j, n in enumerate(shininess):
+            here = [r for r in rows if (r["width"], r["height"]) == size and r["shininess"] == n]
+            _panel(axes[i][j], here, budget, metric)
+            axes[i][j].set_title(f"{size[0]}x{size[1]}, shininess {n:g}", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("median frame time (ms, log)")
+    for row in axes:
+        row[0].set_ylabel("mean FLIP vs ray-cast (log)")
+    axes[0][0].legend(fontsize=8, loc="upper right")
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _panel(ax, rows: list[dict], budget: float, metric: str) -> None:
+    for mode, colour in _COLOURS.items():
+        points = sorted((r["ms_median"], max(r[metric], 1e-5), r["faces"])
+                        for r in rows if r["mode"] == mode and r[metric] is not None)
+        if not points:
+            continue
+        x, y, faces = zip(*points, strict=True)
+        ax.plot(x, y, "o-", color=colour, label=mode, markersize=4, linewidth=1.2)
+        for xi, yi, f in points:
+            ax.annotate(faces_label(f), (xi, yi), textcoords="offset points", xytext=(3, 3),
+                        fontsize=6, color=colour)
+    ax.axhline(budget, color="0.4", linestyle="--", linewidth=0.8)
+    ax.text(0.02, budget, f"budget {budget:g}", transform=ax.get_yaxis_transform(), fontsize=7,
+            color="0.3", va="bottom")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", linewidth=0.3, alpha=0.5)

@@ -1,0 +1,112 @@
+"""Writing a run: CSV as it goes, then JSON and a Markdown summary.
+
+The CSV gets one row per cell the moment the cell is measured, flushed, so
+an interrupted or killed run keeps everything it finished.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import TextIO
+
+from app.bench.machine import machine_lines
+
+# Columns, in order; every cell row has exactly these keys.
+FIELDS = (
+    "mode", "faces", "vertices", "rings", "segments", "shininess", "width", "height", "pixels",
+    "frames", "ms_median", "ms_p25", "ms_p75", "ms_min", "ms_max", "gpu_ms",
+    "evaluations", "per", "fragments", "vertex_bytes", "index_bytes",
+    "total_mean_abs", "total_max_abs", "total_psnr", "total_share_off", "total_flip",
+    "shading_mean_abs", "shading_max_abs", "shading_psnr", "shading_share_off", "shading_flip",
+    "shading_pixels", "coverage_mismatch",
+)
+
+
+class CsvLog:
+    """cells.csv, written row by row."""
+
+    def __init__(self, path: Path) -> None:
+        self._file: TextIO = path.open("w", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
+        self._writer.writeheader()
+        self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow({k: ("" if row[k] is None else row[k]) for k in FIELDS})
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def write_json(path: Path, meta: dict, rows: list[dict], recommendation: dict) -> None:
+    """All cells with the run's metadata and recommendation."""
+    doc = {"meta": meta, "recommendation": recommendation, "cells": rows}
+    path.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+
+
+def _fmt(value: float | int | None, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.{digits}f}"
+
+
+def faces_label(faces: int) -> str:
+    """80, 1.5k, 25k, 500k, 1.0M."""
+    if faces >= 999_500:
+        return f"{faces / 1e6:.1f}M"
+    if faces >= 10_000:
+        return f"{faces / 1e3:.0f}k"
+    if faces >= 1000:
+        return f"{faces / 1e3:.1f}k"
+    return str(faces)
+
+
+def _per_shininess(rows: list[dict], key: str, digits: int) -> str:
+    return " / ".join(_fmt(r[key], digits) for r in sorted(rows, key=lambda r: r["shininess"]))
+
+
+def size_table(rows: list[dict]) -> list[str]:
+    """One Markdown table of one image size: a line per (faces, mode)."""
+    shininess = sorted({r["shininess"] for r in rows})
+    ns = "/".join(f"{s:g}" for s in shininess)
+    lines = [f"| faces | mode | ms median [p25–p75] | evaluations | buffers KiB "
+             f"| ꟻLIP total (n={ns}) | ꟻLIP shading (n={ns}) | max err shading (n={ns}) |",
+             "|---:|---|---:|---:|---:|---|---|---|"]
+    groups: dict[tuple[int, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["faces"], r["mode"]), []).append(r)
+    for (faces, mode), group in sorted(groups.items()):
+        first = group[0]
+        kib = (first["vertex_bytes"] + first["index_bytes"]) / 1024
+        lines.append(
+            f"| {faces_label(faces)} | {mode} | {first['ms_median']:.1f} "
+            f"[{first['ms_p25']:.1f}–{first['ms_p75']:.1f}] | {first['evaluations']:,} | {kib:,.0f} "
+            f"| {_per_shininess(group, 'total_flip', 3)} | {_per_shininess(group, 'shading_flip', 3)} "
+            f"| {_per_shininess(group, 'shading_max_abs', 0)} |")
+    return lines
+
+
+def summary_markdown(meta: dict, rows: list[dict], recommendation: dict) -> str:
+    """The run as Markdown: machine, method, recommendation, one table per size."""
+    plan = meta["plan"]
+    status = ("complete" if meta["complete"]
+              else f"interrupted: {len(rows)} of {meta['cells_planned']} cells done")
+    lines = [f"# shadelab bench: {plan['name']} run ({status}, {meta['seconds']:.0f} s)", "",
+             *machine_lines(meta["machine"]), "",
+             f"Frame time: wall clock of clear + draw + `ctx.finish()`, median of {plan['frames']} "
+             f"frames after {plan['warmup']} warm-up, modes interleaved frame by frame. "
+             f"{meta['timing_note']} GPU timer queries: {meta['gpu_timer']['reason']}.", "",
+             "Errors against the float64 ray-cast reference, 8-bit: *total* over the whole "
+             "image, *shading* over pixels both images cover, silhouette band excluded.", "",
+             "## Recommendation", "", *recommendation["lines"], ""]
+    for width, height in plan["sizes"]:
+        here = [r for r in rows if (r["width"], r["height"]) == (width, height)]
+        if here:
+            lines += [f"## {width}x{height}", "", *size_table(here), ""]
+    return "\n".join(lines)

@@ -1,0 +1,175 @@
+"""Running the matrix: time, render, compare, write; Ctrl-C keeps what is done.
+
+Order (see `matrix.cells`): per image size, per tessellation the mesh is
+uploaded once and its modes timed interleaved; per shininess the reference is
+ray-cast once and every mode is rendered once more (without timing) for its
+accuracy, evaluation counts and image.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import moderngl
+import numpy as np
+
+from app.bench.matrix import Cell, Plan, bench_scene, cells, sphere_faces
+from app.bench.metrics import accuracy
+from app.bench.progress import Progress
+from app.bench.strip import StripRow
+from app.bench.timing import FrameTimer, FrameTimes, timer_verdict
+from app.raycast import raycast
+from app.renderer import Renderer
+
+Size = tuple[int, int]
+RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage
+StripKey = tuple[Size, int, float]
+
+# Seconds, roughly, of one llvmpipe frame on 2 cores: only to weigh cells for the ETA.
+_FRAME_S = 1.5e-3
+_FACE_S = 4e-7
+_PIXEL_S = {"phong": 2.5e-8, "gouraud": 4e-9, "flat": 4e-9}
+_ACCURACY_PIXEL_S = 1.2e-6  # readback, metrics and ꟻLIP
+_REFERENCE_PIXEL_S = 4e-7
+
+
+@dataclass
+class Run:
+    """What a run has produced so far."""
+
+    plan: Plan
+    rows: list[dict] = field(default_factory=list)
+    strips: list[StripRow] = field(default_factory=list)
+    complete: bool = False
+    gpu_timer: dict = field(default_factory=dict)
+
+
+def frame_seconds(mode: str, faces: int, pixels: int) -> float:
+    """A rough frame time, for weighing cells only."""
+    return _FRAME_S + faces * _FACE_S + pixels * _PIXEL_S[mode]
+
+
+def cell_costs(plan: Plan, todo: list[Cell]) -> list[float]:
+    """Estimated seconds of each cell: its share of timing, its accuracy pass, its reference."""
+    costs = []
+    for cell in todo:
+        timed = plan.time_each_shininess or cell.shininess == plan.shininess[0]
+        cost = frame_seconds(cell.mode, cell.faces, cell.pixels) * (1 + timed * (plan.frames + plan.warmup))
+        cost += cell.pixels * (_ACCURACY_PIXEL_S + _REFERENCE_PIXEL_S / len(plan.modes))
+        costs.append(cost)
+    return costs
+
+
+def strip_keys(plan: Plan) -> set[StripKey]:
+    """The (size, rings, shininess) shown in the strip, at the smallest size: a coarse and a
+    middling tessellation at the highest shininess (Gouraud's weak spot), the middling one
+    at the lowest."""
+    size, rings, shin = min(plan.sizes, key=lambda s: s[0] * s[1]), plan.rings, plan.shininess
+    coarse, middle = rings[min(1, len(rings) - 1)], rings[len(rings) // 2]
+    picks = {(coarse, shin[-1]), (middle, shin[-1]), (middle, shin[0])}
+    return {(size, r, s) for r, s in picks}
+
+
+def probe_timer(renderer: Renderer, plan: Plan) -> dict:
+    """Decide once, on Phong frames of the first mesh at the largest size, whether timer
+    queries are frame times here."""
+    size = max(plan.sizes, key=lambda s: s[0] * s[1])
+    renderer.load(bench_scene(plan.rings[0], plan.shininess[0]))
+    timer = FrameTimer(renderer, size)
+    try:
+        times = timer.time_modes(("phong",), frames=5, warmup=2)["phong"]
+    finally:
+        timer.release()
+    wall, gpu = float(np.median(times.wall_ms)), times.timer_median
+    meaningful, reason = timer_verdict(renderer.ctx.info["GL_RENDERER"], wall, gpu)
+    return {"meaningful": meaningful, "reason": reason, "probe_wall_ms": wall, "probe_timer_ms": gpu,
+            "probe": f"phong, {size[0]}x{size[1]}, {renderer.stats.faces} faces"}
+
+
+def run_matrix(ctx: moderngl.Context, plan: Plan, on_row: Callable[[dict], None],
+               progress: Progress | None = None) -> Run:
+    """Measure every cell of `plan`, calling `on_row(row)` as each is done.
+
+    A KeyboardInterrupt stops the run between GL calls; the returned Run has
+    `complete` False and every row finished before it.
+    """
+    run = Run(plan)
+    renderer = Renderer(ctx)
+    todo = cells(plan)
+    progress = progress or Progress(cell_costs(plan, todo))
+    keys = strip_keys(plan)
+    try:
+        run.gpu_timer = probe_timer(renderer, plan)
+        for size in plan.sizes:
+            references: dict[float, RefImage] = {}
+            for rings in plan.rings:
+                _run_mesh(renderer, run, size, rings, references, keys, on_row, progress)
+        run.complete = True
+    except KeyboardInterrupt:
+        progress.close()
+    finally:
+        renderer.release()
+    return run
+
+
+def _run_mesh(renderer: Renderer, run: Run, size: Size, rings: int, references: dict[float, RefImage],
+              keys: set[StripKey], on_row: Callable[[dict], None], progress: Progress) -> None:
+    """All cells of one (size, tessellation): one upload, timing, then accuracy per shininess."""
+    plan = run.plan
+    renderer.load(bench_scene(rings, plan.shininess[0]))
+    timer = FrameTimer(renderer, size)
+    try:
+        timings: dict[str, FrameTimes] = {}
+        for shininess in plan.shininess:
+            # The material is read at every draw: changing it in place spares
+            # re-uploading a mesh of up to a million faces per exponent.
+            renderer.scene.objects[0].material.shininess = shininess
+            if not timings or plan.time_each_shininess:
+                timings = timer.time_modes(plan.modes, plan.frames, plan.warmup)
+            if shininess not in references:
+                ref = raycast(renderer.scene, size)
+                references[shininess] = (ref.color, ref.covered)
+            strip = None
+            if (size, rings, shininess) in keys:
+                strip = StripRow(sphere_faces(rings), shininess, references[shininess][0])
+                run.strips.append(strip)
+            for mode in plan.modes:
+                cell = Cell(mode, rings, shininess, size)
+                row = measure_cell(renderer, cell, references[shininess], timings[mode], run, strip)
+                run.rows.append(row)
+                on_row(row)
+                progress.advance(cell.label())
+    finally:
+        timer.release()
+
+
+def measure_cell(renderer: Renderer, cell: Cell, reference: RefImage, times: FrameTimes, run: Run,
+                 strip: StripRow | None) -> dict:
+    """Render one cell for accuracy and counts, and assemble its row."""
+    targets = renderer.render_targets(cell.mode, cell.size)
+    stats = renderer.stats
+    ref_color, ref_covered = reference
+    errors, flip = accuracy(ref_color, ref_covered, targets.color, targets.covered)
+    if strip is not None:
+        strip.add(cell.mode, targets.color, flip)
+    gpu = renderer.gpu_meshes[0]
+    return {"mode": cell.mode, "faces": stats.faces, "vertices": stats.vertices, "rings": cell.rings,
+           "segments": 2 * cell.rings, "shininess": cell.shininess, "width": cell.size[0],
+           "height": cell.size[1], "pixels": cell.pixels, **times.summary(),
+           "gpu_ms": times.timer_median if run.gpu_timer["meaningful"] else None,
+           "evaluations": stats.evaluations, "per": stats.per, "fragments": stats.fragments,
+           "vertex_bytes": gpu.vbo.size, "index_bytes": gpu.ibo.size, **errors}
+
+
+def plan_dict(plan: Plan) -> dict:
+    """The plan as JSON-friendly data."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(plan).items()}
+
+
+def output_paths(out: Path) -> dict[str, Path]:
+    """The files a matrix run writes into `out`."""
+    return {name: out / file for name, file in (
+        ("csv", "cells.csv"), ("json", "cells.json"), ("markdown", "summary.md"),
+        ("plot", "pareto.png"), ("strip", "strip.png"))}

@@ -1,0 +1,218 @@
+"""`shadelab bench`: the quick matrix end to end, its metrics, its bookkeeping.
+
+Timings are printed by the bench, never asserted here: only that they are
+sane numbers (positive, ordered quartiles).
+"""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import app.bench.run as bench_run
+from app.bench import main as bench_main
+from app.bench.matrix import PRESETS, bench_scene, rings_for_faces, sphere_faces
+from app.bench.metrics import error_stats, flip_map, interior
+from app.bench.recommend import recommend
+from app.bench.timing import timer_verdict
+from app.cli import main as cli_main
+from app.shapes import make_shape
+
+QUICK = PRESETS["quick"]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """One real `shadelab bench matrix --quick`, through the CLI."""
+    out = tmp_path_factory.mktemp("bench")
+    rc = cli_main(["bench", "matrix", "--quick", "--out", str(out)])
+    doc = json.loads((out / "cells.json").read_text())
+    with (out / "cells.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return rc, out, doc, rows
+
+
+def test_quick_run_writes_every_output(quick_run):
+    rc, out, doc, rows = quick_run
+    assert rc == 0
+    planned = len(QUICK.modes) * len(QUICK.rings) * len(QUICK.shininess) * len(QUICK.sizes)
+    assert len(rows) == len(doc["cells"]) == planned == doc["meta"]["cells_planned"]
+    assert doc["meta"]["complete"] is True
+    summary = (out / "summary.md").read_text()
+    assert "## Recommendation" in summary and "| faces | mode | ms median" in summary
+    assert all(f"## {w}x{h}" in summary for w, h in QUICK.sizes)
+    plot = Image.open(out / "pareto.png")
+    strip = Image.open(out / "strip.png")
+    assert plot.size[0] > 800 and plot.size[1] > 600
+    # 7 tiles (reference, three modes, three heat maps) of the smallest size per row
+    w, h = min(QUICK.sizes, key=lambda s: s[0] * s[1])
+    assert strip.size[0] >= 7 * w and strip.size[1] >= h
+    assert np.asarray(strip.convert("RGB")).std() > 10
+
+
+def test_quick_run_values_are_sane(quick_run):
+    _, _, doc, rows = quick_run
+    for cell in doc["cells"]:
+        numbers = [v for v in cell.values() if isinstance(v, float)]
+        assert all(math.isfinite(v) for v in numbers), cell
+        assert 0 < cell["ms_p25"] <= cell["ms_median"] <= cell["ms_p75"] <= cell["ms_max"]
+        assert cell["frames"] == QUICK.frames
+        assert 0 <= cell["total_flip"] <= 1 and 0 <= cell["shading_flip"] <= 1
+        assert 0 <= cell["shading_mean_abs"] <= cell["shading_max_abs"] <= 255
+        assert 0 < cell["fragments"] <= cell["pixels"]
+        # whatever the normal encoding: one fixed-size record per vertex, three u4 indices per face
+        assert cell["vertex_bytes"] % cell["vertices"] == 0 and cell["vertex_bytes"] >= 12 * cell["vertices"]
+        assert cell["index_bytes"] == cell["faces"] * 12
+        assert cell["faces"] == sphere_faces(cell["rings"])
+    # the CSV holds the same cells as the JSON
+    assert [(r["mode"], int(r["faces"]), float(r["shininess"])) for r in rows] == \
+        [(c["mode"], c["faces"], c["shininess"]) for c in doc["cells"]]
+
+
+def test_quick_run_counts_evaluations_where_each_mode_lights(quick_run):
+    cells = quick_run[2]["cells"]
+    for cell in cells:
+        expected = {"flat": cell["faces"], "gouraud": 2 * cell["vertices"],  # two-sided: front and back
+                    "phong": cell["fragments"]}[cell["mode"]]
+        assert cell["evaluations"] == expected, cell
+
+
+def test_quick_run_error_falls_with_tessellation_and_phong_is_most_accurate(quick_run):
+    cells = sorted(quick_run[2]["cells"], key=lambda c: c["faces"])
+    for w, h in QUICK.sizes:
+        for n in QUICK.shininess:
+            here = [c for c in cells if c["shininess"] == n and (c["width"], c["height"]) == (w, h)]
+            for mode in QUICK.modes:
+                errors = [c["shading_flip"] for c in here if c["mode"] == mode]
+                assert errors == sorted(errors, reverse=True), (mode, n, w, h, errors)
+            by_mode = {c["mode"]: c["shading_flip"] for c in here if c["rings"] == QUICK.rings[-1]}
+            assert by_mode["phong"] < by_mode["gouraud"] < by_mode["flat"], by_mode
+
+
+def test_quick_run_says_llvmpipe_timer_queries_are_not_frame_times(quick_run):
+    _, _, doc, rows = quick_run
+    timer = doc["meta"]["gpu_timer"]
+    assert timer["meaningful"] is False and "llvmpipe" in timer["reason"]
+    assert all(r["gpu_ms"] == "" for r in rows) and all(c["gpu_ms"] is None for c in doc["cells"])
+
+
+def test_quick_run_recommends_per_size(quick_run):
+    rec = quick_run[2]["recommendation"]
+    assert set(rec["sizes"]) == {f"{w}x{h}" for w, h in QUICK.sizes}
+    for size in rec["sizes"].values():
+        pick = size["cheapest"]
+        assert pick is None or pick["error"] <= rec["budget"]
+        assert [t["faces"] for t in size["crossover"]["table"]] == [sphere_faces(r) for r in QUICK.rings]
+
+
+def test_ctrl_c_keeps_the_cells_done(tmp_path, monkeypatch):
+    real, calls = bench_run.measure_cell, []
+
+    def interrupted_after_four(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bench_run, "measure_cell", interrupted_after_four)
+    rc = bench_main(["--quick", "--faces", "80", "--sizes", "64x48", "--shininess", "8,64",
+                     "--out", str(tmp_path)])
+    assert rc == 130
+    doc = json.loads((tmp_path / "cells.json").read_text())
+    assert doc["meta"]["complete"] is False and len(doc["cells"]) == 4
+    assert len((tmp_path / "cells.csv").read_text().splitlines()) == 1 + 4
+    assert "interrupted: 4 of 6 cells done" in (tmp_path / "summary.md").read_text()
+
+
+def test_an_existing_run_is_not_replaced_without_force(tmp_path, capsys):
+    (tmp_path / "cells.csv").write_text("keep me")
+    assert cli_main(["bench", "matrix", "--quick", "--out", str(tmp_path)]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert (tmp_path / "cells.csv").read_text() == "keep me"
+
+
+def test_fewer_than_thirty_frames_are_refused(tmp_path, capsys):
+    assert cli_main(["bench", "matrix", "--frames", "10", "--out", str(tmp_path)]) == 2
+    assert "at least 30" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- pieces
+
+
+@pytest.mark.parametrize("rings", [2, 5, 20, 354])
+def test_the_face_count_formula_is_the_sphere_shapes(rings):
+    mesh = make_shape("sphere", {"segments": 2 * rings, "rings": rings})
+    assert len(mesh.faces) == sphere_faces(rings)
+    assert rings_for_faces(sphere_faces(rings)) == rings
+
+
+def test_bench_scene_has_a_point_and_a_spot_light():
+    scene = bench_scene(10, 512.0)
+    assert [light.type for light in scene.lights] == ["point", "spot"]
+    assert scene.objects[0].material.shininess == 512.0 and scene.camera is not None
+
+
+def test_interior_drops_the_silhouette_band():
+    a = np.zeros((7, 7), bool)
+    a[1:6, 1:6] = True
+    b = a.copy()
+    b[1, 1] = False
+    inside = interior(a, b)
+    expected = np.zeros((7, 7), bool)
+    expected[2:5, 2:5] = True
+    expected[2, 2] = False  # its neighbour (1, 1) is covered in only one image
+    assert (inside == expected).all()
+
+
+def test_error_stats_on_known_differences():
+    ref = np.zeros((2, 2, 3), np.uint8)
+    test = ref.copy()
+    test[0, 0] = [3, 0, 0]
+    test[1, 1] = [0, 2, 0]
+    s = error_stats(ref, test)
+    assert s["mean_abs"] == pytest.approx(5 / 12) and s["max_abs"] == 3
+    assert s["share_off"] == 0.25  # only (0, 0) is off by more than 2
+    assert s["psnr"] == pytest.approx(10 * math.log10(255**2 / (13 / 12)))
+    assert error_stats(ref, ref)["psnr"] is None  # identical: no finite PSNR, never inf
+
+
+def test_flip_on_the_cropped_difference_equals_flip_on_the_whole_image():
+    import flip_evaluator
+
+    rng = np.random.default_rng(1)
+    ref = np.full((160, 200, 3), 40, np.uint8)
+    test = ref.copy()
+    test[70:90, 120:150] = rng.integers(0, 255, (20, 30, 3))
+    full, _, _ = flip_evaluator.evaluate(ref / 255.0, test / 255.0, "LDR", applyMagma=False)
+    cropped = flip_map(ref, test)
+    np.testing.assert_allclose(cropped, full[..., 0], atol=1e-6)
+    assert cropped.max() > 0.1 and (flip_map(ref, ref) == 0).all()
+
+
+def test_timer_verdict():
+    assert timer_verdict("llvmpipe (LLVM 15.0.6, 256 bits)", 50.0, 49.0)[0] is False
+    assert timer_verdict("NVIDIA GeForce RTX 4090/PCIe/SSE2", 5.0, 4.6)[0] is True
+    assert timer_verdict("Some GPU", 1.0, 0.2)[0] is True  # a light frame: wall adds overhead
+    assert timer_verdict("Some GPU", 50.0, 0.1)[0] is False  # next to nothing: not the frame
+
+
+def _row(mode, faces, ms, flip, shininess=8.0, evaluations=0):
+    return {"mode": mode, "faces": faces, "ms_median": ms, "total_flip": flip, "shininess": shininess,
+            "width": 10, "height": 10, "evaluations": evaluations, "fragments": 60}
+
+
+def test_recommendation_picks_the_cheapest_within_budget_and_the_crossover():
+    rows = [_row("flat", 100, 1.0, 0.2), _row("gouraud", 100, 1.1, 0.06, evaluations=20),
+            _row("phong", 100, 3.0, 0.04, evaluations=60), _row("gouraud", 400, 2.0, 0.03, evaluations=80),
+            _row("phong", 400, 1.9, 0.01, evaluations=60),
+            _row("gouraud", 400, 2.0, 0.07, shininess=512.0, evaluations=80),
+            _row("phong", 400, 1.9, 0.02, shininess=512.0, evaluations=60)]
+    rec = recommend(rows, budget=0.05)["sizes"]["10x10"]
+    # gouraud at 400 is cheaper than phong at 100 but fails the budget at shininess 512
+    assert (rec["cheapest"]["mode"], rec["cheapest"]["faces"]) == ("phong", 400)
+    assert rec["crossover"]["by_time"] == 400 and rec["crossover"]["by_evaluations"] == 400
+    assert recommend(rows, budget=0.001)["sizes"]["10x10"]["cheapest"] is None
+
