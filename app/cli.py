@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     view = sub.add_parser("view", help="open the interactive viewer")
     view.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+    from app.viewer.options import add_view_arguments  # cheap: no GLFW import
+
+    add_view_arguments(view)
 
     bench = sub.add_parser("bench", help="measure speed and accuracy (see README)",
                            add_help=False)
@@ -97,8 +100,9 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     from app.viewer import run_viewer
+    from app.viewer.options import options_from_args
 
-    return run_viewer(args.scene)
+    return run_viewer(args.scene, options_from_args(args))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
