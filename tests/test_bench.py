@@ -216,3 +216,29 @@ def test_recommendation_picks_the_cheapest_within_budget_and_the_crossover():
     assert rec["crossover"]["by_time"] == 400 and rec["crossover"]["by_evaluations"] == 400
     assert recommend(rows, budget=0.001)["sizes"]["10x10"]["cheapest"] is None
 
+
+def test_normals_bench_quick(tmp_path):
+    assert bench_main(["normals", "--quick", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "normals.json").read_text())["rows"]
+    methods = {r["method"] for r in rows}
+    assert {"uniform", "area", "angle", "trimesh (angle)"} <= methods
+    angle = [r for r in rows if r["method"] == "angle"]
+    assert [r["mean_deg"] for r in angle] == sorted((r["mean_deg"] for r in angle), reverse=True)
+    # trimesh's normals are angle-weighted too: the same errors
+    peer = [r for r in rows if r["method"] == "trimesh (angle)"]
+    assert [r["max_deg"] for r in peer] == pytest.approx([r["max_deg"] for r in angle], rel=1e-6)
+    crease = [r for r in rows if r["method"].startswith("split_creases")]
+    assert len(crease) == 1 and crease[0]["out_vertices"] > 0 and crease[0]["ms_median"] > 0
+    assert (tmp_path / "normals.md").read_text().count("|") > 20
+
+
+def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
+    rc = bench_main(["peers", "--faces", "80", "--sizes", "64x48", "--frames", "30", "--out", str(tmp_path)])
+    assert rc == 0
+    rows = {r["peer"]: r for r in json.loads((tmp_path / "peers.json").read_text())["rows"]}
+    assert set(rows) == {"shadelab", "shadelab-msaa4", "pyrender", "pyvista"}
+    for name in ("shadelab", "shadelab-msaa4"):
+        assert rows[name]["frames"] == 30 and rows[name]["ms_median"] > 0, rows[name]
+        assert rows[name]["image_mean"] > 0  # it drew something
+    for name in ("pyrender", "pyvista"):  # optional: timed where installed, else says why
+        assert rows[name].get("frames") == 30 or "not installed" in rows[name]["error"], rows[name]

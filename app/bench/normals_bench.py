@@ -1,0 +1,143 @@
+"""`shadelab bench normals`: vertex-normal weightings against analytic normals.
+
+On welded UV spheres (as `prepare_mesh` welds them for computed normals) from
+about 1,000 to 2,000,000 faces: each weighting's mean and max angular error
+against the exact normal (the vertex position itself) and its time, beside
+trimesh's own `Trimesh.vertex_normals` (angle-weighted; it needs scipy, which
+only the benchmark's extras install), and crease splitting at 1M faces.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from app.bench.command import common_options, prepare_out
+from app.bench.machine import load_average, machine_info, machine_lines
+from app.bench.matrix import rings_for_faces, sphere_faces
+from app.bench.report import faces_label
+from app.normals import WEIGHTINGS, angular_error_deg, split_creases, vertex_normals, weld
+from app.shapes import analytic_normals, make_shape
+
+FACES = {"quick": (1_000, 10_000, 50_000), "default": (1_000, 10_000, 100_000, 1_000_000, 2_000_000)}
+CREASE_FACES = {"quick": 50_000, "default": 1_000_000}
+CREASE_ANGLE = 30.0
+FIELDS = ("method", "faces", "vertices", "ms_median", "ms_min", "repeats", "mean_deg", "max_deg",
+          "out_vertices")
+
+
+def welded_sphere(faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """The UV sphere nearest `faces`, welded at its seam and poles."""
+    rings = rings_for_faces(faces)
+    mesh = make_shape("sphere", {"segments": 2 * rings, "rings": rings})
+    return weld(mesh.positions, mesh.faces)
+
+
+def timed(fn, repeats: int) -> tuple[object, list[float]]:
+    """Call `fn` `repeats` times; its last result and each call's milliseconds."""
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = fn()
+        times.append((time.perf_counter() - start) * 1e3)
+    return result, times
+
+
+def _row(method: str, positions, faces, times: list[float], normals=None, exact=None, **extra) -> dict:
+    row = {"method": method, "faces": len(faces), "vertices": len(positions),
+           "ms_median": float(np.median(times)), "ms_min": float(min(times)), "repeats": len(times),
+           "mean_deg": None, "max_deg": None, "out_vertices": None, **extra}
+    if normals is not None:
+        error = angular_error_deg(normals, exact)
+        row["mean_deg"], row["max_deg"] = float(error.mean()), float(error.max())
+    return row
+
+
+def trimesh_normals(positions: np.ndarray, faces: np.ndarray):
+    """A callable timing trimesh's vertex normals on a fresh mesh (its cache starts empty)."""
+    import trimesh
+
+    return lambda: trimesh.Trimesh(positions, faces, process=False).vertex_normals
+
+
+def has_scipy() -> bool:
+    try:
+        import scipy.sparse  # noqa: F401  trimesh's vertex normals use it, else a Python loop
+    except ImportError:
+        return False
+    return True
+
+
+def weighting_rows(target: int) -> list[dict]:
+    """Every weighting and trimesh on the sphere nearest `target` faces."""
+    positions, faces = welded_sphere(target)
+    exact = analytic_normals("sphere", positions)
+    repeats = 5 if len(faces) <= 200_000 else 3
+    rows = []
+    for weighting in WEIGHTINGS:
+        normals, times = timed(lambda w=weighting: vertex_normals(positions, faces, w), repeats)
+        rows.append(_row(weighting, positions, faces, times, normals, exact))
+    if has_scipy():
+        normals, times = timed(trimesh_normals(positions, faces), repeats)
+        rows.append(_row("trimesh (angle)", positions, faces, times, normals, exact))
+    return rows
+
+
+def crease_row(target: int) -> dict:
+    """Crease splitting (angle weighting, 30 degrees) of the sphere nearest `target` faces."""
+    positions, faces = welded_sphere(target)
+    (out_positions, _, _), times = timed(lambda: split_creases(positions, faces, CREASE_ANGLE), 3)
+    return _row(f"split_creases {CREASE_ANGLE:g}°", positions, faces, times,
+                out_vertices=len(out_positions))
+
+
+def normals_markdown(rows: list[dict], machine: dict) -> str:
+    lines = ["# shadelab bench normals", "", *machine_lines(machine), "",
+             "Angular error against the analytic sphere normal; time is the median of the repeats.", "",
+             "| faces | method | ms median | mean error ° | max error ° |", "|---:|---|---:|---:|---:|"]
+    for r in rows:
+        mean = "–" if r["mean_deg"] is None else f"{r['mean_deg']:.4f}"
+        peak = "–" if r["max_deg"] is None else f"{r['max_deg']:.4f}"
+        extra = f" → {r['out_vertices']:,} vertices" if r["out_vertices"] else ""
+        lines.append(f"| {faces_label(r['faces'])} | {r['method']}{extra} | {r['ms_median']:.1f} "
+                     f"| {mean} | {peak} |")
+    return "\n".join(lines) + "\n"
+
+
+def normals_command(argv: list[str]) -> int:
+    """Run the normals benchmark and write normals.csv, normals.json and normals.md."""
+    parser = argparse.ArgumentParser(prog="shadelab bench normals", description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="up to 50k faces only")
+    common_options(parser, "out/bench")
+    args = parser.parse_args(argv)
+    preset = "quick" if args.quick else "default"
+    paths = {ext: args.out / f"normals.{ext}" for ext in ("csv", "json", "md")}
+    prepare_out(args.out, list(paths.values()), args.force)
+    if not has_scipy():
+        print("trimesh's vertex_normals left out: it needs scipy (pip install 'shadelab[bench]')")
+    machine = machine_info(None, None, ["normals", *argv])
+    rows: list[dict] = []
+    for target in FACES[preset]:
+        here = weighting_rows(target)
+        rows += here
+        print(f"{faces_label(sphere_faces(rings_for_faces(target)))} faces: "
+              + ", ".join(f"{r['method']} {r['ms_median']:.1f} ms" for r in here), flush=True)
+    rows.append(crease_row(CREASE_FACES[preset]))
+    machine["load_average_end"] = load_average()
+    _write(paths, rows, machine)
+    print(normals_markdown(rows, machine), end="")
+    return 0
+
+
+def _write(paths: dict[str, Path], rows: list[dict], machine: dict) -> None:
+    with paths["csv"].open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows({k: ("" if r[k] is None else r[k]) for k in FIELDS} for r in rows)
+    paths["json"].write_text(json.dumps({"meta": machine, "rows": rows}, indent=1) + "\n")
+    paths["md"].write_text(normals_markdown(rows, machine))

@@ -1,0 +1,286 @@
+"""`shadelab bench peers`: headless frame time beside the renderers a user might pick instead.
+
+Every renderer draws the benchmark's sphere (the very vertices, normals and
+faces shadelab uploads) from the benchmark's camera, with its point and spot
+light, at the same size, and hands back the image as a numpy array: that
+readback is part of a headless frame for all of them (pyrender always returns
+colour and depth). Each runs in its own process, so no two GL libraries share
+a process's current context; all processes stay alive and take turns, one
+frame each, so a burst of load on a shared machine hits every peer alike.
+Frames are timed by wall clock in the worker; median of `--frames` after warm-up.
+
+- shadelab: Phong, no multisampling, `Renderer.render()` (draw + readback);
+  and the same with 4x MSAA, pyrender's fixed setting;
+- pyrender `OffscreenRenderer` (EGL; metallic-roughness shading; 4x MSAA is
+  hard-coded in its framebuffer, it cannot be switched off);
+- PyVista (VTK, off screen; Phong with smooth shading; anti-aliasing off).
+
+pyrender and PyVista are optional (``pip install 'shadelab[peers]'``); a peer
+that is not installed, or fails, is reported as such.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from app.bench.command import common_options, csv_of, parse_size, prepare_out
+from app.bench.machine import load_average, machine_info, machine_lines
+from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
+from app.bench.report import faces_label
+
+PEERS = ("shadelab", "shadelab-msaa4", "pyrender", "pyvista")
+
+
+def frame_stats(samples_ms: list[float]) -> dict:
+    p25, median, p75 = np.percentile(samples_ms, [25, 50, 75])
+    return {"ms_median": float(median), "ms_p25": float(p25), "ms_p75": float(p75),
+            "frames": len(samples_ms)}
+
+
+@contextmanager
+def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]:
+    from app.headless import create_context, gl_info
+    from app.renderer import Renderer
+
+    scene = bench_scene(rings, 64.0)
+    scene.render.samples = samples
+    with create_context("egl") as headless:
+        renderer = Renderer(headless.ctx)
+        try:
+            renderer.load(scene)
+            info = {"renderer": f"shadelab ({gl_info(headless.ctx)['GL_RENDERER']})",
+                    "aa": f"{samples}x MSAA" if samples else "off"}
+            yield (lambda: renderer.render("phong", size)), info
+        finally:
+            renderer.release()
+
+
+def _bench_geometry(rings: int, aspect: float):
+    """The uploaded mesh in world space, the frame's matrices and the scene, for the peers."""
+    from app.frame import prepare_frame
+    from app.object_mesh import object_mesh
+    from app.transforms import normal_matrix
+
+    scene = bench_scene(rings, 64.0)
+    mesh = object_mesh(scene.objects[0], scene.source, "object[0].mesh")
+    frame = prepare_frame(scene, scene.camera, aspect)
+    model = frame.objects[0].model
+    world = mesh.positions @ model[:3, :3].T + model[:3, 3]
+    normals = mesh.normals @ normal_matrix(model).T  # the peers take world-space normals
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return world, mesh.faces, normals, frame, scene
+
+
+def _pose_towards(position: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """A pose whose -z points along `direction` (pyrender's lights and cameras look down -z)."""
+    from app.transforms import look_at
+
+    vertical = abs(direction[1]) > 0.99 * np.linalg.norm(direction)
+    up = np.array([1.0, 0.0, 0.0] if vertical else [0.0, 1.0, 0.0])
+    return np.linalg.inv(look_at(position, position + direction, up))
+
+
+@contextmanager
+def _pyrender(rings: int, size) -> Iterator[tuple[Callable, dict]]:
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    import pyrender
+    import trimesh
+
+    world, faces, normals, frame, scene = _bench_geometry(rings, size[0] / size[1])
+    tm = trimesh.Trimesh(world, faces, vertex_normals=normals, process=False)
+    prs = pyrender.Scene(bg_color=[*scene.render.background, 1.0], ambient_light=[0.07] * 3)
+    prs.add(pyrender.Mesh.from_trimesh(tm, smooth=True))
+    cam = scene.camera
+    prs.add(pyrender.PerspectiveCamera(yfov=np.radians(cam.fov_y), aspectRatio=size[0] / size[1],
+                                       znear=cam.near, zfar=cam.far), pose=np.linalg.inv(frame.view))
+    point, spot = scene.lights
+    prs.add(pyrender.PointLight(color=point.diffuse, intensity=40.0),
+            pose=_pose_towards(point.position, -point.position))
+    prs.add(pyrender.SpotLight(color=spot.diffuse, intensity=80.0, innerConeAngle=np.radians(spot.beam_width),
+                               outerConeAngle=np.radians(spot.cutoff)),
+            pose=_pose_towards(spot.position, spot.direction))
+    renderer = pyrender.OffscreenRenderer(*size)
+    try:
+        yield (lambda: renderer.render(prs)[0]), {"renderer": "pyrender " + pyrender.__version__,
+                                                  "aa": "4x MSAA (fixed)"}
+    finally:
+        renderer.delete()
+
+
+@contextmanager
+def _pyvista(rings: int, size) -> Iterator[tuple[Callable, dict]]:
+    import pyvista as pv
+
+    world, faces, normals, _, scene = _bench_geometry(rings, size[0] / size[1])
+    poly = pv.PolyData(world, np.hstack([np.full((len(faces), 1), 3), faces]).ravel())
+    poly.point_data["Normals"] = normals
+    poly.point_data.active_normals_name = "Normals"
+    plotter = pv.Plotter(off_screen=True, window_size=list(size), lighting="none")
+    material = scene.objects[0].material
+    plotter.add_mesh(poly, color=material.diffuse, smooth_shading=True, specular=0.9,
+                     specular_power=material.shininess, ambient=0.1)
+    plotter.disable_anti_aliasing()
+    plotter.set_background(scene.render.background)
+    cam = scene.camera
+    plotter.camera_position = [cam.eye, cam.target, cam.up]
+    plotter.camera.view_angle, plotter.camera.clipping_range = cam.fov_y, (cam.near, cam.far)
+    point, spot = scene.lights
+    plotter.add_light(pv.Light(position=point.position, focal_point=(0, 0, 0), positional=True,
+                               cone_angle=180, color=point.diffuse))
+    plotter.add_light(pv.Light(position=spot.position, focal_point=spot.position + spot.direction,
+                               positional=True, cone_angle=spot.cutoff, color=spot.diffuse))
+    plotter.show(auto_close=False)
+
+    def frame():
+        plotter.render()
+        return plotter.image  # reads the pixels back without rendering again
+
+    try:
+        window = plotter.render_window.GetClassName()
+        yield frame, {"renderer": f"PyVista {pv.__version__} ({window})", "aa": "off"}
+    finally:
+        plotter.close()
+
+
+def _setup(peer: str, rings: int, size):
+    if peer == "shadelab":
+        return _shadelab(rings, size, 0)
+    if peer == "shadelab-msaa4":
+        return _shadelab(rings, size, 4)
+    return {"pyrender": _pyrender, "pyvista": _pyvista}[peer](rings, size)
+
+
+def _say(message: dict) -> None:
+    print(json.dumps(message), flush=True)
+
+
+def worker(argv: list[str]) -> int:
+    """One peer in this process, driven over stdin: each 'frame' line renders one frame
+    and answers its wall-clock milliseconds; the first line says ready or why not."""
+    p = argparse.ArgumentParser()
+    p.add_argument("peer", choices=PEERS)
+    p.add_argument("--rings", type=int, required=True)
+    p.add_argument("--size", type=parse_size, required=True)
+    a = p.parse_args(argv)
+    try:
+        with _setup(a.peer, a.rings, a.size) as (frame, info):
+            image = frame()  # the first frame compiles and uploads: not timed, not warm-up
+            _say({"ready": True, **info})
+            for line in sys.stdin:
+                if line.strip() != "frame":
+                    break
+                start = time.perf_counter()
+                image = frame()
+                _say({"ms": (time.perf_counter() - start) * 1e3})
+            _say({"image_mean": float(np.asarray(image).mean())})
+    except ImportError as exc:
+        _say({"error": f"not installed ({exc.name}): pip install 'shadelab[peers]'"})
+    except Exception as exc:  # a peer's own failure is a result to report, not a crash
+        _say({"error": f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"})
+    return 0
+
+
+class Peer:
+    """A worker process holding one peer's context, mesh and framebuffer."""
+
+    def __init__(self, peer: str, rings: int, size) -> None:
+        cmd = [sys.executable, "-m", "app.bench.peers", peer, "--rings", str(rings),
+               "--size", f"{size[0]}x{size[1]}"]
+        self.name = peer
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, text=True)
+        self.info = self._read()
+        self.samples: list[float] = []
+
+    def _read(self) -> dict:
+        for line in self.proc.stdout:
+            if line.startswith("{"):
+                return json.loads(line)
+        return {"error": f"worker exited with {self.proc.wait()}"}
+
+    @property
+    def ok(self) -> bool:
+        return "error" not in self.info
+
+    def frame(self) -> float:
+        self.proc.stdin.write("frame\n")
+        self.proc.stdin.flush()
+        reply = self._read()
+        if "ms" not in reply:
+            self.info.update(reply)
+            return float("nan")
+        return reply["ms"]
+
+    def close(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.flush()
+            self.info.update(self._read())
+            self.proc.wait(timeout=60)
+        return self.info
+
+
+def time_peers(rings: int, size, frames: int, warmup: int) -> list[dict]:
+    """All peers alive at once, one frame each in turn: load on a shared machine hits all alike."""
+    peers = [Peer(name, rings, size) for name in PEERS]
+    try:
+        for i in range(warmup + frames):
+            for peer in (p for p in peers if p.ok):
+                ms = peer.frame()
+                if i >= warmup and ms == ms:  # NaN: the peer failed mid-run
+                    peer.samples.append(ms)
+    finally:
+        infos = [p.close() for p in peers]
+    return [{"peer": p.name, **info, **(frame_stats(p.samples) if p.samples else {})}
+            for p, info in zip(peers, infos, strict=True)]
+
+
+def peers_markdown(rows: list[dict], machine: dict) -> str:
+    lines = ["# shadelab bench peers", "", *machine_lines(machine), "",
+             "Wall time of one headless frame including readback to a numpy array; median "
+             "[p25–p75].", "", "| size | faces | renderer | anti-aliasing | ms median [p25–p75] |",
+             "|---|---:|---|---|---:|"]
+    for r in rows:
+        time_text = r.get("error") or f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
+        lines.append(f"| {r['size']} | {faces_label(r['faces'])} | {r.get('renderer', r['peer'])} "
+                     f"| {r.get('aa', '–')} | {time_text} |")
+    return "\n".join(lines) + "\n"
+
+
+def peers_command(argv: list[str]) -> int:
+    """Time every peer at every size; write peers.json and peers.md."""
+    p = argparse.ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
+    common_options(p, "out/bench")
+    p.add_argument("--faces", type=int, default=100_000, help="sphere face count (default 100000)")
+    p.add_argument("--sizes", type=csv_of(parse_size), default=((512, 512), (1920, 1080)))
+    p.add_argument("--frames", type=int, default=30)
+    p.add_argument("--warmup", type=int, default=3)
+    args = p.parse_args(argv)
+    paths = {ext: args.out / f"peers.{ext}" for ext in ("json", "md")}
+    prepare_out(args.out, list(paths.values()), args.force)
+    rings = rings_for_faces(args.faces)
+    machine = machine_info(None, None, ["peers", *argv])
+    rows = []
+    for size in args.sizes:
+        for row in time_peers(rings, size, args.frames, args.warmup):
+            rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
+            text = row.get("error") or f"{row['ms_median']:.1f} ms"
+            print(f"{size[0]}x{size[1]} {row['peer']}: {text}", flush=True)
+    machine["load_average_end"] = load_average()
+    paths["json"].write_text(json.dumps({"meta": machine, "rows": rows}, indent=1) + "\n")
+    paths["md"].write_text(peers_markdown(rows, machine))
+    print(peers_markdown(rows, machine), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(worker(sys.argv[1:]))
