@@ -1,0 +1,208 @@
+"""Xvfb + xdotool helpers: run the real viewer in a virtual X server and drive it.
+
+Input is real X input: `xdotool key` / `mousedown` go through the XTEST
+extension, exactly like a keyboard and mouse; `windowsize` is a real window
+resize. The viewer reports on stdout ("ready ...", "screenshot: PATH",
+"stats LABEL {json}"), which these helpers wait for.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+REPO = Path(__file__).resolve().parents[1]
+TIMEOUT = 30.0  # seconds for any one wait; llvmpipe on 2 cores is slow, not this slow
+
+
+def require_tools() -> None:
+    """Fail (not skip) with the packages to install: CI installs them (.ci/run)."""
+    missing = [t for t in ("Xvfb", "xdotool") if shutil.which(t) is None]
+    if missing:
+        raise RuntimeError(f"viewer tests need {', '.join(missing)}: "
+                           "apt-get install xvfb xdotool")
+
+
+class XServer:
+    """An Xvfb on a free display number (Xvfb picks it: -displayfd)."""
+
+    def __init__(self, screen: str = "1280x1024x24") -> None:
+        require_tools()
+        read_fd, write_fd = os.pipe()
+        self.proc = subprocess.Popen(
+            ["Xvfb", "-displayfd", str(write_fd), "-screen", "0", screen, "-nolisten", "tcp",
+             "-noreset"], pass_fds=(write_fd,), stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
+        os.close(write_fd)
+        with os.fdopen(read_fd) as f:
+            number = f.readline().strip()
+        if not number.isdigit():
+            self.stop()
+            raise RuntimeError("Xvfb did not start (no display number reported)")
+        self.display = f":{number}"
+
+    def env(self, **extra: str) -> dict[str, str]:
+        """This process's environment with DISPLAY pointing here (for subprocesses only)."""
+        env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+        env.update(DISPLAY=self.display, **extra)
+        return env
+
+    def xdotool(self, *args: str, timeout: float = TIMEOUT) -> str:
+        done = subprocess.run(["xdotool", *args], env=self.env(), capture_output=True,
+                              text=True, timeout=timeout)
+        if done.returncode != 0:
+            raise RuntimeError(f"xdotool {' '.join(args)} failed: {done.stderr.strip()}")
+        return done.stdout
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+class Viewer:
+    """`python -m app ARGS` (the `shadelab` command) in an X server, stdout lines collected."""
+
+    def __init__(self, x: XServer, args: list[str], cwd: Path, env: dict[str, str] | None = None):
+        self.x = x
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "app", *args], cwd=cwd, env=x.env(**(env or {})),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.stdout: list[str] = []
+        self.stderr: list[str] = []
+        threading.Thread(target=self._pump, args=(self.proc.stdout, self.stdout, True),
+                         daemon=True).start()
+        threading.Thread(target=self._pump, args=(self.proc.stderr, self.stderr, False),
+                         daemon=True).start()
+        self.ready = self.wait_line("ready ")
+        self.window = self._find_window()
+
+    def _pump(self, stream, sink: list[str], to_queue: bool) -> None:
+        for line in stream:
+            sink.append(line.rstrip("\n"))
+            if to_queue:
+                self.lines.put(line.rstrip("\n"))
+
+    def _find_window(self) -> str:
+        out = self.x.xdotool("search", "--sync", "--onlyvisible", "--pid", str(self.proc.pid),
+                             "--name", "^shadelab")
+        return out.split()[0]
+
+    def wait_line(self, prefix: str, timeout: float = TIMEOUT) -> str:
+        """The next stdout line starting with `prefix` (lines before it are skipped)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or (self.proc.poll() is not None and self.lines.empty()):
+                raise AssertionError(f"viewer printed no {prefix!r} line; stdout {self.stdout}, "
+                                     f"stderr {self.stderr[-5:]}, rc {self.proc.poll()}")
+            try:
+                line = self.lines.get(timeout=min(left, 0.2))
+            except queue.Empty:
+                continue
+            if line.startswith(prefix):
+                return line
+
+    # ---------------------------------------------------------------- input
+
+    def key(self, *names: str) -> None:
+        """Real key presses (X keysym names: "1", "b", "shift+s", "Escape", "bracketleft").
+
+        XTEST keys go to the focused window; focus is set first because
+        unmapping a window (or another client) can take it away.
+        """
+        self.x.xdotool("windowfocus", "--sync", self.window, "key", "--delay", "20", *names)
+
+    def drag(self, button: int, start: tuple[int, int], delta: tuple[int, int],
+             steps: int = 8) -> None:
+        """Press `button` at `start` (window coordinates), move by `delta` in steps, release."""
+        x0, y0 = start
+        self.x.xdotool("mousemove", "--window", self.window, str(x0), str(y0))
+        self.x.xdotool("mousedown", str(button))
+        for i in range(1, steps + 1):
+            self.x.xdotool("mousemove", "--window", self.window,
+                           str(x0 + delta[0] * i // steps), str(y0 + delta[1] * i // steps))
+        self.x.xdotool("mouseup", str(button))
+
+    def resize(self, width: int, height: int) -> None:
+        self.x.xdotool("windowsize", "--sync", self.window, str(width), str(height))
+
+    # ---------------------------------------------------------------- output
+
+    def screenshot(self, hud: bool = False) -> tuple[Path, np.ndarray]:
+        """Press S (or Shift+S) and load the PNG the viewer says it wrote."""
+        self.key("shift+s" if hud else "s")
+        path = Path(self.wait_line("screenshot: ").removeprefix("screenshot: "))
+        return path, np.asarray(Image.open(path).convert("RGB"))
+
+    def stats(self) -> dict:
+        """Press F12 and parse the debug counters it prints."""
+        self.key("F12")
+        line = self.wait_line("stats ")
+        return json.loads(line[line.index("{"):])
+
+    def wait_exit(self, timeout: float = TIMEOUT) -> int:
+        return self.proc.wait(timeout=timeout)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+LOW_POLY_SCENE = """\
+# A low-poly lit sphere: flat shows its facets, Gouraud smears the highlight.
+[camera]
+eye = [0.0, 0.3, 3.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 45.0
+near = 0.5
+far = 10.0
+
+[render]
+background = [0.1, 0.1, 0.15]
+samples = 0
+
+[[light]]
+type = "point"
+position = [1.5, 2.0, 3.0]
+ambient = [0.1, 0.1, 0.1]
+diffuse = [0.9, 0.9, 0.9]
+specular = [1.0, 1.0, 1.0]
+
+[[object]]
+mesh = "sphere"
+segments = 10
+rings = 6
+[object.material]
+ambient = [0.3, 0.2, 0.2]
+diffuse = [0.8, 0.3, 0.25]
+specular = [1.0, 1.0, 1.0]
+shininess = {shininess}
+"""
+
+
+def write_scene(folder: Path, shininess: float = 60.0, name: str = "sphere.toml") -> Path:
+    path = folder / name
+    path.write_text(LOW_POLY_SCENE.format(shininess=shininess))
+    return path
