@@ -1,8 +1,9 @@
 """`shadelab bench`: the trade of speed for accuracy, measured.
 
-    shadelab bench [--quick | --full] [--out DIR] ...   the mode x faces x shininess x size matrix
+    shadelab bench [matrix] [--quick | --full] [--out DIR] ...   mode x faces x shininess x size
     shadelab bench normals [--quick] [--out DIR]        vertex-normal weightings and crease splitting
     shadelab bench peers [--out DIR]                    frame time beside pyrender and PyVista
+    shadelab bench variants ...                         specialised programs and lean buffers
     shadelab bench viewer ...                           the interactive viewer's frame loop
 
 matplotlib and flip-evaluator (``pip install 'shadelab[bench]'``) are imported
@@ -11,28 +12,27 @@ only here, never by the core package.
 
 from __future__ import annotations
 
+import importlib
+
+# name -> (module, function(argv) -> int); imported only when chosen, so one
+# benchmark's optional dependencies never load for another.
+COMMANDS = {
+    "matrix": ("app.bench.command", "matrix_command"),
+    "normals": ("app.bench.normals_bench", "normals_command"),
+    "peers": ("app.bench.peers", "peers_command"),
+    "variants": ("app.bench.variants", "bench_variants"),
+    "viewer": ("app.viewer.bench", "bench_viewer"),  # written with the viewer
+}
+
 
 def main(argv: list[str] | None = None) -> int:
-    """Dispatch `shadelab bench ARGS...`; returns the exit code."""
+    """Dispatch `shadelab bench ARGS...` (the matrix when no benchmark is named)."""
     argv = list(argv or [])
     command = argv[0] if argv and not argv[0].startswith("-") else "matrix"
     rest = argv[1:] if argv and argv[0] == command else argv
-    if command == "viewer":  # the viewer's own benchmark, written with the viewer
-        from app.viewer.bench import bench_viewer
+    if command not in COMMANDS:
+        from app.errors import ShadelabError
 
-        return bench_viewer(rest)
-    if command == "normals":
-        from app.bench.normals_bench import normals_command
-
-        return normals_command(rest)
-    if command == "peers":
-        from app.bench.peers import peers_command
-
-        return peers_command(rest)
-    if command == "matrix":
-        from app.bench.command import matrix_command
-
-        return matrix_command(rest)
-    from app.errors import ShadelabError
-
-    raise ShadelabError(f"bench: unknown benchmark {command!r} (expected matrix, normals, peers or viewer)")
+        raise ShadelabError(f"bench: unknown benchmark {command!r} (expected {', '.join(COMMANDS)})")
+    module, function = COMMANDS[command]
+    return getattr(importlib.import_module(module), function)(rest)
