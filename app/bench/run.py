@@ -27,12 +27,13 @@ Size = tuple[int, int]
 RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage
 StripKey = tuple[Size, int, float]
 
-# Seconds, roughly, of one llvmpipe frame on 2 cores: only to weigh cells for the ETA.
-_FRAME_S = 1.5e-3
-_FACE_S = 4e-7
-_PIXEL_S = {"phong": 2.5e-8, "gouraud": 4e-9, "flat": 4e-9}
-_ACCURACY_PIXEL_S = 1.2e-6  # readback, metrics and ꟻLIP
-_REFERENCE_PIXEL_S = 4e-7
+# Seconds, roughly, of llvmpipe work on 2 cores (fitted to a default run), only
+# to weigh cells for the ETA: the bar rescales them by the rate it measures.
+_FRAME_S = 1.0e-3
+_FACE_S = 2.5e-7
+_PIXEL_S = {"phong": 1.5e-8, "gouraud": 2.5e-9, "flat": 2.5e-9}
+_ACCURACY_PIXEL_S = 7e-7  # readback, metrics and ꟻLIP
+_REFERENCE_PIXEL_S = 2.5e-7
 
 
 @dataclass
