@@ -4,6 +4,7 @@
     >>> image = render("assets/scenes/default.toml", mode="gouraud")   # (H, W, 3) uint8
 """
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,14 +25,23 @@ def _as_scene(scene: Scene | str | Path | None) -> Scene:
 
 def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...] = MODES,
                  size: tuple[int, int] | None = None,
-                 backend: str = "auto") -> dict[str, np.ndarray]:
-    """Render a scene (default: the bundled one) headless in each mode."""
+                 backend: str = "auto", shaders: str = "specialised",
+                 after: Callable[[Renderer], None] | None = None) -> dict[str, np.ndarray]:
+    """Render a scene (default: the bundled one) headless in each mode.
+
+    `shaders`: "specialised" (programs generated from the scene) or "uber".
+    `after(renderer)` runs once the modes are rendered, before the context goes
+    (the CLI dumps the programs' GLSL there).
+    """
     scene = _as_scene(scene)
     with create_context(backend) as headless:
-        renderer = Renderer(headless.ctx)
+        renderer = Renderer(headless.ctx, shaders=shaders)
         try:
             renderer.load(scene)
-            return {mode: renderer.render(mode, size) for mode in modes}
+            images = {mode: renderer.render(mode, size) for mode in modes}
+            if after is not None:
+                after(renderer)
+            return images
         finally:
             renderer.release()
 

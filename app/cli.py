@@ -37,6 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--separate", action="store_true",
                         help="with --mode all: one file per mode instead of a labelled strip")
     render.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    render.add_argument("--shaders", choices=["specialised", "uber"], default="specialised",
+                        help="programs generated from the scene's structure (default), or one "
+                             "uber program per mode driven by uniforms")
+    render.add_argument("--dump-shaders", type=Path, metavar="DIR",
+                        help="write the final GLSL of each program used, with its cache key, to DIR")
     _backend_option(render)
 
     info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
@@ -68,7 +73,13 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene = load_scene(scene_path)
     mode = args.mode or scene.render.mode
     modes = MODES if mode == "all" else (mode,)
-    images = render_modes(scene, modes, args.size, args.backend)
+    dumped: list[Path] = []
+
+    def dump(renderer) -> None:  # before any PNG is written, so a refused dump writes nothing
+        dumped.extend(renderer.programs.dump(args.dump_shaders, overwrite=args.force))
+
+    images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
+                          after=dump if args.dump_shaders else None)
     outputs = []
     if mode == "all" and not args.separate:
         outputs.append((labelled_strip(images), args.out or Path(f"{scene_path.stem}-all.png")))
@@ -85,6 +96,8 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise ShadelabError(f"{path}: already exists (use --force to overwrite)")
     for img, path in outputs:
         print(write_png(img, path, overwrite=args.force))
+    for path in dumped:
+        print(path)
     return 0
 
 

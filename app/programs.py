@@ -1,16 +1,24 @@
 """The shading programs, compiled once per (mode, defines) and cached.
 
 Shading mode names where lighting is evaluated; the reflectance model
-(shaders/lighting.glsl) is the same in all three.
+(shaders/lighting.glsl) is the same in all three. The defines come from the
+scene's structure (app/variants.py); `variant` takes a ProgramKey directly.
 """
 
+import json
+import time
 from pathlib import Path
 
 import moderngl
 import numpy as np
 
+from app.errors import ShadelabError
 from app.resources import shader_dir as default_shader_dir
 from app.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.variants import ProgramKey as VariantKey
+
+# File suffix of each stage in a dump, as the sources on disk are named.
+_STAGE_SUFFIX = {"vertex_shader": "vert", "geometry_shader": "geom", "fragment_shader": "frag"}
 
 # The stages of each shading mode: where the lighting equation runs differs.
 STAGES: dict[str, dict[str, str]] = {
@@ -37,6 +45,8 @@ class ProgramLibrary:
         self.programs: dict[ProgramKey, moderngl.Program] = {}
         self.sources: dict[ProgramKey, dict[str, ShaderSource]] = {}
         self.compile_count = 0
+        self.compile_seconds = 0.0  # ctx.program() wall time (a driver may defer work to first draw)
+        self.variant_keys: dict[ProgramKey, VariantKey] = {}
 
     def get(self, mode: str, defines: dict[str, object] | None = None) -> moderngl.Program:
         """The program for this mode and defines, compiling it the first time."""
@@ -45,14 +55,22 @@ class ProgramLibrary:
             self.programs[key] = self._compile(key)
         return self.programs[key]
 
+    def variant(self, key: VariantKey) -> moderngl.Program:
+        """The program of a scene-structure key (app.variants), compiling it the first time."""
+        program = self.get(key.mode, key.defines())
+        self.variant_keys.setdefault(program_key(key.mode, key.defines()), key)
+        return program
+
     def _compile(self, key: ProgramKey) -> moderngl.Program:
         mode, defines = key
         sources = {stage: load_source(self.shader_dir, name, dict(defines))
                    for stage, name in STAGES[mode].items()}
+        start = time.perf_counter()
         try:
             program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
         except moderngl.Error as exc:
             raise ShaderCompileError(_describe(str(exc), sources)) from None
+        self.compile_seconds += time.perf_counter() - start
         self.compile_count += 1
         self.sources[key] = sources
         return program
@@ -68,6 +86,45 @@ class ProgramLibrary:
         for program in self.programs.values():
             program.release()
         self.programs.clear()
+
+    def dump(self, directory: Path, overwrite: bool = False) -> list[Path]:
+        """Write the final GLSL of every compiled program, each headed by its cache key.
+
+        One file per stage (`phong-1d-0p-0s-spec-2-sided-float32.frag`) and an
+        `index.json` mapping each program's key to its files. Existing files are
+        refused unless `overwrite`, before anything is written.
+        """
+        directory = Path(directory)
+        files: dict[Path, str] = {}
+        index = []
+        for key, sources in self.sources.items():
+            stem = self._stem(key)
+            header = f"// shadelab program key: {self._describe_key(key)}\n"
+            names = {}
+            for stage, src in sources.items():
+                path = directory / f"{stem}.{_STAGE_SUFFIX[stage]}"
+                files[path] = header + src.text + "\n"  # a comment may precede #version
+                names[_STAGE_SUFFIX[stage]] = path.name
+            index.append({"key": self._describe_key(key), "mode": key[0],
+                          "defines": dict(key[1]), "files": names})
+        files[directory / "index.json"] = json.dumps(index, indent=2) + "\n"
+        clash = [str(p) for p in files if p.exists()] if not overwrite else []
+        if clash:
+            raise ShadelabError(f"{clash[0]}: already exists (use --force to overwrite)")
+        directory.mkdir(parents=True, exist_ok=True)
+        for path, text in files.items():
+            path.write_text(text)
+        return list(files)
+
+    def _stem(self, key: ProgramKey) -> str:
+        variant = self.variant_keys.get(key)
+        if variant is not None:
+            return variant.slug
+        return "-".join([key[0], *(f"{n}{v}" for n, v in key[1])])
+
+    def _describe_key(self, key: ProgramKey) -> str:
+        variant = self.variant_keys.get(key)
+        return repr(variant) if variant is not None else repr(key)
 
 
 def _describe(message: str, sources: dict[str, ShaderSource]) -> str:

@@ -9,13 +9,23 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
-from app.frame import Frame, ObjectFrame, frame_camera, prepare_frame
+from app.errors import ShadelabError
+from app.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
 from app.gpu_mesh import GpuMesh
 from app.mesh import Mesh
 from app.object_mesh import object_mesh
 from app.programs import ProgramLibrary, set_uniform
 from app.scene import MODES, Camera, Material, Scene
 from app.targets import OffscreenTarget
+from app.variants import (
+    SHADER_KINDS,
+    ProgramKey,
+    Structure,
+    group_lights,
+    program_key,
+    structure,
+    uber_uniforms,
+)
 
 
 @dataclass
@@ -46,10 +56,20 @@ class DrawStats:
 
 
 class Renderer:
-    """Flat, Gouraud and Phong programs over the same GPU meshes."""
+    """Flat, Gouraud and Phong programs over the same GPU meshes.
 
-    def __init__(self, ctx: moderngl.Context, shader_dir=None) -> None:
+    `shaders` is "specialised" (a program generated for each scene structure,
+    app/variants.py) or "uber" (one program per mode, structure in uniforms);
+    it may be changed between draws. `active_keys` are the program keys of the
+    last draw, in object order without repeats (for a HUD).
+    """
+
+    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised") -> None:
+        if shaders not in SHADER_KINDS:
+            raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
         self.ctx = ctx
+        self.shaders = shaders
+        self.active_keys: list[ProgramKey] = []
         self.programs = ProgramLibrary(ctx, shader_dir)
         self.scene: Scene | None = None
         self.camera: Camera | None = None
@@ -67,7 +87,8 @@ class Renderer:
                   for i, obj in enumerate(scene.objects)]
         self._release_meshes()
         self.scene, self.meshes = scene, meshes
-        self.gpu_meshes = [GpuMesh(self.ctx, m) for m in meshes]
+        # GpuMesh uploads on first draw, so loading costs no GPU memory until then.
+        self.gpu_meshes = [GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
         self.camera = scene.camera or self.framing_camera()
 
     def framing_camera(self) -> Camera:
@@ -104,25 +125,47 @@ class Renderer:
             raise ValueError(f"unknown shading mode {mode!r}; expected one of {', '.join(MODES)}")
         if width < 1 or height < 1:
             raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
-        ctx, scene = self.ctx, self.scene
+        ctx = self.ctx
         ctx.viewport = (*origin, width, height)
         ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="  # equal depths (a tiny near rounds far ones to 1.0) draw in order
         ctx.disable(moderngl.CULL_FACE)
         frame = self.frame(width / height)
-        program = self.programs.get(mode)
-        _set_lights(program, frame)
-        set_uniform(program, "u_two_sided", scene.render.two_sided)
+        lights = group_lights(frame.lights)  # the order the programs' light loops expect
+        draws = self._programs_for(mode, lights)
         if count_fragments:
             with self._query:
-                self._draw_objects(program, frame, mode)
+                self._draw_objects(draws, frame, lights)
         else:
-            self._draw_objects(program, frame, mode)
+            self._draw_objects(draws, frame, lights)
         ctx.front_face = "ccw"
         self.stats = self._stats(mode, self._query.samples if count_fragments else 0)
         return self.stats
 
-    def _draw_objects(self, program: moderngl.Program, frame: Frame, mode: str) -> None:
-        for obj, of, gpu in zip(self.scene.objects, frame.objects, self.gpu_meshes, strict=True):
+    def _programs_for(self, mode: str, lights: list[EyeLight]
+                      ) -> list[tuple[Structure, moderngl.Program]]:
+        """Each object's structure and program (compiled the first time its key is seen)."""
+        draws, keys = [], []
+        render = self.scene.render
+        for obj in self.scene.objects:
+            s = structure(lights, obj.material, render.two_sided)
+            key = program_key(mode, s, self.shaders, render.normal_encoding)
+            draws.append((s, self.programs.variant(key)))
+            if key not in keys:
+                keys.append(key)
+        self.active_keys = keys
+        return draws
+
+    def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
+                      lights: list[EyeLight]) -> None:
+        lit: set[int] = set()
+        for obj, of, gpu, (s, program) in zip(self.scene.objects, frame.objects, self.gpu_meshes,
+                                              draws, strict=True):
+            if program.glo not in lit:  # lights are per frame: once per program
+                _set_lights(program, lights)
+                lit.add(program.glo)
+            for name, value in uber_uniforms(s).items():  # absent from specialised programs
+                set_uniform(program, name, value)
             _set_object(program, of)
             _set_material(program, obj.material)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
@@ -142,7 +185,19 @@ class Renderer:
 
     # ------------------------------------------------------------ offscreen
 
+    def max_size(self) -> tuple[int, int]:
+        """The largest (width, height) this context renders offscreen (renderbuffer and viewport)."""
+        info = self.ctx.info
+        limit = int(info["GL_MAX_RENDERBUFFER_SIZE"])
+        viewport = info["GL_MAX_VIEWPORT_DIMS"]
+        return min(limit, int(viewport[0])), min(limit, int(viewport[1]))
+
     def _offscreen(self, size: tuple[int, int], samples: int, floats: bool) -> OffscreenTarget:
+        w, h = (int(v) for v in size)
+        max_w, max_h = self.max_size()
+        if not (1 <= w <= max_w and 1 <= h <= max_h):
+            raise ShadelabError(f"image size {w}x{h} is outside what this OpenGL driver renders "
+                                f"(1x1 to {max_w}x{max_h})")
         t = self._target
         if t is None or not t.matches(size, samples, floats):
             if t is not None:
@@ -203,9 +258,9 @@ def _set_material(program: moderngl.Program, m: Material) -> None:
     set_uniform(program, "u_material.shininess", float(m.shininess))
 
 
-def _set_lights(program: moderngl.Program, frame: Frame) -> None:
-    set_uniform(program, "u_num_lights", len(frame.lights))
-    for i, light in enumerate(frame.lights):
+def _set_lights(program: moderngl.Program, lights: list[EyeLight]) -> None:
+    """Upload `lights` (grouped by type) as u_lights[i]; members a program lacks are skipped."""
+    for i, light in enumerate(lights):
         prefix = f"u_lights[{i}]."
         set_uniform(program, prefix + "type", light.code)
         for name in ("position", "direction", "ambient", "diffuse", "specular", "attenuation"):

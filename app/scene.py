@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from app.errors import SceneError
+from app.normal_encoding import NORMAL_ENCODINGS
 
 MODES = ("flat", "gouraud", "phong")
 LIGHT_TYPES = ("directional", "point", "spot")
@@ -23,6 +24,12 @@ NORMAL_SOURCES = ("auto", "file", "computed")
 WEIGHTINGS = ("uniform", "area", "angle")
 MAX_LIGHTS = 16
 MAX_SIZE = 16384
+# Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
+# products of three stay finite and eye-space values fit float32 (README "Numerical behaviour").
+MAX_COORDINATE = 1e30
+# Colours, intensities and attenuation constants: <= MAX_INTENSITY, so the shader's
+# products (Is·ks, Ia·ka, ...) summed over 16 lights stay below float32's 3.4e38.
+MAX_INTENSITY = 1e18
 
 
 @dataclass
@@ -42,6 +49,7 @@ class RenderSettings:
     background: np.ndarray = field(default_factory=lambda: np.array([0.1, 0.1, 0.15]))
     two_sided: bool = True
     samples: int = 0
+    normal_encoding: str = "float32"  # vertex normal storage: app/normal_encoding.py
 
 
 @dataclass
@@ -146,8 +154,8 @@ def _camera(r: "_Reader", t: Any) -> Camera:
         target=r.vec3(t, "camera", "target", [0.0, 0.0, 0.0]),
         up=r.vec3(t, "camera", "up", [0.0, 1.0, 0.0]),
         fov_y=r.number(t, "camera", "fov_y", 40.0, lo=0.0, hi=180.0, open_lo=True, open_hi=True),
-        near=r.number(t, "camera", "near", 0.1, lo=0.0, open_lo=True),
-        far=r.number(t, "camera", "far", 50.0, lo=0.0, open_lo=True),
+        near=r.number(t, "camera", "near", 0.1, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
+        far=r.number(t, "camera", "far", 50.0, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
     )
     if cam.far <= cam.near:
         raise SceneError(r.source, "camera.far", f"must be greater than near ({cam.near:g})")
@@ -158,23 +166,30 @@ def _camera(r: "_Reader", t: Any) -> Camera:
 def check_camera(cam: Camera, source: str) -> None:
     """Reject a camera whose view direction is undefined."""
     view = cam.target - cam.eye
-    if np.linalg.norm(view) <= 1e-12 * max(1.0, np.abs(cam.eye).max()):
+    # equal, or so close that float64 rounding of the coordinates decides the direction
+    lost = 8 * np.finfo(np.float64).eps * max(np.abs(cam.eye).max(), np.abs(cam.target).max())
+    if not np.any(view):
         raise SceneError(source, "camera.target", "equals camera.eye: the view direction is undefined")
-    if np.linalg.norm(cam.up) == 0:
+    if np.abs(view).max() <= lost:
+        raise SceneError(source, "camera.target", "is within float64 rounding of camera.eye at these "
+                         "coordinates: the view direction is undefined")
+    if not np.any(cam.up):
         raise SceneError(source, "camera.up", "must not be the zero vector")
-    sin = np.linalg.norm(np.cross(view, cam.up)) / (np.linalg.norm(view) * np.linalg.norm(cam.up))
+    v, u = view / np.abs(view).max(), cam.up / np.abs(cam.up).max()  # no under/overflow
+    sin = np.linalg.norm(np.cross(v, u)) / (np.linalg.norm(v) * np.linalg.norm(u))
     if sin < 1e-9:
         raise SceneError(source, "camera.up", "is parallel to the view direction (target - eye)")
 
 
 def _render(r: "_Reader", t: Any) -> RenderSettings:
-    r.keys(t, "render", {"mode", "size", "background", "two_sided", "samples"})
+    r.keys(t, "render", {"mode", "size", "background", "two_sided", "samples", "normal_encoding"})
     return RenderSettings(
         mode=r.choice(t, "render", "mode", "phong", MODES),
         size=r.size(t, "render", "size", (640, 480)),
         background=r.colour(t, "render", "background", [0.1, 0.1, 0.15]),
         two_sided=r.boolean(t, "render", "two_sided", True),
         samples=int(r.integer(t, "render", "samples", 0, lo=0, hi=64)),
+        normal_encoding=r.choice(t, "render", "normal_encoding", "float32", NORMAL_ENCODINGS),
     )
 
 
@@ -198,7 +213,7 @@ def _light(r: "_Reader", t: Any, key: str) -> Light:
         space=r.choice(t, key, "space", d.space, LIGHT_SPACES),
         enabled=r.boolean(t, key, "enabled", True),
     )
-    if light.type != "point" and np.linalg.norm(light.direction) == 0:
+    if light.type != "point" and not np.any(light.direction):
         raise SceneError(r.source, f"{key}.direction", "must not be the zero vector")
     return light
 
@@ -314,12 +329,17 @@ class _Reader:
         arr = np.array(v, dtype=np.float64)
         if not np.isfinite(arr).all():
             raise self.fail(key, f"must be finite, got {v!r}")
+        if (np.abs(arr) > MAX_COORDINATE).any():
+            raise self.fail(key, f"must be at most {MAX_COORDINATE:g} in magnitude, got {v!r}")
         return arr
 
     def colour(self, t: dict, where: str, k: str, default: Any) -> np.ndarray:
         arr = self.vec3(t, where, k, default)
         if (arr < 0).any():
             raise self.fail(f"{where}.{k}", f"must be >= 0 in every component, got {arr.tolist()}")
+        if (arr > MAX_INTENSITY).any():
+            raise self.fail(f"{where}.{k}", f"must be <= {MAX_INTENSITY:g} in every component, "
+                            f"got {arr.tolist()}")
         return arr
 
     def choice(self, t: dict, where: str, k: str, default: str, options: tuple[str, ...]) -> str:

@@ -3,6 +3,11 @@
 The files on disk stay plain, readable GLSL. Each included file gets its own
 source-string number in `#line` directives, so a driver's error such as
 `2:14(7): error: ...` maps back to `lighting.glsl:14`.
+
+Mesa drops the source-string number from semantic errors (it reports
+`0:14(7): error: 'x' undeclared` for any file; only syntax errors keep it), so
+the line numbers carry the file too: file k's line n is numbered
+k * LINE_BLOCK + n, and `locate` decodes either form.
 """
 
 import re
@@ -15,6 +20,7 @@ _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _VERSION = re.compile(r"^\s*#version\b")
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."; both start with string:line.
 _ERROR_LOCATION = re.compile(r"(\d+)[:(](\d+)")
+LINE_BLOCK = 10000  # lines per file in the numbering above; no shader file is that long
 
 
 class ShaderCompileError(ShadelabError):
@@ -32,7 +38,9 @@ class ShaderSource:
         """Rewrite the driver's `N:line` locations as `file:line`."""
 
         def repl(m: re.Match) -> str:
-            index, line = int(m.group(1)), m.group(2)
+            index, line = int(m.group(1)), int(m.group(2))
+            if line > LINE_BLOCK:  # the line number names the file (see the module docstring)
+                index, line = divmod(line, LINE_BLOCK)
             return f"{self.files[index]}:{line}" if index < len(self.files) else m.group(0)
 
         return _ERROR_LOCATION.sub(repl, driver_message, count=1)
@@ -72,14 +80,19 @@ def _expand(shader_dir: Path, name: str, files: list[str], defines: str, stack: 
         include = _INCLUDE.match(line)
         if include:
             out.append(_expand(shader_dir, include.group(1), files, "", stack + (name,)))
-            out.append(f"#line {number + 1} {index}")
+            out.append(_line(number + 1, index))
         elif _VERSION.match(line) and not stack:
             out.append(line)
             if defines:
                 out.append(defines)
-            out.append(f"#line {number + 1} {index}")
+            out.append(_line(number + 1, index))
         else:
             out.append(line)
     if stack:  # an included file starts at its own line 1
-        out.insert(0, f"#line 1 {index}")
+        out.insert(0, _line(1, index))
     return "\n".join(out)
+
+
+def _line(number: int, index: int) -> str:
+    """`#line` for line `number` of file `index`, numbered so the line alone names the file."""
+    return f"#line {index * LINE_BLOCK + number} {index}"

@@ -6,7 +6,6 @@ layout(triangle_strip, max_vertices = 3) out;
 
 #include "lighting.glsl"
 
-uniform bool u_two_sided;
 uniform float u_winding;  // -1 for mirroring transforms (det < 0), else 1
 
 in vec3 v_position[];
@@ -20,7 +19,7 @@ void main() {
     vec3 N = u_winding * safe_normalize(cross(p1 - p0, p2 - p0));
     vec3 center = (p0 + p1 + p2) / 3.0;
     // Seen from its back (the eye is at the origin): two-sided lighting uses -N.
-    if (u_two_sided && dot(N, -center) < 0.0) N = -N;
+    if (BACK_FACES_LIT && dot(N, -center) < 0.0) N = -N;
     vec3 colour = shade(center, N);
     for (int i = 0; i < 3; ++i) {
         g_color = colour;

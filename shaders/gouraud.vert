@@ -10,9 +10,9 @@ out vec3 v_normal;
 
 void main() {
     vec3 P = (u_model_view * vec4(in_position, 1.0)).xyz;
-    vec3 N = safe_normalize(u_normal_matrix * in_normal);
+    vec3 N = safe_normalize(u_normal_matrix * object_normal());
     v_front = shade(P, N);
-    v_back = u_two_sided ? shade(P, -N) : v_front;
+    v_back = BACK_FACES_LIT ? shade(P, -N) : v_front;  // one evaluation when one-sided
     v_position = P;
     v_normal = N;
     gl_Position = u_mvp * vec4(in_position, 1.0);

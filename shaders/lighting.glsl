@@ -1,13 +1,21 @@
 // The scene contract's lighting equation (Blinn-Phong reflectance), in eye space.
 // Shared by the flat geometry shader, the Gouraud vertex shader and the Phong
 // fragment shader; its float64 twin is app/lighting.py. Nothing else derives it.
+//
+// One copy serves every program: variant.glsl turns the scene's structure into
+// constants (specialised programs) or uniforms (the uber program), and the
+// branches below test those, so a specialised program keeps only what its
+// scene uses.
 
-#ifndef MAX_LIGHTS
-#define MAX_LIGHTS 16
-#endif
+#include "variant.glsl"
+
+// Light.type codes, as app/frame.py's LIGHT_CODES.
+const int DIRECTIONAL = 0;
+const int POINT = 1;
+const int SPOT = 2;
 
 struct Light {
-    int type;           // 0 directional, 1 point, 2 spot
+    int type;           // 0 directional, 1 point, 2 spot (read by the uber program only)
     vec3 position;      // eye space (point, spot)
     vec3 direction;     // eye space, unit: where a directional light travels, or a spot's axis
     vec3 ambient;       // Ia
@@ -26,68 +34,122 @@ struct Material {
     float shininess;    // n
 };
 
+// Directional lights first, then point, then spot (app/variants.py group_lights).
+#ifdef UBER
 uniform Light u_lights[MAX_LIGHTS];
-uniform int u_num_lights;
+#elif NUM_LIGHTS > 0
+uniform Light u_lights[NUM_LIGHTS];
+#endif
 uniform Material u_material;
+
+// Smallest normal float32. GPUs may flush anything smaller to zero (llvmpipe does),
+// so the guards below treat magnitudes under it as zero, as app/lighting.py does.
+const float FLOAT32_MIN_NORMAL = 1.17549435e-38;
 
 // normalize() of the zero vector is undefined in GLSL: give zero instead.
 vec3 safe_normalize(vec3 v) {
-    float len2 = dot(v, v);
-    return len2 > 0.0 ? v * inversesqrt(len2) : vec3(0.0);
+    // Divide by the largest |component| first: dot(v, v) then lies in [1, 3], so a
+    // vector of length 1e-20 (whose square flushes to 0) or 1e20 (whose square
+    // overflows) still normalises. Zero (or below FLOAT32_MIN_NORMAL) gives zero;
+    // infinite components give the direction of the infinite part.
+    vec3 a = abs(v);
+    float m = max(max(a.x, a.y), a.z);
+    if (!(m >= FLOAT32_MIN_NORMAL)) return vec3(0.0);
+    vec3 u = isinf(m) ? vec3(isinf(a.x) ? sign(v.x) : 0.0, isinf(a.y) ? sign(v.y) : 0.0,
+                             isinf(a.z) ? sign(v.z) : 0.0)
+                      : v / m;
+    return u * inversesqrt(dot(u, u));
 }
 
 // f_att = 1 / max(c1 + c2 d + c3 d^2, 1): the lecture's min(1/(...), 1), finite at c = 0.
 float attenuation(vec3 c, float d) {
-    return 1.0 / max(c.x + c.y * d + c.z * d * d, 1.0);
+    // A term whose coefficient or distance is 0 is skipped, not multiplied out:
+    // d overflows to inf for lights ~1e19 away and 0 * inf is NaN. An infinite
+    // sum (huge c, or d * d overflowing) gives 1 / inf = 0.
+    float q = c.x;
+    if (d > 0.0) {
+        if (c.y > 0.0) q += c.y * d;
+        if (c.z > 0.0) q += c.z * d * d;
+    }
+    return 1.0 / max(q, 1.0);
 }
 
 // X3D SpotLight: 0 outside the cone, 1 inside the beam, a linear ramp in angle between.
 float spot_factor(float alpha, float cutoff, float beam_width) {
-    if (alpha >= cutoff) return 0.0;
+    // beam_width >= cutoff: a hard-edged cone. The ramp is reached only when
+    // beam_width < alpha < cutoff, so its width is > 0; clamped against rounding.
+    if (!(alpha < cutoff)) return 0.0;
     if (alpha <= beam_width) return 1.0;
-    return (cutoff - alpha) / (cutoff - beam_width);
+    return clamp((cutoff - alpha) / (cutoff - beam_width), 0.0, 1.0);
 }
 
 // S = max(N.H, 0)^n where N.L > 0, else 0; 0^0 = 1 (pow(0, 0) is undefined in GLSL).
 float specular_factor(float n_dot_h, float n_dot_l, float n) {
-    if (n_dot_l <= 0.0) return 0.0;
-    if (n == 0.0) return 1.0;
-    float base = max(n_dot_h, 0.0);
-    return base > 0.0 ? pow(base, n) : 0.0;
+    if (!(n_dot_l > 0.0)) return 0.0;
+    if (n == 0.0) return 1.0;               // x^0 = 1 for every x, 0^0 included
+    // N.H can round to just above 1 (pow(1.0000001, 1e30) = inf) or just below 0.
+    float base = min(n_dot_h, 1.0);
+    if (!(base >= FLOAT32_MIN_NORMAL)) return 0.0;  // 0^n = 0 for n > 0
+    if (base == 1.0) return 1.0;            // 1^n = 1, even for n = inf (pow gives NaN)
+    return pow(base, n);                    // in (0, 1); underflows to 0 at huge n
 }
 
-vec3 light_term(Light light, vec3 P, vec3 N, vec3 V) {
+// One light's contribution. `type` is a constant in specialised programs (the
+// compiler keeps only that type's code) and light.type in the uber program.
+vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
     vec3 L;
     float factor = 1.0;
-    if (light.type == 0) {
+    if (type == DIRECTIONAL) {
         L = -light.direction;
     } else {
         vec3 to_light = light.position - P;
         L = safe_normalize(to_light);
-        factor = attenuation(light.attenuation, length(to_light));
+        // Unattenuated (c = (c1 <= 1, 0, 0)) gives exactly 1: skipped then.
+        if (ATTENUATED) factor = attenuation(light.attenuation, length(to_light));
     }
-    if (light.type == 2) {
+    if (type == SPOT) {
         float alpha = acos(clamp(dot(-L, light.direction), -1.0, 1.0));
         factor *= spot_factor(alpha, light.cutoff, light.beam_width);
     }
-    vec3 H = safe_normalize(L + V);
     float n_dot_l = dot(N, L);
     // ambient
-    vec3 ambient = light.ambient * u_material.ambient;
+    vec3 colour = light.ambient * u_material.ambient;
     // diffuse
-    vec3 diffuse = light.diffuse * u_material.diffuse * max(n_dot_l, 0.0);
-    // specular
-    vec3 specular = light.specular * u_material.specular
-                  * specular_factor(dot(N, H), n_dot_l, u_material.shininess);
-    return factor * (ambient + diffuse + specular);
+    colour += light.diffuse * u_material.diffuse * max(n_dot_l, 0.0);
+    // specular (ks * Is = 0 for every light makes it 0: skipped then)
+    if (SPECULAR) {
+        vec3 H = safe_normalize(L + V);
+        colour += light.specular * u_material.specular
+                * specular_factor(dot(N, H), n_dot_l, u_material.shininess);
+    }
+    return factor * colour;
 }
 
 // Colour at eye-space point P with unit normal N; the eye is at the origin.
 vec3 shade(vec3 P, vec3 N) {
     vec3 V = safe_normalize(-P);
-    vec3 colour = u_material.emission;
+    vec3 colour = EMISSIVE ? u_material.emission : vec3(0.0);
+#ifdef UBER
     for (int i = 0; i < u_num_lights; ++i) {
-        colour += light_term(u_lights[i], P, N, V);
+        colour += light_term(u_lights[i], u_lights[i].type, P, N, V);
     }
+#else
+    // Constant bounds: the compiler unrolls each loop over its own type.
+#if NUM_DIR_LIGHTS > 0
+    for (int i = 0; i < NUM_DIR_LIGHTS; ++i) {
+        colour += light_term(u_lights[i], DIRECTIONAL, P, N, V);
+    }
+#endif
+#if NUM_POINT_LIGHTS > 0
+    for (int i = NUM_DIR_LIGHTS; i < NUM_DIR_LIGHTS + NUM_POINT_LIGHTS; ++i) {
+        colour += light_term(u_lights[i], POINT, P, N, V);
+    }
+#endif
+#if NUM_SPOT_LIGHTS > 0
+    for (int i = NUM_DIR_LIGHTS + NUM_POINT_LIGHTS; i < NUM_LIGHTS; ++i) {
+        colour += light_term(u_lights[i], SPOT, P, N, V);
+    }
+#endif
+#endif
     return clamp(colour, 0.0, 1.0);
 }

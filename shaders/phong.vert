@@ -7,6 +7,6 @@ out vec3 v_normal;
 
 void main() {
     v_position = (u_model_view * vec4(in_position, 1.0)).xyz;
-    v_normal = u_normal_matrix * in_normal;
+    v_normal = u_normal_matrix * object_normal();
     gl_Position = u_mvp * vec4(in_position, 1.0);
 }

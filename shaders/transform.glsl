@@ -2,7 +2,6 @@
 uniform mat4 u_mvp;            // projection * view * model
 uniform mat4 u_model_view;     // view * model
 uniform mat3 u_normal_matrix;  // inverse transpose of model_view's upper 3x3 (up to scale)
-uniform bool u_two_sided;      // back faces lit with -N
 
 in vec3 in_position;
-in vec3 in_normal;
+#include "normal_encoding.glsl"

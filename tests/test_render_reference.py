@@ -38,6 +38,12 @@ LIGHTS = {
 # f_att's clamp at 1 matters here: c1 + c3·d² crosses 1 across the object
 LIGHTS["point_clamped"] = [dict(LIGHTS["point"][0], attenuation=[0.2, 0.0, 0.045])]
 LIGHTS["mixed"] = LIGHTS["directional"] + LIGHTS["point"] + LIGHTS["spot"]
+# Structures the specialised programs strip code for: no specular (Is = 0), no attenuation
+# (c = (1, 0, 0)), the headlight (no lights at all), a disabled light (not drawn).
+LIGHTS["matte_unattenuated"] = [dict(LIGHTS["directional"][0], specular=[0, 0, 0]),
+                                dict(LIGHTS["point"][0], attenuation=[1, 0, 0], specular=[0, 0, 0])]
+LIGHTS["headlight"] = []
+LIGHTS["one_disabled"] = LIGHTS["point"] + [dict(LIGHTS["spot"][0], enabled=False)]
 
 SHAPES = {
     "sphere": {"mesh": "sphere", "segments": 40, "rings": 20},
@@ -58,9 +64,10 @@ def make_scene(lights: list, shape: str = "sphere", scale=(1.4, 0.8, 1.0),
     })
 
 
-@pytest.fixture
-def renderer(gl_ctx):
-    r = Renderer(gl_ctx)
+@pytest.fixture(params=["specialised", "uber"])
+def renderer(gl_ctx, request):
+    """Every comparison runs with the scene's generated programs and with the uber program."""
+    r = Renderer(gl_ctx, shaders=request.param)
     yield r
     r.release()
 

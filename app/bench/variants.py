@@ -1,0 +1,293 @@
+"""`shadelab bench variants`: what specialised programs and lean buffers buy.
+
+Four measurements, printed as Markdown tables (docs/variants.md quotes them):
+
+1. frame time, specialised programs against the uber program, for 1, 4 and 16
+   lights of mixed types and for 4 lights with specular off, in every mode;
+2. programs compiled and compile time for a session that toggles all modes
+   over those scenes;
+3. GPU buffer bytes: this renderer's shared indexed buffers against a
+   conventional non-indexed flat-shading copy, made eagerly or lazily;
+4. the vertex normal encodings: angular error against float32, bytes, frame time.
+
+Frames are wall clock around clear + draw + ctx.finish() (llvmpipe's timer
+queries do not cover rasterisation), the kinds being compared alternate frame
+by frame so load on a shared machine hits both alike, and medians are
+reported with their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from app.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
+from app.renderer import Renderer
+from app.scene import MODES, Scene, parse_scene
+
+FLOAT32_VERTEX = POSITION_BYTES + 12
+
+
+# ---------------------------------------------------------------- scenes
+
+
+def sphere_rings(faces: int) -> int:
+    """Rings of a UV sphere with segments = 2 rings and about `faces` faces (4 r (r - 1))."""
+    return max(2, math.ceil((1 + math.sqrt(1 + faces)) / 2))
+
+
+def mixed_lights(n: int) -> list[dict]:
+    """n lights cycling directional, point, spot around the object, all reaching it."""
+    lights = []
+    for i in range(n):
+        a = 2 * math.pi * (i + 0.5) / n
+        around = [3.0 * math.cos(a), 1.5 + 0.5 * math.sin(3 * a), 3.0 * math.sin(a) + 2.0]
+        colour = [round(1.8 / n + 0.1 * (i % 3), 3), round(1.6 / n, 3), round(1.4 / n, 3)]
+        base = {"diffuse": colour, "specular": colour, "ambient": [0.02, 0.02, 0.02]}
+        kind = ("directional", "point", "spot")[i % 3]
+        if kind == "directional":
+            lights.append(base | {"type": kind, "direction": [-c for c in around]})
+        elif kind == "point":
+            lights.append(base | {"type": kind, "position": around, "attenuation": [1.0, 0.05, 0.01]})
+        else:
+            lights.append(base | {"type": kind, "position": around, "direction": [-c for c in around],
+                                  "cutoff": 35.0, "beam_width": 20.0, "attenuation": [1.0, 0.05, 0.0]})
+    return lights
+
+
+def bench_scene(lights: int, faces: int, size: tuple[int, int], specular: bool = True,
+                normal_encoding: str = "float32") -> Scene:
+    """An ellipsoid of about `faces` faces filling most of a `size` view, under mixed lights."""
+    rings = sphere_rings(faces)
+    ks = [0.5, 0.5, 0.5] if specular else [0.0, 0.0, 0.0]
+    return parse_scene({
+        "camera": {"eye": [0.0, 0.0, 2.6], "target": [0.0, 0.0, 0.0], "fov_y": 60.0},
+        "render": {"size": list(size), "two_sided": True, "normal_encoding": normal_encoding},
+        "light": mixed_lights(lights),
+        "object": [{"mesh": "sphere", "segments": 2 * rings, "rings": rings, "scale": [1.9, 1.05, 1.0],
+                    "material": {"diffuse": [0.8, 0.6, 0.5], "specular": ks, "shininess": 32.0}}],
+    }, source=f"<bench {lights} lights>")
+
+
+def scenes(faces: int, size: tuple[int, int]) -> dict[str, Scene]:
+    return {"1 light": bench_scene(1, faces, size), "4 lights": bench_scene(4, faces, size),
+            "16 lights": bench_scene(16, faces, size),
+            "4 lights, specular off": bench_scene(4, faces, size, specular=False)}
+
+
+# ---------------------------------------------------------------- timing
+
+
+class Target:
+    """A colour + depth framebuffer to time frames in."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int]) -> None:
+        self.ctx, self.size = ctx, size
+        self._rbs = [ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)]
+        self.fbo = ctx.framebuffer(color_attachments=[self._rbs[0]], depth_attachment=self._rbs[1])
+
+    def frame(self, renderer: Renderer, mode: str) -> float:
+        """Milliseconds for clear + draw + finish."""
+        start = time.perf_counter()
+        self.fbo.use()
+        self.fbo.clear(0.1, 0.1, 0.15, 1.0, depth=1.0)
+        renderer.draw(mode, *self.size)
+        self.ctx.finish()
+        return (time.perf_counter() - start) * 1e3
+
+    def release(self) -> None:
+        self.fbo.release()
+        for rb in self._rbs:
+            rb.release()
+
+
+def interleaved(runs: dict[str, Callable[[], float]], frames: int, warmup: int) -> dict[str, np.ndarray]:
+    """ms of each run per round, the runs alternating frame by frame after `warmup` rounds."""
+    for _ in range(warmup):
+        for run in runs.values():
+            run()
+    samples: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(frames):
+        for name, run in runs.items():
+            samples[name].append(run())
+    return {name: np.array(s) for name, s in samples.items()}
+
+
+def paired_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
+    """Median of the per-round ratios: a burst of load slows both frames of its round alike."""
+    return float(np.median(numerator / denominator))
+
+
+def _with_shaders(renderer: Renderer, shaders: str, target: Target, mode: str) -> Callable[[], float]:
+    def run() -> float:
+        renderer.shaders = shaders
+        return target.frame(renderer, mode)
+    return run
+
+
+# ---------------------------------------------------------------- the four measurements
+
+
+@dataclass
+class Options:
+    size: tuple[int, int]
+    faces: int
+    frames: int
+    warmup: int
+    modes: tuple[str, ...]
+
+
+def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
+    """Specialised against uber, per scene and mode."""
+    rows = ["| scene | mode | specialised ms | uber ms | uber / specialised (paired) | covered |",
+            "|---|---|---:|---:|---:|---:|"]
+    target = Target(ctx, opt.size)
+    for name, scene in scenes(opt.faces, opt.size).items():
+        renderer = Renderer(ctx)
+        renderer.load(scene)
+        for mode in opt.modes:
+            runs = {kind: _with_shaders(renderer, kind, target, mode) for kind in ("specialised", "uber")}
+            ms = interleaved(runs, opt.frames, opt.warmup)
+            renderer.draw(mode, *opt.size, count_fragments=True)
+            covered = renderer.stats.fragments / (opt.size[0] * opt.size[1])
+            ratio = paired_ratio(ms["uber"], ms["specialised"])
+            rows.append(f"| {name} | {mode} | {np.median(ms['specialised']):.1f} | "
+                        f"{np.median(ms['uber']):.1f} | {ratio:.2f} | {covered:.0%} |")
+        renderer.release()
+    target.release()
+    return rows
+
+
+def compile_session(ctx: moderngl.Context, opt: Options) -> list[str]:
+    """A session that draws every mode of every bench scene: programs, link time, first frames."""
+    rows = ["| shaders | programs compiled | ctx.program() s | first-frame overhead s |",
+            "|---|---:|---:|---:|"]
+    size = (64, 64)  # small: the first frame's extra time is compilation, not rasterisation
+    target = Target(ctx, size)
+    for kind in ("specialised", "uber"):
+        renderer = Renderer(ctx, shaders=kind)
+        overhead = 0.0
+        for scene in scenes(opt.faces, size).values():
+            renderer.load(scene)
+            for mode in MODES:
+                first = target.frame(renderer, mode)
+                steady = min(target.frame(renderer, mode) for _ in range(2))
+                overhead += max(first - steady, 0.0) / 1e3
+        rows.append(f"| {kind} | {renderer.programs.compile_count} | "
+                    f"{renderer.programs.compile_seconds:.2f} | {overhead:.2f} |")
+        renderer.release()
+    target.release()
+    return rows
+
+
+def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
+    """Measured bytes of the shared buffers against a conventional flat copy (computed)."""
+    renderer = Renderer(ctx)
+    renderer.load(bench_scene(1, opt.faces, (64, 64)))
+    gpu = renderer.gpu_meshes[0]
+    after_load = gpu.nbytes
+    target = Target(ctx, (64, 64))
+    target.frame(renderer, "phong")
+    smooth = gpu.nbytes
+    target.frame(renderer, "flat")
+    after_flat = gpu.nbytes
+    flat_copy = gpu.face_count * 3 * FLOAT32_VERTEX  # non-indexed: 3 own vertices per face
+    mib = 1 << 20
+    rows = [f"Mesh: {gpu.face_count} faces, {gpu.vertex_count} vertices, float32 normals.", "",
+            "| buffers | after load MiB | Gouraud/Phong drawn MiB | flat drawn too MiB |",
+            "|---|---:|---:|---:|",
+            f"| this renderer (measured: shared indexed, uploaded on first draw) | {after_load / mib:.2f} | "
+            f"{smooth / mib:.2f} | {after_flat / mib:.2f} |",
+            f"| conventional, eager flat copy (computed) | {(smooth + flat_copy) / mib:.2f} | "
+            f"{(smooth + flat_copy) / mib:.2f} | {(smooth + flat_copy) / mib:.2f} |",
+            f"| conventional, lazy flat copy (computed) | {smooth / mib:.2f} | {smooth / mib:.2f} | "
+            f"{(smooth + flat_copy) / mib:.2f} |"]
+    target.release()
+    renderer.release()
+    return rows
+
+
+def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
+    """Error against float32, bytes, and the frame time of the vertex-normal-reading modes."""
+    rows = ["| encoding | mean error deg | max error deg | bytes/vertex | vertex buffer MiB | "
+            "Gouraud ms | Phong ms | Gouraud / float32 | Phong / float32 |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    renderers = {}
+    for name in NORMAL_ENCODINGS:
+        renderers[name] = Renderer(ctx)
+        renderers[name].load(bench_scene(4, opt.faces, opt.size, normal_encoding=name))
+    target = Target(ctx, opt.size)
+    times = {}
+    for mode in ("gouraud", "phong"):
+        runs = {name: (lambda r=r, m=mode: target.frame(r, m)) for name, r in renderers.items()}
+        times[mode] = interleaved(runs, opt.frames, opt.warmup)
+    normals = renderers["float32"].meshes[0].normals
+    for name, renderer in renderers.items():
+        err = measure(normals, name)
+        vbo = renderer.gpu_meshes[0].vertex_count * vertex_stride(name) / (1 << 20)
+        g, ph = times["gouraud"], times["phong"]
+        rows.append(f"| {name} | {err.mean_deg:.4f} | {err.max_deg:.4f} | {err.bytes_per_vertex} | "
+                    f"{vbo:.2f} | {np.median(g[name]):.1f} | {np.median(ph[name]):.1f} | "
+                    f"{paired_ratio(g[name], g['float32']):.2f} | "
+                    f"{paired_ratio(ph[name], ph['float32']):.2f} |")
+        renderer.release()
+    target.release()
+    return rows
+
+
+# ---------------------------------------------------------------- entry point
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, h = (int(v) for v in text.lower().split("x"))
+    return w, h
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="shadelab bench variants", description=__doc__.splitlines()[0])
+    p.add_argument("--size", type=_size, default=(1920, 1080), help="frame size WxH (1920x1080)")
+    p.add_argument("--faces", type=int, default=100_000, help="faces of the bench mesh (about)")
+    p.add_argument("--frames", type=int, default=21, help="timed frames per kind (median)")
+    p.add_argument("--warmup", type=int, default=2, help="untimed frames per kind first")
+    p.add_argument("--modes", default=",".join(MODES), help="comma-separated modes to time")
+    p.add_argument("--only", default="frames,compile,memory,normals",
+                   help="comma-separated sections to run")
+    p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto")
+    return p.parse_args(argv)
+
+
+def bench_variants(argv: list[str]) -> int:
+    """Run the benchmark with command-line `argv` (after `bench variants`); print Markdown; 0 = ok."""
+    from app.headless import create_context
+
+    args = parse_args(argv)
+    opt = Options(size=args.size, faces=args.faces, frames=args.frames, warmup=args.warmup,
+                  modes=tuple(m for m in args.modes.split(",") if m))
+    sections = {"frames": ("Frame time, specialised vs uber", frame_times),
+                "compile": ("Compilation over a session toggling all modes", compile_session),
+                "memory": ("GPU buffer memory", buffer_memory),
+                "normals": ("Vertex normal encodings (4 lights)", normal_encodings)}
+    with create_context(args.backend) as headless:
+        ctx = headless.ctx
+        print(f"shadelab bench variants {' '.join(argv)}".rstrip())
+        print(f"GL: {ctx.info['GL_RENDERER']}; {opt.size[0]}x{opt.size[1]}, about {opt.faces} faces, "
+              f"median of {opt.frames} frames after {opt.warmup} warm-up, kinds interleaved")
+        for key in args.only.split(","):
+            title, run = sections[key]
+            print(f"\n### {title}\n")
+            start = time.perf_counter()
+            print("\n".join(run(ctx, opt)))
+            print(f"\n({time.perf_counter() - start:.0f} s)")
+            sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(bench_variants(sys.argv[1:]))

@@ -1,0 +1,141 @@
+"""Shader variants: a scene's structure as #defines, and the key programs are cached by.
+
+The structure is what changes the *code* a program needs, never a value:
+
+- the shading mode (which stages run, where lighting is evaluated);
+- how many directional, point and spot lights shine (disabled lights do not,
+  and a scene without lights has the headlight: app.frame.scene_lights);
+- whether any point or spot light is attenuated, whether specular is used
+  (some material ks times light Is non-zero), whether the material emits;
+- whether lighting is two-sided, and how vertex normals are stored.
+
+A specialised program gets all of it as constants (shaders/variant.glsl), so a
+colour, a position or a shininess never recompiles, while adding a spot light
+compiles one new program, once. The uber program's key is only the mode and
+the normal storage: it reads the rest from uniforms (`uber_uniforms`).
+"""
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.frame import LIGHT_CODES, EyeLight
+from app.normal_encoding import encoding
+from app.scene import MAX_LIGHTS, Material
+
+SHADER_KINDS = ("specialised", "uber")
+# Modes whose programs read the vertex normal (flat derives the face normal).
+_READS_NORMALS = ("gouraud", "phong")
+
+
+@dataclass(frozen=True)
+class Structure:
+    """The lighting structure one object is drawn with."""
+
+    dir_lights: int = 0
+    point_lights: int = 0
+    spot_lights: int = 0
+    attenuation: bool = False
+    specular: bool = False
+    emission: bool = False
+    two_sided: bool = False
+
+    @property
+    def num_lights(self) -> int:
+        return self.dir_lights + self.point_lights + self.spot_lights
+
+
+@dataclass(frozen=True)
+class ProgramKey:
+    """Everything a program's code depends on; equal keys share one compiled program."""
+
+    mode: str
+    uber: bool = False
+    structure: Structure | None = None  # None for uber programs: it comes in uniforms
+    normal_encoding: str | None = None  # None where the program reads no normals
+
+    def defines(self) -> dict[str, object]:
+        """The #defines written after #version (shader_source.format_defines)."""
+        defines: dict[str, object] = {}
+        if self.normal_encoding is not None:
+            defines["NORMAL_ENCODING"] = encoding(self.normal_encoding).code
+        if self.uber:
+            defines.update(UBER=True, MAX_LIGHTS=MAX_LIGHTS)
+            return defines
+        s = self.structure
+        defines.update(NUM_DIR_LIGHTS=s.dir_lights, NUM_POINT_LIGHTS=s.point_lights,
+                       NUM_SPOT_LIGHTS=s.spot_lights, USE_ATTENUATION=int(s.attenuation),
+                       USE_SPECULAR=int(s.specular), USE_EMISSION=int(s.emission),
+                       TWO_SIDED=int(s.two_sided))
+        return defines
+
+    @property
+    def label(self) -> str:
+        """Short text for a HUD or a log: `phong 1d 2p 0s att spec 2-sided f32`."""
+        parts = [self.mode]
+        if self.uber:
+            parts.append("uber")
+        else:
+            s = self.structure
+            parts += [f"{s.dir_lights}d", f"{s.point_lights}p", f"{s.spot_lights}s"]
+            flags = {"att": s.attenuation, "spec": s.specular, "emis": s.emission,
+                     "2-sided": s.two_sided}
+            parts += [name for name, on in flags.items() if on]
+        if self.normal_encoding is not None:
+            parts.append(self.normal_encoding)
+        return " ".join(parts)
+
+    @property
+    def slug(self) -> str:
+        """The label as a file-name stem: `phong-1d-2p-0s-att-spec-2-sided-float32`."""
+        return self.label.replace(" ", "-")
+
+
+def group_lights(lights: Iterable[EyeLight]) -> list[EyeLight]:
+    """Lights in upload order: directional, then point, then spot (stable within a type)."""
+    return sorted(lights, key=lambda light: LIGHT_CODES[light.type])
+
+
+def is_attenuated(light: EyeLight) -> bool:
+    """Whether f_att = 1 / max(c1 + c2 d + c3 d^2, 1) can differ from 1 (all c are >= 0)."""
+    if light.type == "directional":
+        return False
+    c1, c2, c3 = (float(c) for c in light.attenuation)
+    return c2 != 0.0 or c3 != 0.0 or c1 > 1.0
+
+
+def uses_specular(lights: Iterable[EyeLight], material: Material) -> bool:
+    """Whether some light's Is times the material's ks is non-zero in some channel."""
+    ks = np.asarray(material.specular, dtype=np.float64)
+    return any(bool(np.any(np.asarray(light.specular) * ks != 0.0)) for light in lights)
+
+
+def structure(lights: list[EyeLight], material: Material, two_sided: bool) -> Structure:
+    """The structure of drawing one object with `material` under the shining `lights`."""
+    counts = {kind: sum(light.type == kind for light in lights) for kind in LIGHT_CODES}
+    return Structure(
+        dir_lights=counts["directional"], point_lights=counts["point"], spot_lights=counts["spot"],
+        attenuation=any(is_attenuated(light) for light in lights),
+        specular=uses_specular(lights, material),
+        emission=bool(np.any(np.asarray(material.emission) != 0.0)),
+        two_sided=bool(two_sided),
+    )
+
+
+def program_key(mode: str, s: Structure, shaders: str = "specialised",
+                normal_encoding: str = "float32") -> ProgramKey:
+    """The cache key of the program drawing structure `s` in `mode` with these shaders."""
+    if shaders not in SHADER_KINDS:
+        raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
+    encoding = normal_encoding if mode in _READS_NORMALS else None
+    if shaders == "uber":
+        return ProgramKey(mode, uber=True, normal_encoding=encoding)
+    return ProgramKey(mode, structure=s, normal_encoding=encoding)
+
+
+def uber_uniforms(s: Structure) -> dict[str, object]:
+    """The uniforms that stand in for the structure's defines in the uber program."""
+    return {"u_num_lights": s.num_lights, "u_use_attenuation": s.attenuation,
+            "u_use_specular": s.specular, "u_use_emission": s.emission,
+            "u_two_sided": s.two_sided}

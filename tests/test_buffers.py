@@ -1,0 +1,122 @@
+"""GPU buffers: uploaded lazily, once, shared by all modes; normals computed only when needed."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from app import normals as nrm
+from app.normal_encoding import NORMAL_ENCODINGS, vertex_stride
+from app.renderer import Renderer
+from app.scene import MODES, parse_scene
+
+SIZE = (64, 48)
+
+
+def make_scene(mesh: dict, normal_encoding: str = "float32", **obj):
+    return parse_scene({"render": {"size": list(SIZE), "normal_encoding": normal_encoding},
+                        "light": [{"type": "point", "position": [1.0, 2.0, 3.0]}],
+                        "object": [dict(mesh, **obj)]})
+
+
+@pytest.fixture
+def renderer(gl_ctx):
+    r = Renderer(gl_ctx)
+    yield r
+    r.release()
+
+
+def test_buffers_are_uploaded_on_first_draw_not_on_load(renderer):
+    renderer.load(make_scene({"mesh": "sphere"}))
+    gpu = renderer.gpu_meshes[0]
+    assert not gpu.uploaded and gpu.nbytes == 0 and gpu.buffer_writes == 0
+    renderer.render("phong")
+    assert gpu.uploaded and gpu.buffer_writes == 2  # one vertex and one index buffer
+
+
+def test_nothing_is_re_uploaded_when_only_uniforms_change(renderer):
+    scene = make_scene({"mesh": "torus"})
+    renderer.load(scene)
+    renderer.render("gouraud")
+    gpu = renderer.gpu_meshes[0]
+    ids, size = (gpu.vbo.glo, gpu.ibo.glo), gpu.nbytes
+    for step in range(4):  # values only: light, material, camera, object transform
+        scene.lights[0].position = np.array([step, 2.0, 3.0])
+        scene.objects[0].material.diffuse = np.array([0.2 * step, 0.5, 0.5])
+        scene.objects[0].material.shininess = 4.0 + step
+        scene.objects[0].rotate = np.array([10.0 * step, 0.0, 0.0])
+        renderer.camera = dataclasses.replace(renderer.camera, fov_y=30.0 + step)
+        for mode in MODES:
+            renderer.render(mode)
+    assert gpu.buffer_writes == 2
+    assert (gpu.vbo.glo, gpu.ibo.glo) == ids and gpu.nbytes == size
+
+
+def test_flat_mode_draws_from_the_same_indexed_buffers(renderer):
+    """No flat-shading copy exists: drawing flat first or after allocates nothing more."""
+    renderer.load(make_scene({"mesh": "sphere", "segments": 24, "rings": 12}))
+    renderer.render("flat")
+    gpu = renderer.gpu_meshes[0]
+    flat_bytes = gpu.nbytes
+    renderer.render("phong")
+    renderer.render("gouraud")
+    assert gpu.nbytes == flat_bytes and gpu.buffer_writes == 2
+    # exactly the indexed layout: V vertices of position + normal, 3 u4 indices per face
+    assert flat_bytes == gpu.vertex_count * 24 + gpu.face_count * 12
+
+
+@pytest.mark.parametrize("encoding", NORMAL_ENCODINGS)
+def test_vertex_buffer_size_follows_the_normal_encoding(renderer, encoding):
+    renderer.load(make_scene({"mesh": "icosphere"}, normal_encoding=encoding))
+    renderer.render("phong")
+    gpu = renderer.gpu_meshes[0]
+    assert gpu.vbo.size == gpu.vertex_count * vertex_stride(encoding)
+
+
+def _count_normal_computation(monkeypatch) -> dict[str, int]:
+    calls = {"vertex_normals": 0, "split_creases": 0}
+    for name in calls:
+        real = getattr(nrm, name)
+
+        def counted(*args, _real=real, _name=name, **kwargs):
+            calls[_name] += 1
+            return _real(*args, **kwargs)
+
+        monkeypatch.setattr(nrm, name, counted)
+    return calls
+
+
+OBJ_WITH_NORMALS = """\
+v 0 0 0
+v 1 0 0
+v 0 1 0
+v 1 1 0
+vn 0 0 1
+vn 0 0 1
+vn 0 0 1
+vn 0 0 1
+f 1//1 2//2 3//3
+f 2//2 4//4 3//3
+"""
+OBJ_WITHOUT_NORMALS = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"
+
+
+@pytest.mark.parametrize(("with_normals", "option", "computed"), [
+    (True, "auto", False), (True, "file", False), (True, "computed", True), (False, "auto", True)])
+def test_normals_are_computed_only_when_missing_or_asked_for(renderer, monkeypatch, tmp_path,
+                                                              with_normals, option, computed):
+    (tmp_path / "quad.obj").write_text(OBJ_WITH_NORMALS if with_normals else OBJ_WITHOUT_NORMALS)
+    scene = parse_scene({"object": [{"mesh": "quad.obj", "normals": option}]}, base_dir=tmp_path)
+    calls = _count_normal_computation(monkeypatch)
+    renderer.load(scene)
+    renderer.render("phong")
+    assert (sum(calls.values()) > 0) is computed, calls
+    np.testing.assert_allclose(renderer.meshes[0].normals, [[0, 0, 1]] * 4, atol=1e-12)
+
+
+def test_a_new_scene_releases_the_old_buffers(renderer):
+    renderer.load(make_scene({"mesh": "cube"}))
+    renderer.render("phong")
+    old = renderer.gpu_meshes[0]
+    renderer.load(make_scene({"mesh": "cube"}))
+    assert not old.uploaded and renderer.gpu_meshes[0] is not old
