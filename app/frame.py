@@ -3,6 +3,14 @@
 Both the GPU renderer (which uploads these as uniforms) and the numpy lighting
 reference (which shades with them) start from the same `Frame`, so a test
 compares lighting, not two different ways of placing the lights.
+
+Eye space is in world units, except for cameras extremely close to or far from
+their target (|target - eye| outside [2^-20, 2^20]): there it is world space
+times a power of two, `Frame.eye_scale`, that brings that distance near 1, with
+the lights' attenuation constants rescaled to match. A power of two is exact, so
+the image is the same; without it a uniformly tiny (1e-20) or huge (1e20) scene
+would leave float32's range on the GPU (edge cross products flush to 0 or
+overflow).
 """
 
 from dataclasses import dataclass
@@ -13,6 +21,13 @@ from app.scene import Camera, Light, Scene, headlight
 from app.transforms import look_at, model_matrix, normal_matrix, perspective
 
 LIGHT_CODES = {"directional": 0, "point": 1, "spot": 2}
+
+# Camera distances in [2^-EYE_SCALE_RANGE, 2^EYE_SCALE_RANGE] keep eye space in world units.
+EYE_SCALE_RANGE = 20
+# Eye-space distance beyond which a point or spot light is moved in along its
+# direction from the eye, with c2 and c3 scaled so that f_att stays the same: the
+# shaders' length(light - P) overflows float32 beyond ~1.8e19, and c2·d with it.
+FAR_LIGHT = 1e18
 
 
 @dataclass
@@ -49,27 +64,69 @@ class Frame:
     projection: np.ndarray
     lights: list[EyeLight]
     objects: list[ObjectFrame]
+    eye_scale: float = 1.0  # eye-space units per world unit (a power of two; see the module doc)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v)
-    return v / n if n > 0 else v
+    """v / |v|, scaled by its largest component first (no overflow or underflow); 0 stays 0."""
+    peak = np.abs(v).max()
+    if not peak > 0:
+        return v
+    u = v / peak
+    return u / np.linalg.norm(u)
 
 
-def light_to_eye(light: Light, view: np.ndarray) -> EyeLight:
-    """Transform one light's position and direction to eye space (CPU, float64)."""
+def eye_scale(camera: Camera) -> float:
+    """1, or the power of two that brings |target - eye| into [0.71, 1.41] when it is extreme."""
+    distance = _norm(camera.target - camera.eye)
+    if 2.0 ** -EYE_SCALE_RANGE <= distance <= 2.0 ** EYE_SCALE_RANGE or not distance > 0:
+        return 1.0
+    return float(2.0 ** -round(np.log2(distance)))
+
+
+def _norm(v: np.ndarray) -> float:
+    """|v| without overflow or underflow in the squares (scaled by a power of two first)."""
+    peak = float(np.abs(v).max())
+    if not (peak > 0 and np.isfinite(peak)):
+        return peak
+    e = int(np.frexp(peak)[1])
+    return float(np.ldexp(np.linalg.norm(np.ldexp(v, -e)), e))
+
+
+def light_to_eye(light: Light, view: np.ndarray, scale: float = 1.0) -> EyeLight:
+    """Transform one light's position and direction to eye space (CPU, float64).
+
+    `view` already includes `scale` (eye units per world unit); camera-space
+    positions are in world units and are scaled here, and c2, c3 with them.
+    """
     if light.space == "camera":
-        m = np.eye(4)
+        m = np.diag([scale, scale, scale, 1.0])
     else:
         m = view
     pos = (m @ np.append(light.position, 1.0))[:3]
     direction = _unit(m[:3, :3] @ light.direction)
+    c = np.asarray(light.attenuation, dtype=np.float64)
+    with np.errstate(over="ignore", under="ignore"):  # c3 / k² may leave float64: 0 or inf is right
+        c = np.array([c[0], c[1] / scale, c[2] / scale / scale])
+    pos, c = _move_in_far_light(pos, c)  # (a directional light's position is unused, but uploaded)
     return EyeLight(
         type=light.type, position=pos, direction=direction,
         ambient=light.ambient, diffuse=light.diffuse, specular=light.specular,
-        attenuation=light.attenuation,
+        attenuation=c,
         cutoff=float(np.radians(light.cutoff)), beam_width=float(np.radians(light.beam_width)),
     )
+
+
+def _move_in_far_light(pos: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A light farther than FAR_LIGHT moved in to FAR_LIGHT along the same direction from the
+    eye, c2 and c3 scaled so c1 + c2·d + c3·d² is unchanged at that distance; L moves by
+    about |P| / FAR_LIGHT radians."""
+    distance = _norm(pos)
+    if not distance > FAR_LIGHT:
+        return pos, c
+    ratio = distance / FAR_LIGHT
+    with np.errstate(over="ignore"):
+        return pos / ratio, np.array([c[0], c[1] * ratio, c[2] * ratio * ratio])
 
 
 def scene_lights(scene: Scene) -> list[Light]:
@@ -82,7 +139,9 @@ def scene_lights(scene: Scene) -> list[Light]:
 def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray, fov_y: float = 40.0) -> Camera:
     """A camera that frames a world-space bounding box, looking down -z from slightly above."""
     centre = (bounds_min + bounds_max) / 2
-    radius = max(float(np.linalg.norm(bounds_max - bounds_min)) / 2, 1e-6)
+    radius = float(np.linalg.norm(bounds_max - bounds_min)) / 2
+    if not radius > 0:  # a point (every axis scaled by 0): any distance the eye can stand off by
+        radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
     distance = radius / np.sin(np.radians(fov_y) / 2) * 1.1
     direction = _unit(np.array([0.0, 0.35, 1.0]))
     eye = centre + direction * distance
@@ -92,14 +151,17 @@ def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray, fov_y: float = 
 
 def prepare_frame(scene: Scene, camera: Camera, aspect: float) -> Frame:
     """Everything the renderer and the reference need for one frame."""
-    view = look_at(camera.eye, camera.target, camera.up)
-    proj = perspective(camera.fov_y, aspect, camera.near, camera.far)
+    k = eye_scale(camera)
+    view = np.diag([k, k, k, 1.0]) @ look_at(camera.eye, camera.target, camera.up)
+    proj = perspective(camera.fov_y, aspect, camera.near * k, camera.far * k)
     objects = []
     for obj in scene.objects:
         model = model_matrix(obj.translate, obj.rotate, obj.scale)
         mv = view @ model
+        # view and rotation keep handedness, so the scale alone decides mirroring; an axis
+        # scaled by 0 counts as positive, which keeps the sign defined for singular scales
+        sign = -1 if np.count_nonzero(np.asarray(obj.scale) < 0) % 2 else 1
         objects.append(ObjectFrame(model=model, model_view=mv, mvp=proj @ mv,
-                                   normal_matrix=normal_matrix(mv),
-                                   mirrored=bool(np.linalg.det(mv[:3, :3]) < 0)))
-    lights = [light_to_eye(light, view) for light in scene_lights(scene)]
-    return Frame(view=view, projection=proj, lights=lights, objects=objects)
+                                   normal_matrix=normal_matrix(mv, sign), mirrored=sign < 0))
+    lights = [light_to_eye(light, view, k) for light in scene_lights(scene)]
+    return Frame(view=view, projection=proj, lights=lights, objects=objects, eye_scale=k)

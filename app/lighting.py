@@ -15,18 +15,39 @@ import numpy as np
 from app.frame import EyeLight
 from app.scene import Material
 
+#: Smallest normal float32: magnitudes below it count as zero in both copies of the
+#: equation (GPUs may flush float32 denormals to zero; llvmpipe does).
+FLOAT32_MIN_NORMAL = float(np.finfo(np.float32).tiny)
+
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    """Normalise along the last axis; the zero vector stays zero (never NaN)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+    """Normalise along the last axis, as the shaders' safe_normalize does.
+
+    Components below FLOAT32_MIN_NORMAL count as zero (a GPU may flush them), so
+    a vector with none above it (the zero vector included) gives zero; infinite
+    components give the direction of the infinite part; never NaN for non-NaN input.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    a = np.abs(v)
+    v = np.where(a < FLOAT32_MIN_NORMAL, 0.0, v)
+    m = a.max(axis=-1, keepdims=True)
+    ok = m >= FLOAT32_MIN_NORMAL
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        u = np.where(np.isinf(m), np.where(np.isinf(a), np.sign(v), 0.0), v / np.where(ok, m, 1.0))
+        n = np.sqrt(np.sum(u * u, axis=-1, keepdims=True))
+        return np.where(ok, u / np.where(ok, n, 1.0), 0.0)
 
 
 def attenuation(c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """f_att = 1 / max(c1 + c2·d + c3·d², 1): the lecture's min(1/(…), 1), finite at c = 0."""
-    with np.errstate(over="ignore"):
-        denom = c[0] + c[1] * d + c[2] * d * d
+    """f_att = 1 / max(c1 + c2·d + c3·d², 1): the lecture's min(1/(…), 1), finite at c = 0.
+
+    As in the shader, a term whose coefficient or distance is 0 is left out (so
+    d = inf with c2 = c3 = 0 gives 1/max(c1, 1), not NaN); an infinite sum gives 0.
+    """
+    d = np.asarray(d, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        denom = c[0] + np.where((d > 0) & (c[1] > 0), c[1] * d, 0.0) \
+            + np.where((d > 0) & (c[2] > 0), c[2] * d * d, 0.0)
     return 1.0 / np.maximum(denom, 1.0)
 
 
@@ -35,13 +56,22 @@ def spot_factor(alpha: np.ndarray, cutoff: float, beam_width: float) -> np.ndarr
     alpha = np.asarray(alpha, dtype=np.float64)
     # the ramp is only reached when beam_width < alpha < cutoff, so its width is > 0 there
     ramp = (cutoff - alpha) / (cutoff - beam_width) if cutoff > beam_width else np.ones_like(alpha)
-    return np.where(alpha >= cutoff, 0.0, np.where(alpha <= beam_width, 1.0, ramp))
+    return np.where(alpha >= cutoff, 0.0, np.where(alpha <= beam_width, 1.0, np.clip(ramp, 0.0, 1.0)))
 
 
 def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float) -> np.ndarray:
-    """S = max(N·H, 0)^n where N·L > 0, else 0; with 0^0 = 1."""
-    base = np.maximum(n_dot_h, 0.0)
-    s = np.ones_like(base) if shininess == 0 else np.power(base, shininess)
+    """S = max(N·H, 0)^n where N·L > 0, else 0; with 0^0 = 1.
+
+    As in the shader: N·H is clamped to at most 1 (rounding), a base below
+    FLOAT32_MIN_NORMAL counts as 0, and 1^n = 1 for every n (inf included).
+    """
+    base = np.minimum(np.asarray(n_dot_h, dtype=np.float64), 1.0)
+    if shininess == 0:
+        s = np.ones_like(base)
+    else:
+        with np.errstate(under="ignore", invalid="ignore"):
+            s = np.where(base >= FLOAT32_MIN_NORMAL,
+                         np.where(base == 1.0, 1.0, np.power(np.maximum(base, 0.0), shininess)), 0.0)
     return np.where(n_dot_l > 0, s, 0.0)
 
 

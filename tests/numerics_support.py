@@ -1,0 +1,292 @@
+"""Shared machinery of the numerical-stability tests (test_numerics, test_property).
+
+- `GlslEquation`: evaluates shaders/lighting.glsl's own functions (shade and the
+  guards safe_normalize, attenuation, spot_factor, specular_factor) on exact
+  float32 inputs, into a float target, so a NaN or Inf is seen as such.
+- `render_float`: draws a loaded Renderer into a framebuffer whose colour target
+  is RGBA32F too (the renderer's own is RGBA8, where NaN becomes 0), through
+  the public `Renderer.draw`.
+- References for each mode from the same Frame: Phong from the float targets,
+  Gouraud from CPU vertex colours rasterised by a test-only program, flat per
+  face through the face index (as tests/test_render_reference.py does).
+"""
+
+from dataclasses import dataclass, replace
+
+import moderngl
+import numpy as np
+
+from app.frame import EyeLight
+from app.lighting import _unit, shade, to_8bit
+from app.programs import set_uniform
+from app.resources import shader_dir
+from app.shader_source import load_source
+
+TOL = 2          # 8-bit levels
+SHARE = 0.995    # of covered pixels within TOL
+
+
+# ------------------------------------------------------------------ the GLSL equation
+
+_HARNESS_VS = """#version 330 core
+in vec2 in_xy;
+void main() { gl_Position = vec4(in_xy, 0.0, 1.0); }
+"""
+_HARNESS_FS_HEAD = "#version 330 core\n"
+_HARNESS_FS_MAIN = """
+uniform sampler2D u_a;
+uniform sampler2D u_b;
+uniform int u_fn;
+out vec4 f_out;
+void main() {
+    ivec2 ij = ivec2(gl_FragCoord.xy);
+    vec4 a = texelFetch(u_a, ij, 0);
+    vec4 b = texelFetch(u_b, ij, 0);
+    if (u_fn == 0) f_out = vec4(shade(a.xyz, b.xyz), 1.0);
+    else if (u_fn == 1) f_out = vec4(safe_normalize(a.xyz), 1.0);
+    else if (u_fn == 2) f_out = vec4(attenuation(a.xyz, b.x), 0.0, 0.0, 1.0);
+    else if (u_fn == 3) f_out = vec4(spot_factor(a.x, a.y, a.z), 0.0, 0.0, 1.0);
+    else f_out = vec4(specular_factor(a.x, a.y, a.z), 0.0, 0.0, 1.0);
+}
+"""
+FUNCTIONS = {"shade": 0, "safe_normalize": 1, "attenuation": 2, "spot_factor": 3,
+             "specular_factor": 4}
+
+
+def f32(x) -> np.ndarray:
+    """x rounded to float32 and back: what a uniform or a vertex attribute holds."""
+    with np.errstate(over="ignore"):
+        return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+def f32_light(light: EyeLight) -> EyeLight:
+    """The light as uploaded (float32), for references that must see the GPU's inputs."""
+    return replace(light, position=f32(light.position), direction=f32(light.direction),
+                   ambient=f32(light.ambient), diffuse=f32(light.diffuse),
+                   specular=f32(light.specular), attenuation=f32(light.attenuation),
+                   cutoff=float(f32(light.cutoff)), beam_width=float(f32(light.beam_width)))
+
+
+def f32_material(m):
+    return replace(m, ambient=f32(m.ambient), diffuse=f32(m.diffuse), specular=f32(m.specular),
+                   emission=f32(m.emission), shininess=float(f32(m.shininess)))
+
+
+class GlslEquation:
+    """lighting.glsl compiled as the uber program (every term on) in a test-only shader."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        lighting = load_source(shader_dir(), "lighting.glsl", {}).text
+        self.program = ctx.program(vertex_shader=_HARNESS_VS,
+                                   fragment_shader=_HARNESS_FS_HEAD + lighting + _HARNESS_FS_MAIN)
+        self.quad = ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], "f4").tobytes())
+        self.vao = ctx.vertex_array(self.program, [(self.quad, "2f", "in_xy")])
+
+    def release(self) -> None:
+        for obj in (self.vao, self.quad, self.program):
+            obj.release()
+
+    def _upload_scene(self, lights: list[EyeLight], material) -> None:
+        p = self.program
+        for name, value in (("u_num_lights", len(lights)), ("u_use_attenuation", True),
+                            ("u_use_specular", True), ("u_use_emission", True),
+                            ("u_two_sided", True)):
+            set_uniform(p, name, value)
+        for i, light in enumerate(lights):
+            prefix = f"u_lights[{i}]."
+            set_uniform(p, prefix + "type", light.code)
+            for name in ("position", "direction", "ambient", "diffuse", "specular", "attenuation"):
+                set_uniform(p, prefix + name, np.asarray(getattr(light, name), dtype=np.float64))
+            set_uniform(p, prefix + "cutoff", float(light.cutoff))
+            set_uniform(p, prefix + "beam_width", float(light.beam_width))
+        for name in ("ambient", "diffuse", "specular", "emission"):
+            set_uniform(p, f"u_material.{name}", np.asarray(getattr(material, name), dtype=np.float64))
+        set_uniform(p, "u_material.shininess", float(material.shininess))
+
+    def run(self, fn: str, a, b=None, lights=(), material=None) -> np.ndarray:
+        """Evaluate `fn` once per row of a (and b): (K, 4) float32 outputs."""
+        a = np.asarray(a, dtype=np.float64).reshape(-1, np.shape(a)[-1])
+        k = len(a)
+        b = np.zeros((k, 4)) if b is None else np.asarray(b, dtype=np.float64).reshape(k, -1)
+
+        def texture(x):
+            x4 = np.zeros((k, 4), np.float32)
+            with np.errstate(over="ignore"):
+                x4[:, :x.shape[1]] = x
+            tex = self.ctx.texture((k, 1), 4, x4.tobytes(), dtype="f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            return tex
+
+        ta, tb = texture(a), texture(b)
+        rb = self.ctx.renderbuffer((k, 1), 4, dtype="f4")
+        fbo = self.ctx.framebuffer([rb])
+        try:
+            if material is not None:
+                self._upload_scene(list(lights), material)
+            set_uniform(self.program, "u_fn", FUNCTIONS[fn])
+            set_uniform(self.program, "u_a", 0)
+            set_uniform(self.program, "u_b", 1)
+            ta.use(0)
+            tb.use(1)
+            fbo.use()
+            self.ctx.disable(moderngl.DEPTH_TEST)
+            self.ctx.viewport = (0, 0, k, 1)
+            self.vao.render(moderngl.TRIANGLES)
+            return np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(k, 4).copy()
+        finally:
+            for obj in (fbo, rb, ta, tb):
+                obj.release()
+
+
+# ------------------------------------------------------------------ the pipeline, in floats
+
+
+@dataclass
+class FloatTargets:
+    color: np.ndarray     # (H, W, 3) float32: the colour before 8-bit quantisation
+    position: np.ndarray  # (H, W, 4) float32
+    normal: np.ndarray    # (H, W, 4) float32
+    covered: np.ndarray   # (H, W) bool
+
+    def all_finite(self) -> bool:
+        return bool(np.isfinite(self.color).all() and np.isfinite(self.position).all()
+                    and np.isfinite(self.normal).all())
+
+
+def render_float(renderer, mode: str, size: tuple[int, int]) -> FloatTargets:
+    """Draw the loaded scene into three RGBA32F targets (colour, position, normal)."""
+    ctx = renderer.ctx
+    colour = [ctx.renderbuffer(size, 4, dtype="f4") for _ in range(3)]
+    depth = ctx.depth_renderbuffer(size)
+    fbo = ctx.framebuffer(color_attachments=colour, depth_attachment=depth)
+    try:
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        renderer.draw(mode, *size)
+        w, h = size
+        out = [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4", alignment=1),
+                             np.float32).reshape(h, w, 4)[::-1].copy() for i in range(3)]
+    finally:
+        fbo.release()
+        for obj in (*colour, depth):
+            obj.release()
+    return FloatTargets(color=out[0][..., :3], position=out[1], normal=out[2],
+                        covered=out[1][..., 3] > 0)
+
+
+_ORACLE_VS = """#version 330 core
+uniform mat4 u_mvp;
+in vec3 in_position;
+in vec3 in_front;
+in vec3 in_back;
+out vec3 v_front;
+out vec3 v_back;
+void main() {
+    v_front = in_front;
+    v_back = in_back;
+    gl_Position = u_mvp * vec4(in_position, 1.0);
+}
+"""
+_ORACLE_FS = """#version 330 core
+in vec3 v_front;
+in vec3 v_back;
+out vec4 f_color;
+void main() { f_color = vec4(gl_FrontFacing ? v_front : v_back, 1.0); }
+"""
+
+
+def rasterise_vertex_colours(ctx, mesh, of, front, back, size) -> tuple[np.ndarray, np.ndarray]:
+    """GL's interpolation of CPU-computed vertex colours over the same triangles:
+    (H, W, 3) float colours and the covered mask."""
+    prog = ctx.program(vertex_shader=_ORACLE_VS, fragment_shader=_ORACLE_FS)
+    prog["u_mvp"].write(of.mvp.T.astype("f4").tobytes())
+    data = np.hstack([mesh.positions, front, back]).astype("f4")
+    vbo, ibo = ctx.buffer(data.tobytes()), ctx.buffer(mesh.faces.astype("u4").tobytes())
+    vao = ctx.vertex_array(prog, [(vbo, "3f 3f 3f", "in_position", "in_front", "in_back")],
+                           index_buffer=ibo, index_element_size=4)
+    rb, depth = ctx.renderbuffer(size, 4, dtype="f4"), ctx.depth_renderbuffer(size)
+    fbo = ctx.framebuffer([rb], depth)
+    try:
+        fbo.use()
+        fbo.clear(0, 0, 0, 0, depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.front_face = "cw" if of.mirrored else "ccw"
+        ctx.viewport = (0, 0, *size)
+        vao.render()
+        ctx.front_face = "ccw"
+        w, h = size
+        img = np.frombuffer(fbo.read(components=4, dtype="f4", alignment=1),
+                            np.float32).reshape(h, w, 4)[::-1]
+    finally:
+        for obj in (vao, vbo, ibo, fbo, rb, depth, prog):
+            obj.release()
+    return img[..., :3].astype(np.float64), img[..., 3] > 0
+
+
+def phong_reference(t: FloatTargets, frame, material) -> np.ndarray:
+    """The reference on the exact (float32) inputs each fragment was shaded with."""
+    lights = [f32_light(light) for light in frame.lights]
+    return shade(t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64),
+                 lights, f32_material(material))
+
+
+def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex colours lit in float64 on the CPU (normal matrix as the shader's), rasterised by GL."""
+    of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
+    material = renderer.scene.objects[obj_index].material
+    mv = of.model_view
+    p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+    n = mesh.normals @ of.normal_matrix.T
+    lights = [f32_light(light) for light in frame.lights]
+    front = shade(p, n, lights, f32_material(material))
+    two_sided = renderer.scene.render.two_sided
+    back = shade(p, -n, lights, f32_material(material)) if two_sided else front
+    return rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size)
+
+
+def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> np.ndarray:
+    """Per-face colour at the centroid with normalize((v1-v0)x(v2-v0)), looked up per pixel."""
+    of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
+    material = renderer.scene.objects[obj_index].material
+    mv = of.model_view
+    p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+    v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
+    n = _unit(np.cross(v1 - v0, v2 - v0))
+    if of.mirrored:
+        n = -n
+    centroid = (v0 + v1 + v2) / 3
+    if renderer.scene.render.two_sided:
+        n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
+    lights = [f32_light(light) for light in frame.lights]
+    per_face = shade(centroid, n, lights, f32_material(material))
+    face = np.clip(t.normal[..., 3].astype(np.int64), 0, len(per_face) - 1)
+    return per_face[face]
+
+
+def reference_for(renderer, mode: str, t: FloatTargets, size) -> tuple[np.ndarray, np.ndarray]:
+    """(reference colours (H, W, 3), mask of pixels to compare) for a one-object scene."""
+    frame = renderer.frame(size[0] / size[1])
+    material = renderer.scene.objects[0].material
+    if mode == "phong":
+        return phong_reference(t, frame, material), t.covered
+    if mode == "flat":
+        return flat_reference(renderer, frame, t), t.covered
+    colours, covered = gouraud_reference(renderer, frame, size)
+    return colours, covered & t.covered
+
+
+def agreement(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
+    """Share of masked pixels within TOL 8-bit levels, and the largest difference."""
+    if not mask.any():
+        return 1.0, 0
+    diff = np.abs(to_8bit(image).astype(int) - to_8bit(reference).astype(int)).max(axis=-1)[mask]
+    return float(np.mean(diff <= TOL)), int(diff.max())
+
+
+def black_where_lit(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> int:
+    """Covered pixels the GPU left black (as a NaN written to RGBA8 would) where the
+    reference is clearly not (some channel >= 3/255)."""
+    black = to_8bit(image).max(axis=-1) == 0
+    lit = to_8bit(reference).max(axis=-1) >= 3
+    return int((black & lit & mask).sum())
