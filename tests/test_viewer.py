@@ -8,6 +8,8 @@ controller directly on the session's real (EGL) GL context — no GL mocks.
 import json
 import math
 import shutil
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -298,6 +300,21 @@ def test_plain_shadelab_with_a_display_opens_the_viewer(xserver, tmp_path):
         assert viewer.wait_exit() == 0
     finally:
         viewer.close()
+
+
+def test_bench_viewer_times_every_mode_in_the_window_and_headless(xserver, tmp_path):
+    """`shadelab bench viewer` draws through the real window path and headless, per mode."""
+    done = subprocess.run([sys.executable, "-m", "app", "bench", "viewer", "--size", "160x120",
+                           "--frames", "5", "--warmup", "1", "--json"], env=xserver.env(),
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["window"]["framebuffer"] == [160, 120]
+    for side in ("window", "headless"):
+        modes = report[side]["modes"]
+        assert set(modes) == set(MODES)
+        for stats in modes.values():
+            assert stats["frames"] == 5 and 0 < stats["median_ms"] < 10_000
 
 
 # ---------------------------------------------------------------- the controller, real GL
