@@ -53,8 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_view_arguments(view)
 
-    bench = sub.add_parser("bench", help="measure speed and accuracy (see README)",
-                           add_help=False)
+    # Everything after `bench`, options and --help included, is app.bench's to parse: with
+    # "-" not a prefix char here, "--quick" or "-h" first is a plain string REMAINDER takes.
+    bench = sub.add_parser("bench", help="measure speed and accuracy (shadelab bench --help)",
+                           add_help=False, prefix_chars="\0")
     bench.add_argument("args", nargs=argparse.REMAINDER)
     return parser
 

@@ -242,3 +242,27 @@ def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
         assert rows[name]["image_mean"] > 0  # it drew something
     for name in ("pyrender", "pyvista"):  # optional: timed where installed, else says why
         assert rows[name].get("frames") == 30 or "not installed" in rows[name]["error"], rows[name]
+
+
+# ---------------------------------------------------------------- the command line
+
+
+@pytest.mark.parametrize("argv", [["bench", "--help"], ["bench", "-h"], ["bench", "matrix", "--help"]])
+def test_bench_help_prints_the_bench_usage(argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli_main(argv)
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: shadelab bench [matrix]" in out and "--quick" in out and "--budget" in out
+    if argv[1] != "matrix":  # the overview names every benchmark
+        assert all(f"shadelab bench {name}" in out for name in ("normals", "peers", "variants"))
+
+
+def test_bench_options_first_reach_the_bench(monkeypatch):
+    """`shadelab bench --quick ...` (no benchmark named) is the matrix's, not the top parser's."""
+    import app.bench.command as command
+
+    seen = []
+    monkeypatch.setattr(command, "matrix_command", lambda argv: seen.append(argv) or 0)
+    assert cli_main(["bench", "--quick", "--out", "x"]) == 0
+    assert seen == [["--quick", "--out", "x"]]

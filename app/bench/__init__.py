@@ -25,9 +25,23 @@ COMMANDS = {
 }
 
 
+HELP = ("-h", "--help", "help")
+
+
+def usage() -> str:
+    """`shadelab bench --help`: the benchmarks, then the matrix's own options."""
+    lines = __doc__.strip().splitlines()
+    overview = "\n".join(lines[1:lines.index("", 2)]).strip("\n")
+    return (f"usage:\n{overview}\n\n`shadelab bench BENCHMARK --help` gives one benchmark's options; "
+            "with none named, `shadelab bench` runs the matrix, whose options follow.\n\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Dispatch `shadelab bench ARGS...` (the matrix when no benchmark is named)."""
     argv = list(argv or [])
+    if argv and argv[0] in HELP:
+        print(usage(), end="", flush=True)
+        argv = ["matrix", "--help"]
     command = argv[0] if argv and not argv[0].startswith("-") else "matrix"
     rest = argv[1:] if argv and argv[0] == command else argv
     if command not in COMMANDS:

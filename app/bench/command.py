@@ -53,7 +53,7 @@ def common_options(parser: argparse.ArgumentParser, out: str) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="shadelab bench", description="Frame time against error "
+    p = argparse.ArgumentParser(prog="shadelab bench [matrix]", description="Frame time against error "
                                 "for every mode, tessellation, shininess and image size.")
     preset = p.add_mutually_exclusive_group()
     preset.add_argument("--quick", action="store_true", help="CI's smoke run (under a minute)")
