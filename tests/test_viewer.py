@@ -315,6 +315,8 @@ def test_bench_viewer_times_every_mode_in_the_window_and_headless(xserver, tmp_p
         assert set(modes) == set(MODES)
         for stats in modes.values():
             assert stats["frames"] == 5 and 0 < stats["median_ms"] < 10_000
+    for stats in report["window"]["modes"].values():  # the same draw offscreen, interleaved
+        assert 0 < stats["offscreen_median_ms"] < 10_000
 
 
 # ---------------------------------------------------------------- the controller, real GL

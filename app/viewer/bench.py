@@ -4,8 +4,14 @@ Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
 off unless --hud), timing poll + draw + swap + glFinish per frame; the same
 scene is then drawn headless (EGL/OSMesa, FBO of the same size, draw +
 glFinish) in a child process — a GLX and an EGL context in one process would
-share Mesa's dispatch table (see app/headless.py). The difference is what
-the window layer costs over headless rendering.
+share Mesa's dispatch table (see app/headless.py).
+
+The two phases run one after the other, so on a loaded machine their medians
+drift apart by more than the window layer costs. The window-layer figure is
+therefore measured within the window's own context, frame by frame: window
+frames (poll + draw + swap + glFinish) alternate with the same draw into an
+offscreen FBO of the same size (draw + glFinish), and the difference of their
+medians is the cost of poll + swap.
 """
 
 import argparse
@@ -67,18 +73,31 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
             window.attach(controller)
             result = {"framebuffer": list(controller.size),
                       "renderer": window.ctx.info["GL_RENDERER"], "modes": {}}
-            for mode in MODES:
-                controller.perform(f"mode {mode}")
-                times = []
-                for i in range(warmup + frames):
-                    start = time.perf_counter()
-                    glfw.poll_events()
-                    controller.on_render(window.ctx.screen, start)
-                    glfw.swap_buffers(window.handle)
-                    window.ctx.finish()
-                    if i >= warmup:
-                        times.append(time.perf_counter() - start)
-                result["modes"][mode] = _summary(times)
+            ctx = window.ctx
+            parts = [ctx.renderbuffer(tuple(controller.size), 4),
+                     ctx.depth_renderbuffer(tuple(controller.size))]
+            fbo = ctx.framebuffer([parts[0]], parts[1])
+            try:
+                for mode in MODES:
+                    controller.perform(f"mode {mode}")
+                    times, offscreen = [], []
+                    for i in range(warmup + frames):
+                        start = time.perf_counter()
+                        glfw.poll_events()
+                        controller.on_render(ctx.screen, start)
+                        glfw.swap_buffers(window.handle)
+                        ctx.finish()
+                        middle = time.perf_counter()
+                        controller.on_render(fbo, middle)  # the same frame, no poll, no swap
+                        ctx.finish()
+                        if i >= warmup:
+                            times.append(middle - start)
+                            offscreen.append(time.perf_counter() - middle)
+                    result["modes"][mode] = _summary(times)
+                    result["modes"][mode]["offscreen_median_ms"] = _summary(offscreen)["median_ms"]
+            finally:
+                for obj in (fbo, *parts):
+                    obj.release()
             return result
         finally:
             controller.release()
@@ -138,17 +157,18 @@ def format_table(report: dict) -> str:
              f"window: GLFW/GLX, {win['renderer']}"]
     if head:
         lines.append(f"headless: {head['backend']}, {head['renderer']}")
-    lines.append(f"{'mode':<9}{'window ms':>11}{'p90':>8}{'fps':>8}"
-                 + (f"{'headless ms':>13}{'window layer':>14}" if head else ""))
+    lines.append(f"{'mode':<9}{'window ms':>11}{'p90':>8}{'fps':>8}{'FBO ms':>9}{'window layer':>15}"
+                 + (f"{'headless ms':>13}" if head else ""))
     for mode in MODES:
         m = win["modes"][mode]
-        row = f"{mode:<9}{m['median_ms']:>11.2f}{m['p90_ms']:>8.2f}{1000 / m['median_ms']:>8.0f}"
+        row = (f"{mode:<9}{m['median_ms']:>11.2f}{m['p90_ms']:>8.2f}{1000 / m['median_ms']:>8.0f}"
+               f"{m['offscreen_median_ms']:>9.2f}{m['median_ms'] - m['offscreen_median_ms']:>+12.2f} ms")
         if head:
-            hm = head["modes"][mode]["median_ms"]
-            extra = m["median_ms"] - hm
-            row += f"{hm:>13.2f}{extra:>+10.2f} ms"
+            row += f"{head['modes'][mode]['median_ms']:>13.2f}"
         lines.append(row)
-    lines.append("(medians; window = poll + draw + swap + glFinish, headless = draw + glFinish)")
+    lines += ["(medians; window = poll + draw + swap + glFinish; FBO = the same draw into an offscreen",
+              " framebuffer of the window's context, alternating frame by frame; window layer = window-FBO;",
+              " headless = draw + glFinish in a separate EGL/OSMesa process, run after the window)"]
     return "\n".join(lines)
 
 
