@@ -6,7 +6,8 @@ shaders/lighting.glsl). For each light, in eye space:
     term  = f_att · f_spot · (Ia·ka + Id·kd·max(N·L, 0) + Is·ks·S)
     S     = max(N·H, 0)^n  if N·L > 0 else 0      (0^0 = 1)
     f_att = 1 / max(c1 + c2·d + c3·d², 1)          (1 for directional lights)
-    f_spot: 0 if α >= cutoff, 1 if α <= beam_width, else (cutoff − α)/(cutoff − beam_width)
+    f_spot: 0 if α >= cutoff, 1 if α <= beam_width, else (cutoff − α)/(cutoff − beam_width),
+            α = atan2(|−L × axis|, −L · axis); f_spot = 0 where −L · axis <= 0
     colour = clamp(ke + Σ term, 0, 1)
 """
 
@@ -59,6 +60,25 @@ def spot_factor(alpha: np.ndarray, cutoff: float, beam_width: float) -> np.ndarr
     return np.where(alpha >= cutoff, 0.0, np.where(alpha <= beam_width, 1.0, np.clip(ramp, 0.0, 1.0)))
 
 
+def spot_angle(l_vec: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """α between −L and the spot axis, as atan2(|−L × axis|, −L · axis), as the shader does.
+
+    Accurate at every angle and independent of the lengths of L and axis, unlike
+    arccos(−L · axis), whose argument rounds near 1 (in float32 every α below
+    ~3e-4 rad read as 0). Only used where −L · axis > 0 (see spot_term).
+    """
+    minus_l = -np.asarray(l_vec, dtype=np.float64)
+    axis = np.asarray(axis, dtype=np.float64)
+    return np.arctan2(np.linalg.norm(np.cross(minus_l, axis), axis=-1), np.sum(minus_l * axis, axis=-1))
+
+
+def spot_term(l_vec: np.ndarray, axis: np.ndarray, cutoff: float, beam_width: float) -> np.ndarray:
+    """f_spot at unit light vectors L: 0 where −L · axis <= 0 (α >= 90° is outside every
+    cone, L = 0 for a light at the point included), else spot_factor(spot_angle)."""
+    c = np.sum(-np.asarray(l_vec, dtype=np.float64) * axis, axis=-1)
+    return np.where(c > 0, spot_factor(spot_angle(l_vec, axis), cutoff, beam_width), 0.0)
+
+
 def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float) -> np.ndarray:
     """S = max(N·H, 0)^n where N·L > 0, else 0; with 0^0 = 1.
 
@@ -99,8 +119,7 @@ def light_term(light: EyeLight, material: Material, p: np.ndarray, n: np.ndarray
     if light.type != "directional":
         factor = attenuation(light.attenuation, d)
     if light.type == "spot":
-        cos_alpha = np.clip(np.sum(-l_vec * light.direction, axis=-1), -1.0, 1.0)
-        factor = factor * spot_factor(np.arccos(cos_alpha), light.cutoff, light.beam_width)
+        factor = factor * spot_term(l_vec, light.direction, light.cutoff, light.beam_width)
     return factor[..., None] * (ambient + diffuse + specular)
 
 

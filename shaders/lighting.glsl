@@ -108,8 +108,15 @@ vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
         if (ATTENUATED) factor = attenuation(light.attenuation, length(to_light));
     }
     if (type == SPOT) {
-        float alpha = acos(clamp(dot(-L, light.direction), -1.0, 1.0));
-        factor *= spot_factor(alpha, light.cutoff, light.beam_width);
+        // alpha = atan(|-L x axis|, -L . axis): exact to float32 rounding at every angle and
+        // blind to the lengths of L and of the float32-rounded axis. acos(-L . axis) is not:
+        // its argument rounds near 1, so every alpha below ~3e-4 rad read as 0 (a cone of
+        // 0.001 degrees lit a disc of 0.02). -L . axis <= 0 (alpha >= 90 degrees, or L = 0
+        // for a light at the point) is outside every cone: atan(0, 0) is never formed.
+        float c = dot(-L, light.direction);
+        factor *= c > 0.0 ? spot_factor(atan(length(cross(-L, light.direction)), c),
+                                        light.cutoff, light.beam_width)
+                          : 0.0;
     }
     float n_dot_l = dot(N, L);
     // ambient

@@ -141,6 +141,16 @@ POINT_CASES = {
     "spot_tiny_cutoff_off_axis": (P0, (0, 0, 1),
                                   eye_light("spot", position=(0, 0, 2), direction=(1e-3, 0, -1),
                                             cutoff=1e-6, beam=0), material(), KE),
+    # a cone of 1e-5 rad: 2e-5 rad off the axis is dark, 3e-6 rad off it (inside the beam of
+    # 5e-6) is full light; acos(-L·axis) in float32 read both as 0 (full light)
+    "spot_tiny_cone_just_outside": ((5 * math.tan(2e-5), 0.0, -3.0), (0, 0, 1),
+                                    eye_light("spot", position=(0, 0, 2), direction=(0, 0, -1),
+                                              cutoff=math.degrees(1e-5), beam=math.degrees(5e-6)),
+                                    material(), KE),
+    "spot_tiny_cone_inside": ((5 * math.tan(3e-6), 0.0, -3.0), (0, 0, 1),
+                              eye_light("spot", position=(0, 0, 2), direction=(0, 0, -1),
+                                        cutoff=math.degrees(1e-5), beam=math.degrees(5e-6)),
+                              material(), KE + AMB + DIFF + SPEC),
     # the sum far above 1 clamps to 1
     "sum_far_above_one": (P0, (0, 0, 1), eye_light(direction=(0, 0, -1), diffuse=1e6, specular=1e9),
                           material(), 1.0),
@@ -428,6 +438,26 @@ def test_spot_of_90_degrees_lights_its_whole_front_half_space_like_a_point_light
     point = {k: v for k, v in SPOT.items() if k not in ("direction", "cutoff", "beam_width")}
     point = images(renderer, make_scene([dict(point, type="point", position=[0, 5, 0])]))
     assert_same_images(spot, point)
+
+
+@pytest.mark.parametrize("cutoff", [1e-1, 1e-3, 1e-5])
+def test_a_tiny_spot_cone_lights_its_own_disc(renderer, cutoff):
+    """A spot 10 above a plane, straight down, beam_width = cutoff / 2, seen through a camera
+    framing 4 disc radii: the lit share is the disc's (π/16), in every mode that resolves it.
+    With acos(-L·axis) every α below ~3e-4 rad read as 0 on the GPU (float32) and the
+    uploaded axis's rounding did the same in the reference: 0.001° lit the whole image."""
+    radius = 10 * math.tan(math.radians(cutoff))
+    scene = parse_scene({
+        "camera": {"eye": [0, 5, 0], "target": [0, 0, 0], "up": [0, 0, -1], "near": 1.0, "far": 10.0,
+                   "fov_y": math.degrees(2 * math.atan(2 * radius / 5))},
+        "render": {"size": [64, 64]},
+        "light": [{"type": "spot", "position": [0, 10, 0], "direction": [0, -1, 0], "cutoff": cutoff,
+                   "beam_width": cutoff / 2, "ambient": [0] * 3, "diffuse": [1] * 3, "specular": [0] * 3}],
+        "object": [{"mesh": "plane", "scale": [10, 1, 10],
+                    "material": {"ambient": [0] * 3, "diffuse": [1] * 3, "specular": [0] * 3}}]})
+    t = render_and_check(renderer, scene, "phong", (64, 64))
+    assert t.covered.all()
+    assert abs(np.mean(t.color[..., 0] > 0.01) - math.pi / 16) < 0.01
 
 
 def test_spot_of_tiny_cutoff_lights_nothing_visible(renderer):
