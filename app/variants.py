@@ -139,3 +139,20 @@ def uber_uniforms(s: Structure) -> dict[str, object]:
     return {"u_num_lights": s.num_lights, "u_use_attenuation": s.attenuation,
             "u_use_specular": s.specular, "u_use_emission": s.emission,
             "u_two_sided": s.two_sided}
+
+
+def scene_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised"
+               ) -> list[ProgramKey]:
+    """The keys of the programs drawing `scene`'s objects in `mode`, in object order, no repeats.
+
+    `lights` are the frame's shining lights (app.frame.prepare_frame); this is
+    the rule Renderer._programs_for applies (tests hold the two to agree), for
+    a HUD that names the programs of modes other than the last one drawn.
+    """
+    keys: list[ProgramKey] = []
+    for obj in scene.objects:
+        s = structure(lights, obj.material, scene.render.two_sided)
+        key = program_key(mode, s, shaders, scene.render.normal_encoding)
+        if key not in keys:
+            keys.append(key)
+    return keys

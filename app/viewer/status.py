@@ -1,8 +1,10 @@
 """The HUD's text: mode, timing, geometry, lighting cost, light, material, messages."""
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from app.renderer import DrawStats
+from app.variants import ProgramKey, scene_keys
 from app.viewer import keymap
 from app.viewer.hud import ERROR_PREFIX, HudLayout, count, vec
 from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
@@ -45,8 +47,8 @@ def status_lines(c: "ViewerController", now: float) -> list[str]:
         _light_line(c),
         *_material_lines(c.renderer.scene),
         _normals_line(c),
-        f"programs: {len(c.renderer.programs.programs)} live, "
-        f"{c.renderer.programs.compile_count} compiled (mode switches compile nothing)",
+        f"{program_key_line(c)}   ({len(c.renderer.programs.programs)} programs live, "
+        f"{c.renderer.programs.compile_count} compiled; mode switches compile nothing)",
     ]
     if state.message:
         lines.append((ERROR_PREFIX if state.message.startswith("error") else "") + state.message)
@@ -55,6 +57,44 @@ def status_lines(c: "ViewerController", now: float) -> list[str]:
     if state.scene_error:
         lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {state.scene_error}")
     return lines
+
+
+def program_key_line(c: "ViewerController") -> str:
+    """The cache key (app/variants.py) of each program the view draws with.
+
+    Keys are those of the modes on screen: the current one, all three in the
+    split view, the current one and Phong in the difference view. The label
+    names what the program models: `phong 1d 1p 0s att spec 2-sided float32`.
+    """
+    renderer = c.renderer
+    modes = [s.mode for s in c.state.panels] or [c.state.mode]
+    if c.state.view == "difference" and "phong" not in modes:
+        modes.append("phong")
+    lights = renderer.frame(1.0).lights
+    keys = [key for mode in modes for key in scene_keys(renderer.scene, lights, mode,
+                                                          renderer.shaders)]
+    if len(keys) == 1:
+        return f"program key ({renderer.shaders}): {keys[0].label}"
+    return f"program keys ({renderer.shaders}): " + " | ".join(_grouped_labels(keys))
+
+
+def _grouped_labels(keys: list[ProgramKey]) -> list[str]:
+    """Keys that differ only in mode (and in whether they read normals) as one label:
+    `flat/gouraud/phong 0d 1p 0s spec 2-sided, normals float32`, to fit on a line."""
+    groups: dict[tuple, list[ProgramKey]] = {}
+    for key in keys:
+        groups.setdefault((key.uber, key.structure), []).append(key)
+    labels = []
+    for group in groups.values():
+        if len(group) == 1:
+            labels.append(group[0].label)
+            continue
+        first = group[0]
+        common = replace(first, mode="", normal_encoding=None).label.strip()
+        encodings = sorted({k.normal_encoding for k in group if k.normal_encoding is not None})
+        normals = f", normals {'/'.join(encodings)}" if encodings else ""
+        labels.append(f"{'/'.join(k.mode for k in group)} {common}{normals}")
+    return labels
 
 
 def _on(flag: bool) -> str:

@@ -1,0 +1,128 @@
+"""The HUD's status text names the active program key (issue 6), on a real GL context.
+
+The controller draws into an FBO standing in for the window, as in
+tests/test_viewer.py's controller tests; the text is the HUD's own
+(app/viewer/status.py), before Pillow draws it.
+"""
+
+from dataclasses import replace
+from pathlib import Path
+
+import moderngl
+import numpy as np
+import pytest
+
+from app.scene import MODES
+from app.variants import scene_keys
+from app.viewer.controller import SceneSource, ViewerController, WindowHooks
+from app.viewer.glstate import context_loader
+from app.viewer.options import ViewerOptions
+from app.viewer.status import program_key_line, status_lines
+from tests.viewer_harness import write_scene
+
+SIZE = (96, 72)
+
+
+@pytest.fixture
+def viewer(gl_ctx: moderngl.Context, tmp_path: Path):
+    """A controller on the low-poly sphere (one point light, specular) and its screen FBO."""
+    hooks = WindowHooks(announce=lambda line: None, gl_loader=context_loader(gl_ctx))
+    c = ViewerController(gl_ctx, SceneSource(write_scene(tmp_path)),
+                         ViewerOptions(screenshot_dir=tmp_path), hooks)
+    parts = [gl_ctx.renderbuffer(SIZE, 4), gl_ctx.depth_renderbuffer(SIZE)]
+    fbo = gl_ctx.framebuffer([parts[0]], parts[1])
+    c.on_resize(*SIZE)
+
+    def draw() -> list[str]:
+        assert c.on_render(fbo, 0.0)
+        return status_lines(c, 0.0)
+
+    yield c, draw
+    c.release()
+    for obj in (fbo, *parts):
+        obj.release()
+
+
+def key_line(lines: list[str]) -> str:
+    """The status line naming the program keys (the compile counts follow them)."""
+    found = [line for line in lines if line.startswith("program key")]
+    assert len(found) == 1, lines
+    return found[0]
+
+
+def test_the_hud_shows_the_key_of_the_program_that_drew(viewer):
+    c, draw = viewer
+    for mode in MODES:
+        c.perform(f"mode {mode}")
+        lines = draw()
+        active = c.renderer.active_keys  # what the renderer really drew with
+        assert [k.mode for k in active] == [mode]
+        assert key_line(lines).startswith(f"program key (specialised): {active[0].label}   (")
+    assert program_key_line(c) == "program key (specialised): phong 0d 1p 0s spec 2-sided float32"
+
+
+def test_the_key_follows_a_structure_change(viewer):
+    c, draw = viewer
+    c.perform("mode gouraud")
+    assert "gouraud 0d 1p 0s spec 2-sided float32" in program_key_line(c)
+    c.perform("toggle_light")  # the only light off: no light code at all
+    lines = draw()
+    assert c.renderer.active_keys[0].label == "gouraud 0d 0p 0s 2-sided float32"
+    assert key_line(lines).startswith("program key (specialised): gouraud 0d 0p 0s 2-sided float32 ")
+
+
+def test_split_and_difference_views_list_every_program_on_screen(viewer):
+    c, draw = viewer
+    c.perform("split")
+    draw()
+    # the three keys differ only in mode (flat reads no normals): one label for all
+    assert program_key_line(c) == ("program keys (specialised): flat/gouraud/phong "
+                                   "0d 1p 0s spec 2-sided, normals float32")
+    assert c.renderer.active_keys[0].label == "phong 0d 1p 0s spec 2-sided float32"  # last panel
+
+    c.perform("toggle_light")  # the structure changes for every panel
+    draw()
+    assert program_key_line(c) == ("program keys (specialised): flat/gouraud/phong "
+                                   "0d 0p 0s 2-sided, normals float32")
+    c.perform("toggle_light")
+
+    c.perform("split")
+    c.perform("mode flat")
+    c.perform("difference")
+    draw()
+    assert program_key_line(c) == ("program keys (specialised): flat/phong 0d 1p 0s spec 2-sided, "
+                                   "normals float32")
+
+
+def test_objects_of_different_structure_get_a_label_each(viewer):
+    c, draw = viewer
+    shiny = c.renderer.scene.objects[0]
+    matte = replace(shiny, translate=shiny.translate + 1.0,
+                    material=replace(shiny.material, specular=np.zeros(3)))
+    c.renderer.scene.objects.append(matte)
+    c.renderer.load(c.renderer.scene)
+    c.perform("mode phong")
+    draw()
+    assert [k.label for k in c.renderer.active_keys] == ["phong 0d 1p 0s spec 2-sided float32",
+                                                         "phong 0d 1p 0s 2-sided float32"]
+    assert program_key_line(c) == ("program keys (specialised): phong 0d 1p 0s spec 2-sided float32 | "
+                                   "phong 0d 1p 0s 2-sided float32")
+    c.perform("split")
+    draw()
+    assert program_key_line(c) == (
+        "program keys (specialised): flat/gouraud/phong 0d 1p 0s spec 2-sided, normals float32 | "
+        "flat/gouraud/phong 0d 1p 0s 2-sided, normals float32")
+
+
+def test_scene_keys_is_the_rule_the_renderer_draws_by(viewer):
+    """The HUD computes keys for modes not drawn last; they must be the renderer's own."""
+    c, draw = viewer
+    renderer = c.renderer
+    for shaders in ("specialised", "uber"):
+        renderer.shaders = shaders
+        for mode in MODES:
+            c.perform(f"mode {mode}")
+            lines = draw()
+            lights = renderer.frame(1.0).lights
+            assert scene_keys(renderer.scene, lights, mode, shaders) == renderer.active_keys
+    assert key_line(lines).startswith("program key (uber): phong uber float32   (")
