@@ -8,30 +8,21 @@ import os
 import sys
 from pathlib import Path
 
+from app.argparsing import ArgumentParser, size_arg
 from app.errors import ShadelabError
 from app.scene import MODES, SceneError
 
 EXIT_USAGE = 2
 
 
-def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise argparse.ArgumentTypeError(f"width and height must be in 1..16384, got {text!r}")
-    return w, h
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="shadelab", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="shadelab", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command")
 
     render = sub.add_parser("render", help="render a scene headless to PNG")
     render.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
     render.add_argument("--mode", choices=[*MODES, "all"], help="shading mode (default: scene's)")
-    render.add_argument("--size", type=_size, help="WxH in pixels (default: scene's)")
+    render.add_argument("--size", type=size_arg, help="WxH in pixels (default: scene's)")
     render.add_argument("--out", type=Path,
                         help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
     render.add_argument("--separate", action="store_true",

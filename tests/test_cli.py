@@ -84,9 +84,19 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, scene, expected
     assert not out.exists()
 
 
-def test_bad_size_option_is_a_usage_error(tmp_path):
-    r = shadelab("render", "--size", "big", cwd=tmp_path)
-    assert r.returncode == 2 and "WxH" in r.stderr and "Traceback" not in r.stderr
+@pytest.mark.parametrize("args, named", [
+    (("render", "--size", "big"), "WxH"),
+    (("render", "--size", "0x10"), "0x10"),
+    (("render", "--mode", "gourand"), "gourand"),
+    (("view", "--size", "10"), "WxH"),
+    (("frob",), "frob"),
+    (("bench", "viewer", "--size", "x"), "WxH"),
+])
+def test_usage_errors_are_one_line_naming_the_value(tmp_path, args, named):
+    r = shadelab(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and named in r.stderr, r.stderr
+    assert not list(tmp_path.iterdir())
 
 
 def test_info_names_backend_renderer_and_glsl(tmp_path):

@@ -22,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+from app.argparsing import ArgumentParser, size_arg
 from app.errors import ShadelabError
 from app.scene import MODES
 
@@ -29,11 +30,9 @@ DEFAULT_SIZE = (1280, 720)
 
 
 def _parser() -> argparse.ArgumentParser:
-    from app.viewer.options import window_size
-
-    p = argparse.ArgumentParser(prog="shadelab bench viewer", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="shadelab bench viewer", description=__doc__.splitlines()[0])
     p.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
-    p.add_argument("--size", type=window_size, default=DEFAULT_SIZE, help="WxH (default 1280x720)")
+    p.add_argument("--size", type=size_arg, default=DEFAULT_SIZE, help="WxH (default 1280x720)")
     p.add_argument("--frames", type=int, default=60, help="timed frames per mode (default 60)")
     p.add_argument("--warmup", type=int, default=5, help="untimed frames per mode (default 5)")
     p.add_argument("--hud", action="store_true", help="draw the HUD too (adds its cost)")

@@ -9,6 +9,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.argparsing import ArgumentParser, size_arg
 from app.scene import MODES
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
@@ -31,20 +32,9 @@ class ViewerOptions:
         return Path(os.environ.get(SCREENSHOT_DIR_ENV) or ".")
 
 
-def window_size(text: str) -> tuple[int, int]:
-    """argparse type for WxH."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WxH such as 800x600, got {text!r}") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise argparse.ArgumentTypeError(f"width and height must be in 1..16384, got {text!r}")
-    return w, h
-
-
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     """The viewer's options (not the SCENE positional, which the caller adds)."""
-    parser.add_argument("--size", type=window_size, help="window size WxH (default: the scene's)")
+    parser.add_argument("--size", type=size_arg, help="window size WxH (default: the scene's)")
     parser.add_argument("--mode", choices=MODES, help="starting shading mode (default: scene's)")
     parser.add_argument("--screenshot-dir", type=Path,
                         help=f"folder for S screenshots (default: ${SCREENSHOT_DIR_ENV} or .)")
@@ -66,7 +56,7 @@ def options_from_args(args: argparse.Namespace) -> ViewerOptions:
 
 def build_parser() -> argparse.ArgumentParser:
     """`python -m app.viewer [SCENE] [options]`: the same as `shadelab view`."""
-    parser = argparse.ArgumentParser(prog="shadelab view",
+    parser = ArgumentParser(prog="shadelab view",
                                      description="Interactive flat / Gouraud / Phong viewer.")
     parser.add_argument("scene", nargs="?", help="scene TOML or mesh file (default: bundled scene)")
     add_view_arguments(parser)

@@ -1,0 +1,29 @@
+"""argparse pieces every `shadelab` command shares.
+
+A usage error is one line on stderr and exit code 2, like every other bad
+input (argparse's default prints the whole usage block first).
+"""
+
+import argparse
+
+from app.scene import MAX_SIZE
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse.ArgumentParser whose errors are one line: `PROG: error: MESSAGE`."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    """argparse type for WxH (a window or an image)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 800x600, got {text!r}") from None
+    if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise argparse.ArgumentTypeError(f"width and height must be in 1..{MAX_SIZE}, got {text!r}")
+    return w, h
+
+
