@@ -1,6 +1,7 @@
 """Shared fixtures. GL contexts for tests are created here and in tests/test_headless.py only."""
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import moderngl
 import pytest
@@ -41,3 +42,16 @@ def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
     hc.make_current()
     yield
     hc.gc()
+
+
+@pytest.fixture(scope="session")
+def mesh_dir() -> Path:
+    """shared/meshes beside the repository: /work/shared/meshes for /work/main.
+
+    CI clones the repository next to a copy of shared/, so it is found relative
+    to the repository root's parent rather than at a fixed path.
+    """
+    path = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+    if not path.is_dir():
+        pytest.fail(f"test meshes not found at {path} (CI puts shared/ beside the repo)")
+    return path

@@ -1,7 +1,6 @@
 """Mesh files (app/mesh_io.py) and the resolution of normal options (app/mesh.py)."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,19 +18,6 @@ EXPECTED_FACES = {
     "rabbit.obj": 1252, "fuze.obj": 1000, "Duck.glb": 4212, "busted.STL": 3878,
     "soup.stl": 100, "7_8ths_cube.stl": 24,
 }
-
-
-@pytest.fixture(scope="module")
-def mesh_dir() -> Path:
-    """shared/meshes beside the repository: /work/shared/meshes for /work/main.
-
-    CI clones the repository next to a copy of shared/, so it is found relative
-    to the repository root's parent rather than at a fixed path.
-    """
-    path = Path(__file__).resolve().parents[2] / "shared" / "meshes"
-    if not path.is_dir():
-        pytest.fail(f"test meshes not found at {path} (CI puts shared/ beside the repo)")
-    return path
 
 
 def assert_unit(normals: np.ndarray) -> None:

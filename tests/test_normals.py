@@ -2,7 +2,6 @@
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,15 +21,6 @@ from app.normals import (
     weld,
 )
 from app.shapes import analytic_normals, make_shape
-
-
-@pytest.fixture(scope="module")
-def mesh_dir() -> Path:
-    """shared/meshes beside the repository (see test_mesh_io.py for the full fixture)."""
-    path = Path(__file__).resolve().parents[2] / "shared" / "meshes"
-    if not path.is_dir():
-        pytest.fail(f"test meshes not found at {path} (CI puts shared/ beside the repo)")
-    return path
 
 
 def assert_unit(normals: np.ndarray) -> None:
