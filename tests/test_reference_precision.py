@@ -16,7 +16,7 @@ largest error measured on these inputs:
 - attenuation, spot ramp, _unit, specular_factor: within ULPS = 4 ulps, or within
   FLOOR = 2^-1022 where the exact value is below float64's normal range (an
   intermediate that overflows to inf gives 0 there: 1 / inf, a ratio that
-  underflows). Measured: 1.9, 0 (ramp, 2 allowed), 1.5 and 0.5 ulps.
+  underflows). Measured: 1.9, 0.5 (ramp, 2 allowed), 1.5 and 0.5 ulps.
 - spot angle: within 4 ulps of α plus 4·2^-53 rad absolute: atan2 of the cross
   product is accurate to float64's absolute rounding of unit vectors, at every
   angle (measured 1.7e-16 rad); arccos(−L·axis), which it replaced, is off by up
