@@ -299,12 +299,31 @@ def test_cli_renders_with_uber_shaders_and_dumps_them(tmp_path):
 def test_bench_variants_runs_and_prints_every_section(tmp_path):
     """A tiny run of `shadelab bench variants` (the real figures come from the full-size run)."""
     r = subprocess.run([sys.executable, "-m", "app.bench.variants", "--size", "48x32", "--faces", "300",
-                        "--frames", "1", "--warmup", "0"], capture_output=True, text=True, cwd=tmp_path,
-                       timeout=120)
+                        "--frames", "1", "--warmup", "0", "--random-normals", "1000"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert r.returncode == 0, r.stderr
     for title in ("specialised vs uber", "toggling all modes", "buffer memory", "normal encodings"):
         assert title in r.stdout
     assert "| 16 lights | phong |" in r.stdout and "| octahedral |" in r.stdout
+    # 4 structures x 3 modes against one uber program per mode; nothing more on the second pass,
+    # cold (Mesa's shader cache off, in a child process) and warm
+    for cache in ("off", "warm"):
+        assert f"| specialised | {cache} | 12 | 0 |" in r.stdout
+        assert f"| uber | {cache} | 3 | 0 |" in r.stdout
+
+
+def test_bench_buffer_memory_counts_no_flat_copy_here_and_a_lazy_one_conventionally(gl_ctx):
+    from app.bench.variants import Options, buffer_memory
+
+    rows = buffer_memory(gl_ctx, Options(size=(64, 64), faces=20_000, frames=1, warmup=0,
+                                         modes=MODES))
+    cells = {row.split(" | ")[0].strip("| "): row.strip(" |").split(" | ")[1:]
+             for row in rows if row.startswith("| ") and "MiB" not in row}
+    here = [float(c) for c in cells["this renderer (measured: shared indexed, uploaded on first draw)"]]
+    lazy = [float(c) for c in cells["conventional, lazy flat copy (computed)"]]
+    eager = [float(c) for c in cells["conventional, eager flat copy (computed)"]]
+    assert here[0] == 0 and here[1] == here[2] > 0 and here[3] == 0  # nothing at load, no flat extra
+    assert lazy[:2] == here[1:3] and lazy[3] > 1.0 and lazy[2] == eager[0]  # 20k x 3 x 24 B = 1.4 MB
 
 
 def test_program_key_is_hashable_and_frozen():

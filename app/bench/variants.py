@@ -5,7 +5,7 @@ Four measurements, printed as Markdown tables (docs/variants.md quotes them):
 1. frame time, specialised programs against the uber program, for 1, 4 and 16
    lights of mixed types and for 4 lights with specular off, in every mode;
 2. programs compiled and compile time for a session that toggles all modes
-   over those scenes;
+   over those scenes, with Mesa's on-disk shader cache off (cold) and warm;
 3. GPU buffer bytes: this renderer's shared indexed buffers against a
    conventional non-indexed flat-shading copy, made eagerly or lazily;
 4. the vertex normal encodings: angular error against float32, bytes, frame time.
@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -108,6 +110,12 @@ class Target:
             rb.release()
 
 
+def random_directions(n: int, seed: int = 6) -> np.ndarray:
+    """n unit vectors uniformly distributed on the sphere (normalised Gaussians)."""
+    v = np.random.default_rng(seed).standard_normal((max(n, 1), 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
 def interleaved(runs: dict[str, Callable[[], float]], frames: int, warmup: int) -> dict[str, np.ndarray]:
     """ms of each run per round, the runs alternating frame by frame after `warmup` rounds."""
     for _ in range(warmup):
@@ -142,6 +150,8 @@ class Options:
     frames: int
     warmup: int
     modes: tuple[str, ...]
+    random_normals: int = 1_000_000
+    backend: str = "auto"
 
 
 def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
@@ -165,30 +175,74 @@ def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
     return rows
 
 
-def compile_session(ctx: moderngl.Context, opt: Options) -> list[str]:
-    """A session that draws every mode of every bench scene: programs, link time, first frames."""
-    rows = ["| shaders | programs compiled | ctx.program() s | first-frame overhead s |",
-            "|---|---:|---:|---:|"]
+# Mesa keeps compiled shaders in an on-disk cache (~/.cache/mesa_shader_cache):
+# a program compiled by any earlier run costs next to nothing. The cold figures
+# come from a child process with the cache off.
+NO_SHADER_CACHE = {"MESA_SHADER_CACHE_DISABLE": "true"}
+
+
+def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
+    """Table rows for a session that draws every mode of every bench scene, twice over.
+
+    Mesa links in ctx.program() but compiles the machine code of a program on
+    its first draw, so the first frame's extra time over a steady frame is
+    counted too. The buffers are uploaded before that first frame, so the
+    extra time is the programs' alone.
+    """
+    rows = []
     size = (64, 64)  # small: the first frame's extra time is compilation, not rasterisation
     target = Target(ctx, size)
     for kind in ("specialised", "uber"):
         renderer = Renderer(ctx, shaders=kind)
         overhead = 0.0
-        for scene in scenes(opt.faces, size).values():
-            renderer.load(scene)
-            for mode in MODES:
-                first = target.frame(renderer, mode)
-                steady = min(target.frame(renderer, mode) for _ in range(2))
-                overhead += max(first - steady, 0.0) / 1e3
-        rows.append(f"| {kind} | {renderer.programs.compile_count} | "
-                    f"{renderer.programs.compile_seconds:.2f} | {overhead:.2f} |")
+        first_pass = 0
+        for session_pass in range(2):  # the second pass toggles through it all again
+            for scene in scenes(opt.faces, size).values():
+                renderer.load(scene)
+                for gpu in renderer.gpu_meshes:
+                    _ = gpu.vbo  # upload now: the first frame below times compilation only
+                for mode in MODES:
+                    first = target.frame(renderer, mode)
+                    steady = min(target.frame(renderer, mode) for _ in range(2))
+                    if session_pass == 0:
+                        overhead += max(first - steady, 0.0)
+            if session_pass == 0:
+                first_pass = renderer.programs.compile_count
+        link = renderer.programs.compile_seconds * 1e3
+        rows.append(f"| {kind} | {cache} | {first_pass} | "
+                    f"{renderer.programs.compile_count - first_pass} | "
+                    f"{link:.0f} | {overhead:.0f} | {link + overhead:.0f} |")
         renderer.release()
     target.release()
     return rows
 
 
+def compile_session(ctx: moderngl.Context, opt: Options) -> list[str]:
+    """Programs and compile time of the session, with Mesa's shader cache off and warm."""
+    rows = ["| shaders | Mesa shader cache | programs compiled | compiled on second pass | "
+            "ctx.program() ms | first-frame overhead ms | total ms |",
+            "|---|---|---:|---:|---:|---:|---:|"]
+    child = subprocess.run(
+        [sys.executable, "-m", "app.bench.variants", "--compile-rows", "--faces", str(opt.faces),
+         "--backend", opt.backend], capture_output=True, text=True, env=os.environ | NO_SHADER_CACHE,
+        check=False)
+    if child.returncode != 0:
+        raise RuntimeError(f"cold compile run failed: {child.stderr.strip()[-500:]}")
+    rows += [line for line in child.stdout.splitlines() if line.startswith("| ")]
+    compile_rows(ctx, opt, "warming")  # fill the cache (it may already be full), rows dropped
+    rows += compile_rows(ctx, opt, "warm")
+    return rows
+
+
 def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
-    """Measured bytes of the shared buffers against a conventional flat copy (computed)."""
+    """Measured bytes of the shared buffers against a conventional flat copy (computed).
+
+    Flat mode here derives the face normal in a geometry shader from the same
+    indexed buffers, so there is no flat layout to build, lazily or otherwise:
+    the copy a conventional renderer would add (3 own vertices per face, each
+    position + face normal) is computed, eager (built at load) and lazy
+    (built when flat is first drawn).
+    """
     renderer = Renderer(ctx)
     renderer.load(bench_scene(1, opt.faces, (64, 64)))
     gpu = renderer.gpu_meshes[0]
@@ -196,19 +250,27 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
     target = Target(ctx, (64, 64))
     target.frame(renderer, "phong")
     smooth = gpu.nbytes
+    target.frame(renderer, "gouraud")
     target.frame(renderer, "flat")
     after_flat = gpu.nbytes
     flat_copy = gpu.face_count * 3 * FLOAT32_VERTEX  # non-indexed: 3 own vertices per face
     mib = 1 << 20
-    rows = [f"Mesh: {gpu.face_count} faces, {gpu.vertex_count} vertices, float32 normals.", "",
-            "| buffers | after load MiB | Gouraud/Phong drawn MiB | flat drawn too MiB |",
-            "|---|---:|---:|---:|",
-            f"| this renderer (measured: shared indexed, uploaded on first draw) | {after_load / mib:.2f} | "
-            f"{smooth / mib:.2f} | {after_flat / mib:.2f} |",
-            f"| conventional, eager flat copy (computed) | {(smooth + flat_copy) / mib:.2f} | "
-            f"{(smooth + flat_copy) / mib:.2f} | {(smooth + flat_copy) / mib:.2f} |",
-            f"| conventional, lazy flat copy (computed) | {smooth / mib:.2f} | {smooth / mib:.2f} | "
-            f"{(smooth + flat_copy) / mib:.2f} |"]
+
+    def row(name: str, load: int, drawn: int, flat: int) -> str:
+        return (f"| {name} | {load / mib:.2f} | {drawn / mib:.2f} | {flat / mib:.2f} | "
+                f"{(flat - drawn) / mib:.2f} |")
+
+    rows = [f"Mesh: {gpu.face_count} faces, {gpu.vertex_count} vertices, float32 normals; "
+            f"indexed vertex buffer {gpu.vbo.size} B + index buffer {gpu.ibo.size} B; "
+            f"a flat copy would be {gpu.face_count} x 3 x {FLOAT32_VERTEX} B = {flat_copy} B.", "",
+            "| buffers | after load MiB | Gouraud/Phong drawn MiB | flat drawn too MiB | "
+            "flat mode's extra MiB |",
+            "|---|---:|---:|---:|---:|",
+            row("this renderer (measured: shared indexed, uploaded on first draw)",
+                after_load, smooth, after_flat),
+            row("conventional, eager flat copy (computed)", smooth + flat_copy, smooth + flat_copy,
+                smooth + flat_copy),
+            row("conventional, lazy flat copy (computed)", smooth, smooth, smooth + flat_copy)]
     target.release()
     renderer.release()
     return rows
@@ -216,9 +278,13 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
 
 def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
     """Error against float32, bytes, and the frame time of the vertex-normal-reading modes."""
-    rows = ["| encoding | mean error deg | max error deg | bytes/vertex | vertex buffer MiB | "
-            "Gouraud ms | Phong ms | Gouraud / float32 | Phong / float32 |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    rows = [f"Error against float32 on the bench mesh's normals, and (max, random) on "
+            f"{opt.random_normals} uniformly random unit directions; frame times at "
+            f"{opt.size[0]}x{opt.size[1]}, 4 lights.", "",
+            "| encoding | mean error deg | max error deg | max error deg, random | normal bytes | "
+            "bytes/vertex | vertex buffer MiB | Gouraud ms | Phong ms | Gouraud / float32 | "
+            "Phong / float32 |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     renderers = {}
     for name in NORMAL_ENCODINGS:
         renderers[name] = Renderer(ctx)
@@ -229,12 +295,15 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
         runs = {name: (lambda r=r, m=mode: target.frame(r, m)) for name, r in renderers.items()}
         times[mode] = interleaved(runs, opt.frames, opt.warmup)
     normals = renderers["float32"].meshes[0].normals
+    directions = random_directions(opt.random_normals)
     for name, renderer in renderers.items():
         err = measure(normals, name)
+        worst = measure(directions, name)
         vbo = renderer.gpu_meshes[0].vertex_count * vertex_stride(name) / (1 << 20)
         g, ph = times["gouraud"], times["phong"]
-        rows.append(f"| {name} | {err.mean_deg:.4f} | {err.max_deg:.4f} | {err.bytes_per_vertex} | "
-                    f"{vbo:.2f} | {np.median(g[name]):.1f} | {np.median(ph[name]):.1f} | "
+        rows.append(f"| {name} | {err.mean_deg:.4f} | {err.max_deg:.4f} | {worst.max_deg:.4f} | "
+                    f"{err.normal_bytes} | {err.bytes_per_vertex} | {vbo:.2f} | "
+                    f"{np.median(g[name]):.1f} | {np.median(ph[name]):.1f} | "
                     f"{paired_ratio(g[name], g['float32']):.2f} | "
                     f"{paired_ratio(ph[name], ph['float32']):.2f} |")
         renderer.release()
@@ -256,10 +325,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--faces", type=int, default=100_000, help="faces of the bench mesh (about)")
     p.add_argument("--frames", type=int, default=21, help="timed frames per kind (median)")
     p.add_argument("--warmup", type=int, default=2, help="untimed frames per kind first")
+    p.add_argument("--random-normals", type=int, default=1_000_000,
+                   help="random unit directions for the encodings' worst-case error")
     p.add_argument("--modes", default=",".join(MODES), help="comma-separated modes to time")
     p.add_argument("--only", default="frames,compile,memory,normals",
                    help="comma-separated sections to run")
     p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto")
+    p.add_argument("--compile-rows", action="store_true", help=argparse.SUPPRESS)  # the cold child
     return p.parse_args(argv)
 
 
@@ -269,13 +341,17 @@ def bench_variants(argv: list[str]) -> int:
 
     args = parse_args(argv)
     opt = Options(size=args.size, faces=args.faces, frames=args.frames, warmup=args.warmup,
-                  modes=tuple(m for m in args.modes.split(",") if m))
+                  modes=tuple(m for m in args.modes.split(",") if m),
+                  random_normals=args.random_normals, backend=args.backend)
     sections = {"frames": ("Frame time, specialised vs uber", frame_times),
                 "compile": ("Compilation over a session toggling all modes", compile_session),
                 "memory": ("GPU buffer memory", buffer_memory),
                 "normals": ("Vertex normal encodings (4 lights)", normal_encodings)}
     with create_context(args.backend) as headless:
         ctx = headless.ctx
+        if args.compile_rows:  # compile_session's child, run with Mesa's shader cache off
+            print("\n".join(compile_rows(ctx, opt, "off")))
+            return 0
         print(f"shadelab bench variants {' '.join(argv)}".rstrip())
         print(f"GL: {ctx.info['GL_RENDERER']}; {opt.size[0]}x{opt.size[1]}, about {opt.faces} faces, "
               f"median of {opt.frames} frames after {opt.warmup} warm-up, kinds interleaved")
