@@ -14,7 +14,7 @@ from PIL import Image
 
 import app.bench.run as bench_run
 from app.bench import main as bench_main
-from app.bench.matrix import PRESETS, bench_scene, rings_for_faces, sphere_faces
+from app.bench.matrix import PRESETS, bench_scene, cells, rings_for_faces, sphere_faces
 from app.bench.metrics import error_stats, flip_map, interior
 from app.bench.recommend import recommend
 from app.bench.timing import timer_verdict
@@ -108,6 +108,19 @@ def test_quick_run_recommends_per_size(quick_run):
         assert [t["faces"] for t in size["crossover"]["table"]] == [sphere_faces(r) for r in QUICK.rings]
 
 
+def test_quick_run_records_the_machine_with_every_cell(quick_run):
+    _, out, doc, rows = quick_run
+    machine = doc["meta"]["machine"]
+    renderer = machine["gl"]["GL_RENDERER"]
+    assert renderer and machine["cpu"] and machine["cpu_count"] >= 1
+    assert {"python", "numpy", "moderngl", "flip-evaluator", "matplotlib"} <= set(machine["versions"])
+    for row in [*rows, *doc["cells"]]:  # a CSV row alone says where it was measured
+        assert row["gl_renderer"] == renderer and row["gl_version"] == machine["gl"]["GL_VERSION"]
+        assert machine["cpu"] in row["cpu"] and f"numpy {machine['versions']['numpy']}" in row["versions"]
+    summary = (out / "summary.md").read_text()
+    assert renderer in summary and machine["cpu"] in summary and "moderngl" in summary
+
+
 def test_ctrl_c_keeps_the_cells_done(tmp_path, monkeypatch):
     real, calls = bench_run.measure_cell, []
 
@@ -140,6 +153,53 @@ def test_fewer_than_thirty_frames_are_refused(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- pieces
+
+
+def test_the_presets_cover_the_issues_matrix():
+    """Default: the sphere from ~80 to ~500k faces, n = 8, 64, 512, 512x512 and 1920x1080;
+    quick is smaller and full larger."""
+    default, full = PRESETS["default"], PRESETS["full"]
+    faces = [sphere_faces(r) for r in default.rings]
+    assert faces == sorted(faces) and faces[0] <= 100 and 400_000 <= faces[-1] <= 600_000
+    assert max(b / a for a, b in zip(faces, faces[1:], strict=False)) <= 6  # no big gaps
+    for plan in (default, full):
+        assert {8.0, 64.0, 512.0} <= set(plan.shininess) and {(512, 512), (1920, 1080)} <= set(plan.sizes)
+    for plan in PRESETS.values():
+        assert plan.modes == ("flat", "gouraud", "phong") and plan.frames >= 30
+    size = {name: len(cells(plan)) for name, plan in PRESETS.items()}
+    assert size["quick"] < size["default"] < size["full"]
+    assert max(full.rings) >= max(default.rings) and max(full.shininess) >= 512
+
+
+def test_the_presets_fit_their_time_budgets():
+    """The ETA's cost model (fitted to a measured default run on 2 llvmpipe cores) keeps the
+    default run within 5 minutes and --quick within 1, with room for a busy machine."""
+    seconds = {name: sum(bench_run.cell_costs(plan, cells(plan))) for name, plan in PRESETS.items()}
+    assert seconds["default"] < 0.8 * 300 and seconds["quick"] < 0.5 * 60
+    assert seconds["full"] > seconds["default"]
+
+
+def test_progress_weighs_cells_by_cost_and_shows_an_eta(monkeypatch):
+    import io
+
+    import app.bench.progress as progress
+
+    now = [100.0]
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: now[0])
+    stream = io.StringIO()
+    bar = progress.Progress([1.0, 1.0, 8.0], stream=stream)
+    assert bar.eta() is None
+    now[0] += 4.0
+    bar.advance("first")  # 1 of 10 cost units in 4 s: 36 s left, not 2 cells x 4 s
+    assert bar.eta() == pytest.approx(36.0)
+    now[0] += 4.0
+    bar.advance("second")
+    assert bar.eta() == pytest.approx(32.0)
+    now[0] += 32.0
+    bar.advance("third")
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("[") and "1/3 cells" in lines[0] and "ETA 0:36" in lines[0]
+    assert "3/3 cells" in lines[-1] and "0:40 elapsed" in lines[-1] and "ETA 0:00" in lines[-1]
 
 
 @pytest.mark.parametrize("rings", [2, 5, 20, 354])
@@ -200,8 +260,9 @@ def test_timer_verdict():
 
 
 def _row(mode, faces, ms, flip, shininess=8.0, evaluations=0):
-    return {"mode": mode, "faces": faces, "ms_median": ms, "total_flip": flip, "shininess": shininess,
-            "width": 10, "height": 10, "evaluations": evaluations, "fragments": 60}
+    return {"mode": mode, "faces": faces, "ms_median": ms, "object_flip": flip, "total_flip": flip / 2,
+            "shininess": shininess, "width": 10, "height": 10, "evaluations": evaluations,
+            "fragments": 60}
 
 
 def test_recommendation_picks_the_cheapest_within_budget_and_the_crossover():
@@ -215,6 +276,60 @@ def test_recommendation_picks_the_cheapest_within_budget_and_the_crossover():
     assert (rec["cheapest"]["mode"], rec["cheapest"]["faces"]) == ("phong", 400)
     assert rec["crossover"]["by_time"] == 400 and rec["crossover"]["by_evaluations"] == 400
     assert recommend(rows, budget=0.001)["sizes"]["10x10"]["cheapest"] is None
+    # the budget is on the object's ꟻLIP unless told otherwise: the whole image's is diluted
+    lenient = recommend(rows, budget=0.05, metric="total_flip")["sizes"]["10x10"]["cheapest"]
+    assert (lenient["mode"], lenient["faces"]) == ("gouraud", 100)
+    lines = recommend(rows, budget=0.05)["lines"]
+    assert "ꟻLIP over the object" in lines[0] and "Gouraud's frame takes 1.05x Phong's" in lines[1]
+
+
+def test_the_object_region_is_the_total_without_the_agreed_background():
+    from app.bench.metrics import accuracy
+
+    ref = np.zeros((40, 40, 3), np.uint8)
+    covered = np.zeros((40, 40), bool)
+    covered[10:30, 10:30] = True
+    ref[covered] = 200
+    test, test_covered = ref.copy(), covered.copy()
+    test[10:30, 29] = 0  # the test image misses the object's last column: geometry error
+    test_covered[10:30, 29] = False
+    test[15:25, 15:25] = 190  # and shades a patch differently inside
+    row, _ = accuracy(ref, covered, test, test_covered)
+    union = int(covered.sum())
+    assert row["object_mean_abs"] == pytest.approx(row["total_mean_abs"] * ref.size / (union * 3))
+    # ꟻLIP's filters spread some error onto the background next to the silhouette
+    assert row["total_flip"] < row["object_flip"] <= row["total_flip"] * 1600 / union
+    assert row["object_max_abs"] == 200 and row["shading_max_abs"] == 10  # the band holds the miss
+    assert row["coverage_mismatch"] == 20
+
+
+def test_pareto_front_keeps_the_cells_nothing_beats():
+    from app.bench.plot import pareto_front
+
+    points = [(1.0, 0.5), (2.0, 0.6), (2.0, 0.1), (3.0, 0.2), (5.0, 0.01), (0.5, 0.9)]
+    assert pareto_front(points) == [(0.5, 0.9), (1.0, 0.5), (2.0, 0.1), (5.0, 0.01)]
+
+
+def test_timing_interleaves_meshes_in_rounds(monkeypatch):
+    """Each mesh's frames are spread over rounds that visit every mesh, modes round-robin within."""
+    from app.bench.timing import FrameTimer
+
+    drawn = []
+    timer = object.__new__(FrameTimer)  # no GL: frame() is replaced
+    monkeypatch.setattr(FrameTimer, "frame", lambda self, mode, renderer=None:
+                        drawn.append((renderer, mode)) or (float(len(drawn)), 0.0))
+    blocks = []
+    times = timer.time_interleaved({"a": "A", "b": "B"}, ("flat", "phong"), frames=7, warmup=2, rounds=3,
+                                   on_block=lambda key, n: blocks.append((key, n)))
+    # first visit: 2 untimed + 3 timed; later visits: 1 untimed + 2 timed
+    assert blocks == [("a", 5), ("b", 5), ("a", 3), ("b", 3), ("a", 3), ("b", 3)]
+    assert len(drawn) == 2 * sum(n for _, n in blocks)
+    assert [r for r, _ in drawn[:10]] == ["A"] * 10 and drawn[10][0] == "B"
+    assert [m for _, m in drawn[:4]] == ["flat", "phong", "flat", "phong"]
+    for key in "ab":
+        assert all(len(times[key][mode].wall_ms) == 7 for mode in ("flat", "phong"))
+    # the samples of "a" come from all three of its visits, the untimed frames left out
+    assert times["a"]["flat"].wall_ms.tolist() == [5.0, 7.0, 9.0, 23.0, 25.0, 35.0, 37.0]
 
 
 def test_normals_bench_quick(tmp_path):

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from app.bench.machine import machine_info
+from app.bench.machine import cell_columns, machine_info
 from app.bench.matrix import PRESETS, Plan, cells, rings_for_faces, with_overrides
 from app.bench.progress import Progress, clock
 from app.bench.recommend import recommend
@@ -17,6 +17,7 @@ from app.errors import ShadelabError
 from app.scene import MODES
 
 MIN_FRAMES = 30
+METRICS = ("object_flip", "total_flip", "shading_flip")
 EXIT_INTERRUPTED = 130
 
 
@@ -65,7 +66,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--sizes", type=csv_of(parse_size), help="e.g. 512x512,1920x1080")
     p.add_argument("--frames", type=int, help=f"timed frames per cell (at least {MIN_FRAMES})")
     p.add_argument("--warmup", type=int, help="untimed frames before them")
+    p.add_argument("--rounds", type=int, help="visits to each mesh its timed frames are spread over "
+                   "(default 3)")
     p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the recommendation")
+    p.add_argument("--metric", choices=METRICS, default=METRICS[0],
+                   help="the error the budget and the Pareto plot use: mean ꟻLIP over the pixels "
+                        "either image covers (default), the whole image, or the silhouette-free interior")
     return p
 
 
@@ -76,8 +82,12 @@ def build_plan(args: argparse.Namespace) -> Plan:
         raise ShadelabError(f"bench: --frames must be at least {MIN_FRAMES} (a median and spread "
                             f"need them), got {args.frames}")
     rings = tuple(sorted({rings_for_faces(f) for f in args.faces})) if args.faces else None
+    for name in ("warmup", "rounds"):
+        if getattr(args, name) is not None and getattr(args, name) < (name == "rounds"):
+            raise ShadelabError(f"bench: --{name} must be at least {int(name == 'rounds')}, "
+                                f"got {getattr(args, name)}")
     return with_overrides(plan, modes=args.modes, rings=rings, shininess=args.shininess,
-                          sizes=args.sizes, frames=args.frames, warmup=args.warmup)
+                          sizes=args.sizes, frames=args.frames, warmup=args.warmup, rounds=args.rounds)
 
 
 def require_optional() -> None:
@@ -123,7 +133,7 @@ def matrix_command(argv: list[str]) -> int:
         machine = machine_info(headless.ctx, headless.backend, argv)
         log = CsvLog(paths["csv"])
         try:
-            run = run_matrix(headless.ctx, plan, log.write, Progress(costs))
+            run = run_matrix(headless.ctx, plan, log.write, Progress(costs), cell_columns(machine))
         finally:
             log.close()
     return finish(run, machine, time.perf_counter() - start, args, paths)
@@ -145,10 +155,11 @@ def finish(run: Run, machine: dict, seconds: float, args: argparse.Namespace, pa
                             if shared else "Every cell is timed on its own.")}
     written = [paths["csv"]]
     if run.rows:
-        rec = recommend(run.rows, args.budget)
+        rec = recommend(run.rows, args.budget, args.metric)
         write_json(paths["json"], meta, run.rows, rec)
         paths["markdown"].write_text(summary_markdown(meta, run.rows, rec) + "\n")
-        written += [paths["json"], paths["markdown"], pareto_plot(run.rows, paths["plot"], args.budget)]
+        written += [paths["json"], paths["markdown"],
+                    pareto_plot(run.rows, paths["plot"], args.budget, args.metric)]
         strip = write_strip(run.strips, paths["strip"], overwrite=True)
         written += [strip] if strip else []
         print("\n".join(rec["lines"]))

@@ -78,6 +78,14 @@ def machine_info(ctx: moderngl.Context | None, backend: str | None, argv: list[s
     return info
 
 
+def cell_columns(info: dict) -> dict[str, str]:
+    """What every cell row carries of the machine, so a CSV row alone says where it was measured."""
+    gl = info.get("gl", {})
+    return {"gl_renderer": gl.get("GL_RENDERER", ""), "gl_version": gl.get("GL_VERSION", ""),
+            "cpu": f"{info['cpu']} ({info['cpu_count']} cores)",
+            "versions": ", ".join(f"{k} {v}" for k, v in info["versions"].items())}
+
+
 def machine_lines(info: dict) -> list[str]:
     """The machine as a few Markdown lines."""
     gl = info.get("gl", {})

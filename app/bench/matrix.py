@@ -32,6 +32,7 @@ class Plan:
     frames: int = 30
     warmup: int = 3
     time_each_shininess: bool = False
+    rounds: int = 3  # visits to each mesh its frames are spread over (see timing.time_interleaved)
 
 
 PRESETS: dict[str, Plan] = {
@@ -92,7 +93,8 @@ def cells(plan: Plan) -> list[Cell]:
     """Every cell of `plan`, in run order: size, then faces, then shininess, then mode.
 
     The mesh is built once per (size, faces), and the reference once per
-    (size, shininess) while that size runs.
+    (size, shininess) while that size runs; the size's frames are timed before
+    its first cell is measured.
     """
     return [Cell(mode, rings, shininess, size)
             for size in plan.sizes for rings in plan.rings

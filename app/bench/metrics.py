@@ -1,8 +1,11 @@
 """Accuracy of a rendered image against the ray-cast reference.
 
-Two regions, so geometry error and shading error are not mixed:
+Three regions, so geometry error and shading error are not mixed:
 
 - total: every pixel of the image (silhouette, coverage mismatches, background);
+- object: pixels either image covers: the total without the background both
+  agree on, so its means do not shrink as the object fills less of the image
+  (the recommendation's budget is on this one);
 - shading: pixels covered in both images whose 3x3 neighbourhood is covered in
   both too, i.e. the silhouette band excluded, where only the lighting differs.
 
@@ -73,7 +76,7 @@ def accuracy(ref_color: np.ndarray, ref_covered: np.ndarray, color: np.ndarray,
     flip = flip_map(ref_color, color)
     shading = interior(ref_covered, covered)
     row: dict[str, float | int | None] = {}
-    for region, mask in (("total", None), ("shading", shading)):
+    for region, mask in (("total", None), ("object", ref_covered | covered), ("shading", shading)):
         for key, value in error_stats(ref_color, color, mask).items():
             row[f"{region}_{key}"] = value
         values = flip if mask is None else flip[mask]

@@ -1,5 +1,6 @@
-"""The Pareto plot: error against frame time, one curve per mode, one panel per
-(image size, shininess), each point labelled with its face count."""
+"""The Pareto plot: error against frame time, one curve per mode (in tessellation
+order), one panel per (image size, shininess), each point labelled with its face
+count, and the Pareto front (the cells nothing beats in both) drawn behind."""
 
 from __future__ import annotations
 
@@ -10,7 +11,20 @@ from app.bench.report import faces_label
 _COLOURS = {"flat": "#1f77b4", "gouraud": "#2ca02c", "phong": "#d62728"}
 
 
-def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "total_flip") -> Path:
+_REGIONS = {"object_flip": "over the object", "total_flip": "over the image",
+            "shading_flip": "over the interior"}
+
+
+def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The (time, error) points no other point beats in both, fastest first."""
+    front: list[tuple[float, float]] = []
+    for x, y in sorted(points):
+        if not front or y < front[-1][1]:
+            front.append((x, y))
+    return front
+
+
+def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "object_flip") -> Path:
     """Write the plot as PNG (matplotlib, an optional dependency: shadelab[bench])."""
     from matplotlib.figure import Figure  # no pyplot: no global state, no GUI backend
 
@@ -26,26 +40,33 @@ def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "tota
     for ax in axes[-1]:
         ax.set_xlabel("median frame time (ms, log)")
     for row in axes:
-        row[0].set_ylabel("mean FLIP vs ray-cast (log)")
+        row[0].set_ylabel(f"mean FLIP {_REGIONS.get(metric, metric)} (log)")
     axes[0][0].legend(fontsize=8, loc="upper right")
     fig.savefig(path, dpi=110)
     return path
 
 
 def _panel(ax, rows: list[dict], budget: float, metric: str) -> None:
+    measured = [r for r in rows if r[metric] is not None]
+    front = pareto_front([(r["ms_median"], max(r[metric], 1e-5)) for r in measured])
+    if front:
+        fx, fy = zip(*front, strict=True)
+        ax.step(fx, fy, where="post", color="0.55", linewidth=3, alpha=0.35, zorder=0,
+                label="Pareto front")
     for mode, colour in _COLOURS.items():
-        points = sorted((r["ms_median"], max(r[metric], 1e-5), r["faces"])
-                        for r in rows if r["mode"] == mode and r[metric] is not None)
+        # in tessellation order: the curve is the path of one mode as faces grow
+        points = sorted((r["faces"], r["ms_median"], max(r[metric], 1e-5))
+                        for r in measured if r["mode"] == mode)
         if not points:
             continue
-        x, y, faces = zip(*points, strict=True)
+        faces, x, y = zip(*points, strict=True)
         ax.plot(x, y, "o-", color=colour, label=mode, markersize=4, linewidth=1.2)
-        for xi, yi, f in points:
+        for f, xi, yi in points:
             ax.annotate(faces_label(f), (xi, yi), textcoords="offset points", xytext=(3, 3),
                         fontsize=6, color=colour)
     ax.axhline(budget, color="0.4", linestyle="--", linewidth=0.8)
-    ax.text(0.02, budget, f"budget {budget:g}", transform=ax.get_yaxis_transform(), fontsize=7,
-            color="0.3", va="bottom")
+    ax.text(0.98, budget, f"budget {budget:g}", transform=ax.get_yaxis_transform(), fontsize=7,
+            color="0.3", va="bottom", ha="right")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.grid(True, which="both", linewidth=0.3, alpha=0.5)

@@ -41,10 +41,16 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         return elapsed / self.done_cost * (self.total - self.done_cost)
 
-    def advance(self, label: str) -> None:
-        """Mark the next cell done and redraw."""
-        self.done_cost += self.costs[self.done]
+    def advance(self, label: str, cost: float | None = None) -> None:
+        """Mark the next cell done and redraw; `cost` is what is left of its estimate
+        after `credit` (default: all of it)."""
+        self.done_cost += self.costs[self.done] if cost is None else cost
         self.done += 1
+        self.show(label)
+
+    def credit(self, cost: float, label: str) -> None:
+        """Count work done towards cells not finished yet (their timing, say) and redraw."""
+        self.done_cost += cost
         self.show(label)
 
     def show(self, label: str) -> None:

@@ -55,7 +55,11 @@ def crossover(rows: list[dict], pixels: int) -> dict:
     return {"pixels": pixels, "by_time": by_time, "by_evaluations": by_evals, "table": table}
 
 
-def recommend(rows: list[dict], budget: float, metric: str = "total_flip") -> dict:
+METRIC_NAMES = {"object_flip": "ꟻLIP over the object", "total_flip": "ꟻLIP over the whole image",
+                "shading_flip": "ꟻLIP over the interior"}
+
+
+def recommend(rows: list[dict], budget: float, metric: str = "object_flip") -> dict:
     """The recommendation as data plus the sentences that say it."""
     result: dict = {"budget": budget, "metric": metric, "sizes": {}, "lines": []}
     for (w, h), here in sorted(_by_size(rows).items()):
@@ -69,7 +73,7 @@ def recommend(rows: list[dict], budget: float, metric: str = "total_flip") -> di
 
 
 def _pick_sentence(pick: dict | None, rows: list[dict], budget: float, metric: str) -> str:
-    name = "ꟻLIP" if metric.endswith("flip") else metric
+    name = METRIC_NAMES.get(metric, metric)
     if pick is None:
         best = _best_error(rows, metric)
         return (f"nothing measured meets {name} ≤ {budget:g} at every shininess; the most accurate "
@@ -90,5 +94,10 @@ def _crossover_sentence(cross: dict, rows: list[dict]) -> str:
         return (f"from {faces_label(faces)} faces (faces/pixels {faces / cross['pixels']:.2f}, "
                 f"faces/covered {faces / covered:.2f})")
 
-    return (f"Gouraud stops being cheaper than Phong in time {where(cross['by_time'])}; "
-            f"in lighting evaluations {where(cross['by_evaluations'])}.")
+    sentence = (f"Gouraud stops being cheaper than Phong in time {where(cross['by_time'])}; "
+                f"in lighting evaluations {where(cross['by_evaluations'])}.")
+    if cross["table"]:
+        last = cross["table"][-1]
+        sentence += (f" At {faces_label(last['faces'])} faces Gouraud's frame takes "
+                     f"{last['gouraud_ms'] / last['phong_ms']:.2f}x Phong's.")
+    return sentence

@@ -14,14 +14,17 @@ from typing import TextIO
 
 from app.bench.machine import machine_lines
 
+# The machine, in every row (`machine.cell_columns`): the same in all rows of a run.
+MACHINE_FIELDS = ("gl_renderer", "gl_version", "cpu", "versions")
 # Columns, in order; every cell row has exactly these keys.
 FIELDS = (
     "mode", "faces", "vertices", "rings", "segments", "shininess", "width", "height", "pixels",
     "frames", "ms_median", "ms_p25", "ms_p75", "ms_min", "ms_max", "gpu_ms",
     "evaluations", "per", "fragments", "vertex_bytes", "index_bytes",
     "total_mean_abs", "total_max_abs", "total_psnr", "total_share_off", "total_flip",
+    "object_mean_abs", "object_max_abs", "object_psnr", "object_share_off", "object_flip",
     "shading_mean_abs", "shading_max_abs", "shading_psnr", "shading_share_off", "shading_flip",
-    "shading_pixels", "coverage_mismatch",
+    "shading_pixels", "coverage_mismatch", *MACHINE_FIELDS,
 )
 
 
@@ -35,7 +38,7 @@ class CsvLog:
         self._file.flush()
 
     def write(self, row: dict) -> None:
-        self._writer.writerow({k: ("" if row[k] is None else row[k]) for k in FIELDS})
+        self._writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in FIELDS})
         self._file.flush()
 
     def close(self) -> None:
@@ -76,8 +79,9 @@ def size_table(rows: list[dict]) -> list[str]:
     shininess = sorted({r["shininess"] for r in rows})
     ns = "/".join(f"{s:g}" for s in shininess)
     lines = [f"| faces | mode | ms median [p25–p75] | evaluations | buffers KiB "
-             f"| ꟻLIP total (n={ns}) | ꟻLIP shading (n={ns}) | max err shading (n={ns}) |",
-             "|---:|---|---:|---:|---:|---|---|---|"]
+             f"| ꟻLIP total (n={ns}) | ꟻLIP object (n={ns}) | ꟻLIP shading (n={ns}) "
+             f"| max err shading (n={ns}) |",
+             "|---:|---|---:|---:|---:|---|---|---|---|"]
     groups: dict[tuple[int, str], list[dict]] = {}
     for r in rows:
         groups.setdefault((r["faces"], r["mode"]), []).append(r)
@@ -87,7 +91,8 @@ def size_table(rows: list[dict]) -> list[str]:
         lines.append(
             f"| {faces_label(faces)} | {mode} | {first['ms_median']:.1f} "
             f"[{first['ms_p25']:.1f}–{first['ms_p75']:.1f}] | {first['evaluations']:,} | {kib:,.0f} "
-            f"| {_per_shininess(group, 'total_flip', 3)} | {_per_shininess(group, 'shading_flip', 3)} "
+            f"| {_per_shininess(group, 'total_flip', 3)} | {_per_shininess(group, 'object_flip', 3)} "
+            f"| {_per_shininess(group, 'shading_flip', 3)} "
             f"| {_per_shininess(group, 'shading_max_abs', 0)} |")
     return lines
 
@@ -103,7 +108,9 @@ def summary_markdown(meta: dict, rows: list[dict], recommendation: dict) -> str:
              f"frames after {plan['warmup']} warm-up, modes interleaved frame by frame. "
              f"{meta['timing_note']} GPU timer queries: {meta['gpu_timer']['reason']}.", "",
              "Errors against the float64 ray-cast reference, 8-bit: *total* over the whole "
-             "image, *shading* over pixels both images cover, silhouette band excluded.", "",
+             "image, *object* over the pixels either image covers (the total less the background "
+             "both agree on), *shading* over pixels both images cover, silhouette band excluded. "
+             "Frame times on a shared machine: compare them as ratios within one run.", "",
              "## Recommendation", "", *recommendation["lines"], ""]
     for width, height in plan["sizes"]:
         here = [r for r in rows if (r["width"], r["height"]) == (width, height)]

@@ -1,9 +1,12 @@
 """Running the matrix: time, render, compare, write; Ctrl-C keeps what is done.
 
-Order (see `matrix.cells`): per image size, per tessellation the mesh is
-uploaded once and its modes timed interleaved; per shininess the reference is
-ray-cast once and every mode is rendered once more (without timing) for its
-accuracy, evaluation counts and image.
+Per image size: every tessellation is uploaded (one Renderer each), then all
+are timed together, interleaved (`FrameTimer.time_interleaved`: rounds that
+visit every mesh, modes round-robin within each), so load on a shared
+machine hits every cell of the size alike. Then, mesh by mesh, per shininess
+the reference is ray-cast (once per size and shininess) and every mode is
+rendered once more, untimed, for its accuracy, evaluation counts and image;
+the mesh is released when its cells are written.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import numpy as np
 from app.bench.matrix import Cell, Plan, bench_scene, cells, sphere_faces
 from app.bench.metrics import accuracy
 from app.bench.progress import Progress
+from app.bench.report import faces_label
 from app.bench.strip import StripRow
 from app.bench.timing import FrameTimer, FrameTimes, timer_verdict
 from app.raycast import raycast
@@ -26,6 +30,7 @@ from app.renderer import Renderer
 Size = tuple[int, int]
 RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage
 StripKey = tuple[Size, int, float]
+Timings = dict[float, dict[int, dict[str, FrameTimes]]]  # shininess -> rings -> mode -> frames
 
 # Seconds, roughly, of llvmpipe work on 2 cores (fitted to a default run), only
 # to weigh cells for the ETA: the bar rescales them by the rate it measures.
@@ -45,6 +50,7 @@ class Run:
     strips: list[StripRow] = field(default_factory=list)
     complete: bool = False
     gpu_timer: dict = field(default_factory=dict)
+    machine: dict = field(default_factory=dict)  # `machine.cell_columns`, added to every row
 
 
 def frame_seconds(mode: str, faces: int, pixels: int) -> float:
@@ -52,15 +58,24 @@ def frame_seconds(mode: str, faces: int, pixels: int) -> float:
     return _FRAME_S + faces * _FACE_S + pixels * _PIXEL_S[mode]
 
 
+def timing_cost(plan: Plan, cell: Cell) -> float:
+    """Estimated seconds of a cell's timed and untimed frames; 0 where it shares another
+    shininess's timing."""
+    if not (plan.time_each_shininess or cell.shininess == plan.shininess[0]):
+        return 0.0
+    untimed = plan.warmup + max(0, min(plan.rounds, plan.frames) - 1)  # one on each later visit
+    return frame_seconds(cell.mode, cell.faces, cell.pixels) * (plan.frames + untimed)
+
+
+def accuracy_cost(plan: Plan, cell: Cell) -> float:
+    """Estimated seconds of a cell's accuracy pass: a frame, readback, metrics, its share of the reference."""
+    return (frame_seconds(cell.mode, cell.faces, cell.pixels)
+            + cell.pixels * (_ACCURACY_PIXEL_S + _REFERENCE_PIXEL_S / len(plan.modes)))
+
+
 def cell_costs(plan: Plan, todo: list[Cell]) -> list[float]:
     """Estimated seconds of each cell: its share of timing, its accuracy pass, its reference."""
-    costs = []
-    for cell in todo:
-        timed = plan.time_each_shininess or cell.shininess == plan.shininess[0]
-        cost = frame_seconds(cell.mode, cell.faces, cell.pixels) * (1 + timed * (plan.frames + plan.warmup))
-        cost += cell.pixels * (_ACCURACY_PIXEL_S + _REFERENCE_PIXEL_S / len(plan.modes))
-        costs.append(cost)
-    return costs
+    return [timing_cost(plan, cell) + accuracy_cost(plan, cell) for cell in todo]
 
 
 def strip_keys(plan: Plan) -> set[StripKey]:
@@ -90,60 +105,92 @@ def probe_timer(renderer: Renderer, plan: Plan) -> dict:
 
 
 def run_matrix(ctx: moderngl.Context, plan: Plan, on_row: Callable[[dict], None],
-               progress: Progress | None = None) -> Run:
-    """Measure every cell of `plan`, calling `on_row(row)` as each is done.
+               progress: Progress | None = None, machine: dict | None = None) -> Run:
+    """Measure every cell of `plan`, calling `on_row(row)` as each is done; every row
+    carries `machine` (the renderer, CPU and versions columns).
 
     A KeyboardInterrupt stops the run between GL calls; the returned Run has
     `complete` False and every row finished before it.
     """
-    run = Run(plan)
-    renderer = Renderer(ctx)
+    run = Run(plan, machine=dict(machine or {}))
     todo = cells(plan)
     progress = progress or Progress(cell_costs(plan, todo))
     keys = strip_keys(plan)
     try:
-        run.gpu_timer = probe_timer(renderer, plan)
+        probe = Renderer(ctx)
+        try:
+            run.gpu_timer = probe_timer(probe, plan)
+        finally:
+            probe.release()
         for size in plan.sizes:
-            references: dict[float, RefImage] = {}
-            for rings in plan.rings:
-                _run_mesh(renderer, run, size, rings, references, keys, on_row, progress)
+            _run_size(ctx, run, size, keys, on_row, progress)
         run.complete = True
     except KeyboardInterrupt:
         progress.close()
-    finally:
-        renderer.release()
     return run
 
 
-def _run_mesh(renderer: Renderer, run: Run, size: Size, rings: int, references: dict[float, RefImage],
-              keys: set[StripKey], on_row: Callable[[dict], None], progress: Progress) -> None:
-    """All cells of one (size, tessellation): one upload, timing, then accuracy per shininess."""
+def _run_size(ctx: moderngl.Context, run: Run, size: Size, keys: set[StripKey],
+              on_row: Callable[[dict], None], progress: Progress) -> None:
+    """All cells of one image size: every mesh uploaded and timed together, then each
+    mesh's accuracy per shininess."""
     plan = run.plan
-    renderer.load(bench_scene(rings, plan.shininess[0]))
-    timer = FrameTimer(renderer, size)
+    renderers: dict[int, Renderer] = {}
     try:
-        timings: dict[str, FrameTimes] = {}
+        for rings in plan.rings:
+            renderers[rings] = Renderer(ctx)
+            renderers[rings].load(bench_scene(rings, plan.shininess[0]))
+        timings = time_size(renderers, plan, size, progress)
+        references: dict[float, RefImage] = {}
+        for rings in plan.rings:
+            renderer = renderers[rings]
+            for shininess in plan.shininess:
+                # The material is read at every draw: changing it in place spares
+                # re-uploading a mesh of up to a million faces per exponent.
+                renderer.scene.objects[0].material.shininess = shininess
+                if shininess not in references:
+                    ref = raycast(renderer.scene, size)
+                    references[shininess] = (ref.color, ref.covered)
+                strip = None
+                if (size, rings, shininess) in keys:
+                    strip = StripRow(sphere_faces(rings), shininess, references[shininess][0])
+                    run.strips.append(strip)
+                for mode in plan.modes:
+                    cell = Cell(mode, rings, shininess, size)
+                    row = measure_cell(renderer, cell, references[shininess],
+                                       timings[shininess][rings][mode], run, strip)
+                    run.rows.append(row)
+                    on_row(row)
+                    progress.advance(cell.label(), accuracy_cost(plan, cell))
+            renderers.pop(rings).release()  # its cells are written: free its mesh and targets
+    finally:
+        for renderer in renderers.values():
+            renderer.release()
+
+
+def time_size(renderers: dict[int, Renderer], plan: Plan, size: Size, progress: Progress) -> Timings:
+    """Frame times of every (shininess, rings, mode) of one size, all meshes interleaved;
+    without `time_each_shininess`, the first shininess's timing stands for all."""
+    timer = FrameTimer(next(iter(renderers.values())), size)
+    pixels = size[0] * size[1]
+
+    def credit(rings: int, frames: int) -> None:
+        cost = sum(frame_seconds(mode, sphere_faces(rings), pixels) for mode in plan.modes) * frames
+        progress.credit(cost, f"timing {faces_label(sphere_faces(rings))} faces {size[0]}x{size[1]}")
+
+    timings: Timings = {}
+    try:
         for shininess in plan.shininess:
-            # The material is read at every draw: changing it in place spares
-            # re-uploading a mesh of up to a million faces per exponent.
-            renderer.scene.objects[0].material.shininess = shininess
-            if not timings or plan.time_each_shininess:
-                timings = timer.time_modes(plan.modes, plan.frames, plan.warmup)
-            if shininess not in references:
-                ref = raycast(renderer.scene, size)
-                references[shininess] = (ref.color, ref.covered)
-            strip = None
-            if (size, rings, shininess) in keys:
-                strip = StripRow(sphere_faces(rings), shininess, references[shininess][0])
-                run.strips.append(strip)
-            for mode in plan.modes:
-                cell = Cell(mode, rings, shininess, size)
-                row = measure_cell(renderer, cell, references[shininess], timings[mode], run, strip)
-                run.rows.append(row)
-                on_row(row)
-                progress.advance(cell.label())
+            if timings and not plan.time_each_shininess:
+                timings[shininess] = timings[plan.shininess[0]]
+                continue
+            for renderer in renderers.values():
+                renderer.scene.objects[0].material.shininess = shininess
+            timings[shininess] = timer.time_interleaved(renderers, plan.modes, plan.frames, plan.warmup,
+                                                        plan.rounds, credit)
     finally:
         timer.release()
+    return timings
 
 
 def measure_cell(renderer: Renderer, cell: Cell, reference: RefImage, times: FrameTimes, run: Run,
@@ -161,7 +208,7 @@ def measure_cell(renderer: Renderer, cell: Cell, reference: RefImage, times: Fra
            "height": cell.size[1], "pixels": cell.pixels, **times.summary(),
            "gpu_ms": times.timer_median if run.gpu_timer["meaningful"] else None,
            "evaluations": stats.evaluations, "per": stats.per, "fragments": stats.fragments,
-           "vertex_bytes": gpu.vbo.size, "index_bytes": gpu.ibo.size, **errors}
+           "vertex_bytes": gpu.vbo.size, "index_bytes": gpu.ibo.size, **errors, **run.machine}
 
 
 def plan_dict(plan: Plan) -> dict:

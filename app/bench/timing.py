@@ -4,6 +4,9 @@ A frame is what a viewer waits for: clear, draw, and finish() so the driver
 has really rasterised it (a software driver may otherwise return early). The
 modes of one (mesh, size) are timed round-robin, frame by frame, so a burst of
 load on a shared machine slows all of them alike and their ratios stay fair.
+Across tessellations, `time_interleaved` spreads each mesh's frames over
+several rounds that visit every mesh of the size in turn, so a burst lasting
+a few seconds spoils one block of a mesh's samples, not its median.
 
 GPU timer queries are recorded beside the wall time, but they are frame times
 only on drivers that time the work: llvmpipe's GL_TIME_ELAPSED covers what it
@@ -14,6 +17,7 @@ rasterisation done at finish(). `timer_verdict` decides which case a run is in.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,14 +62,15 @@ class FrameTimer:
         self.fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=self._depth)
         self._query = ctx.query(time=True)
 
-    def frame(self, mode: str) -> tuple[float, float]:
-        """One frame of `mode`: (wall ms, timer-query ms)."""
-        background = [float(c) for c in self.renderer.scene.render.background]
+    def frame(self, mode: str, renderer: Renderer | None = None) -> tuple[float, float]:
+        """One frame of `mode` (of `renderer`, by default the timer's): (wall ms, timer-query ms)."""
+        renderer = renderer or self.renderer
+        background = [float(c) for c in renderer.scene.render.background]
         start = time.perf_counter()
         self.fbo.use()
         self.fbo.clear(*background, 1.0, depth=1.0)
         with self._query:
-            self.renderer.draw(mode, *self.size)
+            renderer.draw(mode, *self.size)
         self.ctx.finish()
         wall = time.perf_counter() - start
         return wall * 1e3, self._query.elapsed / 1e6
@@ -81,6 +86,30 @@ class FrameTimer:
                 samples[mode].append(self.frame(mode))
         return {mode: FrameTimes(*(np.array(column) for column in zip(*s, strict=True)))
                 for mode, s in samples.items()}
+
+    def time_interleaved(self, renderers: dict, modes: tuple[str, ...], frames: int, warmup: int,
+                         rounds: int, on_block: Callable[[object, int], None] | None = None
+                         ) -> dict[object, dict[str, FrameTimes]]:
+        """`frames` timed frames of each mode of each renderer (same size, same context), in
+        `rounds` rounds: a round visits every renderer in turn and times a block of its
+        frames, modes round-robin, after untimed ones (`warmup` on the first visit, one
+        after that: the switch left its caches cold). `on_block(key, frames_drawn)` follows
+        each block."""
+        rounds = max(1, min(rounds, frames))
+        blocks = [frames // rounds + (i < frames % rounds) for i in range(rounds)]
+        samples = {key: {mode: [] for mode in modes} for key in renderers}
+        for i, block in enumerate(blocks):
+            for key, renderer in renderers.items():
+                untimed = warmup if i == 0 else 1
+                for n in range(untimed + block):
+                    for mode in modes:
+                        timed = self.frame(mode, renderer)
+                        if n >= untimed:
+                            samples[key][mode].append(timed)
+                if on_block is not None:
+                    on_block(key, untimed + block)
+        return {key: {mode: FrameTimes(*(np.array(column) for column in zip(*s, strict=True)))
+                      for mode, s in per_mode.items()} for key, per_mode in samples.items()}
 
     def release(self) -> None:
         for obj in (self.fbo, self._color, self._depth):
