@@ -8,7 +8,9 @@
   the public `Renderer.draw`.
 - References for each mode from the same Frame: Phong from the float targets,
   Gouraud from CPU vertex colours rasterised by a test-only program, flat per
-  face through the face index (as tests/test_render_reference.py does).
+  face through the face index (as tests/test_render_reference.py does). Gouraud
+  triangles, flat faces and Phong pixels whose colour sits on a discontinuity of
+  the equation (`unstable`) are left out of the comparison.
 """
 
 from dataclasses import dataclass, replace
@@ -224,6 +226,35 @@ def rasterise_vertex_colours(ctx, mesh, of, front, back, size) -> tuple[np.ndarr
     return img[..., :3].astype(np.float64), img[..., 3] > 0
 
 
+# Relative size of the input nudges that find a discontinuity of the equation (see `unstable`):
+# above float32's rounding of the GPU's inputs (~6e-8), far below any visible change.
+UNSTABLE_EPS = 1e-6
+
+
+def unstable(p: np.ndarray, n: np.ndarray, lights, material, trials: int = 8) -> np.ndarray:
+    """Points whose colour jumps by more than TOL/255 when p and n move by UNSTABLE_EPS.
+
+    The equation is discontinuous in a few places (n = 0 at N·L = 0, where S drops from 1
+    to 0; a hard-edged spot, beam_width >= cutoff, at α = cutoff), and a vertex or face
+    exactly there (a UV sphere's ring on the terminator of an axis-aligned light) takes
+    either value, by the sign of a float32 rounding on the GPU and a float64 one here.
+    Gouraud spreads that vertex's colour over its triangles and flat over its face, and
+    a face whose normals all lie there (a cube's side under an axis-aligned light) does
+    so in Phong too, so none of those pixels can be compared.
+    """
+    rng = np.random.default_rng(0)
+    base = to_8bit(shade(p, n, lights, material)).astype(int)
+    scale_p = np.abs(p).max(axis=-1, keepdims=True)
+    scale_n = np.abs(n).max(axis=-1, keepdims=True)
+    out = np.zeros(p.shape[:-1], bool)
+    for _ in range(trials):
+        dp = rng.uniform(-1, 1, p.shape) * scale_p * UNSTABLE_EPS
+        dn = rng.uniform(-1, 1, n.shape) * scale_n * UNSTABLE_EPS
+        moved = to_8bit(shade(p + dp, n + dn, lights, material)).astype(int)
+        out |= np.abs(moved - base).max(axis=-1) > TOL
+    return out
+
+
 def phong_reference(t: FloatTargets, frame, material) -> np.ndarray:
     """The reference on the exact (float32) inputs each fragment was shaded with."""
     lights = [f32_light(light) for light in frame.lights]
@@ -232,21 +263,32 @@ def phong_reference(t: FloatTargets, frame, material) -> np.ndarray:
 
 
 def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex colours lit in float64 on the CPU (normal matrix as the shader's), rasterised by GL."""
+    """Vertex colours lit in float64 on the CPU (normal matrix as the shader's), rasterised by
+    GL, and the mask of pixels to compare: covered, in no triangle with an `unstable` vertex."""
     of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
-    material = renderer.scene.objects[obj_index].material
+    material = f32_material(renderer.scene.objects[obj_index].material)
     mv = of.model_view
     p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
     n = mesh.normals @ of.normal_matrix.T
     lights = [f32_light(light) for light in frame.lights]
-    front = shade(p, n, lights, f32_material(material))
+    front = shade(p, n, lights, material)
+    flag = unstable(p, n, lights, material)
     two_sided = renderer.scene.render.two_sided
-    back = shade(p, -n, lights, f32_material(material)) if two_sided else front
-    return rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size)
+    back = front
+    if two_sided:
+        back = shade(p, -n, lights, material)
+        flag |= unstable(p, -n, lights, material)
+    colours, covered = rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size)
+    if flag.any():
+        f3 = np.repeat(flag[:, None].astype(np.float64), 3, axis=1)
+        spread, _ = rasterise_vertex_colours(renderer.ctx, mesh, of, f3, f3, size)
+        covered &= ~(spread[..., 0] > 0)
+    return colours, covered
 
 
-def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> np.ndarray:
-    """Per-face colour at the centroid with normalize((v1-v0)x(v2-v0)), looked up per pixel."""
+def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Per-face colour at the centroid with normalize((v1-v0)x(v2-v0)), looked up per pixel,
+    and the mask of pixels to compare: covered, on no `unstable` face."""
     of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
     material = renderer.scene.objects[obj_index].material
     mv = of.model_view
@@ -259,9 +301,10 @@ def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> np.n
     if renderer.scene.render.two_sided:
         n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
     lights = [f32_light(light) for light in frame.lights]
-    per_face = shade(centroid, n, lights, f32_material(material))
+    material = f32_material(material)
+    per_face = shade(centroid, n, lights, material)
     face = np.clip(t.normal[..., 3].astype(np.int64), 0, len(per_face) - 1)
-    return per_face[face]
+    return per_face[face], t.covered & ~unstable(centroid, n, lights, material)[face]
 
 
 def reference_for(renderer, mode: str, t: FloatTargets, size) -> tuple[np.ndarray, np.ndarray]:
@@ -269,9 +312,12 @@ def reference_for(renderer, mode: str, t: FloatTargets, size) -> tuple[np.ndarra
     frame = renderer.frame(size[0] / size[1])
     material = renderer.scene.objects[0].material
     if mode == "phong":
-        return phong_reference(t, frame, material), t.covered
+        p, n = t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64)
+        lights = [f32_light(light) for light in frame.lights]
+        steady = ~unstable(p, n, lights, f32_material(material))
+        return phong_reference(t, frame, material), t.covered & steady
     if mode == "flat":
-        return flat_reference(renderer, frame, t), t.covered
+        return flat_reference(renderer, frame, t)
     colours, covered = gouraud_reference(renderer, frame, size)
     return colours, covered & t.covered
 
