@@ -509,12 +509,14 @@ def test_a_uniformly_scaled_scene_renders_the_scale_1_image(renderer, s):
 
 
 def test_a_scene_far_from_the_origin_renders_the_image_at_the_origin(renderer):
-    """Measured limits (README): within 1/255 to 1e11, within the suite's tolerance to 1e14;
-    at 1e15 the scene's own float64 coordinates are off by up to 0.06."""
+    """The limits docs/numerics.md states (measured by tests/measure_numerics.py far, on
+    llvmpipe): every pixel within 1/255 up to an offset of 1e11; the suite's tolerance up
+    to 1e14 (silhouettes move by float64's rounding of the coordinates, ulp(1e14) = 0.016);
+    beyond (2e14: 99.3 %, 1e15: 76 %) it fails, and from 1e16 the camera is rejected."""
     size = (160, 120)
     origin = images(renderer, shifted_scene(0.0, size), size)
-    assert_same_images(images(renderer, shifted_scene(1e9, size), size), origin, max_diff=1, share=1.0)
-    assert_same_images(images(renderer, shifted_scene(1e12, size), size), origin)
+    assert_same_images(images(renderer, shifted_scene(1e11, size), size), origin, max_diff=1, share=1.0)
+    assert_same_images(images(renderer, shifted_scene(1e14, size), size), origin)
 
 
 def test_colour_sums_clamp_and_gouraud_clamps_per_vertex(renderer, gl_ctx):
@@ -540,23 +542,32 @@ def test_colour_sums_clamp_and_gouraud_clamps_per_vertex(renderer, gl_ctx):
     assert t.color.max() <= 1.0
 
 
+def depth_planes(delta: float, order: int, near: float = 1e-4, far: float = 1e6):
+    """A red plane through the origin and a blue one delta behind it, 5 from the eye, drawn
+    red first (order 1) or blue first (-1); emission only."""
+    def plane(z, colour):
+        return {"mesh": "plane", "rotate": [90, 50, 0], "translate": [0, 0, z], "scale": [0.6, 1, 0.6],
+                "material": {"ambient": [0] * 3, "diffuse": [0] * 3, "specular": [0] * 3,
+                             "emission": colour}}
+    objects = [plane(-delta, [0, 0, 1]), plane(0.0, [1, 0, 0])][::order]
+    return parse_scene({"camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "near": near, "far": far},
+                        "render": {"size": list(SIZE)}, "object": objects})
+
+
+def red_wins(renderer, scene) -> float:
+    """Share of covered pixels where the nearer (red) plane is seen."""
+    renderer.load(scene)
+    t = ns.render_float(renderer, "flat", SIZE)
+    assert t.covered.sum() > 100
+    return float(np.mean(t.color[t.covered][:, 0] > 0.9))
+
+
 def test_depth_precision_with_a_tiny_near_and_a_huge_far(renderer):
-    """near 1e-4, far 1e6: surfaces 5 units away are told apart at 4x the predicted
-    z²/(near·2^24) = 0.015, whichever is drawn first."""
-    def planes(delta, order):
-        def plane(z, colour):
-            return {"mesh": "plane", "rotate": [90, 50, 0], "translate": [0, 0, z], "scale": [0.6, 1, 0.6],
-                    "material": {"ambient": [0] * 3, "diffuse": [0] * 3, "specular": [0] * 3,
-                                 "emission": colour}}
-        objects = [plane(-delta, [0, 0, 1]), plane(0.0, [1, 0, 0])][::order]
-        return parse_scene({"camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "near": 1e-4, "far": 1e6},
-                            "render": {"size": list(SIZE)}, "object": objects})
+    """near 1e-4, far 1e6: surfaces 5 units away one 24-bit depth step z²/(near·2^24) = 0.015
+    apart are told apart, whichever is drawn first (tests/measure_numerics.py depth: from
+    half a step on llvmpipe)."""
     for order in (1, -1):
-        renderer.load(planes(4 * 25 * 2.0**-24 / 1e-4, order))
-        t = ns.render_float(renderer, "flat", SIZE)
-        red = t.color[t.covered]
-        assert t.covered.sum() > 100
-        assert np.mean(red[:, 0] > 0.9) >= 0.99
+        assert red_wins(renderer, depth_planes(25 * 2.0**-24 / 1e-4, order)) >= 0.99
 
 
 @pytest.mark.parametrize("mode", MODES)
