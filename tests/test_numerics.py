@@ -107,7 +107,7 @@ POINT_CASES = {
     "point_light_at_the_point": ((0.25, 0.5, -3.0), (0, 0, 1),
                                  eye_light("point", position=(0.25, 0.5, -3.0), att=(2, 1, 1)),
                                  material(n=0.0), KE + AMB / 2),
-    # a spot there: alpha = acos(0) = 90° >= every cutoff: dark, ambient included
+    # a spot there: L = 0, so -L·axis = 0 <= 0: outside every cone, dark, ambient included
     "spot_light_at_the_point": ((0.25, 0.5, -3.0), (0, 0, 1),
                                 eye_light("spot", position=(0.25, 0.5, -3.0), cutoff=90.0, beam=10.0),
                                 material(), KE),
@@ -129,7 +129,7 @@ POINT_CASES = {
                          KE + AMB + DIFF + SPEC),
     "attenuation_huge": (P0, (0, 0, 1), eye_light("point", position=(0, 0, 2), att=(1e18, 1e18, 1e18)),
                          material(), KE),
-    # a spot exactly on its axis: -L·axis can round above 1; clamped before acos: full beam
+    # a spot exactly on its axis: -L·axis can round above 1 (no acos, so no clamp needed): full beam
     "spot_on_axis": ((1.0, 2.0, -3.0), (0, 0, 1),
                      eye_light("spot", position=(1.0 + 0.1 * 3, 2.0 + 0.2 * 3, -3.0 + 0.3 * 3),
                                direction=(-0.1, -0.2, -0.3), cutoff=0.5, beam=0.2, specular=0.0),
