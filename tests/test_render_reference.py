@@ -9,12 +9,13 @@
   face's centroid with its face normal, computed on the CPU from the vertices.
 
 Tolerance: at least 99.5 % of covered pixels within 2/255 (float32 on the GPU
-against float64 here; pow() at high exponents and acos() at the spot's edge
-are where the last bits differ).
+against float64 here; pow() at high exponents and the spot's edge are where
+the last bits differ).
 """
 
 import numpy as np
 import pytest
+from numerics_support import rasterise_vertex_colours
 
 from app.lighting import shade, to_8bit
 from app.renderer import Renderer
@@ -103,49 +104,6 @@ def test_phong_matches_reference(renderer, lights, shape):
     assert ((obj[:3].T >= lo - 1e-3) & (obj[:3].T <= hi + 1e-3)).all()
 
 
-GOURAUD_CHECK_VS = """
-#version 330 core
-uniform mat4 u_mvp;
-in vec3 in_position;
-in vec3 in_front;
-in vec3 in_back;
-out vec3 v_front;
-out vec3 v_back;
-void main() {
-    v_front = in_front;
-    v_back = in_back;
-    gl_Position = u_mvp * vec4(in_position, 1.0);
-}
-"""
-GOURAUD_CHECK_FS = """
-#version 330 core
-in vec3 v_front;
-in vec3 v_back;
-out vec4 f_color;
-void main() { f_color = vec4(gl_FrontFacing ? v_front : v_back, 1.0); }
-"""
-
-
-def interpolate_vertex_colours(ctx, mesh, mvp, front, back) -> np.ndarray:
-    """Rasterise CPU-computed vertex colours over the same triangles (test oracle)."""
-    prog = ctx.program(vertex_shader=GOURAUD_CHECK_VS, fragment_shader=GOURAUD_CHECK_FS)
-    prog["u_mvp"].write(mvp.T.astype("f4").tobytes())
-    data = np.hstack([mesh.positions, front, back]).astype("f4")
-    vbo, ibo = ctx.buffer(data.tobytes()), ctx.buffer(mesh.faces.astype("u4").tobytes())
-    vao = ctx.vertex_array(prog, [(vbo, "3f 3f 3f", "in_position", "in_front", "in_back")],
-                           index_buffer=ibo, index_element_size=4)
-    rb, depth = ctx.renderbuffer(SIZE, 4), ctx.depth_renderbuffer(SIZE)
-    fbo = ctx.framebuffer([rb], depth)
-    fbo.use()
-    fbo.clear(0, 0, 0, 0, depth=1.0)
-    ctx.viewport = (0, 0, *SIZE)
-    vao.render()
-    img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(SIZE[1], SIZE[0], 4)
-    for obj in (vao, vbo, ibo, fbo, rb, depth, prog):
-        obj.release()
-    return img[::-1]
-
-
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("lights", LIGHTS)
 def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
@@ -160,9 +118,9 @@ def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     front = shade(p, n, frame.lights, material)
     back = shade(p, -n, frame.lights, material)
-    oracle = interpolate_vertex_colours(gl_ctx, mesh, of.mvp, front, back)
-    mask = oracle[..., 3] > 0
-    diff = np.abs(image.astype(int) - oracle[..., :3].astype(int)).max(axis=-1)[mask]
+    # GL interpolates the CPU's vertex colours over the same triangles (a test-only program)
+    oracle, mask = rasterise_vertex_colours(gl_ctx, mesh, of, front, back, SIZE)
+    diff = np.abs(image.astype(int) - to_8bit(oracle).astype(int)).max(axis=-1)[mask]
     assert mask.sum() > 1500
     assert np.mean(diff <= TOL) >= SHARE, f"max diff {diff.max()}"
 
