@@ -110,7 +110,10 @@ def _pyrender(rings: int, size) -> Iterator[tuple[Callable, dict]]:
             pose=_pose_towards(spot.position, spot.direction))
     renderer = pyrender.OffscreenRenderer(*size)
     try:
-        yield (lambda: renderer.render(prs)[0]), {"renderer": "pyrender " + pyrender.__version__,
+        from OpenGL.GL import GL_RENDERER, glGetString  # pyrender's own context is current
+
+        gl = glGetString(GL_RENDERER).decode()
+        yield (lambda: renderer.render(prs)[0]), {"renderer": f"pyrender {pyrender.__version__} ({gl})",
                                                   "aa": "4x MSAA (fixed)"}
     finally:
         renderer.delete()
@@ -145,8 +148,10 @@ def _pyvista(rings: int, size) -> Iterator[tuple[Callable, dict]]:
         return plotter.image  # reads the pixels back without rendering again
 
     try:
-        window = plotter.render_window.GetClassName()
-        yield frame, {"renderer": f"PyVista {pv.__version__} ({window})", "aa": "off"}
+        window = plotter.render_window
+        gl = next((line.split(":", 1)[1].strip() for line in window.ReportCapabilities().splitlines()
+                   if line.strip().startswith("OpenGL renderer string")), "renderer unknown")
+        yield frame, {"renderer": f"PyVista {pv.__version__} ({window.GetClassName()}, {gl})", "aa": "off"}
     finally:
         plotter.close()
 
