@@ -22,8 +22,7 @@ from app.variants import (
     ProgramKey,
     Structure,
     group_lights,
-    program_key,
-    structure,
+    object_keys,
     uber_uniforms,
 )
 
@@ -145,16 +144,9 @@ class Renderer:
     def _programs_for(self, mode: str, lights: list[EyeLight]
                       ) -> list[tuple[Structure, moderngl.Program]]:
         """Each object's structure and program (compiled the first time its key is seen)."""
-        draws, keys = [], []
-        render = self.scene.render
-        for obj in self.scene.objects:
-            s = structure(lights, obj.material, render.two_sided)
-            key = program_key(mode, s, self.shaders, render.normal_encoding)
-            draws.append((s, self.programs.variant(key)))
-            if key not in keys:
-                keys.append(key)
-        self.active_keys = keys
-        return draws
+        pairs = object_keys(self.scene, lights, mode, self.shaders)
+        self.active_keys = list(dict.fromkeys(key for _, key in pairs))
+        return [(s, self.programs.variant(key)) for s, key in pairs]
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
                       lights: list[EyeLight]) -> None:

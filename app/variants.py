@@ -141,18 +141,26 @@ def uber_uniforms(s: Structure) -> dict[str, object]:
             "u_two_sided": s.two_sided}
 
 
+def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised"
+                ) -> list[tuple[Structure, ProgramKey]]:
+    """Each of `scene`'s objects' structure and program key in `mode`, in object order.
+
+    `lights` are the frame's shining lights (app.frame.prepare_frame). The
+    renderer draws with these; a HUD uses them to name other modes' programs.
+    """
+    render = scene.render
+    out = []
+    for obj in scene.objects:
+        s = structure(lights, obj.material, render.two_sided)
+        out.append((s, program_key(mode, s, shaders, render.normal_encoding)))
+    return out
+
+
 def scene_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised"
                ) -> list[ProgramKey]:
-    """The keys of the programs drawing `scene`'s objects in `mode`, in object order, no repeats.
-
-    `lights` are the frame's shining lights (app.frame.prepare_frame); this is
-    the rule Renderer._programs_for applies (tests hold the two to agree), for
-    a HUD that names the programs of modes other than the last one drawn.
-    """
+    """The program keys `object_keys` gives, without repeats."""
     keys: list[ProgramKey] = []
-    for obj in scene.objects:
-        s = structure(lights, obj.material, scene.render.two_sided)
-        key = program_key(mode, s, shaders, scene.render.normal_encoding)
+    for _, key in object_keys(scene, lights, mode, shaders):
         if key not in keys:
             keys.append(key)
     return keys

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from app import renderer as renderer_module
+from app import variants as variants_module
 from app.frame import prepare_frame
 from app.lighting import attenuation, to_8bit
 from app.programs import ProgramLibrary
@@ -222,8 +222,8 @@ def test_uber_and_specialised_programs_give_the_same_image(gl_ctx, name, mode):
 
 def _force(monkeypatch, **fields) -> None:
     """Make the renderer build keys with some structure flags overridden."""
-    real = renderer_module.structure
-    monkeypatch.setattr(renderer_module, "structure",
+    real = variants_module.structure
+    monkeypatch.setattr(variants_module, "structure",
                         lambda *a, **k: dataclasses.replace(real(*a, **k), **fields))
 
 
