@@ -13,7 +13,7 @@ Three levels, each against the float64 reference (app/lighting.py):
    reference is lit, and the documented value.
 3. Scene validation: the inputs with no defined image are rejected at load.
 
-The README's "Numerical behaviour" section (docs/numerics.md) lists the behaviours.
+The README's "Numerical behaviour" section lists the behaviours.
 """
 
 import math
@@ -509,7 +509,7 @@ def test_a_uniformly_scaled_scene_renders_the_scale_1_image(renderer, s):
 
 
 def test_a_scene_far_from_the_origin_renders_the_image_at_the_origin(renderer):
-    """The limits docs/numerics.md states (measured by tests/measure_numerics.py far, on
+    """The limits the README's "Numerical behaviour" states (measured by tests/measure_numerics.py far, on
     llvmpipe): every pixel within 1/255 up to an offset of 1e11; the suite's tolerance up
     to 1e14 (silhouettes move by float64's rounding of the coordinates, ulp(1e14) = 0.016);
     beyond (2e14: 99.3 %, 1e15: 76 %) it fails, and from 1e16 the camera is rejected."""

@@ -488,9 +488,9 @@ def test_shader_reload_error_keeps_programs_and_leaks_nothing(gl_ctx, scene_path
 def test_every_key_binding_is_documented_and_is_a_glfw_key():
     import glfw
 
-    doc = (REPO / "docs" / "viewer.md").read_text()
+    doc = (REPO / "README.md").read_text()
     for binding in keymap.KEYMAP:
-        assert f"`{binding.label}`" in doc, f"{binding.label} missing from docs/viewer.md"
+        assert f"`{binding.label}`" in doc, f"{binding.label} missing from the README"
         for key in binding.keys:
             assert hasattr(glfw, "KEY_" + key.removeprefix("shift+")), key
     for gesture, _ in keymap.MOUSE_HELP:

@@ -2,7 +2,7 @@
 
 A GLFW window over the same Renderer the headless path uses: the viewer
 creates the context, translates input and draws the overlays and HUD.
-See docs/viewer.md for the keys. Importing this package does not import GLFW.
+See the README (Viewer) for the keys. Importing this package does not import GLFW.
 """
 
 import sys

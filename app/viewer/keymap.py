@@ -1,4 +1,4 @@
-"""The viewer's key map, as data: shown on screen with H / F1 and listed in docs/viewer.md.
+"""The viewer's key map, as data: shown on screen with H / F1 and listed in the README (Viewer).
 
 Key names are GLFW's key tokens without the ``KEY_`` prefix (``"M"``, ``"TAB"``,
 ``"LEFT_BRACKET"``, ``"KP_ADD"``). GLFW reports physical keys in US layout, so
