@@ -40,7 +40,7 @@ PRESETS: dict[str, Plan] = {
     "quick": Plan("quick", rings=(5, 20, 80), shininess=(8.0, 64.0, 512.0),
                   sizes=((160, 160), (320, 180))),
     # ~80 to ~500k faces in steps of about 4x (250k too: faces near 512x512's pixel
-    # count); about 3 minutes on 2 llvmpipe cores, within the 5-minute budget.
+    # count); 3:54 measured on a shared 2-core llvmpipe machine, within the 5-minute budget.
     "default": Plan("default", rings=(5, 10, 20, 40, 80, 160, 250, 354),
                     shininess=(8.0, 64.0, 512.0), sizes=((512, 512), (1920, 1080))),
     # Twice the tessellations (steps of 2x, up to 1M faces), five exponents, a

@@ -32,12 +32,16 @@ RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage
 StripKey = tuple[Size, int, float]
 Timings = dict[float, dict[int, dict[str, FrameTimes]]]  # shininess -> rings -> mode -> frames
 
-# Seconds, roughly, of llvmpipe work on 2 cores (fitted to a default run), only
-# to weigh cells for the ETA: the bar rescales them by the rate it measures.
-_FRAME_S = 1.0e-3
-_FACE_S = 2.5e-7
-_PIXEL_S = {"phong": 1.5e-8, "gouraud": 2.5e-9, "flat": 2.5e-9}
-_ACCURACY_PIXEL_S = 7e-7  # readback, metrics and ꟻLIP
+# Seconds, roughly, of llvmpipe work on the shared 2-core machine, only to weigh
+# cells for the ETA (the bar rescales them by the rate it measures). Refitted to
+# the phases of an interleaved default run (timing 48 s + 60 s, accuracy 30 s +
+# 91 s for 512x512 and 1920x1080): the frame terms by its timing, and a cost per
+# cell plus one per pixel by its accuracy passes.
+_FRAME_S = 1.8e-3
+_FACE_S = 4.5e-7
+_PIXEL_S = {"phong": 2.7e-8, "gouraud": 4.5e-9, "flat": 4.5e-9}
+_ACCURACY_CELL_S = 0.24  # render_targets' float targets, three readbacks, metric setup
+_ACCURACY_PIXEL_S = 3.7e-7  # readback, metrics and ꟻLIP
 _REFERENCE_PIXEL_S = 2.5e-7
 
 
@@ -69,7 +73,7 @@ def timing_cost(plan: Plan, cell: Cell) -> float:
 
 def accuracy_cost(plan: Plan, cell: Cell) -> float:
     """Estimated seconds of a cell's accuracy pass: a frame, readback, metrics, its share of the reference."""
-    return (frame_seconds(cell.mode, cell.faces, cell.pixels)
+    return (frame_seconds(cell.mode, cell.faces, cell.pixels) + _ACCURACY_CELL_S
             + cell.pixels * (_ACCURACY_PIXEL_S + _REFERENCE_PIXEL_S / len(plan.modes)))
 
 
