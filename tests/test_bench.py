@@ -342,9 +342,28 @@ def test_normals_bench_quick(tmp_path):
     # trimesh's normals are angle-weighted too: the same errors
     peer = [r for r in rows if r["method"] == "trimesh (angle)"]
     assert [r["max_deg"] for r in peer] == pytest.approx([r["max_deg"] for r in angle], rel=1e-6)
-    crease = [r for r in rows if r["method"].startswith("split_creases")]
-    assert len(crease) == 1 and crease[0]["out_vertices"] > 0 and crease[0]["ms_median"] > 0
+    crease = {r["method"].split("(")[1].rstrip(")"): r for r in rows
+              if r["method"].startswith("split_creases")}
+    assert set(crease) == {"sphere", "cube"} and all(r["ms_median"] > 0 for r in crease.values())
+    # the smooth sphere splits nothing; the cube splits along its 12 edges
+    assert crease["sphere"]["out_vertices"] == crease["sphere"]["vertices"]
+    assert crease["cube"]["out_vertices"] > crease["cube"]["vertices"]
     assert (tmp_path / "normals.md").read_text().count("|") > 20
+
+
+@pytest.mark.parametrize("faces", [12, 1200, 50_000])
+def test_grid_cube_is_a_closed_cube_with_twelve_creased_edges(faces):
+    from app.bench.normals_bench import grid_cube
+    from app.normals import split_creases
+
+    positions, tris = grid_cube(faces)
+    n = round((faces / 12) ** 0.5)
+    assert len(tris) == 12 * n * n and np.abs(positions).max() == 1.0
+    assert len(positions) == 6 * n * n + 2  # closed, welded: V - E + F = 2
+    out, _, normals = split_creases(positions, tris, 30.0)
+    # each of the 12 edges' n - 1 inner vertices doubles, each of the 8 corners triples
+    assert len(out) == len(positions) + 12 * (n - 1) + 8 * 2
+    assert np.allclose(np.abs(normals).max(axis=1), 1.0)  # every normal is a side's axis
 
 
 def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):

@@ -4,7 +4,9 @@ On welded UV spheres (as `prepare_mesh` welds them for computed normals) from
 about 1,000 to 2,000,000 faces: each weighting's mean and max angular error
 against the exact normal (the vertex position itself) and its time, beside
 trimesh's own `Trimesh.vertex_normals` (angle-weighted; it needs scipy, which
-only the benchmark's extras install), and crease splitting at 1M faces.
+only the benchmark's extras install), and crease splitting at 1M faces: of the smooth
+sphere (nothing to split: the cost of testing every edge) and of a grid cube
+(its 12 edges split).
 """
 
 from __future__ import annotations
@@ -88,12 +90,37 @@ def weighting_rows(target: int) -> list[dict]:
     return rows
 
 
-def crease_row(target: int) -> dict:
-    """Crease splitting (angle weighting, 30 degrees) of the sphere nearest `target` faces."""
-    positions, faces = welded_sphere(target)
-    (out_positions, _, _), times = timed(lambda: split_creases(positions, faces, CREASE_ANGLE), 3)
-    return _row(f"split_creases {CREASE_ANGLE:g}°", positions, faces, times,
-                out_vertices=len(out_positions))
+def grid_cube(faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """A cube whose six sides are n x n grids (12 n² faces, nearest `faces`), welded: smooth
+    everywhere but along its 12 edges, 90° creases."""
+    n = max(1, round((faces / 12) ** 0.5))
+    t = np.linspace(-1.0, 1.0, n + 1)
+    u, v = (a.ravel() for a in np.meshgrid(t, t, indexing="ij"))
+    side = np.stack([u, v, np.ones_like(u)], axis=1)  # the +z side; the others are rotations of it
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a = (i * (n + 1) + j).ravel()
+    quads = np.stack([a, a + (n + 1), a + (n + 2), a + 1], axis=1)
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    rotations = [np.eye(3), np.diag([1.0, -1.0, -1.0]),  # +z, -z, then +-x and +-y
+                 np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float),
+                 np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], float),
+                 np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float),
+                 np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)]
+    positions = np.concatenate([side @ r.T for r in rotations])
+    faces_ = np.concatenate([tris + k * len(side) for k in range(6)])
+    return weld(np.round(positions, 12), faces_)
+
+
+def crease_rows(target: int) -> list[dict]:
+    """Crease splitting (angle weighting, 30 degrees) of the sphere nearest `target` faces (no
+    edge that sharp: the cost of testing every edge) and of a grid cube as large (12 creases)."""
+    rows = []
+    for name, (positions, faces) in (("sphere", welded_sphere(target)), ("cube", grid_cube(target))):
+        split = lambda p=positions, f=faces: split_creases(p, f, CREASE_ANGLE)  # noqa: E731
+        (out_positions, _, _), times = timed(split, 3)
+        rows.append(_row(f"split_creases {CREASE_ANGLE:g}° ({name})", positions, faces, times,
+                         out_vertices=len(out_positions)))
+    return rows
 
 
 def normals_markdown(rows: list[dict], machine: dict) -> str:
@@ -127,7 +154,7 @@ def normals_command(argv: list[str]) -> int:
         rows += here
         print(f"{faces_label(sphere_faces(rings_for_faces(target)))} faces: "
               + ", ".join(f"{r['method']} {r['ms_median']:.1f} ms" for r in here), flush=True)
-    rows.append(crease_row(CREASE_FACES[preset]))
+    rows += crease_rows(CREASE_FACES[preset])
     machine["load_average_end"] = load_average()
     _write(paths, rows, machine)
     print(normals_markdown(rows, machine), end="")
