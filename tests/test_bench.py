@@ -351,6 +351,36 @@ def test_normals_bench_quick(tmp_path):
     assert (tmp_path / "normals.md").read_text().count("|") > 20
 
 
+def test_normals_bench_ctrl_c_keeps_the_sizes_done(tmp_path, monkeypatch):
+    import app.bench.normals_bench as normals_bench
+
+    real, calls = normals_bench.weighting_rows, []
+
+    def interrupted_on_the_second(target):
+        calls.append(target)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(target)
+
+    monkeypatch.setattr(normals_bench, "weighting_rows", interrupted_on_the_second)
+    assert bench_main(["normals", "--quick", "--out", str(tmp_path)]) == 130
+    doc = json.loads((tmp_path / "normals.json").read_text())
+    assert doc["meta"]["interrupted"] is True and {r["faces"] for r in doc["rows"]} == {960}
+    assert len((tmp_path / "normals.csv").read_text().splitlines()) == 1 + len(doc["rows"])
+
+
+def test_full_preset_times_every_shininess_on_its_own(tmp_path):
+    """--full's time_each_shininess: each exponent gets its own frames (the default shares them)."""
+    args = ["--faces", "80", "--sizes", "64x48", "--shininess", "8,512", "--modes", "phong"]
+    assert bench_main(["--full", *args, "--out", str(tmp_path / "full")]) == 0
+    assert bench_main([*args, "--out", str(tmp_path / "default")]) == 0
+    for name, shared in (("full", False), ("default", True)):
+        cells = json.loads((tmp_path / name / "cells.json").read_text())["cells"]
+        assert len(cells) == 2
+        same = all(cells[0][k] == cells[1][k] for k in ("ms_median", "ms_p25", "ms_p75", "ms_min", "ms_max"))
+        assert same is shared, name
+
+
 @pytest.mark.parametrize("faces", [12, 1200, 50_000])
 def test_grid_cube_is_a_closed_cube_with_twelve_creased_edges(faces):
     from app.bench.normals_bench import grid_cube

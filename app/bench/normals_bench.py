@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -149,15 +150,22 @@ def normals_command(argv: list[str]) -> int:
         print("trimesh's vertex_normals left out: it needs scipy (pip install 'shadelab[bench]')")
     machine = machine_info(None, None, ["normals", *argv])
     rows: list[dict] = []
-    for target in FACES[preset]:
-        here = weighting_rows(target)
-        rows += here
-        print(f"{faces_label(sphere_faces(rings_for_faces(target)))} faces: "
-              + ", ".join(f"{r['method']} {r['ms_median']:.1f} ms" for r in here), flush=True)
-    rows += crease_rows(CREASE_FACES[preset])
+    try:
+        for target in FACES[preset]:
+            here = weighting_rows(target)
+            rows += here
+            print(f"{faces_label(sphere_faces(rings_for_faces(target)))} faces: "
+                  + ", ".join(f"{r['method']} {r['ms_median']:.1f} ms" for r in here), flush=True)
+        rows += crease_rows(CREASE_FACES[preset])
+    except KeyboardInterrupt:  # keep the sizes done so far, as the matrix does
+        machine["interrupted"] = True
     machine["load_average_end"] = load_average()
     _write(paths, rows, machine)
     print(normals_markdown(rows, machine), end="")
+    if machine.get("interrupted"):
+        print(f"shadelab bench normals: interrupted; the {len(rows)} rows done so far are written",
+              file=sys.stderr)
+        return 130
     return 0
 
 
