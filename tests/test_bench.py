@@ -369,6 +369,42 @@ def test_normals_bench_ctrl_c_keeps_the_sizes_done(tmp_path, monkeypatch):
     assert len((tmp_path / "normals.csv").read_text().splitlines()) == 1 + len(doc["rows"])
 
 
+def test_peers_bench_ctrl_c_keeps_the_sizes_done(tmp_path, monkeypatch):
+    import app.bench.peers as peers
+
+    calls = []
+
+    def one_size_then_interrupted(rings, size, frames, warmup):
+        calls.append(size)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return [{"peer": "shadelab", "renderer": "r", "aa": "off", "ms_median": 1.0, "ms_p25": 0.9,
+                 "ms_p75": 1.1, "frames": frames}]
+
+    monkeypatch.setattr(peers, "time_peers", one_size_then_interrupted)
+    rc = bench_main(["peers", "--faces", "80", "--sizes", "64x48,32x32", "--out", str(tmp_path)])
+    assert rc == 130
+    doc = json.loads((tmp_path / "peers.json").read_text())
+    assert doc["meta"]["interrupted"] is True and [r["size"] for r in doc["rows"]] == ["64x48"]
+    assert "| 64x48 |" in (tmp_path / "peers.md").read_text()
+
+
+def test_a_peer_worker_gone_before_close_is_no_crash():
+    import subprocess
+    import sys
+
+    from app.bench.peers import Peer
+
+    peer = object.__new__(Peer)  # a worker that exited at once, as Ctrl-C leaves one
+    peer.info = {"error": "gone"}
+    peer.proc = subprocess.Popen([sys.executable, "-c", "pass"], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, text=True)
+    peer.proc.stdout.read()
+    peer.proc.stdin.close()  # writing "quit" now fails
+    peer.proc.poll = lambda: None  # as if not reaped yet
+    assert peer.close() == {"error": "gone"}
+
+
 def test_full_preset_times_every_shininess_on_its_own(tmp_path):
     """--full's time_each_shininess: each exponent gets its own frames (the default shares them)."""
     args = ["--faces", "80", "--sizes", "64x48", "--shininess", "8,512", "--modes", "phong"]

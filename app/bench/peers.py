@@ -227,10 +227,17 @@ class Peer:
 
     def close(self) -> dict:
         if self.proc.poll() is None:
-            self.proc.stdin.write("quit\n")
-            self.proc.stdin.flush()
-            self.info.update(self._read())
-            self.proc.wait(timeout=60)
+            try:
+                self.proc.stdin.write("quit\n")
+                self.proc.stdin.flush()
+                self.info.update(self._read())
+            except (OSError, ValueError):  # the worker is gone already (Ctrl-C reaches it too)
+                pass
+            try:
+                self.proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
         return self.info
 
 
@@ -275,15 +282,22 @@ def peers_command(argv: list[str]) -> int:
     rings = rings_for_faces(args.faces)
     machine = machine_info(None, None, ["peers", *argv])
     rows = []
-    for size in args.sizes:
-        for row in time_peers(rings, size, args.frames, args.warmup):
-            rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
-            text = row.get("error") or f"{row['ms_median']:.1f} ms"
-            print(f"{size[0]}x{size[1]} {row['peer']}: {text}", flush=True)
+    try:
+        for size in args.sizes:
+            for row in time_peers(rings, size, args.frames, args.warmup):
+                rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
+                text = row.get("error") or f"{row['ms_median']:.1f} ms"
+                print(f"{size[0]}x{size[1]} {row['peer']}: {text}", flush=True)
+    except KeyboardInterrupt:  # keep the sizes done so far, as the matrix does
+        machine["interrupted"] = True
     machine["load_average_end"] = load_average()
     paths["json"].write_text(json.dumps({"meta": machine, "rows": rows}, indent=1) + "\n")
     paths["md"].write_text(peers_markdown(rows, machine))
     print(peers_markdown(rows, machine), end="")
+    if machine.get("interrupted"):
+        print(f"shadelab bench peers: interrupted; the {len(rows)} rows done so far are written",
+              file=sys.stderr)
+        return 130
     return 0
 
 
