@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from app.argparsing import ArgumentParser, size_arg
 from app.bench.machine import cell_columns, machine_info
 from app.bench.matrix import PRESETS, Plan, cells, rings_for_faces, with_overrides
 from app.bench.progress import Progress, clock
@@ -31,14 +32,6 @@ def csv_of(kind):
     return parse
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """'WxH' -> (W, H)."""
-    w, _, h = text.lower().partition("x")
-    if not (w.isdigit() and h.isdigit() and int(w) > 0 and int(h) > 0):
-        raise ValueError(text)
-    return int(w), int(h)
-
-
 def _mode(text: str) -> str:
     if text not in MODES:
         raise ValueError(text)
@@ -54,7 +47,7 @@ def common_options(parser: argparse.ArgumentParser, out: str) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="shadelab bench [matrix]", description="Frame time against error "
+    p = ArgumentParser(prog="shadelab bench [matrix]", description="Frame time against error "
                                 "for every mode, tessellation, shininess and image size.")
     preset = p.add_mutually_exclusive_group()
     preset.add_argument("--quick", action="store_true", help="CI's smoke run (under a minute)")
@@ -63,7 +56,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", type=csv_of(_mode), help="e.g. gouraud,phong")
     p.add_argument("--faces", type=csv_of(int), help="approximate sphere face counts, e.g. 80,6000,500000")
     p.add_argument("--shininess", type=csv_of(float), help="e.g. 8,64,512")
-    p.add_argument("--sizes", type=csv_of(parse_size), help="e.g. 512x512,1920x1080")
+    p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 512x512,1920x1080")
     p.add_argument("--frames", type=int, help=f"timed frames per cell (at least {MIN_FRAMES})")
     p.add_argument("--warmup", type=int, help="untimed frames before them")
     p.add_argument("--rounds", type=int, help="visits to each mesh its timed frames are spread over "

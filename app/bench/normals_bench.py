@@ -11,7 +11,6 @@ sphere (nothing to split: the cost of testing every edge) and of a grid cube
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import sys
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.argparsing import ArgumentParser
 from app.bench.command import common_options, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces, sphere_faces
@@ -139,7 +139,7 @@ def normals_markdown(rows: list[dict], machine: dict) -> str:
 
 def normals_command(argv: list[str]) -> int:
     """Run the normals benchmark and write normals.csv, normals.json and normals.md."""
-    parser = argparse.ArgumentParser(prog="shadelab bench normals", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="shadelab bench normals", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="up to 50k faces only")
     common_options(parser, "out/bench")
     args = parser.parse_args(argv)

@@ -32,7 +32,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from app.bench.command import common_options, csv_of, parse_size, prepare_out
+from app.argparsing import ArgumentParser, size_arg
+from app.bench.command import common_options, csv_of, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.report import faces_label
@@ -174,7 +175,7 @@ def worker(argv: list[str]) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("peer", choices=PEERS)
     p.add_argument("--rings", type=int, required=True)
-    p.add_argument("--size", type=parse_size, required=True)
+    p.add_argument("--size", type=size_arg, required=True)
     a = p.parse_args(argv)
     try:
         with _setup(a.peer, a.rings, a.size) as (frame, info):
@@ -270,10 +271,10 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
 
 def peers_command(argv: list[str]) -> int:
     """Time every peer at every size; write peers.json and peers.md."""
-    p = argparse.ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
     common_options(p, "out/bench")
     p.add_argument("--faces", type=int, default=100_000, help="sphere face count (default 100000)")
-    p.add_argument("--sizes", type=csv_of(parse_size), default=((512, 512), (1920, 1080)))
+    p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)))
     p.add_argument("--frames", type=int, default=30)
     p.add_argument("--warmup", type=int, default=3)
     args = p.parse_args(argv)

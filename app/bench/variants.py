@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from app.argparsing import ArgumentParser, size_arg
 from app.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
 from app.renderer import Renderer
 from app.scene import MODES, Scene, parse_scene
@@ -314,14 +315,9 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
 # ---------------------------------------------------------------- entry point
 
 
-def _size(text: str) -> tuple[int, int]:
-    w, h = (int(v) for v in text.lower().split("x"))
-    return w, h
-
-
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="shadelab bench variants", description=__doc__.splitlines()[0])
-    p.add_argument("--size", type=_size, default=(1920, 1080), help="frame size WxH (1920x1080)")
+    p = ArgumentParser(prog="shadelab bench variants", description=__doc__.splitlines()[0])
+    p.add_argument("--size", type=size_arg, default=(1920, 1080), help="frame size WxH (1920x1080)")
     p.add_argument("--faces", type=int, default=100_000, help="faces of the bench mesh (about)")
     p.add_argument("--frames", type=int, default=21, help="timed frames per kind (median)")
     p.add_argument("--warmup", type=int, default=2, help="untimed frames per kind first")
