@@ -7,6 +7,7 @@ import moderngl
 import pytest
 
 from app.headless import HeadlessContext, create_context
+from app.renderer import Renderer
 
 
 @pytest.fixture(scope="session")
@@ -55,3 +56,21 @@ def mesh_dir() -> Path:
     if not path.is_dir():
         pytest.fail(f"test meshes not found at {path} (CI puts shared/ beside the repo)")
     return path
+
+
+@pytest.fixture(scope="module")
+def renderer(gl_ctx: moderngl.Context) -> Iterator[Renderer]:
+    """A Renderer on the session context, shared by a module (modules may define their own)."""
+    r = Renderer(gl_ctx)
+    yield r
+    r.release()
+
+
+@pytest.fixture(scope="module")
+def glsl(gl_ctx: moderngl.Context):
+    """lighting.glsl's own functions on exact float32 inputs (tests/numerics_support.py)."""
+    import numerics_support
+
+    eq = numerics_support.GlslEquation(gl_ctx)
+    yield eq
+    eq.release()

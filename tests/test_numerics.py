@@ -25,26 +25,11 @@ import pytest
 from app.errors import MeshError, SceneError, ShadelabError
 from app.frame import EyeLight
 from app.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
-from app.renderer import Renderer
 from app.scene import MAX_COORDINATE, MAX_INTENSITY, Material, parse_scene
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (64, 48)
 F32_MAX = float(np.finfo(np.float32).max)
-
-
-@pytest.fixture(scope="module")
-def glsl(gl_ctx):
-    eq = ns.GlslEquation(gl_ctx)
-    yield eq
-    eq.release()
-
-
-@pytest.fixture(scope="module")
-def renderer(gl_ctx):
-    r = Renderer(gl_ctx)
-    yield r
-    r.release()
 
 
 # ================================================================ 1. the equation, exact inputs

@@ -21,13 +21,11 @@ import math
 
 import numerics_support as ns
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from app.frame import EyeLight
 from app.lighting import _unit, shade
-from app.renderer import Renderer
 from app.scene import Material, parse_scene
 
 MODES = ("flat", "gouraud", "phong")
@@ -37,20 +35,6 @@ SIZE = (48, 36)
 # function-scoped; running it once around all examples is what it is for
 PROPERTY = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-
-
-@pytest.fixture(scope="module")
-def glsl(gl_ctx):
-    eq = ns.GlslEquation(gl_ctx)
-    yield eq
-    eq.release()
-
-
-@pytest.fixture(scope="module")
-def renderer(gl_ctx):
-    r = Renderer(gl_ctx)
-    yield r
-    r.release()
 
 
 # ---------------------------------------------------------------- strategies

@@ -22,6 +22,15 @@ METRICS = ("object_flip", "total_flip", "shading_flip")
 EXIT_INTERRUPTED = 130
 
 
+def exit_status(name: str, rows: list, machine: dict) -> int:
+    """0, or EXIT_INTERRUPTED with a line on stderr when Ctrl-C stopped the benchmark `name`."""
+    if not machine.get("interrupted"):
+        return 0
+    print(f"shadelab bench {name}: interrupted; the {len(rows)} rows done so far are written",
+          file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def csv_of(kind):
     """An argparse type: a comma-separated list of `kind`."""
     def parse(text: str) -> tuple:

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from app.argparsing import ArgumentParser
-from app.bench.command import common_options, prepare_out
+from app.bench.command import common_options, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces, sphere_faces
 from app.bench.report import faces_label
@@ -162,11 +161,7 @@ def normals_command(argv: list[str]) -> int:
     machine["load_average_end"] = load_average()
     _write(paths, rows, machine)
     print(normals_markdown(rows, machine), end="")
-    if machine.get("interrupted"):
-        print(f"shadelab bench normals: interrupted; the {len(rows)} rows done so far are written",
-              file=sys.stderr)
-        return 130
-    return 0
+    return exit_status("normals", rows, machine)
 
 
 def _write(paths: dict[str, Path], rows: list[dict], machine: dict) -> None:

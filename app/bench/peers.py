@@ -33,7 +33,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import common_options, csv_of, prepare_out
+from app.bench.command import common_options, csv_of, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.report import faces_label
@@ -295,11 +295,7 @@ def peers_command(argv: list[str]) -> int:
     paths["json"].write_text(json.dumps({"meta": machine, "rows": rows}, indent=1) + "\n")
     paths["md"].write_text(peers_markdown(rows, machine))
     print(peers_markdown(rows, machine), end="")
-    if machine.get("interrupted"):
-        print(f"shadelab bench peers: interrupted; the {len(rows)} rows done so far are written",
-              file=sys.stderr)
-        return 130
-    return 0
+    return exit_status("peers", rows, machine)
 
 
 if __name__ == "__main__":
