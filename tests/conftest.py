@@ -45,17 +45,31 @@ def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
     hc.gc()
 
 
+def _shared_mesh_candidates() -> list[Path]:
+    """Where shared/meshes may be: $SHADELAB_SHARED_MESHES, beside the repository, or
+    beside the repository a local clone was made from (`git clone . /tmp/x`)."""
+    import os
+    import subprocess
+
+    repo = Path(__file__).resolve().parents[1]
+    found = [Path(os.environ["SHADELAB_SHARED_MESHES"])] if "SHADELAB_SHARED_MESHES" in os.environ else []
+    found.append(repo.parent / "shared" / "meshes")
+    origin = subprocess.run(["git", "-C", str(repo), "config", "--get", "remote.origin.url"],
+                            capture_output=True, text=True).stdout.strip()
+    if origin and Path(origin).is_dir():
+        found.append(Path(origin).resolve().parent / "shared" / "meshes")
+    return found
+
+
 @pytest.fixture(scope="session")
 def mesh_dir() -> Path:
-    """shared/meshes beside the repository: /work/shared/meshes for /work/main.
-
-    CI clones the repository next to a copy of shared/, so it is found relative
-    to the repository root's parent rather than at a fixed path.
-    """
-    path = Path(__file__).resolve().parents[2] / "shared" / "meshes"
-    if not path.is_dir():
-        pytest.fail(f"test meshes not found at {path} (CI puts shared/ beside the repo)")
-    return path
+    """The real public meshes of shared/meshes (CI has them beside the repository)."""
+    candidates = _shared_mesh_candidates()
+    for path in candidates:
+        if path.is_dir():
+            return path
+    pytest.fail(f"test meshes not found at {', '.join(map(str, candidates))} "
+                "(CI puts shared/ beside the repo; or set SHADELAB_SHARED_MESHES)")
 
 
 @pytest.fixture(scope="module")

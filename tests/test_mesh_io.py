@@ -140,6 +140,22 @@ def test_off_and_ascii_ply_with_normals(tmp_path):
     np.testing.assert_allclose(load_mesh_file(ply).normals, np.tile([0, 0, 2.0], (3, 1)))
 
 
+@pytest.mark.parametrize("binary", [True, False])
+def test_stl_written_here_is_a_soup_welded_before_normals(tmp_path, binary):
+    """A cube written as STL (ASCII and binary): 36 corners, no vertex normals; welded
+    by position it has the 8 corners, split at 30 degrees the cube's 24."""
+    box = trimesh.creation.box()
+    path = tmp_path / "cube.stl"
+    path.write_bytes(trimesh.exchange.stl.export_stl(box) if binary
+                     else trimesh.exchange.stl.export_stl_ascii(box).encode())
+    soup = load_mesh_file(path)
+    assert soup.normals is None and len(soup.positions) == 36 and len(soup.faces) == 12
+    assert len(prepare_mesh(soup, "auto", "angle", 180, "c").positions) == 8
+    smooth = prepare_mesh(soup, "computed", "angle", 30, "c")
+    assert len(smooth.positions) == 24
+    assert_unit(smooth.normals)
+
+
 def _glb_scene(with_normals: bool, transform: np.ndarray) -> trimesh.Scene:
     positions = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
     normals = np.tile([0.0, 0, 1], (3, 1)) if with_normals else None
