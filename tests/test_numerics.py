@@ -383,8 +383,10 @@ def test_shininess_0_gives_the_constant_specular_where_n_dot_l_is_positive(rende
     assert share >= ns.SHARE, worst
 
 
-def test_far_light_with_quadratic_attenuation_leaves_only_the_emission(renderer):
-    got = images(renderer, RENDER_CASES["far_light_attenuated"]())
+@pytest.mark.parametrize("case", ["far_light_attenuated", "attenuation_huge"])
+def test_attenuation_to_zero_leaves_only_the_emission(renderer, case):
+    """A light ~1e25 away with c3 > 0, or constants of 1e18: f_att -> 0, never NaN."""
+    got = images(renderer, RENDER_CASES[case]())
     for mode in MODES:
         covered = got[mode].max(axis=-1) > 0
         assert (got[mode][covered] == to_8bit(np.array(KE_RGB))).all(), mode
@@ -403,13 +405,6 @@ def test_attenuation_below_one_is_no_attenuation(renderer):
     unattenuated = images(renderer, make_scene([dict(PT, attenuation=[1, 0, 0])]))
     for case in ("attenuation_zero", "attenuation_half"):
         assert_same_images(images(renderer, RENDER_CASES[case]()), unattenuated, max_diff=0, share=1.0)
-
-
-def test_huge_attenuation_leaves_only_the_emission(renderer):
-    got = images(renderer, RENDER_CASES["attenuation_huge"]())
-    for mode in MODES:
-        covered = got[mode].max(axis=-1) > 0
-        assert (got[mode][covered] == to_8bit(np.array(KE_RGB))).all(), mode
 
 
 def test_beam_width_at_or_above_cutoff_is_one_hard_cone(renderer):
