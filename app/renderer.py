@@ -60,7 +60,8 @@ class Renderer:
     `shaders` is "specialised" (a program generated for each scene structure,
     app/variants.py) or "uber" (one program per mode, structure in uniforms);
     it may be changed between draws. `active_keys` are the program keys of the
-    last draw, in object order without repeats (for a HUD).
+    last draw, in object order without repeats, and `lights` its eye-space
+    lights (for a HUD, which then needs no frame of its own).
     """
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised") -> None:
@@ -69,6 +70,7 @@ class Renderer:
         self.ctx = ctx
         self.shaders = shaders
         self.active_keys: list[ProgramKey] = []
+        self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
         self.programs = ProgramLibrary(ctx, shader_dir)
         self.scene: Scene | None = None
         self.camera: Camera | None = None
@@ -131,6 +133,7 @@ class Renderer:
         ctx.disable(moderngl.CULL_FACE)
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
+        self.lights = lights
         draws = self._programs_for(mode, lights)
         if count_fragments:
             with self._query:

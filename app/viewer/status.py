@@ -70,8 +70,7 @@ def program_key_line(c: "ViewerController") -> str:
     modes = [s.mode for s in c.state.panels] or [c.state.mode]
     if c.state.view == "difference" and "phong" not in modes:
         modes.append("phong")
-    lights = renderer.frame(1.0).lights
-    keys = [key for mode in modes for key in scene_keys(renderer.scene, lights, mode,
+    keys = [key for mode in modes for key in scene_keys(renderer.scene, renderer.lights, mode,
                                                           renderer.shaders)]
     if len(keys) == 1:
         return f"program key ({renderer.shaders}): {keys[0].label}"
