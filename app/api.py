@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.headless import create_context
-from app.renderer import Renderer
+from app.platforms.headless import create_context
+from app.render.renderer import Renderer
 from app.resources import default_scene_path
-from app.scene import MODES, Scene, load_scene
+from app.scene.contract import MODES, Scene
+from app.scene.parse import load_scene
 
 __all__ = ["load_scene", "render", "render_modes", "default_scene_path"]
 

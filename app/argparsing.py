@@ -6,7 +6,7 @@ input (argparse's default prints the whole usage block first).
 
 import argparse
 
-from app.scene import MAX_SIZE
+from app.scene.contract import MAX_SIZE
 
 
 class ArgumentParser(argparse.ArgumentParser):

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
-from app.errors import ShadelabError
-from app.scene import MODES, SceneError
+from app.errors import SceneError, ShadelabError
+from app.scene.contract import MODES
 
 EXIT_USAGE = 2
 
@@ -60,7 +60,7 @@ def _backend_option(p: argparse.ArgumentParser) -> None:
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
     from app.images import labelled_strip, unique_path, write_png
-    from app.scene import load_scene
+    from app.scene.parse import load_scene
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene(scene_path)
@@ -95,7 +95,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from app.headless import create_context, gl_info
+    from app.platforms.headless import create_context, gl_info
 
     with create_context(args.backend) as headless:
         print(f"backend: {headless.backend}")

@@ -1,6 +1,6 @@
 // The scene contract's lighting equation (Blinn-Phong reflectance), in eye space.
 // Shared by the flat geometry shader, the Gouraud vertex shader and the Phong
-// fragment shader; its float64 twin is app/lighting.py. Nothing else derives it.
+// fragment shader; its float64 twin is app/reference/lighting.py. Nothing else derives it.
 //
 // One copy serves every program: variant.glsl turns the scene's structure into
 // constants (specialised programs) or uniforms (the uber program), and the
@@ -9,7 +9,7 @@
 
 #include "variant.glsl"
 
-// Light.type codes, as app/frame.py's LIGHT_CODES.
+// Light.type codes, as app/scene/frame.py's LIGHT_CODES.
 const int DIRECTIONAL = 0;
 const int POINT = 1;
 const int SPOT = 2;
@@ -34,7 +34,7 @@ struct Material {
     float shininess;    // n
 };
 
-// Directional lights first, then point, then spot (app/variants.py group_lights).
+// Directional lights first, then point, then spot (app/render/variants.py group_lights).
 #ifdef UBER
 uniform Light u_lights[MAX_LIGHTS];
 #elif NUM_LIGHTS > 0
@@ -43,7 +43,7 @@ uniform Light u_lights[NUM_LIGHTS];
 uniform Material u_material;
 
 // Smallest normal float32. GPUs may flush anything smaller to zero (llvmpipe does),
-// so the guards below treat magnitudes under it as zero, as app/lighting.py does.
+// so the guards below treat magnitudes under it as zero, as app/reference/lighting.py does.
 const float FLOAT32_MIN_NORMAL = 1.17549435e-38;
 
 // normalize() of the zero vector is undefined in GLSL: give zero instead.

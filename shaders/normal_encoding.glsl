@@ -1,5 +1,5 @@
-// The vertex normal attribute, in the storage app/normal_encoding.py chose
-// (NORMAL_ENCODING, written by app/variants.py; that file's numpy `decode`
+// The vertex normal attribute, in the storage app/geometry/normal_encoding.py chose
+// (NORMAL_ENCODING, written by app/render/variants.py; that file's numpy `decode`
 // mirrors the decoders below):
 //   0 float32, 1 half float: GL converts, the attribute is a vec3
 //   2 packed 10-10-10-2 snorm in a uint (moderngl has no GL_INT_2_10_10_10_REV format)

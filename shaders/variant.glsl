@@ -1,5 +1,5 @@
 // What a shading program models: the scene-structure switches that
-// app/variants.py writes as #defines right after #version.
+// app/render/variants.py writes as #defines right after #version.
 //
 // A specialised program gets them as constants, so the GLSL compiler drops
 // every loop, branch and uniform the scene does not need. The uber program

@@ -6,8 +6,8 @@ from pathlib import Path
 import moderngl
 import pytest
 
-from app.headless import HeadlessContext, create_context
-from app.renderer import Renderer
+from app.platforms.headless import HeadlessContext, create_context
+from app.render.renderer import Renderer
 
 
 @pytest.fixture(scope="session")
@@ -31,7 +31,7 @@ def gl_ctx(gl_headless: HeadlessContext) -> moderngl.Context:
 def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
     """For tests that use `gl_ctx`: make it current first, delete their dropped GL objects after.
 
-    The session context uses gc_mode "context_gc" (see app/headless.py), so a
+    The session context uses gc_mode "context_gc" (see app/platforms/headless.py), so a
     GL object a test drops is only queued; deleting the queue after each test
     keeps GL memory flat over the session. Making it current guards against a
     test that left another context current.

@@ -29,9 +29,9 @@ import numerics_support as ns  # noqa: E402
 import test_numerics as tn  # noqa: E402
 
 from app.errors import SceneError  # noqa: E402
-from app.headless import create_context  # noqa: E402
-from app.lighting import to_8bit  # noqa: E402
-from app.renderer import Renderer  # noqa: E402
+from app.platforms.headless import create_context  # noqa: E402
+from app.reference.lighting import to_8bit  # noqa: E402
+from app.render.renderer import Renderer  # noqa: E402
 
 MODES = tn.MODES
 FAR_SIZE = (160, 120)

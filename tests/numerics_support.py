@@ -18,11 +18,11 @@ from dataclasses import dataclass, replace
 import moderngl
 import numpy as np
 
-from app.frame import EyeLight
-from app.lighting import _unit, shade, to_8bit
-from app.programs import set_uniform
+from app.reference.lighting import _unit, shade, to_8bit
+from app.render.programs import set_uniform
+from app.render.shader_source import load_source
 from app.resources import shader_dir
-from app.shader_source import load_source
+from app.scene.frame import EyeLight
 
 TOL = 2          # 8-bit levels
 SHARE = 0.995    # of covered pixels within TOL

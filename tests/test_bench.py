@@ -19,7 +19,7 @@ from app.bench.metrics import error_stats, flip_map, interior
 from app.bench.recommend import recommend
 from app.bench.timing import timer_verdict
 from app.cli import main as cli_main
-from app.shapes import make_shape
+from app.geometry.shapes import make_shape
 
 QUICK = PRESETS["quick"]
 
@@ -420,7 +420,7 @@ def test_full_preset_times_every_shininess_on_its_own(tmp_path):
 @pytest.mark.parametrize("faces", [12, 1200, 50_000])
 def test_grid_cube_is_a_closed_cube_with_twelve_creased_edges(faces):
     from app.bench.normals_bench import grid_cube
-    from app.normals import split_creases
+    from app.geometry.normals import split_creases
 
     positions, tris = grid_cube(faces)
     n = round((faces / 12) ** 0.5)

@@ -5,10 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from app import normals as nrm
-from app.normal_encoding import NORMAL_ENCODINGS, vertex_stride
-from app.renderer import Renderer
-from app.scene import MODES, parse_scene
+from app.geometry import normals as nrm
+from app.geometry.normal_encoding import NORMAL_ENCODINGS, vertex_stride
+from app.render.renderer import Renderer
+from app.scene.contract import MODES
+from app.scene.parse import parse_scene
 
 SIZE = (64, 48)
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from app.errors import BackendError
-from app.headless import BACKENDS, HeadlessContext, create_context, gl_info
+from app.platforms.headless import BACKENDS, HeadlessContext, create_context, gl_info
 
 REAL_BACKENDS = [b for b in BACKENDS if b != "auto"]
 
@@ -256,7 +256,7 @@ def test_released_context_hands_back_the_previous_one(gl_ctx: moderngl.Context) 
 
 
 def test_egl_rebinds_after_osmesa_was_bound_behind_its_back() -> None:
-    # moderngl's own `with ctx:` binds OSMesa without app.headless knowing, so
+    # moderngl's own `with ctx:` binds OSMesa without app.platforms.headless knowing, so
     # glvnd still believes EGL is current and would skip a plain eglMakeCurrent.
     with create_context("egl") as egl, create_context("osmesa") as osmesa:
         egl.make_current()
@@ -301,6 +301,6 @@ def test_twenty_create_release_cycles_leave_nothing_behind(
             hc.make_current()
     del hc
     gc.collect()
-    assert all(ref() is None for ref in contexts)  # app.headless keeps no references
+    assert all(ref() is None for ref in contexts)  # app.platforms.headless keeps no references
     assert len(os.listdir("/proc/self/fd")) == fds_before
     assert render_triangle(gl_ctx)[0][0, 0, 3] == 255  # the session context still works

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from app.frame import EyeLight
-from app.lighting import attenuation, shade, specular_factor, spot_factor, to_8bit
-from app.scene import Material
+from app.reference.lighting import attenuation, shade, specular_factor, spot_factor, to_8bit
+from app.scene.contract import Material
+from app.scene.frame import EyeLight
 
 
 def light(kind="point", position=(0, 0, 0), direction=(0, 0, -1), cutoff=30.0, beam=20.0,

@@ -1,4 +1,4 @@
-"""Mesh files (app/mesh_io.py) and the resolution of normal options (app/mesh.py)."""
+"""Mesh files (app/geometry/mesh_io.py) and the resolution of normal options (app/geometry/mesh.py)."""
 
 import math
 
@@ -7,9 +7,9 @@ import pytest
 import trimesh
 
 from app.errors import MeshError
-from app.mesh import Mesh, prepare_mesh
-from app.mesh_io import load_mesh_file
-from app.normals import face_normals, weld
+from app.geometry.mesh import Mesh, prepare_mesh
+from app.geometry.mesh_io import load_mesh_file
+from app.geometry.normals import face_normals, weld
 
 # face counts from shared/meshes/SOURCES.md
 EXPECTED_FACES = {
@@ -315,7 +315,7 @@ def test_mesh_rejects_mismatched_normals():
 
 
 def _unit_cube():
-    from app.shapes import make_shape
+    from app.geometry.shapes import make_shape
 
     cube = make_shape("cube", {})
     return cube.positions, cube.faces

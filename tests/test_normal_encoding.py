@@ -4,11 +4,12 @@ import moderngl
 import numpy as np
 import pytest
 
-from app import normal_encoding as ne
-from app.renderer import Renderer
+from app.errors import SceneError
+from app.geometry import normal_encoding as ne
+from app.render.renderer import Renderer
+from app.render.shader_source import load_source
 from app.resources import shader_dir
-from app.scene import SceneError, parse_scene
-from app.shader_source import load_source
+from app.scene.parse import parse_scene
 
 # Worst-case angular error, degrees: half has 11 significant bits, packed 10-bit
 # snorm steps of 1/511, octahedral 16-bit steps of 1/32767 over the unfolded square.

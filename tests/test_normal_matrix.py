@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from app.lighting import shade, to_8bit
-from app.renderer import Renderer
-from app.scene import parse_scene
-from app.transforms import model_matrix, normal_matrix
+from app.geometry.transforms import model_matrix, normal_matrix
+from app.reference.lighting import shade, to_8bit
+from app.render.renderer import Renderer
+from app.scene.parse import parse_scene
 
 SIZE = (200, 150)
 SCALE = [1.8, 0.6, 1.0]

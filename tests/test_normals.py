@@ -1,4 +1,4 @@
-"""Face and vertex normals, welding and crease splitting (app/normals.py)."""
+"""Face and vertex normals, welding and crease splitting (app/geometry/normals.py)."""
 
 import math
 import time
@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from app.mesh_io import load_mesh_file
-from app.normals import (
+from app.geometry.mesh_io import load_mesh_file
+from app.geometry.normals import (
     FALLBACK_NORMAL,
     WEIGHTINGS,
     angular_error_deg,
@@ -20,7 +20,7 @@ from app.normals import (
     vertex_normals,
     weld,
 )
-from app.shapes import analytic_normals, make_shape
+from app.geometry.shapes import analytic_normals, make_shape
 
 
 def assert_unit(normals: np.ndarray) -> None:

@@ -1,7 +1,7 @@
 """Numerical stability at the extremes (issue #5): every edge of the model is defined,
 the same in numpy and in all three shading modes, and never NaN, Inf or a black pixel.
 
-Three levels, each against the float64 reference (app/lighting.py):
+Three levels, each against the float64 reference (app/reference/lighting.py):
 
 1. lighting.glsl's own functions evaluated on exact float32 inputs (GlslEquation):
    the cases no rasteriser hits on purpose (N·L exactly 0, L = -V, a light exactly
@@ -23,9 +23,10 @@ import numpy as np
 import pytest
 
 from app.errors import MeshError, SceneError, ShadelabError
-from app.frame import EyeLight
-from app.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
-from app.scene import MAX_COORDINATE, MAX_INTENSITY, Material, parse_scene
+from app.reference.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
+from app.scene.contract import MAX_COORDINATE, MAX_INTENSITY, Material
+from app.scene.frame import EyeLight
+from app.scene.parse import parse_scene
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (64, 48)
@@ -107,7 +108,7 @@ POINT_CASES = {
     # ... c2 = c3 = 0 gives f_att = 1/max(c1, 1) (0·inf is never formed)
     "far_light_unattenuated": (P0, (0, 0, 1), eye_light("point", position=(0, 0, 1e25), att=(0.5, 0, 0)),
                                material(), KE + AMB + DIFF + SPEC),
-    # 1e18 (where app/frame.py moves farther lights in): d is finite, c2·d = 10
+    # 1e18 (where app/scene/frame.py moves farther lights in): d is finite, c2·d = 10
     "far_light_linear": (P0, (0, 0, 1), eye_light("point", position=(0, 0, 1e18), att=(1, 1e-17, 0)),
                          material(), KE + (AMB + DIFF + SPEC) / 11),
     "attenuation_zero": (P0, (0, 0, 1), eye_light("point", position=(0, 0, 2), att=(0, 0, 0)), material(),
@@ -173,7 +174,7 @@ def test_safe_normalize_at_every_magnitude(glsl):
         v = ns.f32(np.nan_to_num(g[:, :1] * np.c_[np.ones(len(g)), g[:, 1:]], nan=0.0, posinf=np.inf))
     gpu = glsl.run("safe_normalize", v)[:, :3].astype(float)
     assert np.isfinite(gpu).all()
-    from app.lighting import _unit
+    from app.reference.lighting import _unit
 
     ref = _unit(v)
     np.testing.assert_allclose(gpu, ref, atol=1e-6)
@@ -189,7 +190,7 @@ def test_attenuation_guard_over_extreme_constants_and_distances(glsl):
     grid = _grid(cs, cs, cs, ds)
     gpu = glsl.run("attenuation", grid[:, :3], np.c_[grid[:, 3], np.zeros((len(grid), 3))])[:, 0]
     assert np.isfinite(gpu).all() and (gpu >= 0).all() and (gpu <= 1).all()
-    from app.lighting import attenuation
+    from app.reference.lighting import attenuation
 
     # the GPU flushes d = 1e-39 to 0, as the reference's FLOAT32_MIN_NORMAL rule does for vectors
     d = np.where(grid[:, 3] < FLOAT32_MIN_NORMAL, 0.0, grid[:, 3])
@@ -208,7 +209,7 @@ def test_spot_factor_guard_over_degenerate_cones(glsl):
     grid = ns.f32(_grid(angles, cones, beams))
     gpu = glsl.run("spot_factor", grid)[:, 0]
     assert np.isfinite(gpu).all() and (gpu >= 0).all() and (gpu <= 1).all()
-    from app.lighting import spot_factor
+    from app.reference.lighting import spot_factor
 
     ref = np.array([spot_factor(a, c, b) for a, c, b in grid])
     np.testing.assert_allclose(gpu, ref, atol=1e-6)
@@ -223,7 +224,7 @@ def test_specular_factor_guard_over_extreme_exponents(glsl):
     grid = ns.f32(_grid(n_dot_h, n_dot_l, shininess))
     gpu = glsl.run("specular_factor", grid)[:, 0]
     assert np.isfinite(gpu).all() and (gpu >= 0).all() and (gpu <= 1).all()
-    from app.lighting import specular_factor
+    from app.reference.lighting import specular_factor
 
     h = np.where(np.abs(grid[:, 0]) < FLOAT32_MIN_NORMAL, 0.0, grid[:, 0])
     ref = np.array([specular_factor(a, b, n) for a, b, n in zip(h, grid[:, 1], grid[:, 2], strict=True)])

@@ -5,7 +5,7 @@ Two levels, as in test_numerics.py:
 
 1. lighting.glsl's `shade` on random eye-space points and normals (any length,
    zero and tiny included) with random lights and materials, evaluated on the GPU
-   into a float target, against app/lighting.py on the same float32 inputs.
+   into a float target, against app/reference/lighting.py on the same float32 inputs.
 2. Whole random scenes (light types, positions, attenuation, cones, materials,
    shininess, rotation, non-uniform, mirrored and tiny scales, one- or two-sided)
    rendered by the real Renderer in every mode into float targets, against the
@@ -24,9 +24,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.frame import EyeLight
-from app.lighting import _unit, shade
-from app.scene import Material, parse_scene
+from app.reference.lighting import _unit, shade
+from app.scene.contract import Material
+from app.scene.frame import EyeLight
+from app.scene.parse import parse_scene
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (48, 36)

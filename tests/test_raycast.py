@@ -1,4 +1,4 @@
-"""The analytic ray-cast reference (app/raycast.py).
+"""The analytic ray-cast reference (app/reference/raycast.py).
 
 - At hand-placed pixels its hit point and normal are the ones worked out here
   from the camera's field of view and the shape's implicit equation, and its
@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from app.bench.metrics import interior
-from app.frame import prepare_frame
-from app.lighting import shade, to_8bit
-from app.raycast import raycast
-from app.renderer import Renderer
-from app.scene import parse_scene
+from app.reference.lighting import shade, to_8bit
+from app.reference.raycast import raycast
+from app.render.renderer import Renderer
+from app.scene.frame import prepare_frame
+from app.scene.parse import parse_scene
 
 LIGHTS = [
     {"type": "point", "position": [2.0, 3.0, 4.0], "ambient": [0.05, 0.05, 0.05],

@@ -1,6 +1,6 @@
-"""The float64 reference (app/lighting.py) against exact values at the extremes (issue #5).
+"""The float64 reference (app/reference/lighting.py) against exact values at the extremes (issue #5).
 
-Every image test trusts app/lighting.py; here it is itself checked, at the same
+Every image test trusts app/reference/lighting.py; here it is itself checked, at the same
 extremes test_numerics.py renders, against values computed in higher precision:
 `fractions.Fraction` where the value is rational (attenuation, the spot ramp) and
 `decimal` at 60 significant digits where it is not (square roots, atan, pow). The
@@ -34,8 +34,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from app.frame import EyeLight
-from app.lighting import (
+from app.reference.lighting import (
     FLOAT32_MIN_NORMAL,
     _unit,
     attenuation,
@@ -45,7 +44,8 @@ from app.lighting import (
     spot_factor,
     spot_term,
 )
-from app.scene import Material
+from app.scene.contract import Material
+from app.scene.frame import EyeLight
 
 ULPS = 4
 FLOOR = 2.0 ** -1022

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from numerics_support import rasterise_vertex_colours
 
-from app.lighting import shade, to_8bit
-from app.renderer import Renderer
-from app.scene import parse_scene
+from app.reference.lighting import shade, to_8bit
+from app.render.renderer import Renderer
+from app.scene.parse import parse_scene
 
 SIZE = (160, 120)
 TOL, SHARE = 2, 0.995

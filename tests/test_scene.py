@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.frame import prepare_frame, scene_lights
-from app.renderer import Renderer
-from app.scene import load_scene, parse_scene
+from app.render.renderer import Renderer
+from app.scene.frame import prepare_frame, scene_lights
+from app.scene.parse import load_scene, parse_scene
 
 MINIMAL = {"object": [{"mesh": "sphere"}]}
 

@@ -1,12 +1,12 @@
-"""Built-in shapes with analytic normals (app/shapes.py)."""
+"""Built-in shapes with analytic normals (app/geometry/shapes.py)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from app.normals import face_normals, weld
-from app.shapes import BUILTIN_PARAMS, ShapeParamError, analytic_normals, make_shape
+from app.geometry.normals import face_normals, weld
+from app.geometry.shapes import BUILTIN_PARAMS, ShapeParamError, analytic_normals, make_shape
 
 CLOSED = ["sphere", "icosphere", "cube", "cylinder", "cone", "torus"]
 

@@ -15,15 +15,12 @@ import sys
 import numpy as np
 import pytest
 
-from app import variants as variants_module
-from app.frame import prepare_frame
-from app.lighting import attenuation, to_8bit
-from app.programs import ProgramLibrary
-from app.renderer import Renderer
-from app.resources import shader_dir
-from app.scene import MODES, Camera, parse_scene
-from app.shader_source import ShaderCompileError
-from app.variants import (
+from app.reference.lighting import attenuation, to_8bit
+from app.render import variants as variants_module
+from app.render.programs import ProgramLibrary
+from app.render.renderer import Renderer
+from app.render.shader_source import ShaderCompileError
+from app.render.variants import (
     ProgramKey,
     Structure,
     group_lights,
@@ -32,6 +29,10 @@ from app.variants import (
     structure,
     uses_specular,
 )
+from app.resources import shader_dir
+from app.scene.contract import MODES, Camera
+from app.scene.frame import prepare_frame
+from app.scene.parse import parse_scene
 
 SIZE = (96, 72)
 DIRECTIONAL = {"type": "directional", "direction": [0.3, -0.6, -1.0], "ambient": [0.1, 0.1, 0.1],

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from app.renderer import Renderer
-from app.scene import MODES, load_scene
+from app.render.renderer import Renderer
+from app.scene.contract import MODES
+from app.scene.parse import load_scene
 from app.viewer import keymap
 from app.viewer.camera import OrbitCamera
 from app.viewer.controller import SceneSource, ViewerController, WindowHooks
@@ -521,7 +522,7 @@ def test_frame_timer_median_over_the_last_second():
 
 
 def test_orbit_stops_short_of_the_poles():
-    from app.scene import Camera
+    from app.scene.contract import Camera
 
     cam = Camera(eye=np.array([0.0, 0.0, 5.0]), target=np.zeros(3), up=np.array([0.0, 1.0, 0.0]))
     orbit = OrbitCamera(cam)

@@ -12,8 +12,8 @@ import moderngl
 import numpy as np
 import pytest
 
-from app.scene import MODES
-from app.variants import scene_keys
+from app.render.variants import scene_keys
+from app.scene.contract import MODES
 from app.viewer.controller import SceneSource, ViewerController, WindowHooks
 from app.viewer.glstate import context_loader
 from app.viewer.options import ViewerOptions

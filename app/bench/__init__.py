@@ -21,7 +21,7 @@ COMMANDS = {
     "normals": ("app.bench.normals_bench", "normals_command"),
     "peers": ("app.bench.peers", "peers_command"),
     "variants": ("app.bench.variants", "bench_variants"),
-    "viewer": ("app.viewer.bench", "bench_viewer"),  # written with the viewer
+    "viewer": ("app.bench.viewer", "bench_viewer"),
 }
 
 

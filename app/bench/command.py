@@ -15,7 +15,7 @@ from app.bench.recommend import recommend
 from app.bench.report import CsvLog, summary_markdown, write_json
 from app.bench.run import Run, cell_costs, output_paths, plan_dict, run_matrix
 from app.errors import ShadelabError
-from app.scene import MODES
+from app.scene.contract import MODES
 
 MIN_FRAMES = 30
 METRICS = ("object_flip", "total_flip", "shading_flip")
@@ -117,7 +117,7 @@ def prepare_out(out: Path, paths: list[Path], force: bool) -> None:
 
 def matrix_command(argv: list[str]) -> int:
     """Run the matrix and write CSV, JSON, summary, plot and strip into --out."""
-    from app.headless import create_context
+    from app.platforms.headless import create_context
 
     args = parser().parse_args(argv)
     plan = build_plan(args)

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from app.scene import MODES, Scene, parse_scene
+from app.scene.contract import MODES, Scene
+from app.scene.parse import parse_scene
 
 Size = tuple[int, int]
 

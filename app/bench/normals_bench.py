@@ -23,8 +23,8 @@ from app.bench.command import common_options, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces, sphere_faces
 from app.bench.report import faces_label
-from app.normals import WEIGHTINGS, angular_error_deg, split_creases, vertex_normals, weld
-from app.shapes import analytic_normals, make_shape
+from app.geometry.normals import WEIGHTINGS, angular_error_deg, split_creases, vertex_normals, weld
+from app.geometry.shapes import analytic_normals, make_shape
 
 FACES = {"quick": (1_000, 10_000, 50_000), "default": (1_000, 10_000, 100_000, 1_000_000, 2_000_000)}
 CREASE_FACES = {"quick": 50_000, "default": 1_000_000}

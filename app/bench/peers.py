@@ -49,8 +49,8 @@ def frame_stats(samples_ms: list[float]) -> dict:
 
 @contextmanager
 def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]:
-    from app.headless import create_context, gl_info
-    from app.renderer import Renderer
+    from app.platforms.headless import create_context, gl_info
+    from app.render.renderer import Renderer
 
     scene = bench_scene(rings, 64.0)
     scene.render.samples = samples
@@ -67,9 +67,9 @@ def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]
 
 def _bench_geometry(rings: int, aspect: float):
     """The uploaded mesh in world space, the frame's matrices and the scene, for the peers."""
-    from app.frame import prepare_frame
-    from app.object_mesh import object_mesh
-    from app.transforms import normal_matrix
+    from app.geometry.transforms import normal_matrix
+    from app.scene.frame import prepare_frame
+    from app.scene.object_mesh import object_mesh
 
     scene = bench_scene(rings, 64.0)
     mesh = object_mesh(scene.objects[0], scene.source, "object[0].mesh")
@@ -83,7 +83,7 @@ def _bench_geometry(rings: int, aspect: float):
 
 def _pose_towards(position: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """A pose whose -z points along `direction` (pyrender's lights and cameras look down -z)."""
-    from app.transforms import look_at
+    from app.geometry.transforms import look_at
 
     vertical = abs(direction[1]) > 0.99 * np.linalg.norm(direction)
     up = np.array([1.0, 0.0, 0.0] if vertical else [0.0, 1.0, 0.0])

@@ -24,8 +24,8 @@ from app.bench.progress import Progress
 from app.bench.report import faces_label
 from app.bench.strip import StripRow
 from app.bench.timing import FrameTimer, FrameTimes, timer_verdict
-from app.raycast import raycast
-from app.renderer import Renderer
+from app.reference.raycast import raycast
+from app.render.renderer import Renderer
 
 Size = tuple[int, int]
 RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage

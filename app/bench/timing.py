@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.renderer import Renderer
+from app.render.renderer import Renderer
 
 # Drivers whose timer queries do not cover rasterisation (all CPU rasterisers).
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer")

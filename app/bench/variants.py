@@ -31,9 +31,10 @@ import moderngl
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
-from app.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
-from app.renderer import Renderer
-from app.scene import MODES, Scene, parse_scene
+from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
+from app.render.renderer import Renderer
+from app.scene.contract import MODES, Scene
+from app.scene.parse import parse_scene
 
 FLOAT32_VERTEX = POSITION_BYTES + 12
 
@@ -333,7 +334,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def bench_variants(argv: list[str]) -> int:
     """Run the benchmark with command-line `argv` (after `bench variants`); print Markdown; 0 = ok."""
-    from app.headless import create_context
+    from app.platforms.headless import create_context
 
     args = parse_args(argv)
     opt = Options(size=args.size, faces=args.faces, frames=args.frames, warmup=args.warmup,

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from app.scene import Camera
+from app.scene.contract import Camera
 
 ORBIT_RADIANS_PER_PIXEL = 0.01
 ZOOM_PER_STEP = 0.9          # one scroll notch brings the eye 10% closer

@@ -18,11 +18,12 @@ import numpy as np
 
 from app.errors import ShadelabError
 from app.images import unique_path, write_png
-from app.renderer import DrawStats, Renderer
+from app.render.renderer import DrawStats, Renderer
+from app.render.shader_source import ShaderCompileError
 from app.resources import default_scene_path
 from app.resources import shader_dir as default_shader_dir
-from app.scene import MODES, Camera, Light, Scene, SceneObject, load_scene
-from app.shader_source import ShaderCompileError
+from app.scene.contract import MODES, Camera, Light, Scene, SceneObject
+from app.scene.parse import load_scene
 from app.viewer import edits, keymap
 from app.viewer.camera import OrbitCamera
 from app.viewer.glstate import GLRegistry, ProcLoader, probe_gl_objects, rss_bytes

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.scene import Light, Scene
+from app.scene.contract import Light, Scene
 from app.viewer.camera import MIN_POLAR, rotate, unit
 
 SHININESS_STEP = 2 ** 0.25   # four presses double or halve the exponent

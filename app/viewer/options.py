@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
-from app.scene import MODES
+from app.scene.contract import MODES
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
 

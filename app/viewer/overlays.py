@@ -10,10 +10,10 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
-from app.frame import Frame
-from app.programs import set_uniform
-from app.renderer import DrawStats, Renderer
-from app.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.render.programs import set_uniform
+from app.render.renderer import DrawStats, Renderer
+from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.scene.frame import Frame
 from app.viewer.glstate import GLRegistry
 
 # Overlay programs and their stages, from the same shader folder as the renderer's.
@@ -61,7 +61,7 @@ def split_rects(width: int, height: int, gap: int = SPLIT_GAP) -> list[Rect]:
 
 
 def _compile_error(exc: moderngl.Error, sources: dict[str, ShaderSource]) -> str:
-    """The driver's first error line with `file:line` (as app.programs reports it)."""
+    """The driver's first error line with `file:line` (as app.render.programs reports it)."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
     detail = next((ln for ln in lines if "error" in ln.lower() and ln[:1].isdigit()),
                   lines[-1] if lines else "unknown error")

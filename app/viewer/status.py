@@ -1,21 +1,29 @@
 """The HUD's text: mode, timing, geometry, lighting cost, light, material, messages."""
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
-from app.renderer import DrawStats
-from app.variants import ProgramKey, scene_keys
+from app.render.renderer import DrawStats
+from app.render.variants import ProgramKey, scene_keys
 from app.viewer import keymap
 from app.viewer.hud import ERROR_PREFIX, HudLayout, count, vec
 from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
 
-if TYPE_CHECKING:
-    from app.viewer.controller import ViewerController
+
+class HudSource(Protocol):
+    """What the HUD reads from the viewer (the controller), without importing it."""
+
+    state: Any
+    renderer: Any
+    hud: Any
+    timer: Any
+    source: Any
+    size: tuple[int, int]
 
 MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
 
 
-def hud_layout(c: "ViewerController", now: float) -> HudLayout:
+def hud_layout(c: HudSource, now: float) -> HudLayout:
     """Everything the HUD draws this frame."""
     layout = HudLayout(status=status_lines(c, now),
                        help=keymap.help_lines() if c.state.help else None)
@@ -36,7 +44,7 @@ def _panel_label(stats: DrawStats) -> str:
     return f"{MODE_NAMES[stats.mode]}: {count(stats.evaluations)} per {stats.per}"
 
 
-def status_lines(c: "ViewerController", now: float) -> list[str]:
+def status_lines(c: HudSource, now: float) -> list[str]:
     state = c.state
     ms, fps = c.timer.snapshot(now)
     lines = [
@@ -59,8 +67,8 @@ def status_lines(c: "ViewerController", now: float) -> list[str]:
     return lines
 
 
-def program_key_line(c: "ViewerController") -> str:
-    """The cache key (app/variants.py) of each program the view draws with.
+def program_key_line(c: HudSource) -> str:
+    """The cache key (app/render/variants.py) of each program the view draws with.
 
     Keys are those of the modes on screen: the current one, all three in the
     split view, the current one and Phong in the difference view. The label
@@ -100,7 +108,7 @@ def _on(flag: bool) -> str:
     return "on" if flag else "off"
 
 
-def _geometry_line(c: "ViewerController") -> str:
+def _geometry_line(c: HudSource) -> str:
     faces = sum(g.face_count for g in c.renderer.gpu_meshes)
     vertices = sum(g.vertex_count for g in c.renderer.gpu_meshes)
     fragments = max((s.fragments for s in c.state.panels), default=0)
@@ -118,7 +126,7 @@ def _lighting_cost_line(panels: list[DrawStats]) -> str:
         f"{MODE_NAMES[s.mode]} {count(s.evaluations)}/{s.per}" for s in panels)
 
 
-def _light_line(c: "ViewerController") -> str:
+def _light_line(c: HudSource) -> str:
     lights = c.renderer.scene.lights
     if not lights:
         return "light: headlight (the scene has none)"
@@ -140,7 +148,7 @@ def _material_lines(scene) -> list[str]:
             f"shininess n (+/-): {shininess}{more}"]
 
 
-def _normals_line(c: "ViewerController") -> str:
+def _normals_line(c: HudSource) -> str:
     state = c.state
     if state.crease is None:
         crease = "scene's own"

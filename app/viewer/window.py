@@ -1,4 +1,4 @@
-"""The GLFW window and its moderngl context — with app/headless.py, the only code that
+"""The GLFW window and its moderngl context — with app/platforms/headless.py, the only code that
 creates a GL context.
 
 It translates GLFW's callbacks into the controller's backend-neutral ones

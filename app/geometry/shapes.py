@@ -13,7 +13,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from app.mesh import Mesh
+from app.geometry.mesh import Mesh
 
 BUILTIN_PARAMS: dict[str, dict[str, int | float]] = {
     "sphere": {"segments": 64, "rings": 32},

@@ -2,7 +2,7 @@
 
 Shading mode names where lighting is evaluated; the reflectance model
 (shaders/lighting.glsl) is the same in all three. The defines come from the
-scene's structure (app/variants.py); `variant` takes a ProgramKey directly.
+scene's structure (app/render/variants.py); `variant` takes a ProgramKey directly.
 """
 
 import json
@@ -13,9 +13,9 @@ import moderngl
 import numpy as np
 
 from app.errors import ShadelabError
+from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.render.variants import ProgramKey as VariantKey
 from app.resources import shader_dir as default_shader_dir
-from app.shader_source import ShaderCompileError, ShaderSource, load_source
-from app.variants import ProgramKey as VariantKey
 
 # File suffix of each stage in a dump, as the sources on disk are named.
 _STAGE_SUFFIX = {"vertex_shader": "vert", "geometry_shader": "geom", "fragment_shader": "frag"}
@@ -56,7 +56,7 @@ class ProgramLibrary:
         return self.programs[key]
 
     def variant(self, key: VariantKey) -> moderngl.Program:
-        """The program of a scene-structure key (app.variants), compiling it the first time."""
+        """The program of a scene-structure key (app.render.variants), compiling it the first time."""
         program = self.get(key.mode, key.defines())
         self.variant_keys.setdefault(program_key(key.mode, key.defines()), key)
         return program

@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 from app.errors import MeshError
-from app.mesh import Mesh, usable_faces
+from app.geometry.mesh import Mesh, usable_faces
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")

@@ -11,7 +11,7 @@ moderngl calls ``loader.load_opengl_function(name)`` for every GL entry point
 it uses, ``__enter__``/``__exit__`` from ``Context.__enter__``/``__exit__`` and
 ``release()`` from ``Context.release()``.
 
-Only this module touches libOSMesa; app/headless.py decides when to use it.
+Only this module touches libOSMesa; app/platforms/headless.py decides when to use it.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
 off unless --hud), timing poll + draw + swap + glFinish per frame; the same
 scene is then drawn headless (EGL/OSMesa, FBO of the same size, draw +
 glFinish) in a child process — a GLX and an EGL context in one process would
-share Mesa's dispatch table (see app/headless.py).
+share Mesa's dispatch table (see app/platforms/headless.py).
 
 The two phases run one after the other, so on a loaded machine their medians
 drift apart by more than the window layer costs. The window-layer figure is
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
 from app.errors import ShadelabError
-from app.scene import MODES
+from app.scene.contract import MODES
 
 DEFAULT_SIZE = (1280, 720)
 
@@ -106,9 +106,9 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
 
 def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: int) -> dict:
     """Per-mode frame times of Renderer.draw into an FBO of the same size (this process)."""
-    from app.headless import create_context
-    from app.renderer import Renderer
-    from app.scene import load_scene
+    from app.platforms.headless import create_context
+    from app.render.renderer import Renderer
+    from app.scene.parse import load_scene
 
     with create_context("auto") as hc:
         ctx = hc.ctx
@@ -138,7 +138,7 @@ def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: in
 
 
 def _headless_in_child(args: argparse.Namespace, scene: Path) -> dict:
-    cmd = [sys.executable, "-m", "app.viewer.bench", str(scene), "--headless-worker",
+    cmd = [sys.executable, "-m", "app.bench.viewer", str(scene), "--headless-worker",
            "--size", f"{args.size[0]}x{args.size[1]}", "--frames", str(args.frames),
            "--warmup", str(args.warmup)]
     done = subprocess.run(cmd, capture_output=True, text=True)

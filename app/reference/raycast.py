@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.frame import Frame, prepare_frame
-from app.lighting import shade, to_8bit
-from app.scene import Camera, Scene
-from app.shapes import BUILTIN_PARAMS, analytic_normals
+from app.geometry.shapes import BUILTIN_PARAMS, analytic_normals
+from app.reference.lighting import shade, to_8bit
+from app.scene.contract import Camera, Scene
+from app.scene.frame import Frame, prepare_frame
 
 ANALYTIC_SHAPES = ("sphere", "icosphere", "torus")
 

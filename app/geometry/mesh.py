@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app import normals as nrm
 from app.errors import MeshError
+from app.geometry import normals as nrm
 
 NORMAL_MODES = ("auto", "file", "computed")
 

@@ -1,10 +1,10 @@
 """The CPU mesh of a scene object: built-in shape or file, with its normals resolved."""
 
 from app.errors import MeshError, SceneError
-from app.mesh import Mesh, prepare_mesh
-from app.mesh_io import load_mesh_file
-from app.scene import SceneObject
-from app.shapes import make_shape
+from app.geometry.mesh import Mesh, prepare_mesh
+from app.geometry.mesh_io import load_mesh_file
+from app.geometry.shapes import make_shape
+from app.scene.contract import SceneObject
 
 
 def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:

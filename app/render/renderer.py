@@ -10,14 +10,11 @@ import moderngl
 import numpy as np
 
 from app.errors import ShadelabError
-from app.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
-from app.gpu_mesh import GpuMesh
-from app.mesh import Mesh
-from app.object_mesh import object_mesh
-from app.programs import ProgramLibrary, set_uniform
-from app.scene import MODES, Camera, Material, Scene
-from app.targets import OffscreenTarget
-from app.variants import (
+from app.geometry.mesh import Mesh
+from app.render.gpu_mesh import GpuMesh
+from app.render.programs import ProgramLibrary, set_uniform
+from app.render.targets import OffscreenTarget
+from app.render.variants import (
     SHADER_KINDS,
     ProgramKey,
     Structure,
@@ -25,6 +22,9 @@ from app.variants import (
     object_keys,
     uber_uniforms,
 )
+from app.scene.contract import MODES, Camera, Material, Scene
+from app.scene.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
+from app.scene.object_mesh import object_mesh
 
 
 @dataclass
@@ -58,7 +58,7 @@ class Renderer:
     """Flat, Gouraud and Phong programs over the same GPU meshes.
 
     `shaders` is "specialised" (a program generated for each scene structure,
-    app/variants.py) or "uber" (one program per mode, structure in uniforms);
+    app/render/variants.py) or "uber" (one program per mode, structure in uniforms);
     it may be changed between draws. `active_keys` are the program keys of the
     last draw, in object order without repeats, and `lights` its eye-space
     lights (for a HUD, which then needs no frame of its own).

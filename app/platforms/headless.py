@@ -50,7 +50,7 @@ from typing import Protocol
 import moderngl
 
 from app.errors import BackendError
-from app.osmesa import OSMesaLoader
+from app.platforms.osmesa import OSMesaLoader
 
 BACKENDS = ("auto", "egl", "osmesa")
 
@@ -103,7 +103,7 @@ class EGLBackend:
 
 
 class OSMesaBackend:
-    """An OSMesa context handed to moderngl as a custom loader (app/osmesa.py)."""
+    """An OSMesa context handed to moderngl as a custom loader (app/platforms/osmesa.py)."""
 
     name = "osmesa"
     label = "OSMesa"

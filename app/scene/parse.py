@@ -1,117 +1,36 @@
-"""The scene contract: TOML scene files parsed and validated into dataclasses.
+"""Scene files: TOML read, validated key by key, and built into the contract's dataclasses.
 
-Every key has a default except an object's `mesh`. Errors name the file and
-the dotted key (`light[1].cutoff`) and are raised as SceneError, which the CLI
-prints as one line with exit code 2.
+Errors name the file and the dotted key (`light[1].cutoff`) and are raised as
+SceneError, which the CLI prints as one line with exit code 2.
 """
 
 import difflib
 import math
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from app.errors import SceneError
-from app.normal_encoding import NORMAL_ENCODINGS
-
-MODES = ("flat", "gouraud", "phong")
-LIGHT_TYPES = ("directional", "point", "spot")
-LIGHT_SPACES = ("world", "camera")
-NORMAL_SOURCES = ("auto", "file", "computed")
-WEIGHTINGS = ("uniform", "area", "angle")
-MAX_LIGHTS = 16
-MAX_SIZE = 16384
-# Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
-# products of three stay finite and eye-space values fit float32 (README "Numerical behaviour").
-MAX_COORDINATE = 1e30
-# Colours, intensities and attenuation constants: <= MAX_INTENSITY, so the shader's
-# products (Is·ks, Ia·ka, ...) summed over 16 lights stay below float32's 3.4e38.
-MAX_INTENSITY = 1e18
-
-
-@dataclass
-class Camera:
-    eye: np.ndarray
-    target: np.ndarray
-    up: np.ndarray
-    fov_y: float = 40.0
-    near: float = 0.1
-    far: float = 50.0
-
-
-@dataclass
-class RenderSettings:
-    mode: str = "phong"
-    size: tuple[int, int] = (640, 480)
-    background: np.ndarray = field(default_factory=lambda: np.array([0.1, 0.1, 0.15]))
-    two_sided: bool = True
-    samples: int = 0
-    normal_encoding: str = "float32"  # vertex normal storage: app/normal_encoding.py
-
-
-@dataclass
-class Light:
-    type: str = "point"
-    position: np.ndarray = field(default_factory=lambda: np.array([2.0, 4.0, 4.0]))
-    direction: np.ndarray = field(default_factory=lambda: np.array([-0.4, -0.8, -0.8]))
-    ambient: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    diffuse: np.ndarray = field(default_factory=lambda: np.ones(3))
-    specular: np.ndarray = field(default_factory=lambda: np.ones(3))
-    attenuation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
-    cutoff: float = 30.0
-    beam_width: float = 20.0
-    space: str = "world"
-    enabled: bool = True
-
-
-@dataclass
-class Material:
-    ambient: np.ndarray = field(default_factory=lambda: np.full(3, 0.2))
-    diffuse: np.ndarray = field(default_factory=lambda: np.full(3, 0.8))
-    specular: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
-    emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    shininess: float = 32.0
-
-
-@dataclass
-class SceneObject:
-    mesh: str
-    params: dict[str, Any] = field(default_factory=dict)
-    normals: str = "auto"
-    weighting: str = "angle"
-    crease_angle: float = 180.0
-    translate: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    rotate: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    scale: np.ndarray = field(default_factory=lambda: np.ones(3))
-    material: Material = field(default_factory=Material)
-    base_dir: Path = field(default_factory=Path.cwd)
-
-    def mesh_path(self) -> Path | None:
-        """The mesh file this object loads, or None for a built-in shape."""
-        from app.shapes import BUILTIN_PARAMS
-
-        return None if self.mesh in BUILTIN_PARAMS else (self.base_dir / self.mesh)
-
-
-@dataclass
-class Scene:
-    objects: list[SceneObject]
-    lights: list[Light] = field(default_factory=list)
-    camera: Camera | None = None
-    render: RenderSettings = field(default_factory=RenderSettings)
-    source: str = "<scene>"
-
-
-def headlight() -> Light:
-    """The light used when a scene has none: travels along the view direction."""
-    return Light(type="directional", direction=np.array([0.0, 0.0, -1.0]), space="camera",
-                 ambient=np.full(3, 0.1), diffuse=np.full(3, 0.9), specular=np.full(3, 0.6))
-
-
-# ---------------------------------------------------------------- loading
+from app.geometry.normal_encoding import NORMAL_ENCODINGS
+from app.scene.contract import (
+    LIGHT_SPACES,
+    LIGHT_TYPES,
+    MAX_COORDINATE,
+    MAX_INTENSITY,
+    MAX_LIGHTS,
+    MAX_SIZE,
+    MODES,
+    NORMAL_SOURCES,
+    WEIGHTINGS,
+    Camera,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -223,7 +142,7 @@ _OBJECT_KEYS = {"mesh", "normals", "weighting", "crease_angle", "translate", "ro
 
 
 def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
-    from app.shapes import BUILTIN_PARAMS
+    from app.geometry.shapes import BUILTIN_PARAMS
 
     if not isinstance(t, dict) or "mesh" not in t:
         raise SceneError(r.source, f"{key}.mesh", "is required (a built-in shape or a mesh file)")
@@ -254,7 +173,7 @@ def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
 
 
 def _check_shape_params(r: "_Reader", obj: SceneObject, key: str) -> None:
-    from app.shapes import make_shape
+    from app.geometry.shapes import make_shape
 
     try:  # build once at load time so a bad parameter fails here, not mid-render
         make_shape(obj.mesh, obj.params, r.source)

@@ -13,8 +13,8 @@ shaders/lighting.glsl). For each light, in eye space:
 
 import numpy as np
 
-from app.frame import EyeLight
-from app.scene import Material
+from app.scene.contract import Material
+from app.scene.frame import EyeLight
 
 #: Smallest normal float32: magnitudes below it count as zero in both copies of the
 #: equation (GPUs may flush float32 denormals to zero; llvmpipe does).

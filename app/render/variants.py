@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.frame import LIGHT_CODES, EyeLight
-from app.normal_encoding import encoding
-from app.scene import MAX_LIGHTS, Material
+from app.geometry.normal_encoding import encoding
+from app.scene.contract import MAX_LIGHTS, Material
+from app.scene.frame import LIGHT_CODES, EyeLight
 
 SHADER_KINDS = ("specialised", "uber")
 # Modes whose programs read the vertex normal (flat derives the face normal).

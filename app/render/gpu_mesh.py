@@ -6,14 +6,14 @@ the face normal in its geometry shader), so no duplicated flat copy exists.
 The buffers are uploaded on first use, not when the mesh is created, and only
 once: drawing again (whatever uniforms changed) reuses them. `buffer_writes`
 counts every upload so tests can hold that to account. Normals are stored in
-the chosen encoding (app/normal_encoding.py); positions are always float32.
+the chosen encoding (app/geometry/normal_encoding.py); positions are always float32.
 """
 
 import moderngl
 import numpy as np
 
-from app.mesh import Mesh
-from app.normal_encoding import POSITION_BYTES, encoding, interleave
+from app.geometry.mesh import Mesh
+from app.geometry.normal_encoding import POSITION_BYTES, encoding, interleave
 
 
 class GpuMesh:
@@ -60,7 +60,7 @@ class GpuMesh:
 
     @property
     def normal_format(self) -> str:
-        """moderngl format of the normal field ("3f" for float32; see app/normal_encoding.py)."""
+        """moderngl format of the normal field ("3f" for float32; see app/geometry/normal_encoding.py)."""
         return self.encoding.vertex_format
 
     @property

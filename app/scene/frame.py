@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.scene import Camera, Light, Scene, headlight
-from app.transforms import look_at, model_matrix, normal_matrix, perspective
+from app.geometry.transforms import look_at, model_matrix, normal_matrix, perspective
+from app.scene.contract import Camera, Light, Scene, headlight
 
 LIGHT_CODES = {"directional": 0, "point": 1, "spot": 2}
 
