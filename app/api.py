@@ -4,18 +4,50 @@
     >>> image = render("assets/scenes/default.toml", mode="gouraud")   # (H, W, 3) uint8
 """
 
+import atexit
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from app.platforms.headless import create_context
+from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
 from app.scene.parse import load_scene
 
 __all__ = ["load_scene", "render", "render_modes", "default_scene_path"]
+
+
+class _Contexts(threading.local):
+    """One headless context per backend and thread, kept for the process's lifetime.
+
+    Creating and destroying a context per call leaked about 40 KB a call inside
+    Mesa (EGL and OSMesa alike); reusing one costs nothing and leaks nothing.
+    """
+
+    def __init__(self) -> None:
+        self.by_backend: dict[str, HeadlessContext] = {}
+
+
+_contexts = _Contexts()
+
+
+def shared_context(backend: str = "auto") -> HeadlessContext:
+    """This thread's context for `backend`, created on first use, made current."""
+    headless = _contexts.by_backend.get(backend)
+    if headless is None or headless.released:
+        headless = _contexts.by_backend[backend] = create_context(backend)
+    headless.make_current()
+    return headless
+
+
+@atexit.register
+def _release_contexts() -> None:
+    for headless in _contexts.by_backend.values():
+        headless.release()
+    _contexts.by_backend.clear()
 
 
 def _as_scene(scene: Scene | str | Path | None) -> Scene:
@@ -35,16 +67,17 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
     (the CLI dumps the programs' GLSL there).
     """
     scene = _as_scene(scene)
-    with create_context(backend) as headless:
-        renderer = Renderer(headless.ctx, shaders=shaders)
-        try:
-            renderer.load(scene)
-            images = {mode: renderer.render(mode, size) for mode in modes}
-            if after is not None:
-                after(renderer)
-            return images
-        finally:
-            renderer.release()
+    headless = shared_context(backend)
+    renderer = Renderer(headless.ctx, shaders=shaders)
+    try:
+        renderer.load(scene)
+        images = {mode: renderer.render(mode, size) for mode in modes}
+        if after is not None:
+            after(renderer)
+        return images
+    finally:
+        renderer.release()
+        headless.gc()
 
 
 def render(scene: Scene | str | Path | None = None, mode: str | None = None,

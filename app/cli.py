@@ -4,12 +4,14 @@ User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 """
 
 import argparse
+import contextlib
 import os
 import sys
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
 from app.errors import SceneError, ShadelabError
+from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES
 
 EXIT_USAGE = 2
@@ -59,13 +61,15 @@ def _backend_option(p: argparse.ArgumentParser) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
-    from app.images import labelled_strip, unique_path, write_png
+    from app.images import image_format, write_image, write_new_image
     from app.scene.parse import load_scene
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene(scene_path)
     mode = args.mode or scene.render.mode
     modes = MODES if mode == "all" else (mode,)
+    if args.out is not None:  # refuse a bad name before the work, not after
+        image_format(args.out)
     dumped: list[Path] = []
 
     def dump(renderer) -> None:  # before any PNG is written, so a refused dump writes nothing
@@ -73,25 +77,37 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
                           after=dump if args.dump_shaders else None)
-    outputs = []
-    if mode == "all" and not args.separate:
-        outputs.append((labelled_strip(images), args.out or Path(f"{scene_path.stem}-all.png")))
-    else:
-        for m, img in images.items():
-            out = args.out if args.out and len(modes) == 1 else None
-            if args.out and len(modes) > 1:
-                out = args.out.with_name(f"{args.out.stem}-{m}{args.out.suffix or '.png'}")
-            outputs.append((img, out or Path(f"{scene_path.stem}-{m}.png")))
-    if args.out is None:  # a default name never replaces a file: take the next free one
-        outputs = [(img, unique_path(path)) for img, path in outputs]
-    for _, path in outputs:  # check every target before writing any
-        if path.exists() and not args.force:
+    names = _output_names(args, scene_path.stem, modes, images)
+    for path, _ in names:  # check every target before writing any (and its image type)
+        image_format(path)
+        if args.out is not None and os.path.lexists(path) and not args.force:
             raise ShadelabError(f"{path}: already exists (use --force to overwrite)")
-    for img, path in outputs:
-        print(write_png(img, path, overwrite=args.force))
+    for path, img in names:
+        written = write_image(img, path, args.force) if args.out else write_new_image(img, path)
+        print(written)
     for path in dumped:
         print(path)
     return 0
+
+
+def _output_names(args: argparse.Namespace, stem: str, modes: tuple[str, ...],
+                  images: dict) -> list[tuple[Path, object]]:
+    """(path, image) for each file to write; default names share one free `-N` suffix."""
+    from app.images import labelled_strip, unique_path
+
+    if len(modes) > 1 and not args.separate:
+        return [(args.out or Path(f"{stem}-all.png"), labelled_strip(images))]
+    if args.out is not None:
+        if len(modes) == 1:
+            return [(args.out, images[modes[0]])]
+        return [(args.out.with_name(f"{args.out.stem}-{m}{args.out.suffix or '.png'}"), images[m])
+                for m in modes]
+    for n in range(10_000):
+        tail = f"-{n}" if n else ""
+        paths = [Path(f"{stem}-{m}{tail}.png") for m in modes]
+        if all(unique_path(p) == p for p in paths):
+            return list(zip(paths, (images[m] for m in modes), strict=True))
+    raise ShadelabError(f"{stem}-*.png: no free output name")
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -132,11 +148,25 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             args = build_parser().parse_args(["render", "--mode", "all"])
     handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench}
+    install_signal_exit()
     try:
-        return handler[args.command](args)
+        status = handler[args.command](args)
+        sys.stdout.flush()  # a full or closed stdout fails here, inside the handler below
+        return status
     except (ShadelabError, SceneError) as exc:
         print(f"shadelab: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("shadelab: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # only stdout/stderr get here: every file path has its own message
+        _quiet_stdout()
+        print(f"shadelab: error: cannot write to standard output: {describe_os_error(exc)}",
+              file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    with contextlib.suppress(OSError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

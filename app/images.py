@@ -1,13 +1,13 @@
 """Writing images: labelled strips, and PNGs that never clobber the user's files."""
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from app.errors import ShadelabError
+from app.files import write_atomic, write_new
 
 
 def labelled_strip(images: dict[str, np.ndarray], gap: int = 4) -> np.ndarray:
@@ -25,42 +25,43 @@ def labelled_strip(images: dict[str, np.ndarray], gap: int = 4) -> np.ndarray:
     return np.hstack(tiles[:-1])
 
 
+IMAGE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG"}
+
+
 def unique_path(path: Path) -> Path:
-    """`path` if free, else the first free `stem-N.suffix` beside it."""
+    """`path` if free, else the first free `stem-N.suffix` beside it (a hint: see files.write_new)."""
     candidate, n = path, 1
-    while candidate.exists():
+    while os.path.lexists(candidate):
         candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
         n += 1
     return candidate
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def image_format(path: Path) -> str:
+    """The Pillow format for an output name, from its suffix; other suffixes are refused."""
+    fmt = IMAGE_FORMATS.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise ShadelabError(f"{path}: unsupported image type {Path(path).suffix or '(none)'!r} "
+                            f"(use {', '.join(IMAGE_FORMATS)})")
+    return fmt
+
+
+def _encoder(image: np.ndarray, fmt: str):
+    def write(f) -> None:
+        Image.fromarray(image).save(f, format=fmt, **({"quality": 95} if fmt == "JPEG" else {}))
+    return write
+
+
+def write_image(image: np.ndarray, path: Path, overwrite: bool = False) -> Path:
+    """PNG or JPEG by suffix, written atomically; refuses to replace a file unless asked."""
+    return write_atomic(path, _encoder(image, image_format(path)), overwrite)
+
+
+def write_new_image(image: np.ndarray, path: Path) -> Path:
+    """As write_image, at `path` or the first free `stem-N.suffix` (claimed atomically)."""
+    return write_new(path, _encoder(image, image_format(path)))
 
 
 def write_png(image: np.ndarray, path: Path, overwrite: bool = False) -> Path:
-    """Write atomically (temp file then rename); refuse to replace a file unless asked."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise ShadelabError(f"{path}: already exists (use --force to overwrite)")
-    if not path.parent.is_dir():
-        raise ShadelabError(f"{path}: folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=".shadelab-", suffix=".png", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            Image.fromarray(image).save(f, format="PNG")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        if overwrite:
-            os.replace(tmp, path)
-        else:  # link fails if the name was taken meanwhile: never clobbers
-            os.link(tmp, path)
-            os.unlink(tmp)
-    except FileExistsError:
-        Path(tmp).unlink(missing_ok=True)
-        raise ShadelabError(f"{path}: already exists (use --force to overwrite)") from None
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise ShadelabError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    return path
+    """Write a PNG atomically (temp file then rename); refuse to replace a file unless asked."""
+    return write_atomic(path, _encoder(image, "PNG"), overwrite)

@@ -14,6 +14,7 @@ APP = Path(__file__).resolve().parents[1] / "app"
 # Lowest first. Units in one layer may not import each other.
 LAYERS: list[tuple[str, ...]] = [
     ("app", "app.errors", "app.resources"),
+    ("app.files",),
     ("app.images", "app.geometry", "app.platforms"),
     ("app.scene",),
     ("app.reference", "app.render"),

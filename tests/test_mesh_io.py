@@ -235,10 +235,10 @@ def test_bad_files_raise_mesh_error_naming_the_file(tmp_path, name):
 
 
 def test_missing_file_and_directory(tmp_path):
-    with pytest.raises(MeshError, match="file not found"):
+    with pytest.raises(MeshError, match="no such mesh file"):
         load_mesh_file(tmp_path / "nope.obj")
     (tmp_path / "dir.obj").mkdir()
-    with pytest.raises(MeshError, match="not a file"):
+    with pytest.raises(MeshError, match=r"not a regular file \(a folder\)"):
         load_mesh_file(tmp_path / "dir.obj")
 
 

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from app.errors import MeshError
+from app.errors import MeshError, ShadelabError
+from app.files import MESH_LIMIT, read_input
 from app.geometry.mesh import Mesh, usable_faces
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
@@ -35,17 +36,17 @@ def load_mesh_file(path: Path) -> Mesh:
     path = Path(path)
     source = str(path)
     suffix = path.suffix.lower()
-    if not path.exists():
-        raise MeshError(source, "file not found")
-    if not path.is_file():
-        raise MeshError(source, "not a file")
     if suffix not in SUPPORTED_SUFFIXES:
         raise MeshError(source, f"unsupported mesh format {suffix or '(no extension)'!r} "
                                 f"(supported: {', '.join(SUPPORTED_SUFFIXES)})")
-    if path.stat().st_size == 0:
+    try:
+        data = read_input(path, MESH_LIMIT, "mesh file")
+    except ShadelabError as exc:
+        raise MeshError(source, str(exc).removeprefix(f"{source}: ")) from None
+    if not data:
         raise MeshError(source, "file is empty")
     try:
-        scene = _load_scene(path, suffix[1:])
+        scene = _load_scene(path, data, suffix[1:])
         positions, faces, normals = _flatten(scene)
     except MeshError as exc:  # raised by _flatten, which does not know the path
         raise MeshError(source, exc.message) from None
@@ -55,23 +56,24 @@ def load_mesh_file(path: Path) -> Mesh:
     return Mesh(positions, faces, normals, path.stem)
 
 
-def _load_scene(path: Path, file_type: str) -> trimesh.Scene:
-    """trimesh.load_scene without processing; text formats that are not UTF-8 read as Latin-1.
+def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:
+    """trimesh.load_scene from bytes already read, without processing.
 
-    trimesh guesses the encoding of non-UTF-8 text with the optional package
-    charset_normalizer, which is not a dependency, so an OBJ with one accented
-    comment would fail.  Latin-1 decodes any bytes, and the keywords and numbers
-    of OBJ/OFF are ASCII, so re-encoding as UTF-8 loses nothing that matters.
+    Text formats that are not UTF-8 are read as Latin-1: trimesh guesses the
+    encoding of non-UTF-8 text with the optional package charset_normalizer,
+    which is not a dependency, so an OBJ with one accented comment would fail.
+    Latin-1 decodes any bytes, and the keywords and numbers of OBJ/OFF are
+    ASCII, so re-encoding as UTF-8 loses nothing that matters.  The resolver
+    finds what the file refers to (.mtl files, glTF buffers) beside it.
     """
     if file_type in _TEXT_FORMATS:
-        data = path.read_bytes()
         try:
             data.decode("utf-8")
         except UnicodeDecodeError:
-            text = io.BytesIO(data.decode("latin-1").encode("utf-8"))
-            resolver = trimesh.resolvers.FilePathResolver(str(path))  # finds .mtl files
-            return trimesh.load_scene(text, file_type=file_type, resolver=resolver, process=False)
-    return trimesh.load_scene(path, file_type=file_type, process=False)
+            data = data.decode("latin-1").encode("utf-8")
+    resolver = trimesh.resolvers.FilePathResolver(str(path))
+    return trimesh.load_scene(io.BytesIO(data), file_type=file_type, resolver=resolver,
+                              process=False)
 
 
 def file_vertex_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:

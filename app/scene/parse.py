@@ -6,13 +6,15 @@ SceneError, which the CLI prints as one line with exit code 2.
 
 import difflib
 import math
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from app.errors import SceneError
+from app.errors import SceneError, ShadelabError
+from app.files import SCENE_LIMIT, check_regular, read_input
 from app.geometry.normal_encoding import NORMAL_ENCODINGS
 from app.scene.contract import (
     LIGHT_SPACES,
@@ -38,15 +40,17 @@ def load_scene(path: str | Path) -> Scene:
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise SceneError(source, None, "no such scene file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(source, None, f"cannot read: {exc}") from None
+        text = read_input(path, SCENE_LIMIT, "scene file").decode("utf-8")
+    except ShadelabError as exc:  # names the path already; say it as a scene error
+        raise SceneError(source, None, str(exc).removeprefix(f"{source}: ")) from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(source, None, f"not UTF-8 text (byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(source, None, f"invalid TOML: {exc}") from None
+    except RecursionError:
+        raise SceneError(source, None, "invalid TOML: nested too deeply") from None
     return parse_scene(data, source, path.resolve().parent)
 
 
@@ -166,9 +170,14 @@ def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
     path = obj.mesh_path()
     if path is None:
         _check_shape_params(r, obj, key)
-    elif not path.is_file():
+    elif not os.path.lexists(path):
         raise SceneError(r.source, f"{key}.mesh", f"'{mesh}' is neither a built-in shape "
                          f"({', '.join(BUILTIN_PARAMS)}) nor an existing file ({path})")
+    else:
+        try:
+            check_regular(path, "mesh file")
+        except ShadelabError as exc:
+            raise SceneError(r.source, f"{key}.mesh", str(exc)) from None
     return obj
 
 
