@@ -19,8 +19,8 @@ import moderngl
 import numpy as np
 
 from app.reference.lighting import _unit, shade, to_8bit
-from app.render.programs import set_uniform
 from app.render.shader_source import load_source
+from app.render.uniforms import set_lights, set_material, set_uniform, set_values
 from app.resources import shader_dir
 from app.scene.frame import EyeLight
 
@@ -91,20 +91,10 @@ class GlslEquation:
 
     def _upload_scene(self, lights: list[EyeLight], material) -> None:
         p = self.program
-        for name, value in (("u_num_lights", len(lights)), ("u_use_attenuation", True),
-                            ("u_use_specular", True), ("u_use_emission", True),
-                            ("u_two_sided", True)):
-            set_uniform(p, name, value)
-        for i, light in enumerate(lights):
-            prefix = f"u_lights[{i}]."
-            set_uniform(p, prefix + "type", light.code)
-            for name in ("position", "direction", "ambient", "diffuse", "specular", "attenuation"):
-                set_uniform(p, prefix + name, np.asarray(getattr(light, name), dtype=np.float64))
-            set_uniform(p, prefix + "cutoff", float(light.cutoff))
-            set_uniform(p, prefix + "beam_width", float(light.beam_width))
-        for name in ("ambient", "diffuse", "specular", "emission"):
-            set_uniform(p, f"u_material.{name}", np.asarray(getattr(material, name), dtype=np.float64))
-        set_uniform(p, "u_material.shininess", float(material.shininess))
+        set_values(p, {"u_num_lights": len(lights), "u_use_attenuation": True,
+                       "u_use_specular": True, "u_use_emission": True, "u_two_sided": True})
+        set_lights(p, lights)
+        set_material(p, material)
 
     def run(self, fn: str, a, b=None, lights=(), material=None) -> np.ndarray:
         """Evaluate `fn` once per row of a (and b): (K, 4) float32 outputs."""

@@ -17,7 +17,7 @@ import pytest
 
 from app.reference.lighting import attenuation, to_8bit
 from app.render import variants as variants_module
-from app.render.programs import ProgramLibrary
+from app.render.programs import ProgramCache
 from app.render.renderer import Renderer
 from app.render.shader_source import ShaderCompileError
 from app.render.variants import (
@@ -266,7 +266,7 @@ def test_a_compile_error_names_the_source_file_and_line_with_defines_in_front(gl
     (shaders / "lighting.glsl").write_text("\n".join(lighting) + "\n")
     key = program_key("phong", Structure(dir_lights=1, specular=True))
     with pytest.raises(ShaderCompileError, match=rf"lighting\.glsl:{line + 1}\b"):
-        ProgramLibrary(gl_ctx, shaders).variant(key)
+        ProgramCache(gl_ctx, shaders).get(key.spec)
 
 
 def test_dump_writes_each_program_with_its_key(renderer, tmp_path):

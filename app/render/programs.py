@@ -1,94 +1,114 @@
-"""The shading programs, compiled once per (mode, defines) and cached.
+"""The one program cache: every GL program, shading or overlay, compiled once per spec.
 
-Shading mode names where lighting is evaluated; the reflectance model
-(shaders/lighting.glsl) is the same in all three. The defines come from the
-scene's structure (app/render/variants.py); `variant` takes a ProgramKey directly.
+A program is named by its `ProgramSpec`: the shader file of each stage plus
+the #defines written after #version. Equal specs share one compiled program.
+The shading programs' specs come from the scene's structure
+(app/render/variants.py); the viewer's overlays name their own files.
 """
 
 import json
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import moderngl
-import numpy as np
 
 from app.errors import ShadelabError
 from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
-from app.render.variants import ProgramKey as VariantKey
 from app.resources import shader_dir as default_shader_dir
 
 # File suffix of each stage in a dump, as the sources on disk are named.
 _STAGE_SUFFIX = {"vertex_shader": "vert", "geometry_shader": "geom", "fragment_shader": "frag"}
-
-# The stages of each shading mode: where the lighting equation runs differs.
-STAGES: dict[str, dict[str, str]] = {
-    "flat": {"vertex_shader": "flat.vert", "geometry_shader": "flat.geom",
-             "fragment_shader": "flat.frag"},
-    "gouraud": {"vertex_shader": "gouraud.vert", "fragment_shader": "gouraud.frag"},
-    "phong": {"vertex_shader": "phong.vert", "fragment_shader": "phong.frag"},
-}
-
-ProgramKey = tuple[str, tuple[tuple[str, object], ...]]
+_STAGE_LABEL = {"vertex_shader": "vertex", "geometry_shader": "geometry",
+                "fragment_shader": "fragment"}
 
 
-def program_key(mode: str, defines: dict[str, object] | None = None) -> ProgramKey:
-    """Hashable cache key: the mode plus its sorted defines."""
-    return mode, tuple(sorted((defines or {}).items()))
+@dataclass(frozen=True)
+class ProgramSpec:
+    """What a program is compiled from, and the cache's key: (stage files, defines).
+
+    `name` (a dump's file stem), `about` (a dump's header) and `kind` (a dump
+    index's "mode") only label the program: they take no part in equality.
+    """
+
+    stages: tuple[tuple[str, str], ...]          # (moderngl stage keyword, file name)
+    defines: tuple[tuple[str, object], ...] = ()  # sorted (name, value)
+    name: str = field(default="", compare=False)
+    about: str = field(default="", compare=False)
+    kind: str = field(default="", compare=False)
 
 
-class ProgramLibrary:
-    """Compiles programs on first use and keeps them; counts compilations."""
+def program_spec(stages: dict[str, str], defines: dict[str, object] | None = None,
+                 **labels: str) -> ProgramSpec:
+    """A spec from a stage -> file mapping and a defines dict (sorted, so order never matters)."""
+    return ProgramSpec(tuple(stages.items()), tuple(sorted((defines or {}).items())), **labels)
+
+
+class ProgramCache:
+    """Compiles programs on first use and keeps them; counts compilations.
+
+    `generation` goes up on every successful reload, so holders of vertex
+    arrays built for the old programs know to rebuild them.
+    """
 
     def __init__(self, ctx: moderngl.Context, shader_dir: Path | None = None) -> None:
         self.ctx = ctx
         self.shader_dir = Path(shader_dir) if shader_dir else default_shader_dir()
-        self.programs: dict[ProgramKey, moderngl.Program] = {}
-        self.sources: dict[ProgramKey, dict[str, ShaderSource]] = {}
+        self.programs: dict[ProgramSpec, moderngl.Program] = {}
+        self.sources: dict[ProgramSpec, dict[str, ShaderSource]] = {}
         self.compile_count = 0
         self.compile_seconds = 0.0  # ctx.program() wall time (a driver may defer work to first draw)
-        self.variant_keys: dict[ProgramKey, VariantKey] = {}
+        self.generation = 0
 
-    def get(self, mode: str, defines: dict[str, object] | None = None) -> moderngl.Program:
-        """The program for this mode and defines, compiling it the first time."""
-        key = program_key(mode, defines)
-        if key not in self.programs:
-            self.programs[key] = self._compile(key)
-        return self.programs[key]
+    def get(self, spec: ProgramSpec) -> moderngl.Program:
+        """The program of `spec`, compiling it the first time."""
+        if spec not in self.programs:
+            self.programs[spec], self.sources[spec] = self._compile(spec)
+        return self.programs[spec]
 
-    def variant(self, key: VariantKey) -> moderngl.Program:
-        """The program of a scene-structure key (app.render.variants), compiling it the first time."""
-        program = self.get(key.mode, key.defines())
-        self.variant_keys.setdefault(program_key(key.mode, key.defines()), key)
-        return program
-
-    def _compile(self, key: ProgramKey) -> moderngl.Program:
-        mode, defines = key
-        sources = {stage: load_source(self.shader_dir, name, dict(defines))
-                   for stage, name in STAGES[mode].items()}
+    def _compile(self, spec: ProgramSpec) -> tuple[moderngl.Program, dict[str, ShaderSource]]:
+        sources = {stage: load_source(self.shader_dir, file, dict(spec.defines))
+                   for stage, file in spec.stages}
         start = time.perf_counter()
         try:
             program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
         except moderngl.Error as exc:
-            raise ShaderCompileError(_describe(str(exc), sources)) from None
+            raise ShaderCompileError(describe_error(str(exc), sources)) from None
         self.compile_seconds += time.perf_counter() - start
         self.compile_count += 1
-        self.sources[key] = sources
-        return program
+        return program, sources
 
     def reload(self) -> None:
-        """Recompile every cached program from disk; on error keep the old ones and raise."""
-        fresh = {key: self._compile(key) for key in self.programs}
-        for program in self.programs.values():
-            program.release()
-        self.programs = fresh
+        """Recompile every cached program from disk, all or none.
+
+        On errors the old programs stay and one ShaderCompileError names each
+        distinct error (a broken shared file breaks several programs alike).
+        """
+        fresh: dict[ProgramSpec, tuple[moderngl.Program, dict[str, ShaderSource]]] = {}
+        errors: list[str] = []
+        for spec in self.programs:
+            try:
+                fresh[spec] = self._compile(spec)
+            except ShaderCompileError as exc:
+                if str(exc) not in errors:
+                    errors.append(str(exc))
+        if errors:
+            for program, _ in fresh.values():  # half a set is useless: release what compiled
+                program.release()
+            raise ShaderCompileError("; ".join(errors))
+        self.release()
+        for spec, (program, sources) in fresh.items():
+            self.programs[spec], self.sources[spec] = program, sources
+        self.generation += 1
 
     def release(self) -> None:
         for program in self.programs.values():
             program.release()
         self.programs.clear()
+        self.sources.clear()
 
     def dump(self, directory: Path, overwrite: bool = False) -> list[Path]:
-        """Write the final GLSL of every compiled program, each headed by its cache key.
+        """Write the final GLSL of every compiled program, each headed by its spec's `about`.
 
         One file per stage (`phong-1d-0p-0s-spec-2-sided-float32.frag`) and an
         `index.json` mapping each program's key to its files. Existing files are
@@ -97,16 +117,16 @@ class ProgramLibrary:
         directory = Path(directory)
         files: dict[Path, str] = {}
         index = []
-        for key, sources in self.sources.items():
-            stem = self._stem(key)
-            header = f"// shadelab program key: {self._describe_key(key)}\n"
+        for spec, sources in self.sources.items():
+            about = spec.about or repr((spec.stages, spec.defines))
+            header = f"// shadelab program key: {about}\n"
             names = {}
             for stage, src in sources.items():
-                path = directory / f"{stem}.{_STAGE_SUFFIX[stage]}"
+                path = directory / f"{_stem(spec)}.{_STAGE_SUFFIX[stage]}"
                 files[path] = header + src.text + "\n"  # a comment may precede #version
                 names[_STAGE_SUFFIX[stage]] = path.name
-            index.append({"key": self._describe_key(key), "mode": key[0],
-                          "defines": dict(key[1]), "files": names})
+            index.append({"key": about, "mode": spec.kind, "defines": dict(spec.defines),
+                          "files": names})
         files[directory / "index.json"] = json.dumps(index, indent=2) + "\n"
         clash = [str(p) for p in files if p.exists()] if not overwrite else []
         if clash:
@@ -116,41 +136,29 @@ class ProgramLibrary:
             path.write_text(text)
         return list(files)
 
-    def _stem(self, key: ProgramKey) -> str:
-        variant = self.variant_keys.get(key)
-        if variant is not None:
-            return variant.slug
-        return "-".join([key[0], *(f"{n}{v}" for n, v in key[1])])
 
-    def _describe_key(self, key: ProgramKey) -> str:
-        variant = self.variant_keys.get(key)
-        return repr(variant) if variant is not None else repr(key)
+def _stem(spec: ProgramSpec) -> str:
+    if spec.name:
+        return spec.name
+    first = Path(spec.stages[0][1]).stem
+    return "-".join([first, *(f"{n}{v}" for n, v in spec.defines)])
 
 
-def _describe(message: str, sources: dict[str, ShaderSource]) -> str:
-    """First error line of the driver's log, with file:line instead of string:line."""
-    stage_names = {"vertex_shader": "vertex", "geometry_shader": "geometry",
-                   "fragment_shader": "fragment"}
+def describe_error(message: str, sources: dict[str, ShaderSource]) -> str:
+    """First error line of the driver's log, with file:line instead of string:line.
+
+    The stage comes from the log's wording; link errors name none, so each
+    stage's file mapping is tried in turn.
+    """
     lines = [ln.strip() for ln in message.splitlines() if ln.strip()]
-    stage = next((s for s, label in stage_names.items() if any(label in ln.lower() for ln in lines)),
+    stage = next((s for s, label in _STAGE_LABEL.items() if any(label in ln.lower() for ln in lines)),
                  None)
     detail = next((ln for ln in lines if "error" in ln.lower() and ln[:1].isdigit()),
                   lines[-1] if lines else "unknown error")
     if stage in sources:
         return sources[stage].locate(detail)
-    for src in sources.values():  # link errors name no stage: try each mapping
+    for src in sources.values():
         located = src.locate(detail)
         if located != detail:
             return located
     return detail
-
-
-def set_uniform(program: moderngl.Program, name: str, value: object) -> None:
-    """Set a uniform if the program really has it (unused ones are optimised away)."""
-    if name not in program:
-        return
-    if isinstance(value, np.ndarray):
-        if value.shape in ((4, 4), (3, 3)):
-            value = value.T  # moderngl takes matrices column-major
-        value = tuple(float(x) for x in value.astype(np.float32).ravel())
-    program[name].value = value

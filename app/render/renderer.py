@@ -12,8 +12,9 @@ import numpy as np
 from app.errors import ShadelabError
 from app.geometry.mesh import Mesh
 from app.render.gpu_mesh import GpuMesh
-from app.render.programs import ProgramLibrary, set_uniform
+from app.render.programs import ProgramCache
 from app.render.targets import OffscreenTarget
+from app.render.uniforms import set_lights, set_material, set_object, set_values
 from app.render.variants import (
     SHADER_KINDS,
     ProgramKey,
@@ -22,8 +23,8 @@ from app.render.variants import (
     object_keys,
     uber_uniforms,
 )
-from app.scene.contract import MODES, Camera, Material, Scene
-from app.scene.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
+from app.scene.contract import MODES, Camera, Scene
+from app.scene.frame import EyeLight, Frame, frame_camera, prepare_frame
 from app.scene.object_mesh import object_mesh
 
 
@@ -61,7 +62,8 @@ class Renderer:
     app/render/variants.py) or "uber" (one program per mode, structure in uniforms);
     it may be changed between draws. `active_keys` are the program keys of the
     last draw, in object order without repeats, and `lights` its eye-space
-    lights (for a HUD, which then needs no frame of its own).
+    lights (for a HUD, which then needs no frame of its own). `programs` is the
+    program cache; a viewer compiles its overlay programs in it too.
     """
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised") -> None:
@@ -71,7 +73,7 @@ class Renderer:
         self.shaders = shaders
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
-        self.programs = ProgramLibrary(ctx, shader_dir)
+        self.programs = ProgramCache(ctx, shader_dir)
         self.scene: Scene | None = None
         self.camera: Camera | None = None
         self.meshes: list[Mesh] = []
@@ -149,7 +151,7 @@ class Renderer:
         """Each object's structure and program (compiled the first time its key is seen)."""
         pairs = object_keys(self.scene, lights, mode, self.shaders)
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
-        return [(s, self.programs.variant(key)) for s, key in pairs]
+        return [(s, self.programs.get(key.spec)) for s, key in pairs]
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
                       lights: list[EyeLight]) -> None:
@@ -157,12 +159,11 @@ class Renderer:
         for obj, of, gpu, (s, program) in zip(self.scene.objects, frame.objects, self.gpu_meshes,
                                               draws, strict=True):
             if program.glo not in lit:  # lights are per frame: once per program
-                _set_lights(program, lights)
+                set_lights(program, lights)
                 lit.add(program.glo)
-            for name, value in uber_uniforms(s).items():  # absent from specialised programs
-                set_uniform(program, name, value)
-            _set_object(program, of)
-            _set_material(program, obj.material)
+            set_values(program, uber_uniforms(s))  # absent from specialised programs
+            set_object(program, of)
+            set_material(program, obj.material)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             gpu.vao(program).render(moderngl.TRIANGLES)
 
@@ -239,26 +240,3 @@ class Renderer:
         self.programs.release()
         # moderngl 5.x Query objects have no release(); the context frees them
 
-
-def _set_object(program: moderngl.Program, of: ObjectFrame) -> None:
-    set_uniform(program, "u_mvp", of.mvp)
-    set_uniform(program, "u_model_view", of.model_view)
-    set_uniform(program, "u_normal_matrix", of.normal_matrix)
-    set_uniform(program, "u_winding", -1.0 if of.mirrored else 1.0)
-
-
-def _set_material(program: moderngl.Program, m: Material) -> None:
-    for name in ("ambient", "diffuse", "specular", "emission"):
-        set_uniform(program, f"u_material.{name}", getattr(m, name))
-    set_uniform(program, "u_material.shininess", float(m.shininess))
-
-
-def _set_lights(program: moderngl.Program, lights: list[EyeLight]) -> None:
-    """Upload `lights` (grouped by type) as u_lights[i]; members a program lacks are skipped."""
-    for i, light in enumerate(lights):
-        prefix = f"u_lights[{i}]."
-        set_uniform(program, prefix + "type", light.code)
-        for name in ("position", "direction", "ambient", "diffuse", "specular", "attenuation"):
-            set_uniform(program, prefix + name, getattr(light, name))
-        set_uniform(program, prefix + "cutoff", light.cutoff)
-        set_uniform(program, prefix + "beam_width", light.beam_width)

@@ -1,4 +1,4 @@
-"""Shader variants: a scene's structure as #defines, and the key programs are cached by.
+"""Shader variants: a scene's structure as #defines, and the program spec it compiles to.
 
 The structure is what changes the *code* a program needs, never a value:
 
@@ -13,6 +13,8 @@ A specialised program gets all of it as constants (shaders/variant.glsl), so a
 colour, a position or a shininess never recompiles, while adding a spot light
 compiles one new program, once. The uber program's key is only the mode and
 the normal storage: it reads the rest from uniforms (`uber_uniforms`).
+A key's `spec` (its mode's stage files plus its defines) is what the program
+cache (app/render/programs.py) is keyed by.
 """
 
 from collections.abc import Iterable
@@ -21,10 +23,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.geometry.normal_encoding import encoding
+from app.render.programs import ProgramSpec, program_spec
 from app.scene.contract import MAX_LIGHTS, Material
 from app.scene.frame import LIGHT_CODES, EyeLight
 
 SHADER_KINDS = ("specialised", "uber")
+# The stages of each shading mode: where the lighting equation runs differs.
+STAGES: dict[str, dict[str, str]] = {
+    "flat": {"vertex_shader": "flat.vert", "geometry_shader": "flat.geom",
+             "fragment_shader": "flat.frag"},
+    "gouraud": {"vertex_shader": "gouraud.vert", "fragment_shader": "gouraud.frag"},
+    "phong": {"vertex_shader": "phong.vert", "fragment_shader": "phong.frag"},
+}
 # Modes whose programs read the vertex normal (flat derives the face normal).
 _READS_NORMALS = ("gouraud", "phong")
 
@@ -48,7 +58,7 @@ class Structure:
 
 @dataclass(frozen=True)
 class ProgramKey:
-    """Everything a program's code depends on; equal keys share one compiled program."""
+    """Everything a shading program's code depends on; equal keys give equal specs."""
 
     mode: str
     uber: bool = False
@@ -69,6 +79,12 @@ class ProgramKey:
                        USE_SPECULAR=int(s.specular), USE_EMISSION=int(s.emission),
                        TWO_SIDED=int(s.two_sided))
         return defines
+
+    @property
+    def spec(self) -> ProgramSpec:
+        """The program cache's key: this mode's stage files and this key's defines."""
+        return program_spec(STAGES[self.mode], self.defines(), name=self.slug, about=repr(self),
+                            kind=self.mode)
 
     @property
     def label(self) -> str:

@@ -134,7 +134,7 @@ class ViewerController:
     # ------------------------------------------------------------ setup
 
     def _build_gl(self) -> None:
-        self.overlay_programs = OverlayPrograms(self.ctx, self.shader_dir, self.registry)
+        self.overlay_programs = OverlayPrograms(self.renderer.programs)  # one cache for all
         self.quad = ScreenQuad(self.ctx, self.overlay_programs, self.registry)
         self.mesh_overlays = MeshOverlays(self.ctx, self.overlay_programs, self.registry)
         self.difference = DifferenceView(self.ctx, self.quad, self.registry)
@@ -349,11 +349,10 @@ class ViewerController:
         for gpu in renderer.gpu_meshes:  # GpuMesh keys vertex arrays by GL program name:
             for program in renderer.programs.programs.values():  # drop them before it is reused
                 gpu.forget(program)
-        for library in (renderer.programs, self.overlay_programs):
-            try:
-                library.reload()
-            except ShaderCompileError as exc:
-                errors.append(str(exc))
+        try:
+            renderer.programs.reload()  # the shading and the overlay programs, all or none
+        except ShaderCompileError as exc:
+            errors.append(str(exc))
         self.state.shader_error = "; ".join(errors)
         if errors:
             self.hooks.announce(f"shader error: {self.state.shader_error}")

@@ -16,7 +16,7 @@ import moderngl
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from app.render.programs import set_uniform
+from app.render.uniforms import set_uniform
 from app.viewer.glstate import GLRegistry
 from app.viewer.overlays import Rect, ScreenQuad
 

@@ -2,17 +2,16 @@
 
 Everything here draws *around* `Renderer.draw`, never instead of it: the
 shading itself is always the headless renderer's. GL objects are allocated
-through a GLRegistry and released by the class that allocated them.
+through a GLRegistry and released by the class that allocated them; the
+overlay programs live in the renderer's program cache, which releases them.
 """
-
-from pathlib import Path
 
 import moderngl
 import numpy as np
 
-from app.render.programs import set_uniform
+from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.renderer import DrawStats, Renderer
-from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
+from app.render.uniforms import set_object, set_uniform
 from app.scene.frame import Frame
 from app.viewer.glstate import GLRegistry
 
@@ -60,62 +59,38 @@ def split_rects(width: int, height: int, gap: int = SPLIT_GAP) -> list[Rect]:
     return rects
 
 
-def _compile_error(exc: moderngl.Error, sources: dict[str, ShaderSource]) -> str:
-    """The driver's first error line with `file:line` (as app.render.programs reports it)."""
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    detail = next((ln for ln in lines if "error" in ln.lower() and ln[:1].isdigit()),
-                  lines[-1] if lines else "unknown error")
-    stage = next((s for s in sources if s.split("_")[0] in str(exc).lower()), None)
-    candidates = [sources[stage]] if stage else list(sources.values())
-    for src in candidates:
-        located = src.locate(detail)
-        if located != detail:
-            return located
-    return detail
+def overlay_spec(name: str) -> ProgramSpec:
+    """The program cache's key of overlay program `name` (no defines)."""
+    return program_spec(OVERLAY_STAGES[name], name=f"overlay-{name}", about=f"overlay {name}",
+                        kind="overlay")
 
 
 class OverlayPrograms:
-    """The overlay programs, compiled together; reload() swaps all or none."""
+    """The overlay programs by name, from the shared program cache.
 
-    def __init__(self, ctx: moderngl.Context, shader_dir: Path, registry: GLRegistry) -> None:
-        self.ctx, self.shader_dir, self.registry = ctx, Path(shader_dir), registry
-        self.generation = 0  # bumped on reload: vertex arrays built for old programs are stale
-        self.programs = self._compile_all()
+    All are compiled up front, so a broken overlay shader fails at start-up and
+    not at the first key press. The cache's reload swaps them with every other
+    program, all or none; `generation` tells vertex-array holders to rebuild.
+    """
+
+    def __init__(self, cache: ProgramCache) -> None:
+        self.cache = cache
+        for name in OVERLAY_STAGES:
+            cache.get(overlay_spec(name))
 
     def __getitem__(self, name: str) -> moderngl.Program:
-        return self.programs[name]
+        return self.cache.get(overlay_spec(name))
 
-    def _compile(self, name: str) -> moderngl.Program:
-        sources = {stage: load_source(self.shader_dir, file)
-                   for stage, file in OVERLAY_STAGES[name].items()}
-        try:
-            program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
-        except moderngl.Error as exc:
-            raise ShaderCompileError(_compile_error(exc, sources)) from None
-        return self.registry.track(program)
+    @property
+    def programs(self) -> dict[str, moderngl.Program]:
+        return {name: self[name] for name in OVERLAY_STAGES}
 
-    def _compile_all(self) -> dict[str, moderngl.Program]:
-        fresh: dict[str, moderngl.Program] = {}
-        try:
-            for name in OVERLAY_STAGES:
-                fresh[name] = self._compile(name)
-        except ShaderCompileError:
-            for program in fresh.values():  # half a set is useless: release what compiled
-                self.registry.release(program)
-            raise
-        return fresh
-
-    def reload(self) -> None:
-        """Recompile from disk; on error keep the old programs and raise ShaderCompileError."""
-        fresh = self._compile_all()
-        self.release()
-        self.programs = fresh
-        self.generation += 1
+    @property
+    def generation(self) -> int:
+        return self.cache.generation
 
     def release(self) -> None:
-        for program in self.programs.values():
-            self.registry.release(program)
-        self.programs = {}
+        """Nothing of its own: the cache (the renderer's) releases the programs."""
 
 
 class ScreenQuad:
@@ -216,10 +191,7 @@ class MeshOverlays:
         self.ctx.wireframe = kind == "wire"  # glPolygonMode(GL_LINE): real edges, no geometry
         try:
             for i, (mesh, of) in enumerate(zip(renderer.meshes, frame.objects, strict=True)):
-                set_uniform(program, "u_mvp", of.mvp)
-                set_uniform(program, "u_model_view", of.model_view)
-                set_uniform(program, "u_normal_matrix", of.normal_matrix)
-                set_uniform(program, "u_winding", -1.0 if of.mirrored else 1.0)
+                set_object(program, of)
                 vao = self._vao(i, kind)
                 if kind == "vertex_normals":
                     vao.render(moderngl.POINTS, vertices=len(mesh.positions))
