@@ -1,0 +1,161 @@
+"""The one program cache (shading and overlay programs alike) and the one uniform upload.
+
+Compile errors are checked against lines this test writes itself, so the
+expected file:line is known independently of the formatter.
+"""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from app.render.programs import ProgramCache, program_spec
+from app.render.renderer import Renderer
+from app.render.shader_source import LINE_BLOCK, ShaderCompileError
+from app.render.uniforms import set_lights, set_material, set_object
+from app.render.variants import STAGES, ProgramKey, Structure
+from app.resources import shader_dir
+from app.scene.contract import Camera, Material
+from app.scene.frame import prepare_frame
+from app.scene.parse import parse_scene
+from app.viewer.overlays import OVERLAY_STAGES, OverlayPrograms, overlay_spec
+
+PHONG = ProgramKey("phong", structure=Structure(dir_lights=1, specular=True),
+                   normal_encoding="float32")
+UBER = ProgramKey("phong", uber=True, normal_encoding="float32")
+
+
+@pytest.fixture
+def shaders(tmp_path):
+    """A copy of the shader folder to break files in."""
+    folder = tmp_path / "shaders"
+    shutil.copytree(shader_dir(), folder)
+    return folder
+
+
+def test_the_cache_key_is_stage_files_and_defines_only():
+    a = program_spec({"vertex_shader": "phong.vert"}, {"B": 1, "A": 2}, name="one", about="x")
+    b = program_spec({"vertex_shader": "phong.vert"}, {"A": 2, "B": 1}, name="two")
+    assert a == b and hash(a) == hash(b)  # labels and define order do not matter
+    assert a != program_spec({"vertex_shader": "phong.vert"}, {"A": 2, "B": 0})
+    assert a != program_spec({"vertex_shader": "gouraud.vert"}, {"A": 2, "B": 1})
+    assert PHONG.spec.stages == tuple(STAGES["phong"].items())
+    assert dict(PHONG.spec.defines) == PHONG.defines()
+
+
+def test_overlay_and_shading_programs_come_from_one_cache(gl_ctx):
+    renderer = Renderer(gl_ctx)
+    try:
+        overlays = OverlayPrograms(renderer.programs)
+        assert renderer.programs.compile_count == len(OVERLAY_STAGES)  # compiled up front
+        shading = renderer.programs.get(PHONG.spec)
+        cached = list(renderer.programs.programs.values())
+        assert shading in cached and overlays["text"] in cached
+        assert overlays.cache is renderer.programs
+        for name in OVERLAY_STAGES:  # asking again compiles nothing
+            assert overlays[name] is renderer.programs.get(overlay_spec(name))
+        assert renderer.programs.get(PHONG.spec) is shading
+        assert renderer.programs.compile_count == len(OVERLAY_STAGES) + 1
+    finally:
+        renderer.release()
+
+
+def test_an_overlay_syntax_error_names_the_overlay_file_and_line(gl_ctx, shaders):
+    (shaders / "overlay_text.frag").write_text("#version 330 core\n\nvoid main() { oops }\n")
+    with pytest.raises(ShaderCompileError, match=r"overlay_text\.frag:3\b"):
+        ProgramCache(gl_ctx, shaders).get(overlay_spec("text"))
+
+
+def test_an_error_in_a_file_an_overlay_includes_names_that_file(gl_ctx, shaders):
+    """Mesa drops the source-string number of semantic errors: the k*10000+n numbering names the file."""
+    frag = (shaders / "overlay_color.frag").read_text().splitlines()
+    frag.insert(1, '#include "broken.glsl"')
+    (shaders / "overlay_color.frag").write_text("\n".join(frag) + "\n")
+    (shaders / "broken.glsl").write_text("// fine\n// fine\nfloat broken() { return undeclared_x; }\n")
+    cache = ProgramCache(gl_ctx, shaders)
+    with pytest.raises(ShaderCompileError, match=r"broken\.glsl:3\b") as err:
+        cache.get(overlay_spec("wire"))
+    assert str(LINE_BLOCK + 3) not in str(err.value)
+    assert cache.compile_count == 0 and not cache.programs
+
+
+def test_reload_swaps_every_kind_of_program_all_or_none(gl_ctx, shaders):
+    cache = ProgramCache(gl_ctx, shaders)
+    try:
+        overlays = OverlayPrograms(cache)
+        cache.get(PHONG.spec)
+        before, generation = dict(cache.programs), cache.generation
+        (shaders / "overlay_quad.vert").write_text("#version 330 core\nvoid main() { oops }\n")
+        lighting = shaders / "lighting.glsl"
+        good_lighting = lighting.read_text()
+        lighting.write_text(good_lighting.replace("vec3 shade(", "vec3 shade(nonsense ", 1))
+        with pytest.raises(ShaderCompileError) as err:
+            cache.reload()
+        assert "overlay_quad.vert:2" in str(err.value) and "lighting.glsl:" in str(err.value)
+        assert cache.programs == before and cache.generation == generation  # the last good ones
+        (shaders / "overlay_quad.vert").write_text((shader_dir() / "overlay_quad.vert").read_text())
+        lighting.write_text(good_lighting)
+        compiles = cache.compile_count
+        cache.reload()
+        assert cache.generation == generation + 1
+        assert cache.compile_count == compiles + len(before)  # each recompiled once
+        assert set(cache.programs) == set(before)
+        assert overlays["text"] is not before[overlay_spec("text")]
+    finally:
+        cache.release()
+
+
+# ---------------------------------------------------------------- uniform upload
+
+
+def _frame():
+    scene = parse_scene({"light": [{"type": "point", "position": [1.0, 2.0, 3.0],
+                                    "diffuse": [0.9, 0.3, 0.1], "attenuation": [1.0, 0.2, 0.0]},
+                                   {"type": "spot", "position": [-1.0, 1.0, 2.0],
+                                    "direction": [0.0, -1.0, -1.0], "cutoff": 30.0,
+                                    "beam_width": 10.0}],
+                         "object": [{"mesh": "cube", "scale": [1.0, -2.0, 0.5]}]})
+    camera = Camera(eye=np.array([0.5, 1.0, 4.0]), target=np.zeros(3), up=np.array([0.0, 1.0, 0.0]))
+    return prepare_frame(scene, camera, 1.5)
+
+
+def test_uploads_land_in_the_uniforms_as_float32_and_column_major(gl_ctx):
+    cache = ProgramCache(gl_ctx)
+    try:
+        program = cache.get(UBER.spec)
+        frame = _frame()
+        material = Material(diffuse=np.array([0.1, 0.2, 0.3]), shininess=7.5)
+        set_lights(program, frame.lights)
+        set_material(program, material)
+        of = frame.objects[0]
+        set_object(program, of)
+        f32 = np.float32
+        for i, light in enumerate(frame.lights):
+            got = program[f"u_lights[{i}].position"].value
+            np.testing.assert_array_equal(np.array(got, f32), light.position.astype(f32))
+            assert program[f"u_lights[{i}].type"].value == light.code
+            assert program[f"u_lights[{i}].cutoff"].value == pytest.approx(light.cutoff, rel=1e-6)
+        np.testing.assert_array_equal(np.array(program["u_material.diffuse"].value, f32),
+                                      material.diffuse.astype(f32))
+        assert program["u_material.shininess"].value == 7.5
+        # moderngl reads a mat4 back column by column
+        np.testing.assert_array_equal(np.array(program["u_mvp"].value, f32),
+                                      of.mvp.T.astype(f32).ravel())
+        if "u_winding" in program:
+            assert program["u_winding"].value == (-1.0 if of.mirrored else 1.0)
+    finally:
+        cache.release()
+
+
+def test_uploads_skip_what_a_program_does_not_have(gl_ctx):
+    cache = ProgramCache(gl_ctx)
+    try:
+        text = cache.get(overlay_spec("text"))  # no lights, no material, no matrices
+        assert "u_lights[0].position" not in text and "u_mvp" not in text
+        frame = _frame()
+        set_lights(text, frame.lights)
+        set_material(text, Material())
+        set_object(text, frame.objects[0])
+        assert "u_texture" in text  # still a working program, untouched
+    finally:
+        cache.release()
