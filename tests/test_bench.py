@@ -332,6 +332,25 @@ def test_timing_interleaves_meshes_in_rounds(monkeypatch):
     assert times["a"]["flat"].wall_ms.tolist() == [5.0, 7.0, 9.0, 23.0, 25.0, 35.0, 37.0]
 
 
+def test_round_robin_warms_up_then_calls_each_run_once_a_round():
+    from app.bench.timing import round_robin
+
+    calls = []
+    runs = {k: (lambda k=k: calls.append(k) or len(calls)) for k in "xyz"}
+    got = round_robin(runs, frames=3, warmup=2)
+    assert calls == list("xyz") * 5
+    assert got == {"x": [7, 10, 13], "y": [8, 11, 14], "z": [9, 12, 15]}  # warm-up left out
+
+
+def test_frame_stats_are_the_percentiles_of_the_samples():
+    from app.bench.timing import FrameStats
+
+    stats = FrameStats.of([4.0, 1.0, 3.0, 2.0, 5.0])
+    assert (stats.median, stats.p25, stats.p75, stats.min, stats.max) == (3.0, 2.0, 4.0, 1.0, 5.0)
+    assert stats.frames == 5 and stats.mean == 3.0 and stats.p90 == pytest.approx(4.6)
+    assert stats.columns("median", "p25") == {"ms_median": 3.0, "ms_p25": 2.0, "frames": 5}
+
+
 def test_normals_bench_quick(tmp_path):
     assert bench_main(["normals", "--quick", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "normals.json").read_text())["rows"]

@@ -15,6 +15,7 @@ from app.bench.recommend import recommend
 from app.bench.report import CsvLog, summary_markdown, write_json
 from app.bench.run import Run, cell_costs, output_paths, plan_dict, run_matrix
 from app.errors import ShadelabError
+from app.platforms.headless import BACKENDS
 from app.scene.contract import MODES
 
 MIN_FRAMES = 30
@@ -51,7 +52,7 @@ def common_options(parser: argparse.ArgumentParser, out: str) -> None:
     """--out, --force and --backend, shared by every benchmark."""
     parser.add_argument("--out", type=Path, default=Path(out), help=f"output folder (default: {out})")
     parser.add_argument("--force", action="store_true", help="replace this benchmark's files in --out")
-    parser.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto",
+    parser.add_argument("--backend", choices=BACKENDS, default="auto",
                         help="headless OpenGL backend (default: EGL, then OSMesa)")
 
 

@@ -23,6 +23,7 @@ from app.bench.command import common_options, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces, sphere_faces
 from app.bench.report import faces_label
+from app.bench.timing import FrameStats
 from app.geometry.normals import WEIGHTINGS, angular_error_deg, split_creases, vertex_normals, weld
 from app.geometry.shapes import analytic_normals, make_shape
 
@@ -51,8 +52,9 @@ def timed(fn, repeats: int) -> tuple[object, list[float]]:
 
 
 def _row(method: str, positions, faces, times: list[float], normals=None, exact=None, **extra) -> dict:
+    stats = FrameStats.of(times)
     row = {"method": method, "faces": len(faces), "vertices": len(positions),
-           "ms_median": float(np.median(times)), "ms_min": float(min(times)), "repeats": len(times),
+           "ms_median": stats.median, "ms_min": stats.min, "repeats": stats.frames,
            "mean_deg": None, "max_deg": None, "out_vertices": None, **extra}
     if normals is not None:
         error = angular_error_deg(normals, exact)

@@ -37,14 +37,9 @@ from app.bench.command import common_options, csv_of, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.report import faces_label
+from app.bench.timing import FrameStats, round_robin
 
 PEERS = ("shadelab", "shadelab-msaa4", "pyrender", "pyvista")
-
-
-def frame_stats(samples_ms: list[float]) -> dict:
-    p25, median, p75 = np.percentile(samples_ms, [25, 50, 75])
-    return {"ms_median": float(median), "ms_p25": float(p25), "ms_p75": float(p75),
-            "frames": len(samples_ms)}
 
 
 @contextmanager
@@ -205,7 +200,6 @@ class Peer:
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL, text=True)
         self.info = self._read()
-        self.samples: list[float] = []
 
     def _read(self) -> dict:
         for line in self.proc.stdout:
@@ -218,6 +212,9 @@ class Peer:
         return "error" not in self.info
 
     def frame(self) -> float:
+        """One frame's milliseconds, as the worker timed it; NaN once the peer has failed."""
+        if not self.ok:
+            return float("nan")
         self.proc.stdin.write("frame\n")
         self.proc.stdin.flush()
         reply = self._read()
@@ -246,15 +243,15 @@ def time_peers(rings: int, size, frames: int, warmup: int) -> list[dict]:
     """All peers alive at once, one frame each in turn: load on a shared machine hits all alike."""
     peers = [Peer(name, rings, size) for name in PEERS]
     try:
-        for i in range(warmup + frames):
-            for peer in (p for p in peers if p.ok):
-                ms = peer.frame()
-                if i >= warmup and ms == ms:  # NaN: the peer failed mid-run
-                    peer.samples.append(ms)
+        samples = round_robin({p.name: p.frame for p in peers}, frames, warmup)
     finally:
         infos = [p.close() for p in peers]
-    return [{"peer": p.name, **info, **(frame_stats(p.samples) if p.samples else {})}
-            for p, info in zip(peers, infos, strict=True)]
+    rows = []
+    for peer, info in zip(peers, infos, strict=True):
+        ms = [t for t in samples[peer.name] if t == t]  # NaN: the peer had failed
+        stats = FrameStats.of(ms).columns("median", "p25", "p75") if ms else {}
+        rows.append({"peer": peer.name, **info, **stats})
+    return rows
 
 
 def peers_markdown(rows: list[dict], machine: dict) -> str:

@@ -97,9 +97,9 @@ def probe_timer(renderer: Renderer, plan: Plan) -> dict:
     queries are frame times here."""
     size = max(plan.sizes, key=lambda s: s[0] * s[1])
     renderer.load(bench_scene(plan.rings[0], plan.shininess[0]))
-    timer = FrameTimer(renderer, size)
+    timer = FrameTimer(renderer.ctx, size)
     try:
-        times = timer.time_modes(("phong",), frames=5, warmup=2)["phong"]
+        times = timer.time_modes(renderer, ("phong",), frames=5, warmup=2)["phong"]
     finally:
         timer.release()
     wall, gpu = float(np.median(times.wall_ms)), times.timer_median
@@ -175,7 +175,7 @@ def _run_size(ctx: moderngl.Context, run: Run, size: Size, keys: set[StripKey],
 def time_size(renderers: dict[int, Renderer], plan: Plan, size: Size, progress: Progress) -> Timings:
     """Frame times of every (shininess, rings, mode) of one size, all meshes interleaved;
     without `time_each_shininess`, the first shininess's timing stands for all."""
-    timer = FrameTimer(next(iter(renderers.values())), size)
+    timer = FrameTimer(next(iter(renderers.values())).ctx, size)
     pixels = size[0] * size[1]
 
     def credit(rings: int, frames: int) -> None:

@@ -1,12 +1,13 @@
-"""Frame timing: wall clock around clear + draw + ctx.finish(), modes interleaved.
+"""Frame timing: one round-robin loop, one frame, one summary, for every benchmark.
 
 A frame is what a viewer waits for: clear, draw, and finish() so the driver
 has really rasterised it (a software driver may otherwise return early). The
-modes of one (mesh, size) are timed round-robin, frame by frame, so a burst of
-load on a shared machine slows all of them alike and their ratios stay fair.
-Across tessellations, `time_interleaved` spreads each mesh's frames over
-several rounds that visit every mesh of the size in turn, so a burst lasting
-a few seconds spoils one block of a mesh's samples, not its median.
+things compared (modes, shader kinds, encodings, window and FBO, peers) are
+timed round-robin, one frame each in turn (`round_robin`), so a burst of load
+on a shared machine slows all of them alike and their ratios stay fair.
+Across tessellations, `FrameTimer.time_interleaved` spreads each mesh's frames
+over several rounds that visit every mesh of the size in turn, so a burst
+lasting a few seconds spoils one block of a mesh's samples, not its median.
 
 GPU timer queries are recorded beside the wall time, but they are frame times
 only on drivers that time the work: llvmpipe's GL_TIME_ELAPSED covers what it
@@ -17,9 +18,11 @@ rasterisation done at finish(). `timer_verdict` decides which case a run is in.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
+from typing import TypeVar
 
+import moderngl
 import numpy as np
 
 from app.render.renderer import Renderer
@@ -31,6 +34,55 @@ SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader", "software
 # frame of a million fragments: under this share, the timer does not time the frame.
 _TIMER_SHARE = 0.01
 
+K = TypeVar("K", bound=Hashable)
+T = TypeVar("T")
+
+
+def round_robin(runs: Mapping[K, Callable[[], T]], frames: int, warmup: int) -> dict[K, list[T]]:
+    """Each run's results over `frames` rounds, after `warmup` untimed rounds; a round
+    calls every run once, in order."""
+    for _ in range(warmup):
+        for run in runs.values():
+            run()
+    samples: dict[K, list[T]] = {key: [] for key in runs}
+    for _ in range(frames):
+        for key, run in runs.items():
+            samples[key].append(run())
+    return samples
+
+
+def wall_ms(fn: Callable[[], object]) -> float:
+    """Milliseconds of wall clock one call of `fn` takes."""
+    start = time.perf_counter()
+    fn()
+    return (time.perf_counter() - start) * 1e3
+
+
+@dataclass(frozen=True)
+class FrameStats:
+    """The summary every benchmark reports of per-frame milliseconds."""
+
+    median: float
+    p25: float
+    p75: float
+    p90: float
+    min: float
+    max: float
+    mean: float
+    frames: int
+
+    @classmethod
+    def of(cls, ms: object) -> FrameStats:
+        ms = np.asarray(ms, dtype=np.float64)
+        p25, median, p75, p90 = np.percentile(ms, [25, 50, 75, 90])
+        return cls(float(median), float(p25), float(p75), float(p90), float(ms.min()),
+                   float(ms.max()), float(ms.mean()), len(ms))
+
+    def columns(self, *names: str) -> dict[str, float | int]:
+        """`ms_<name>` for each of `names` (default median, quartiles, extremes), and frames."""
+        names = names or ("median", "p25", "p75", "min", "max")
+        return {**{f"ms_{n}": getattr(self, n) for n in names}, "frames": self.frames}
+
 
 @dataclass
 class FrameTimes:
@@ -39,12 +91,14 @@ class FrameTimes:
     wall_ms: np.ndarray
     timer_ms: np.ndarray
 
+    @classmethod
+    def of(cls, samples: list[tuple[float, float]]) -> FrameTimes:
+        """From (wall ms, timer-query ms) pairs, as `FrameTimer.frame` returns them."""
+        return cls(*(np.array(column) for column in zip(*samples, strict=True)))
+
     def summary(self) -> dict[str, float]:
         """Median and spread of the wall time (quartiles, extremes)."""
-        p25, median, p75 = np.percentile(self.wall_ms, [25, 50, 75])
-        return {"ms_median": float(median), "ms_p25": float(p25), "ms_p75": float(p75),
-                "ms_min": float(self.wall_ms.min()), "ms_max": float(self.wall_ms.max()),
-                "frames": int(len(self.wall_ms))}
+        return FrameStats.of(self.wall_ms).columns()
 
     @property
     def timer_median(self) -> float:
@@ -54,17 +108,15 @@ class FrameTimes:
 class FrameTimer:
     """A colour + depth framebuffer of one size to time frames in (the bench owns and releases it)."""
 
-    def __init__(self, renderer: Renderer, size: tuple[int, int]) -> None:
-        ctx = renderer.ctx
-        self.renderer, self.size, self.ctx = renderer, size, ctx
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int]) -> None:
+        self.size, self.ctx = size, ctx
         self._color = ctx.renderbuffer(size, 4)
         self._depth = ctx.depth_renderbuffer(size)
         self.fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=self._depth)
         self._query = ctx.query(time=True)
 
-    def frame(self, mode: str, renderer: Renderer | None = None) -> tuple[float, float]:
-        """One frame of `mode` (of `renderer`, by default the timer's): (wall ms, timer-query ms)."""
-        renderer = renderer or self.renderer
+    def frame(self, mode: str, renderer: Renderer) -> tuple[float, float]:
+        """One frame (clear, draw, finish) of `mode` of `renderer`: (wall ms, timer-query ms)."""
         background = [float(c) for c in renderer.scene.render.background]
         start = time.perf_counter()
         self.fbo.use()
@@ -75,17 +127,15 @@ class FrameTimer:
         wall = time.perf_counter() - start
         return wall * 1e3, self._query.elapsed / 1e6
 
-    def time_modes(self, modes: tuple[str, ...], frames: int, warmup: int) -> dict[str, FrameTimes]:
+    def wall(self, mode: str, renderer: Renderer) -> float:
+        """One frame's wall milliseconds."""
+        return self.frame(mode, renderer)[0]
+
+    def time_modes(self, renderer: Renderer, modes: tuple[str, ...], frames: int,
+                   warmup: int) -> dict[str, FrameTimes]:
         """`frames` timed frames of each mode after `warmup` untimed ones, round-robin."""
-        for _ in range(warmup):
-            for mode in modes:
-                self.frame(mode)
-        samples = {mode: [] for mode in modes}
-        for _ in range(frames):
-            for mode in modes:
-                samples[mode].append(self.frame(mode))
-        return {mode: FrameTimes(*(np.array(column) for column in zip(*s, strict=True)))
-                for mode, s in samples.items()}
+        runs = {mode: (lambda m=mode: self.frame(m, renderer)) for mode in modes}
+        return {mode: FrameTimes.of(s) for mode, s in round_robin(runs, frames, warmup).items()}
 
     def time_interleaved(self, renderers: dict, modes: tuple[str, ...], frames: int, warmup: int,
                          rounds: int, on_block: Callable[[object, int], None] | None = None
@@ -101,15 +151,13 @@ class FrameTimer:
         for i, block in enumerate(blocks):
             for key, renderer in renderers.items():
                 untimed = warmup if i == 0 else 1
-                for n in range(untimed + block):
-                    for mode in modes:
-                        timed = self.frame(mode, renderer)
-                        if n >= untimed:
-                            samples[key][mode].append(timed)
+                runs = {mode: (lambda m=mode, r=renderer: self.frame(m, r)) for mode in modes}
+                for mode, got in round_robin(runs, block, untimed).items():
+                    samples[key][mode] += got
                 if on_block is not None:
                     on_block(key, untimed + block)
-        return {key: {mode: FrameTimes(*(np.array(column) for column in zip(*s, strict=True)))
-                      for mode, s in per_mode.items()} for key, per_mode in samples.items()}
+        return {key: {mode: FrameTimes.of(s) for mode, s in per_mode.items()}
+                for key, per_mode in samples.items()}
 
     def release(self) -> None:
         for obj in (self.fbo, self._color, self._depth):

@@ -31,7 +31,10 @@ import moderngl
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
+from app.bench.matrix import rings_for_faces
+from app.bench.timing import FrameStats, FrameTimer, round_robin
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
+from app.platforms.headless import BACKENDS
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Scene
 from app.scene.parse import parse_scene
@@ -40,11 +43,6 @@ FLOAT32_VERTEX = POSITION_BYTES + 12
 
 
 # ---------------------------------------------------------------- scenes
-
-
-def sphere_rings(faces: int) -> int:
-    """Rings of a UV sphere with segments = 2 rings and about `faces` faces (4 r (r - 1))."""
-    return max(2, math.ceil((1 + math.sqrt(1 + faces)) / 2))
 
 
 def mixed_lights(n: int) -> list[dict]:
@@ -69,7 +67,7 @@ def mixed_lights(n: int) -> list[dict]:
 def bench_scene(lights: int, faces: int, size: tuple[int, int], specular: bool = True,
                 normal_encoding: str = "float32") -> Scene:
     """An ellipsoid of about `faces` faces filling most of a `size` view, under mixed lights."""
-    rings = sphere_rings(faces)
+    rings = rings_for_faces(faces)
     ks = [0.5, 0.5, 0.5] if specular else [0.0, 0.0, 0.0]
     return parse_scene({
         "camera": {"eye": [0.0, 0.0, 2.6], "target": [0.0, 0.0, 0.0], "fov_y": 60.0},
@@ -89,29 +87,6 @@ def scenes(faces: int, size: tuple[int, int]) -> dict[str, Scene]:
 # ---------------------------------------------------------------- timing
 
 
-class Target:
-    """A colour + depth framebuffer to time frames in."""
-
-    def __init__(self, ctx: moderngl.Context, size: tuple[int, int]) -> None:
-        self.ctx, self.size = ctx, size
-        self._rbs = [ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)]
-        self.fbo = ctx.framebuffer(color_attachments=[self._rbs[0]], depth_attachment=self._rbs[1])
-
-    def frame(self, renderer: Renderer, mode: str) -> float:
-        """Milliseconds for clear + draw + finish."""
-        start = time.perf_counter()
-        self.fbo.use()
-        self.fbo.clear(0.1, 0.1, 0.15, 1.0, depth=1.0)
-        renderer.draw(mode, *self.size)
-        self.ctx.finish()
-        return (time.perf_counter() - start) * 1e3
-
-    def release(self) -> None:
-        self.fbo.release()
-        for rb in self._rbs:
-            rb.release()
-
-
 def random_directions(n: int, seed: int = 6) -> np.ndarray:
     """n unit vectors uniformly distributed on the sphere (normalised Gaussians)."""
     v = np.random.default_rng(seed).standard_normal((max(n, 1), 3))
@@ -120,14 +95,11 @@ def random_directions(n: int, seed: int = 6) -> np.ndarray:
 
 def interleaved(runs: dict[str, Callable[[], float]], frames: int, warmup: int) -> dict[str, np.ndarray]:
     """ms of each run per round, the runs alternating frame by frame after `warmup` rounds."""
-    for _ in range(warmup):
-        for run in runs.values():
-            run()
-    samples: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(frames):
-        for name, run in runs.items():
-            samples[name].append(run())
-    return {name: np.array(s) for name, s in samples.items()}
+    return {name: np.array(ms) for name, ms in round_robin(runs, frames, warmup).items()}
+
+
+def median_ms(ms: np.ndarray) -> float:
+    return FrameStats.of(ms).median
 
 
 def paired_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
@@ -135,10 +107,10 @@ def paired_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
     return float(np.median(numerator / denominator))
 
 
-def _with_shaders(renderer: Renderer, shaders: str, target: Target, mode: str) -> Callable[[], float]:
+def _with_shaders(renderer: Renderer, shaders: str, timer: FrameTimer, mode: str) -> Callable[[], float]:
     def run() -> float:
         renderer.shaders = shaders
-        return target.frame(renderer, mode)
+        return timer.wall(mode, renderer)
     return run
 
 
@@ -160,20 +132,20 @@ def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
     """Specialised against uber, per scene and mode."""
     rows = ["| scene | mode | specialised ms | uber ms | uber / specialised (paired) | covered |",
             "|---|---|---:|---:|---:|---:|"]
-    target = Target(ctx, opt.size)
+    timer = FrameTimer(ctx, opt.size)
     for name, scene in scenes(opt.faces, opt.size).items():
         renderer = Renderer(ctx)
         renderer.load(scene)
         for mode in opt.modes:
-            runs = {kind: _with_shaders(renderer, kind, target, mode) for kind in ("specialised", "uber")}
+            runs = {kind: _with_shaders(renderer, kind, timer, mode) for kind in ("specialised", "uber")}
             ms = interleaved(runs, opt.frames, opt.warmup)
             renderer.draw(mode, *opt.size, count_fragments=True)
             covered = renderer.stats.fragments / (opt.size[0] * opt.size[1])
             ratio = paired_ratio(ms["uber"], ms["specialised"])
-            rows.append(f"| {name} | {mode} | {np.median(ms['specialised']):.1f} | "
-                        f"{np.median(ms['uber']):.1f} | {ratio:.2f} | {covered:.0%} |")
+            rows.append(f"| {name} | {mode} | {median_ms(ms['specialised']):.1f} | "
+                        f"{median_ms(ms['uber']):.1f} | {ratio:.2f} | {covered:.0%} |")
         renderer.release()
-    target.release()
+    timer.release()
     return rows
 
 
@@ -193,7 +165,7 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
     """
     rows = []
     size = (64, 64)  # small: the first frame's extra time is compilation, not rasterisation
-    target = Target(ctx, size)
+    timer = FrameTimer(ctx, size)
     for kind in ("specialised", "uber"):
         renderer = Renderer(ctx, shaders=kind)
         overhead = 0.0
@@ -204,8 +176,8 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
                 for gpu in renderer.gpu_meshes:
                     _ = gpu.vbo  # upload now: the first frame below times compilation only
                 for mode in MODES:
-                    first = target.frame(renderer, mode)
-                    steady = min(target.frame(renderer, mode) for _ in range(2))
+                    first = timer.wall(mode, renderer)
+                    steady = min(timer.wall(mode, renderer) for _ in range(2))
                     if session_pass == 0:
                         overhead += max(first - steady, 0.0)
             if session_pass == 0:
@@ -215,7 +187,7 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
                     f"{renderer.programs.compile_count - first_pass} | "
                     f"{link:.0f} | {overhead:.0f} | {link + overhead:.0f} |")
         renderer.release()
-    target.release()
+    timer.release()
     return rows
 
 
@@ -249,11 +221,11 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
     renderer.load(bench_scene(1, opt.faces, (64, 64)))
     gpu = renderer.gpu_meshes[0]
     after_load = gpu.nbytes
-    target = Target(ctx, (64, 64))
-    target.frame(renderer, "phong")
+    timer = FrameTimer(ctx, (64, 64))
+    timer.wall("phong", renderer)
     smooth = gpu.nbytes
-    target.frame(renderer, "gouraud")
-    target.frame(renderer, "flat")
+    timer.wall("gouraud", renderer)
+    timer.wall("flat", renderer)
     after_flat = gpu.nbytes
     flat_copy = gpu.face_count * 3 * FLOAT32_VERTEX  # non-indexed: 3 own vertices per face
     mib = 1 << 20
@@ -273,7 +245,7 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
             row("conventional, eager flat copy (computed)", smooth + flat_copy, smooth + flat_copy,
                 smooth + flat_copy),
             row("conventional, lazy flat copy (computed)", smooth, smooth, smooth + flat_copy)]
-    target.release()
+    timer.release()
     renderer.release()
     return rows
 
@@ -291,10 +263,10 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
     for name in NORMAL_ENCODINGS:
         renderers[name] = Renderer(ctx)
         renderers[name].load(bench_scene(4, opt.faces, opt.size, normal_encoding=name))
-    target = Target(ctx, opt.size)
+    timer = FrameTimer(ctx, opt.size)
     times = {}
     for mode in ("gouraud", "phong"):
-        runs = {name: (lambda r=r, m=mode: target.frame(r, m)) for name, r in renderers.items()}
+        runs = {name: (lambda r=r, m=mode: timer.wall(m, r)) for name, r in renderers.items()}
         times[mode] = interleaved(runs, opt.frames, opt.warmup)
     normals = renderers["float32"].meshes[0].normals
     directions = random_directions(opt.random_normals)
@@ -305,11 +277,11 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
         g, ph = times["gouraud"], times["phong"]
         rows.append(f"| {name} | {err.mean_deg:.4f} | {err.max_deg:.4f} | {worst.max_deg:.4f} | "
                     f"{err.normal_bytes} | {err.bytes_per_vertex} | {vbo:.2f} | "
-                    f"{np.median(g[name]):.1f} | {np.median(ph[name]):.1f} | "
+                    f"{median_ms(g[name]):.1f} | {median_ms(ph[name]):.1f} | "
                     f"{paired_ratio(g[name], g['float32']):.2f} | "
                     f"{paired_ratio(ph[name], ph['float32']):.2f} |")
         renderer.release()
-    target.release()
+    timer.release()
     return rows
 
 
@@ -327,7 +299,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--modes", default=",".join(MODES), help="comma-separated modes to time")
     p.add_argument("--only", default="frames,compile,memory,normals",
                    help="comma-separated sections to run")
-    p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto")
+    p.add_argument("--backend", choices=BACKENDS, default="auto")
     p.add_argument("--compile-rows", action="store_true", help=argparse.SUPPRESS)  # the cold child
     return p.parse_args(argv)
 

@@ -16,13 +16,14 @@ medians is the cost of poll + swap.
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
+from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
 from app.errors import ShadelabError
 from app.scene.contract import MODES
 
@@ -43,10 +44,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _summary(seconds: list[float]) -> dict[str, float]:
-    ms = sorted(s * 1000.0 for s in seconds)
-    return {"median_ms": statistics.median(ms), "p90_ms": ms[int(0.9 * (len(ms) - 1))],
-            "mean_ms": statistics.fmean(ms), "frames": len(ms)}
+def _summary(ms: list[float]) -> dict[str, float]:
+    stats = FrameStats.of(ms)
+    return {"median_ms": stats.median, "p90_ms": stats.p90, "mean_ms": stats.mean,
+            "frames": stats.frames}
 
 
 def _scene_path(scene: str | None) -> Path:
@@ -58,8 +59,6 @@ def _scene_path(scene: str | None) -> Path:
 def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
                    hud: bool) -> dict:
     """Per-mode frame times through Window + ViewerController, as the viewer draws."""
-    import glfw
-
     from app.viewer.controller import SceneSource, ViewerController
     from app.viewer.options import ViewerOptions
     from app.viewer.window import Window
@@ -72,36 +71,40 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
             window.attach(controller)
             result = {"framebuffer": list(controller.size),
                       "renderer": window.ctx.info["GL_RENDERER"], "modes": {}}
-            ctx = window.ctx
-            parts = [ctx.renderbuffer(tuple(controller.size), 4),
-                     ctx.depth_renderbuffer(tuple(controller.size))]
-            fbo = ctx.framebuffer([parts[0]], parts[1])
+            timer = FrameTimer(window.ctx, tuple(controller.size))
             try:
                 for mode in MODES:
                     controller.perform(f"mode {mode}")
-                    times, offscreen = [], []
-                    for i in range(warmup + frames):
-                        start = time.perf_counter()
-                        glfw.poll_events()
-                        controller.on_render(ctx.screen, start)
-                        glfw.swap_buffers(window.handle)
-                        ctx.finish()
-                        middle = time.perf_counter()
-                        controller.on_render(fbo, middle)  # the same frame, no poll, no swap
-                        ctx.finish()
-                        if i >= warmup:
-                            times.append(middle - start)
-                            offscreen.append(time.perf_counter() - middle)
-                    result["modes"][mode] = _summary(times)
-                    result["modes"][mode]["offscreen_median_ms"] = _summary(offscreen)["median_ms"]
+                    ms = round_robin(_window_and_fbo(window, controller, timer.fbo), frames, warmup)
+                    result["modes"][mode] = _summary(ms["window"])
+                    result["modes"][mode]["offscreen_median_ms"] = _summary(ms["fbo"])["median_ms"]
             finally:
-                for obj in (fbo, *parts):
-                    obj.release()
+                timer.release()
             return result
         finally:
             controller.release()
     finally:
         window.release()
+
+
+def _window_and_fbo(window, controller, fbo) -> dict[str, Callable[[], float]]:
+    """A window frame (poll + draw + swap + glFinish) and the same draw into `fbo` (draw +
+    glFinish, no poll, no swap), each returning its milliseconds."""
+    import glfw
+
+    ctx = window.ctx
+
+    def window_frame() -> None:
+        glfw.poll_events()
+        controller.on_render(ctx.screen, time.perf_counter())
+        glfw.swap_buffers(window.handle)
+        ctx.finish()
+
+    def fbo_frame() -> None:
+        controller.on_render(fbo, time.perf_counter())
+        ctx.finish()
+
+    return {"window": lambda: wall_ms(window_frame), "fbo": lambda: wall_ms(fbo_frame)}
 
 
 def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: int) -> dict:
@@ -111,29 +114,15 @@ def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: in
     from app.scene.parse import load_scene
 
     with create_context("auto") as hc:
-        ctx = hc.ctx
-        renderer = Renderer(ctx)
-        color, depth = ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)
-        fbo = ctx.framebuffer([color], depth)
+        renderer = Renderer(hc.ctx)
+        timer = FrameTimer(hc.ctx, size)
         try:
             renderer.load(load_scene(scene))
-            background = [float(c) for c in renderer.scene.render.background]
-            result = {"backend": hc.backend, "renderer": ctx.info["GL_RENDERER"], "modes": {}}
-            for mode in MODES:
-                times = []
-                for i in range(warmup + frames):
-                    start = time.perf_counter()
-                    fbo.use()
-                    fbo.clear(*background, 1.0, depth=1.0)
-                    renderer.draw(mode, *size)
-                    ctx.finish()
-                    if i >= warmup:
-                        times.append(time.perf_counter() - start)
-                result["modes"][mode] = _summary(times)
-            return result
+            times = timer.time_modes(renderer, MODES, frames, warmup)
+            return {"backend": hc.backend, "renderer": hc.ctx.info["GL_RENDERER"],
+                    "modes": {mode: _summary(t.wall_ms) for mode, t in times.items()}}
         finally:
-            for obj in (fbo, color, depth):
-                obj.release()
+            timer.release()
             renderer.release()
 
 
