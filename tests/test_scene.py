@@ -1,5 +1,6 @@
 """The scene contract: defaults, and errors that name the file and the key."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 
 from app.errors import SceneError
 from app.render.renderer import Renderer
+from app.scene.contract import Camera, Light, Material, RenderSettings, SceneObject
 from app.scene.frame import prepare_frame, scene_lights
 from app.scene.parse import load_scene, parse_scene
 
@@ -28,6 +30,23 @@ def test_a_scene_can_be_one_object_and_everything_else_defaults():
     o = s.objects[0]
     assert (o.normals, o.weighting, o.crease_angle) == ("auto", "angle", 180.0)
     np.testing.assert_array_equal(o.scale, [1, 1, 1])
+
+
+def _same_fields(got: object, want: object, skip: tuple[str, ...] = ()) -> None:
+    for f in dataclasses.fields(want):
+        if f.name not in skip:
+            np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name), err_msg=f.name)
+
+
+def test_empty_tables_parse_to_the_contracts_defaults(tmp_path):
+    """parse.py takes its defaults from the dataclasses: an empty table gives every one of them."""
+    s = parse_scene({"camera": {}, "render": {}, "light": [{}],
+                     "object": [{"mesh": "sphere", "material": {}}]}, base_dir=tmp_path)
+    _same_fields(s.camera, Camera())
+    _same_fields(s.render, RenderSettings())
+    _same_fields(s.lights[0], Light())
+    _same_fields(s.objects[0], SceneObject(mesh="sphere", base_dir=tmp_path), skip=("material",))
+    _same_fields(s.objects[0].material, Material())
 
 
 def test_the_headlight_follows_the_camera(gl_ctx):

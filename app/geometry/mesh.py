@@ -9,7 +9,7 @@ import numpy as np
 from app.errors import MeshError
 from app.geometry import normals as nrm
 
-NORMAL_MODES = ("auto", "file", "computed")
+NORMAL_SOURCES = ("auto", "file", "computed")
 
 
 @dataclass
@@ -69,11 +69,10 @@ def prepare_mesh(
     Raises MeshError naming ``source`` when no usable triangle remains or
     ``file`` normals are missing; ValueError for an unknown option value.
     """
-    if normals not in NORMAL_MODES:
-        raise ValueError(f"normals must be one of {', '.join(NORMAL_MODES)}, got {normals!r}")
+    if normals not in NORMAL_SOURCES:
+        raise ValueError(f"normals must be one of {', '.join(NORMAL_SOURCES)}, got {normals!r}")
     nrm.check_weighting(weighting)
-    if not 0.0 <= float(crease_angle) <= 180.0:
-        raise ValueError(f"crease angle must be between 0 and 180 degrees, got {crease_angle}")
+    nrm.check_crease_angle(crease_angle)
     clean = _drop_unusable(mesh, source)
     if normals == "file" and clean.normals is None:
         raise MeshError(source, "has no vertex normals (normals: file); use auto or computed")

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 WEIGHTINGS = ("uniform", "area", "angle")
+#: The crease angles, in degrees, that may be asked for; at the top one nothing is split.
+CREASE_RANGE = (0.0, 180.0)
 
 #: Normal given to vertices with no usable face (documented, deterministic).
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])
@@ -138,9 +140,7 @@ def split_creases(
     Returns ``(positions (W,3), faces (F,3), normals (W,3))``; faces keep their
     order and count.  Unreferenced input vertices are dropped.
     """
-    crease = float(crease_angle_deg)
-    if not 0.0 <= crease <= 180.0:
-        raise ValueError(f"crease angle must be between 0 and 180 degrees, got {crease_angle_deg}")
+    crease = check_crease_angle(crease_angle_deg)
     positions = np.asarray(positions, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     normals, weights = corner_weights(positions, faces, weighting)
@@ -214,6 +214,14 @@ def check_weighting(weighting: str) -> None:
     """Raise ValueError unless ``weighting`` is one of WEIGHTINGS."""
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting must be one of {', '.join(WEIGHTINGS)}, got {weighting!r}")
+
+
+def check_crease_angle(angle: float) -> float:
+    """``angle`` as a float; ValueError unless it lies in CREASE_RANGE."""
+    lo, hi = CREASE_RANGE
+    if not lo <= float(angle) <= hi:
+        raise ValueError(f"crease angle must be between {lo:g} and {hi:g} degrees, got {angle}")
+    return float(angle)
 
 
 # --- helpers -------------------------------------------------------------

@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from app.geometry.normals import CREASE_RANGE
+
 MODES = ("flat", "gouraud", "phong")
 LIGHT_TYPES = ("directional", "point", "spot")
 LIGHT_SPACES = ("world", "camera")
-NORMAL_SOURCES = ("auto", "file", "computed")
-WEIGHTINGS = ("uniform", "area", "angle")
 MAX_LIGHTS = 16
 MAX_SIZE = 16384
 # Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
@@ -28,9 +28,9 @@ MAX_INTENSITY = 1e18
 
 @dataclass
 class Camera:
-    eye: np.ndarray
-    target: np.ndarray
-    up: np.ndarray
+    eye: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 4.0]))
+    target: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    up: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
     fov_y: float = 40.0
     near: float = 0.1
     far: float = 50.0
@@ -76,7 +76,7 @@ class SceneObject:
     params: dict[str, Any] = field(default_factory=dict)
     normals: str = "auto"
     weighting: str = "angle"
-    crease_angle: float = 180.0
+    crease_angle: float = CREASE_RANGE[1]  # no crease is split
     translate: np.ndarray = field(default_factory=lambda: np.zeros(3))
     rotate: np.ndarray = field(default_factory=lambda: np.zeros(3))
     scale: np.ndarray = field(default_factory=lambda: np.ones(3))

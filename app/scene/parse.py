@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from app.errors import SceneError
+from app.geometry.mesh import NORMAL_SOURCES
 from app.geometry.normal_encoding import NORMAL_ENCODINGS
+from app.geometry.normals import CREASE_RANGE, WEIGHTINGS
 from app.scene.contract import (
     LIGHT_SPACES,
     LIGHT_TYPES,
@@ -22,8 +24,6 @@ from app.scene.contract import (
     MAX_LIGHTS,
     MAX_SIZE,
     MODES,
-    NORMAL_SOURCES,
-    WEIGHTINGS,
     Camera,
     Light,
     Material,
@@ -68,13 +68,14 @@ def parse_scene(data: dict, source: str = "<scene>", base_dir: Path | None = Non
 
 def _camera(r: "_Reader", t: Any) -> Camera:
     r.keys(t, "camera", {"eye", "target", "up", "fov_y", "near", "far"})
+    d = Camera()
     cam = Camera(
-        eye=r.vec3(t, "camera", "eye", [0.0, 1.0, 4.0]),
-        target=r.vec3(t, "camera", "target", [0.0, 0.0, 0.0]),
-        up=r.vec3(t, "camera", "up", [0.0, 1.0, 0.0]),
-        fov_y=r.number(t, "camera", "fov_y", 40.0, lo=0.0, hi=180.0, open_lo=True, open_hi=True),
-        near=r.number(t, "camera", "near", 0.1, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
-        far=r.number(t, "camera", "far", 50.0, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
+        eye=r.vec3(t, "camera", "eye", d.eye),
+        target=r.vec3(t, "camera", "target", d.target),
+        up=r.vec3(t, "camera", "up", d.up),
+        fov_y=r.number(t, "camera", "fov_y", d.fov_y, lo=0.0, hi=180.0, open_lo=True, open_hi=True),
+        near=r.number(t, "camera", "near", d.near, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
+        far=r.number(t, "camera", "far", d.far, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
     )
     if cam.far <= cam.near:
         raise SceneError(r.source, "camera.far", f"must be greater than near ({cam.near:g})")
@@ -102,13 +103,14 @@ def check_camera(cam: Camera, source: str) -> None:
 
 def _render(r: "_Reader", t: Any) -> RenderSettings:
     r.keys(t, "render", {"mode", "size", "background", "two_sided", "samples", "normal_encoding"})
+    d = RenderSettings()
     return RenderSettings(
-        mode=r.choice(t, "render", "mode", "phong", MODES),
-        size=r.size(t, "render", "size", (640, 480)),
-        background=r.colour(t, "render", "background", [0.1, 0.1, 0.15]),
-        two_sided=r.boolean(t, "render", "two_sided", True),
-        samples=int(r.integer(t, "render", "samples", 0, lo=0, hi=64)),
-        normal_encoding=r.choice(t, "render", "normal_encoding", "float32", NORMAL_ENCODINGS),
+        mode=r.choice(t, "render", "mode", d.mode, MODES),
+        size=r.size(t, "render", "size", d.size),
+        background=r.colour(t, "render", "background", d.background),
+        two_sided=r.boolean(t, "render", "two_sided", d.two_sided),
+        samples=int(r.integer(t, "render", "samples", d.samples, lo=0, hi=64)),
+        normal_encoding=r.choice(t, "render", "normal_encoding", d.normal_encoding, NORMAL_ENCODINGS),
     )
 
 
@@ -130,7 +132,7 @@ def _light(r: "_Reader", t: Any, key: str) -> Light:
         cutoff=r.number(t, key, "cutoff", d.cutoff, lo=0.0, hi=90.0, open_lo=True),
         beam_width=r.number(t, key, "beam_width", d.beam_width, lo=0.0),
         space=r.choice(t, key, "space", d.space, LIGHT_SPACES),
-        enabled=r.boolean(t, key, "enabled", True),
+        enabled=r.boolean(t, key, "enabled", d.enabled),
     )
     if light.type != "point" and not np.any(light.direction):
         raise SceneError(r.source, f"{key}.direction", "must not be the zero vector")
@@ -151,15 +153,17 @@ def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
         raise SceneError(r.source, f"{key}.mesh", "must be a non-empty string")
     shape_params = BUILTIN_PARAMS.get(mesh, {})
     r.keys(t, key, _OBJECT_KEYS | set(shape_params))
+    d = SceneObject(mesh=mesh, base_dir=base_dir)
+    lo, hi = CREASE_RANGE
     obj = SceneObject(
         mesh=mesh,
         params={p: t[p] for p in shape_params if p in t},
-        normals=r.choice(t, key, "normals", "auto", NORMAL_SOURCES),
-        weighting=r.choice(t, key, "weighting", "angle", WEIGHTINGS),
-        crease_angle=r.number(t, key, "crease_angle", 180.0, lo=0.0, hi=180.0),
-        translate=r.vec3(t, key, "translate", [0.0, 0.0, 0.0]),
-        rotate=r.vec3(t, key, "rotate", [0.0, 0.0, 0.0]),
-        scale=r.vec3(t, key, "scale", [1.0, 1.0, 1.0]),
+        normals=r.choice(t, key, "normals", d.normals, NORMAL_SOURCES),
+        weighting=r.choice(t, key, "weighting", d.weighting, WEIGHTINGS),
+        crease_angle=r.number(t, key, "crease_angle", d.crease_angle, lo=lo, hi=hi),
+        translate=r.vec3(t, key, "translate", d.translate),
+        rotate=r.vec3(t, key, "rotate", d.rotate),
+        scale=r.vec3(t, key, "scale", d.scale),
         material=_material(r, t.get("material", {}), f"{key}.material"),
         base_dir=base_dir,
     )
