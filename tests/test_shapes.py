@@ -166,7 +166,7 @@ def test_analytic_normals_unknown_shape():
 )
 def test_bad_parameters_raise_value_error_naming_the_parameter(name, params, param, message):
     with pytest.raises(ValueError, match=message) as info:
-        make_shape(name, params, "scene.toml")
+        make_shape(name, params)
     assert isinstance(info.value, ShapeParamError)
     assert info.value.param == param
 

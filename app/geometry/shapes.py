@@ -45,11 +45,10 @@ class ShapeParamError(ValueError):
         super().__init__(message)
 
 
-def make_shape(name: str, params: Mapping[str, object] | None = None, source: str = "") -> Mesh:
+def make_shape(name: str, params: Mapping[str, object] | None = None) -> Mesh:
     """Build the built-in shape ``name`` with ``params`` over BUILTIN_PARAMS defaults.
 
-    ``source`` (the scene file) is accepted for the caller's symmetry with
-    mesh files; errors are ShapeParamError and the caller adds the source.
+    Errors are ShapeParamError; the caller adds the scene file.
     """
     if name not in BUILTIN_PARAMS:
         raise ShapeParamError(

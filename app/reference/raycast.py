@@ -25,7 +25,7 @@ import numpy as np
 
 from app.geometry.shapes import BUILTIN_PARAMS, analytic_normals
 from app.reference.lighting import shade, to_8bit
-from app.scene.contract import Camera, Scene
+from app.scene.contract import Scene
 from app.scene.frame import Frame, prepare_frame
 
 ANALYTIC_SHAPES = ("sphere", "icosphere", "torus")
@@ -44,7 +44,6 @@ class Reference:
     position: np.ndarray   # (H, W, 3) eye-space hit point, 0 where not covered
     normal: np.ndarray     # (H, W, 3) unit normal used (after the two-sided flip)
     covered: np.ndarray    # (H, W) bool
-    object_index: np.ndarray  # (H, W) int, -1 where not covered
 
 
 def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -173,15 +172,12 @@ def _nearest_visible(t: np.ndarray, t_near: float, t_far: float) -> tuple[np.nda
     return np.take_along_axis(visible, rank[:, None], axis=1)[:, 0], rank % 2 == 1
 
 
-def raycast(scene: Scene, size: tuple[int, int], camera: Camera | None = None) -> Reference:
-    """Ray-cast every object of `scene` (all must be analytic shapes) at `size` = (W, H).
-
-    `camera` defaults to the scene's; pass `Renderer.camera` to match a scene
-    the renderer framed itself.
-    """
-    camera = camera or scene.camera
+def raycast(scene: Scene, size: tuple[int, int]) -> Reference:
+    """Ray-cast every object of `scene` (all must be analytic shapes, and the scene must
+    have a camera) at `size` = (W, H)."""
+    camera = scene.camera
     if camera is None:
-        raise ValueError("the reference needs a camera: give the scene one or pass camera=")
+        raise ValueError("the reference needs a camera: give the scene one")
     width, height = size
     frame = prepare_frame(scene, camera, width / height)
     rays = pixel_rays(frame.projection, size).reshape(-1, 3)
@@ -196,8 +192,7 @@ def raycast(scene: Scene, size: tuple[int, int], camera: Camera | None = None) -
     shape3 = (height, width, 3)
     return Reference(color=to_8bit(colour).reshape(shape3), colour=colour.reshape(shape3),
                      position=position.reshape(shape3), normal=normal.reshape(shape3),
-                     covered=(index >= 0).reshape(height, width),
-                     object_index=index.reshape(height, width))
+                     covered=(index >= 0).reshape(height, width))
 
 
 def _first_hits(scene: Scene, frame: Frame,

@@ -4,7 +4,7 @@ It never creates a context (the headless module and the viewer do), so the
 same drawing code runs in CI and in a window.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import moderngl
 import numpy as np
@@ -51,7 +51,6 @@ class DrawStats:
     fragments: int = 0    # samples that passed the depth test (occlusion query)
     evaluations: int = 0  # of the lighting equation, per light loop
     per: str = ""         # what one evaluation is for: face, vertex or fragment
-    extra: dict = field(default_factory=dict)
 
 
 class Renderer:

@@ -136,17 +136,19 @@ def scene_lights(scene: Scene) -> list[Light]:
     return [light for light in scene.lights if light.enabled]
 
 
-def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray, fov_y: float = 40.0) -> Camera:
-    """A camera that frames a world-space bounding box, looking down -z from slightly above."""
+def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray) -> Camera:
+    """A camera (the contract's field of view and up) that frames a world-space bounding box,
+    looking down -z from slightly above."""
+    camera = Camera()
     centre = (bounds_min + bounds_max) / 2
     radius = float(np.linalg.norm(bounds_max - bounds_min)) / 2
     if not radius > 0:  # a point (every axis scaled by 0): any distance the eye can stand off by
         radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
-    distance = radius / np.sin(np.radians(fov_y) / 2) * 1.1
-    direction = _unit(np.array([0.0, 0.35, 1.0]))
-    eye = centre + direction * distance
-    return Camera(eye=eye, target=centre, up=np.array([0.0, 1.0, 0.0]), fov_y=fov_y,
-                  near=max(distance - radius * 1.5, distance * 1e-3), far=distance + radius * 1.5)
+    distance = radius / np.sin(np.radians(camera.fov_y) / 2) * 1.1
+    camera.target = centre
+    camera.eye = centre + _unit(np.array([0.0, 0.35, 1.0])) * distance
+    camera.near, camera.far = max(distance - radius * 1.5, distance * 1e-3), distance + radius * 1.5
+    return camera
 
 
 def prepare_frame(scene: Scene, camera: Camera, aspect: float) -> Frame:

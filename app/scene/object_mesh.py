@@ -11,7 +11,7 @@ def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:
     """Load or build `obj`'s mesh and give it vertex normals per its options."""
     path = obj.mesh_path()
     try:
-        raw = make_shape(obj.mesh, obj.params, source) if path is None else load_mesh_file(path)
+        raw = make_shape(obj.mesh, obj.params) if path is None else load_mesh_file(path)
     except ValueError as exc:
         raise SceneError(source, key, str(exc)) from None
     name = obj.mesh if path is None else str(path)

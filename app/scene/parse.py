@@ -180,7 +180,7 @@ def _check_shape_params(r: "_Reader", obj: SceneObject, key: str) -> None:
     from app.geometry.shapes import make_shape
 
     try:  # build once at load time so a bad parameter fails here, not mid-render
-        make_shape(obj.mesh, obj.params, r.source)
+        make_shape(obj.mesh, obj.params)
     except ValueError as exc:
         param = getattr(exc, "param", None)
         raise SceneError(r.source, f"{key}.{param}" if param else f"{key}.mesh", str(exc)) from None
