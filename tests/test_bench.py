@@ -20,6 +20,7 @@ from app.bench.recommend import recommend
 from app.bench.timing import timer_verdict
 from app.cli import main as cli_main
 from app.geometry.shapes import make_shape
+from app.scene.contract import MODES
 
 QUICK = PRESETS["quick"]
 
@@ -485,3 +486,45 @@ def test_bench_options_first_reach_the_bench(monkeypatch):
     monkeypatch.setattr(command, "matrix_command", lambda argv: seen.append(argv) or 0)
     assert cli_main(["bench", "--quick", "--out", "x"]) == 0
     assert seen == [["--quick", "--out", "x"]]
+
+
+@pytest.mark.parametrize("bench", ["matrix", "normals", "peers", "variants", "viewer"])
+def test_every_bench_takes_out_and_the_platforms_backends(bench, capsys):
+    from app.platforms.headless import BACKENDS
+
+    with pytest.raises(SystemExit):
+        bench_main([bench, "--help"])
+    out = capsys.readouterr().out
+    assert "--out" in out
+    if "--backend" in out:
+        assert "{" + ",".join(BACKENDS) + "}" in out
+
+
+def test_variants_out_writes_its_tables_command_and_machine(tmp_path, capsys):
+    argv = ["bench", "variants", "--size", "48x32", "--faces", "300", "--frames", "1", "--warmup", "0",
+            "--only", "memory", "--out", str(tmp_path)]
+    assert cli_main(argv) == 0
+    printed = capsys.readouterr().out
+    md = (tmp_path / "variants.md").read_text()
+    table = [line for line in printed.splitlines() if line.startswith("| this renderer")]
+    assert len(table) == 1 and table[0] in md  # the printed table, unchanged
+    assert f"- command: `shadelab bench variants {' '.join(argv[2:])}`" in md
+    assert "- OpenGL: " in md and "load average" in md and "- CPU: " in md
+    assert cli_main(argv) == 2  # a previous run's file is kept without --force
+    assert cli_main([*argv, "--force"]) == 0
+
+
+def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
+    from app.bench.viewer import markdown
+
+    modes = {m: {"median_ms": 4.0 + i, "p90_ms": 6.0, "offscreen_median_ms": 3.0 + i / 2}
+             for i, m in enumerate(MODES)}
+    report = {"scene": "s.toml", "frames": 5, "hud": False,
+              "window": {"framebuffer": [160, 120], "renderer": "R", "modes": modes},
+              "headless": {"backend": "egl", "renderer": "R",
+                           "modes": {m: {"median_ms": 2.5} for m in MODES}}}
+    machine = {"command": "shadelab bench viewer", "cpu": "C", "cpu_count": 2, "platform": "P",
+               "versions": {}, "date": "D", "commit": "abc1234", "load_average_start": [1.0, 1.0, 1.0]}
+    md = markdown(report, machine)
+    assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 2.50 |" in md  # layer = window - FBO
+    assert "commit abc1234" in md and "- command: `shadelab bench viewer`" in md

@@ -26,11 +26,14 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import moderngl
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
+from app.bench.command import prepare_out
+from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces
 from app.bench.timing import FrameStats, FrameTimer, round_robin
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
@@ -300,6 +303,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--only", default="frames,compile,memory,normals",
                    help="comma-separated sections to run")
     p.add_argument("--backend", choices=BACKENDS, default="auto")
+    p.add_argument("--out", type=Path, help="also write variants.md (these tables and the machine) here")
+    p.add_argument("--force", action="store_true", help="replace variants.md in --out")
     p.add_argument("--compile-rows", action="store_true", help=argparse.SUPPRESS)  # the cold child
     return p.parse_args(argv)
 
@@ -316,21 +321,33 @@ def bench_variants(argv: list[str]) -> int:
                 "compile": ("Compilation over a session toggling all modes", compile_session),
                 "memory": ("GPU buffer memory", buffer_memory),
                 "normals": ("Vertex normal encodings (4 lights)", normal_encodings)}
+    md = args.out / "variants.md" if args.out else None
+    if md is not None:
+        prepare_out(args.out, [md], args.force)
     with create_context(args.backend) as headless:
         ctx = headless.ctx
         if args.compile_rows:  # compile_session's child, run with Mesa's shader cache off
             print("\n".join(compile_rows(ctx, opt, "off")))
             return 0
-        print(f"shadelab bench variants {' '.join(argv)}".rstrip())
-        print(f"GL: {ctx.info['GL_RENDERER']}; {opt.size[0]}x{opt.size[1]}, about {opt.faces} faces, "
-              f"median of {opt.frames} frames after {opt.warmup} warm-up, kinds interleaved")
+        machine = machine_info(ctx, headless.backend, ["variants", *argv])
+        text = []  # what is printed, for variants.md
+
+        def say(*lines: str) -> None:
+            text.extend(lines)
+            print(*lines, sep="\n", flush=True)
+
+        say(f"shadelab bench variants {' '.join(argv)}".rstrip(),
+            f"GL: {ctx.info['GL_RENDERER']}; {opt.size[0]}x{opt.size[1]}, about {opt.faces} faces, "
+            f"median of {opt.frames} frames after {opt.warmup} warm-up, kinds interleaved")
         for key in args.only.split(","):
             title, run = sections[key]
-            print(f"\n### {title}\n")
             start = time.perf_counter()
-            print("\n".join(run(ctx, opt)))
-            print(f"\n({time.perf_counter() - start:.0f} s)")
-            sys.stdout.flush()
+            say(f"\n### {title}\n", *run(ctx, opt), f"\n({time.perf_counter() - start:.0f} s)")
+    if md is not None:
+        machine["load_average_end"] = load_average()
+        md.write_text("\n".join(["# shadelab bench variants", "", *machine_lines(machine), "",
+                                 *text[1:]]) + "\n")
+        print(f"wrote {md}")
     return 0
 
 

@@ -40,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-headless", dest="headless", action="store_false",
                    help="skip the headless comparison")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--out", type=Path, help="also write viewer.md (the table and the machine) here")
+    p.add_argument("--force", action="store_true", help="replace viewer.md in --out")
     p.add_argument("--headless-worker", action="store_true", help=argparse.SUPPRESS)
     return p
 
@@ -160,18 +162,52 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def markdown(report: dict, machine: dict) -> str:
+    """The report as viewer.md: the machine, then the table in Markdown."""
+    from app.bench.machine import machine_lines
+
+    win, head = report["window"], report.get("headless")
+    w, h = win["framebuffer"]
+    lines = ["# shadelab bench viewer", "", *machine_lines(machine),
+             f"- window: GLFW/GLX, {win['renderer']}"]
+    if head:
+        lines.append(f"- headless: {head['backend']}, {head['renderer']}")
+    lines += ["", f"{report['scene']} at {w}x{h}, median of {report['frames']} frames per mode, "
+              f"vsync off, HUD {'on' if report['hud'] else 'off'}. Window = poll + draw + swap + "
+              "glFinish; FBO = the same draw into an offscreen framebuffer of the window's context, "
+              "alternating frame by frame; window layer = window - FBO"
+              + ("; headless = draw + glFinish in a separate EGL/OSMesa process, run after the "
+                 "window." if head else "."), "",
+              "| mode | window ms | p90 ms | fps | FBO ms | window layer ms |"
+              + (" headless ms |" if head else ""),
+              "|---|---:|---:|---:|---:|---:|" + ("---:|" if head else "")]
+    for mode in MODES:
+        m = win["modes"][mode]
+        row = (f"| {mode} | {m['median_ms']:.2f} | {m['p90_ms']:.2f} | {1000 / m['median_ms']:.0f} "
+               f"| {m['offscreen_median_ms']:.2f} | {m['median_ms'] - m['offscreen_median_ms']:+.2f} |")
+        lines.append(row + (f" {head['modes'][mode]['median_ms']:.2f} |" if head else ""))
+    return "\n".join(lines) + "\n"
+
+
 def bench_viewer(argv: list[str] | None = None) -> int:
     """Entry point of `shadelab bench viewer [SCENE] [--size WxH] [--frames N] ...`; 0 on success.
 
     Needs a display (DISPLAY, e.g. Xvfb). Prints a table, or JSON with --json;
     returns 2 with a one-line message when no window can be opened.
     """
+    from app.bench.command import prepare_out
+    from app.bench.machine import load_average, machine_info
+
+    argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(argv)
     scene = _scene_path(args.scene)
     if args.headless_worker:
         print(json.dumps(measure_headless(scene, args.size, args.frames, args.warmup)))
         return 0
     try:
+        if args.out:
+            prepare_out(args.out, [args.out / "viewer.md"], args.force)
+        machine = machine_info(None, None, ["viewer", *argv])
         report = {"scene": scene.name, "size": list(args.size), "frames": args.frames,
                   "hud": args.hud,
                   "window": measure_window(scene, args.size, args.frames, args.warmup, args.hud)}
@@ -181,6 +217,10 @@ def bench_viewer(argv: list[str] | None = None) -> int:
         print(f"shadelab bench viewer: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(report) if args.json else format_table(report))
+    if args.out:
+        machine["load_average_end"] = load_average()
+        (args.out / "viewer.md").write_text(markdown(report, machine))
+        print(f"wrote {args.out / 'viewer.md'}", file=sys.stderr)  # stdout may be --json
     return 0
 
 
