@@ -2,9 +2,10 @@
 
 Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
 off unless --hud), timing poll + draw + swap + glFinish per frame; the same
-scene is then drawn headless (EGL/OSMesa, FBO of the same size, draw +
-glFinish) in a child process — a GLX and an EGL context in one process would
-share Mesa's dispatch table (see app/platforms/headless.py).
+scene is then drawn headless (EGL/OSMesa, FBO of the same size, clear + draw
++ glFinish, modes round-robin: `timing.FrameTimer`) in a child process — a
+GLX and an EGL context in one process would share Mesa's dispatch table (see
+app/platforms/headless.py).
 
 The two phases run one after the other, so on a loaded machine their medians
 drift apart by more than the window layer costs. The window-layer figure is
