@@ -20,6 +20,7 @@ from app.bench.recommend import recommend
 from app.bench.timing import timer_verdict
 from app.cli import main as cli_main
 from app.geometry.shapes import make_shape
+from app.scene.contract import MODES
 
 QUICK = PRESETS["quick"]
 
@@ -332,6 +333,25 @@ def test_timing_interleaves_meshes_in_rounds(monkeypatch):
     assert times["a"]["flat"].wall_ms.tolist() == [5.0, 7.0, 9.0, 23.0, 25.0, 35.0, 37.0]
 
 
+def test_round_robin_warms_up_then_calls_each_run_once_a_round():
+    from app.bench.timing import round_robin
+
+    calls = []
+    runs = {k: (lambda k=k: calls.append(k) or len(calls)) for k in "xyz"}
+    got = round_robin(runs, frames=3, warmup=2)
+    assert calls == list("xyz") * 5
+    assert got == {"x": [7, 10, 13], "y": [8, 11, 14], "z": [9, 12, 15]}  # warm-up left out
+
+
+def test_frame_stats_are_the_percentiles_of_the_samples():
+    from app.bench.timing import FrameStats
+
+    stats = FrameStats.of([4.0, 1.0, 3.0, 2.0, 5.0])
+    assert (stats.median, stats.p25, stats.p75, stats.min, stats.max) == (3.0, 2.0, 4.0, 1.0, 5.0)
+    assert stats.frames == 5 and stats.mean == 3.0 and stats.p90 == pytest.approx(4.6)
+    assert stats.columns("median", "p25") == {"ms_median": 3.0, "ms_p25": 2.0, "frames": 5}
+
+
 def test_normals_bench_quick(tmp_path):
     assert bench_main(["normals", "--quick", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "normals.json").read_text())["rows"]
@@ -466,3 +486,45 @@ def test_bench_options_first_reach_the_bench(monkeypatch):
     monkeypatch.setattr(command, "matrix_command", lambda argv: seen.append(argv) or 0)
     assert cli_main(["bench", "--quick", "--out", "x"]) == 0
     assert seen == [["--quick", "--out", "x"]]
+
+
+@pytest.mark.parametrize("bench", ["matrix", "normals", "peers", "variants", "viewer"])
+def test_every_bench_takes_out_and_the_platforms_backends(bench, capsys):
+    from app.platforms.headless import BACKENDS
+
+    with pytest.raises(SystemExit):
+        bench_main([bench, "--help"])
+    out = capsys.readouterr().out
+    assert "--out" in out
+    if "--backend" in out:
+        assert "{" + ",".join(BACKENDS) + "}" in out
+
+
+def test_variants_out_writes_its_tables_command_and_machine(tmp_path, capsys):
+    argv = ["bench", "variants", "--size", "48x32", "--faces", "300", "--frames", "1", "--warmup", "0",
+            "--only", "memory", "--out", str(tmp_path)]
+    assert cli_main(argv) == 0
+    printed = capsys.readouterr().out
+    md = (tmp_path / "variants.md").read_text()
+    table = [line for line in printed.splitlines() if line.startswith("| this renderer")]
+    assert len(table) == 1 and table[0] in md  # the printed table, unchanged
+    assert f"- command: `shadelab bench variants {' '.join(argv[2:])}`" in md
+    assert "- OpenGL: " in md and "load average" in md and "- CPU: " in md
+    assert cli_main(argv) == 2  # a previous run's file is kept without --force
+    assert cli_main([*argv, "--force"]) == 0
+
+
+def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
+    from app.bench.viewer import markdown
+
+    modes = {m: {"median_ms": 4.0 + i, "p90_ms": 6.0, "offscreen_median_ms": 3.0 + i / 2}
+             for i, m in enumerate(MODES)}
+    report = {"scene": "s.toml", "frames": 5, "hud": False,
+              "window": {"framebuffer": [160, 120], "renderer": "R", "modes": modes},
+              "headless": {"backend": "egl", "renderer": "R",
+                           "modes": {m: {"median_ms": 2.5} for m in MODES}}}
+    machine = {"command": "shadelab bench viewer", "cpu": "C", "cpu_count": 2, "platform": "P",
+               "versions": {}, "date": "D", "commit": "abc1234", "load_average_start": [1.0, 1.0, 1.0]}
+    md = markdown(report, machine)
+    assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 2.50 |" in md  # layer = window - FBO
+    assert "commit abc1234" in md and "- command: `shadelab bench viewer`" in md

@@ -2,9 +2,10 @@
 
 Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
 off unless --hud), timing poll + draw + swap + glFinish per frame; the same
-scene is then drawn headless (EGL/OSMesa, FBO of the same size, draw +
-glFinish) in a child process — a GLX and an EGL context in one process would
-share Mesa's dispatch table (see app/platforms/headless.py).
+scene is then drawn headless (EGL/OSMesa, FBO of the same size, clear + draw
++ glFinish, modes round-robin: `timing.FrameTimer`) in a child process — a
+GLX and an EGL context in one process would share Mesa's dispatch table (see
+app/platforms/headless.py).
 
 The two phases run one after the other, so on a loaded machine their medians
 drift apart by more than the window layer costs. The window-layer figure is
@@ -16,13 +17,14 @@ medians is the cost of poll + swap.
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
+from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
 from app.errors import ShadelabError
 from app.scene.contract import MODES
 
@@ -39,14 +41,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-headless", dest="headless", action="store_false",
                    help="skip the headless comparison")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--out", type=Path, help="also write viewer.md (the table and the machine) here")
+    p.add_argument("--force", action="store_true", help="replace viewer.md in --out")
     p.add_argument("--headless-worker", action="store_true", help=argparse.SUPPRESS)
     return p
 
 
-def _summary(seconds: list[float]) -> dict[str, float]:
-    ms = sorted(s * 1000.0 for s in seconds)
-    return {"median_ms": statistics.median(ms), "p90_ms": ms[int(0.9 * (len(ms) - 1))],
-            "mean_ms": statistics.fmean(ms), "frames": len(ms)}
+def _summary(ms: list[float]) -> dict[str, float]:
+    stats = FrameStats.of(ms)
+    return {"median_ms": stats.median, "p90_ms": stats.p90, "mean_ms": stats.mean,
+            "frames": stats.frames}
 
 
 def _scene_path(scene: str | None) -> Path:
@@ -58,8 +62,6 @@ def _scene_path(scene: str | None) -> Path:
 def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
                    hud: bool) -> dict:
     """Per-mode frame times through Window + ViewerController, as the viewer draws."""
-    import glfw
-
     from app.viewer.controller import SceneSource, ViewerController
     from app.viewer.options import ViewerOptions
     from app.viewer.window import Window
@@ -72,36 +74,40 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
             window.attach(controller)
             result = {"framebuffer": list(controller.size),
                       "renderer": window.ctx.info["GL_RENDERER"], "modes": {}}
-            ctx = window.ctx
-            parts = [ctx.renderbuffer(tuple(controller.size), 4),
-                     ctx.depth_renderbuffer(tuple(controller.size))]
-            fbo = ctx.framebuffer([parts[0]], parts[1])
+            timer = FrameTimer(window.ctx, tuple(controller.size))
             try:
                 for mode in MODES:
                     controller.perform(f"mode {mode}")
-                    times, offscreen = [], []
-                    for i in range(warmup + frames):
-                        start = time.perf_counter()
-                        glfw.poll_events()
-                        controller.on_render(ctx.screen, start)
-                        glfw.swap_buffers(window.handle)
-                        ctx.finish()
-                        middle = time.perf_counter()
-                        controller.on_render(fbo, middle)  # the same frame, no poll, no swap
-                        ctx.finish()
-                        if i >= warmup:
-                            times.append(middle - start)
-                            offscreen.append(time.perf_counter() - middle)
-                    result["modes"][mode] = _summary(times)
-                    result["modes"][mode]["offscreen_median_ms"] = _summary(offscreen)["median_ms"]
+                    ms = round_robin(_window_and_fbo(window, controller, timer.fbo), frames, warmup)
+                    result["modes"][mode] = _summary(ms["window"])
+                    result["modes"][mode]["offscreen_median_ms"] = _summary(ms["fbo"])["median_ms"]
             finally:
-                for obj in (fbo, *parts):
-                    obj.release()
+                timer.release()
             return result
         finally:
             controller.release()
     finally:
         window.release()
+
+
+def _window_and_fbo(window, controller, fbo) -> dict[str, Callable[[], float]]:
+    """A window frame (poll + draw + swap + glFinish) and the same draw into `fbo` (draw +
+    glFinish, no poll, no swap), each returning its milliseconds."""
+    import glfw
+
+    ctx = window.ctx
+
+    def window_frame() -> None:
+        glfw.poll_events()
+        controller.on_render(ctx.screen, time.perf_counter())
+        glfw.swap_buffers(window.handle)
+        ctx.finish()
+
+    def fbo_frame() -> None:
+        controller.on_render(fbo, time.perf_counter())
+        ctx.finish()
+
+    return {"window": lambda: wall_ms(window_frame), "fbo": lambda: wall_ms(fbo_frame)}
 
 
 def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: int) -> dict:
@@ -111,29 +117,15 @@ def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: in
     from app.scene.parse import load_scene
 
     with create_context("auto") as hc:
-        ctx = hc.ctx
-        renderer = Renderer(ctx)
-        color, depth = ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)
-        fbo = ctx.framebuffer([color], depth)
+        renderer = Renderer(hc.ctx)
+        timer = FrameTimer(hc.ctx, size)
         try:
             renderer.load(load_scene(scene))
-            background = [float(c) for c in renderer.scene.render.background]
-            result = {"backend": hc.backend, "renderer": ctx.info["GL_RENDERER"], "modes": {}}
-            for mode in MODES:
-                times = []
-                for i in range(warmup + frames):
-                    start = time.perf_counter()
-                    fbo.use()
-                    fbo.clear(*background, 1.0, depth=1.0)
-                    renderer.draw(mode, *size)
-                    ctx.finish()
-                    if i >= warmup:
-                        times.append(time.perf_counter() - start)
-                result["modes"][mode] = _summary(times)
-            return result
+            times = timer.time_modes(renderer, MODES, frames, warmup)
+            return {"backend": hc.backend, "renderer": hc.ctx.info["GL_RENDERER"],
+                    "modes": {mode: _summary(t.wall_ms) for mode, t in times.items()}}
         finally:
-            for obj in (fbo, color, depth):
-                obj.release()
+            timer.release()
             renderer.release()
 
 
@@ -171,18 +163,52 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def markdown(report: dict, machine: dict) -> str:
+    """The report as viewer.md: the machine, then the table in Markdown."""
+    from app.bench.machine import machine_lines
+
+    win, head = report["window"], report.get("headless")
+    w, h = win["framebuffer"]
+    lines = ["# shadelab bench viewer", "", *machine_lines(machine),
+             f"- window: GLFW/GLX, {win['renderer']}"]
+    if head:
+        lines.append(f"- headless: {head['backend']}, {head['renderer']}")
+    lines += ["", f"{report['scene']} at {w}x{h}, median of {report['frames']} frames per mode, "
+              f"vsync off, HUD {'on' if report['hud'] else 'off'}. Window = poll + draw + swap + "
+              "glFinish; FBO = the same draw into an offscreen framebuffer of the window's context, "
+              "alternating frame by frame; window layer = window - FBO"
+              + ("; headless = draw + glFinish in a separate EGL/OSMesa process, run after the "
+                 "window." if head else "."), "",
+              "| mode | window ms | p90 ms | fps | FBO ms | window layer ms |"
+              + (" headless ms |" if head else ""),
+              "|---|---:|---:|---:|---:|---:|" + ("---:|" if head else "")]
+    for mode in MODES:
+        m = win["modes"][mode]
+        row = (f"| {mode} | {m['median_ms']:.2f} | {m['p90_ms']:.2f} | {1000 / m['median_ms']:.0f} "
+               f"| {m['offscreen_median_ms']:.2f} | {m['median_ms'] - m['offscreen_median_ms']:+.2f} |")
+        lines.append(row + (f" {head['modes'][mode]['median_ms']:.2f} |" if head else ""))
+    return "\n".join(lines) + "\n"
+
+
 def bench_viewer(argv: list[str] | None = None) -> int:
     """Entry point of `shadelab bench viewer [SCENE] [--size WxH] [--frames N] ...`; 0 on success.
 
     Needs a display (DISPLAY, e.g. Xvfb). Prints a table, or JSON with --json;
     returns 2 with a one-line message when no window can be opened.
     """
+    from app.bench.command import prepare_out
+    from app.bench.machine import load_average, machine_info
+
+    argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(argv)
     scene = _scene_path(args.scene)
     if args.headless_worker:
         print(json.dumps(measure_headless(scene, args.size, args.frames, args.warmup)))
         return 0
     try:
+        if args.out:
+            prepare_out(args.out, [args.out / "viewer.md"], args.force)
+        machine = machine_info(None, None, ["viewer", *argv])
         report = {"scene": scene.name, "size": list(args.size), "frames": args.frames,
                   "hud": args.hud,
                   "window": measure_window(scene, args.size, args.frames, args.warmup, args.hud)}
@@ -192,6 +218,10 @@ def bench_viewer(argv: list[str] | None = None) -> int:
         print(f"shadelab bench viewer: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(report) if args.json else format_table(report))
+    if args.out:
+        machine["load_average_end"] = load_average()
+        (args.out / "viewer.md").write_text(markdown(report, machine))
+        print(f"wrote {args.out / 'viewer.md'}", file=sys.stderr)  # stdout may be --json
     return 0
 
 
