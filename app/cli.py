@@ -95,7 +95,8 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from app.platforms.headless import create_context, gl_info
+    from app.platforms.headless import create_context
+    from app.platforms.info import gl_info
 
     with create_context(args.backend) as headless:
         print(f"backend: {headless.backend}")

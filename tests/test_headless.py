@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from app.errors import BackendError
-from app.platforms.headless import BACKENDS, HeadlessContext, create_context, gl_info
+from app.platforms.headless import BACKENDS, HeadlessContext, create_context
+from app.platforms.info import gl_info
 
 REAL_BACKENDS = [b for b in BACKENDS if b != "auto"]
 
@@ -304,3 +305,87 @@ def test_twenty_create_release_cycles_leave_nothing_behind(
     assert all(ref() is None for ref in contexts)  # app.platforms.headless keeps no references
     assert len(os.listdir("/proc/self/fd")) == fds_before
     assert render_triangle(gl_ctx)[0][0, 0, 3] == 255  # the session context still works
+
+
+# --- the headless window ---------------------------------------------------
+
+
+class _HalfRed:
+    """WindowCallbacks that record events and paint the lower half red, the upper blue."""
+
+    def __init__(self) -> None:
+        self.events: list[tuple] = []
+        self.size = (0, 0)
+
+    def on_key(self, key: str, shift: bool = False, repeat: bool = False) -> None:
+        self.events.append(("key", key, shift, repeat))
+
+    def on_drag(self, button: str, dx: float, dy: float, window_height: float) -> None:
+        self.events.append(("drag", button, dx, dy, window_height))
+
+    def on_scroll(self, dy: float) -> None:
+        self.events.append(("scroll", dy))
+
+    def on_resize(self, width: int, height: int) -> None:
+        self.size = (width, height)
+        self.events.append(("resize", width, height))
+
+    def on_scale(self, scale: float) -> None:
+        self.events.append(("scale", scale))
+
+    def on_drop(self, paths: list[str]) -> None:
+        self.events.append(("drop", paths))
+
+    def tick(self, now: float) -> None:
+        pass
+
+    def on_render(self, screen: moderngl.Framebuffer, now: float) -> bool:
+        w, h = self.size
+        if not (w and h):
+            return False
+        screen.use()
+        screen.clear(0.0, 0.0, 1.0, 1.0, viewport=(0, 0, w, h))
+        screen.clear(1.0, 0.0, 0.0, 1.0, viewport=(0, 0, w, h // 2))  # GL's y = 0 is the bottom
+        return True
+
+
+def test_headless_window_routes_events_and_reads_back_top_row_first(gl_headless) -> None:
+    from app.platforms.headless_window import HeadlessWindow
+
+    window, callbacks = HeadlessWindow((8, 6), context=gl_headless), _HalfRed()
+    try:
+        window.attach(callbacks)
+        window.key("shift+S")
+        window.key("M", repeat=True)
+        window.drag("left", 3, -2)
+        window.scroll(1)
+        window.drop("a.obj")
+        assert callbacks.events == [("scale", 1.0), ("resize", 8, 6), ("key", "S", True, False),
+                                    ("key", "M", False, True), ("drag", "left", 3.0, -2.0, 6.0),
+                                    ("scroll", 1.0), ("drop", ["a.obj"])]
+        assert window.frame() is True
+        image = window.read()
+        assert image.shape == (6, 8, 3)
+        assert (image[:3] == [0, 0, 255]).all() and (image[3:] == [255, 0, 0]).all()
+        window.resize(0, 0)  # minimised: nothing is drawn
+        assert window.frame() is False and window.frames == 1
+        window.resize(5, 4)
+        assert window.frame() is True and window.read().shape == (4, 5, 3)
+        window.close()
+        assert window.closed
+    finally:
+        window.release()
+    assert not gl_headless.released  # a borrowed context stays
+
+
+def test_headless_window_owns_a_context_it_created(gl_headless) -> None:
+    from app.platforms.headless_window import HeadlessWindow
+
+    window = HeadlessWindow((4, 4))
+    assert window.context is not gl_headless and window.context.backend == "egl"
+    window.attach(_HalfRed())
+    assert window.frame()
+    own = window.context
+    window.release()
+    assert own.released and not gl_headless.released
+    assert gl_headless.ctx.info["GL_RENDERER"]  # the session context is current and works

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import moderngl
 
-from app.platforms.headless import gl_info
+from app.platforms.info import gl_info
 
 _PACKAGES = ("shadelab", "numpy", "moderngl", "glcontext", "trimesh", "flip-evaluator",
              "matplotlib", "scipy", "pyrender", "pyvista", "vtk")

@@ -49,7 +49,8 @@ def frame_stats(samples_ms: list[float]) -> dict:
 
 @contextmanager
 def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]:
-    from app.platforms.headless import create_context, gl_info
+    from app.platforms.headless import create_context
+    from app.platforms.info import gl_info
     from app.render.renderer import Renderer
 
     scene = bench_scene(rings, 64.0)

@@ -1,13 +1,15 @@
 """Headless OpenGL contexts (EGL or OSMesa) for rendering without a display.
 
-This module and the GLFW viewer are the only places that create GL contexts.
+With the windows (app/platforms/glfw_window.py, headless_window.py), the only code that
+creates GL contexts.
 
     with create_context("auto") as hc:      # EGL if it works, else OSMesa
         fbo = hc.ctx.framebuffer(...)       # render into FBOs; there is no screen
 
-Each backend is a small class with ``create`` / ``make_current`` / ``unbind`` /
-``release`` (after pyrender's platforms); `HeadlessContext` wraps one and owns
-the rules below.
+Each backend (app/platforms/egl.py, app/platforms/osmesa.py) implements the
+`Platform` protocol of app/platforms/base.py (after pyrender's platforms);
+`HeadlessContext` wraps one and owns the rules below. Driver facts (`gl_info`)
+are in app/platforms/info.py.
 
 Which context is current, and why it matters
 --------------------------------------------
@@ -43,97 +45,21 @@ else's texture or buffer.
 
 from __future__ import annotations
 
-import ctypes
 import threading
-from typing import Protocol
 
 import moderngl
 
 from app.errors import BackendError
-from app.platforms.osmesa import OSMesaLoader
+from app.platforms import egl, osmesa
+from app.platforms.base import Platform
+from app.platforms.egl import EGLBackend
+from app.platforms.info import GL_REQUIRE, version_text
+from app.platforms.osmesa import OSMesaBackend
 
+#: The one list of headless backend choices (the CLI's --backend, the API, the benches).
 BACKENDS = ("auto", "egl", "osmesa")
 
-# glcontext's EGL backend also dlopens libGL.so.1 (libgl1) for GL function pointers.
-_EGL_PACKAGES = "apt-get install libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri"
-_OSMESA_PACKAGES = "apt-get install libosmesa6"
-_INSTALL_HINT = f"install Mesa's EGL ({_EGL_PACKAGES}) or OSMesa ({_OSMESA_PACKAGES})"
-
-_GL_SHADING_LANGUAGE_VERSION = 0x8B8C
-
-
-class _Backend(Protocol):
-    """What HeadlessContext needs from a backend."""
-
-    name: str
-    ctx: moderngl.Context
-
-    def make_current(self) -> None: ...
-    def unbind(self) -> None: ...
-    def release(self) -> None: ...
-
-
-class EGLBackend:
-    """A surfaceless EGL context, created by moderngl's glcontext."""
-
-    name = "egl"
-    label = "EGL"
-    packages = _EGL_PACKAGES
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        self.ctx = ctx
-
-    @classmethod
-    def create(cls, require: int) -> EGLBackend:
-        """Create a core context of at least `require` (glcontext makes it current)."""
-        return cls(moderngl.create_standalone_context(require=require, backend="egl"))
-
-    def make_current(self) -> None:
-        """Bind; unbind first so glvnd cannot skip the bind (see module docstring)."""
-        self.ctx.__exit__(None, None, None)
-        self.ctx.__enter__()
-
-    def unbind(self) -> None:
-        """eglMakeCurrent(EGL_NO_CONTEXT), via glcontext."""
-        self.ctx.__exit__(None, None, None)
-
-    def release(self) -> None:
-        """Destroy the context (moderngl calls glcontext's eglDestroyContext)."""
-        self.ctx.release()
-
-
-class OSMesaBackend:
-    """An OSMesa context handed to moderngl as a custom loader (app/platforms/osmesa.py)."""
-
-    name = "osmesa"
-    label = "OSMesa"
-    packages = _OSMESA_PACKAGES
-
-    def __init__(self, ctx: moderngl.Context, loader: OSMesaLoader) -> None:
-        self.ctx, self._loader = ctx, loader
-
-    @classmethod
-    def create(cls, require: int) -> OSMesaBackend:
-        """Create a core context of at least `require`, current on return."""
-        loader = OSMesaLoader.create(require)
-        try:
-            ctx = moderngl.create_context(require=require, standalone=True, context=loader)
-        except Exception:
-            loader.release()  # moderngl does not release what it rejected
-            raise
-        return cls(ctx, loader)
-
-    def make_current(self) -> None:
-        """OSMesaMakeCurrent with the loader's backing buffer."""
-        self._loader.make_current()
-
-    def unbind(self) -> None:
-        """OSMesaMakeCurrent(NULL, ...)."""
-        self._loader.unbind()
-
-    def release(self) -> None:
-        """Destroy the context (moderngl calls the loader's release)."""
-        self.ctx.release()
+_INSTALL_HINT = f"install Mesa's EGL ({egl.PACKAGES}) or OSMesa ({osmesa.PACKAGES})"
 
 
 _BACKEND_TYPES: dict[str, type[EGLBackend] | type[OSMesaBackend]] = {
@@ -161,7 +87,7 @@ class HeadlessContext:
         backend: ``"egl"`` or ``"osmesa"``, the backend actually used.
     """
 
-    def __init__(self, impl: _Backend) -> None:
+    def __init__(self, impl: Platform) -> None:
         self._impl = impl
         self.ctx: moderngl.Context = impl.ctx
         self.backend: str = impl.name
@@ -247,12 +173,7 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
-def _version_text(require: int) -> str:
-    """330 -> '3.3'."""
-    return f"{require // 100}.{require // 10 % 10}"
-
-
-def create_context(backend: str = "auto", require: int = 330) -> HeadlessContext:
+def create_context(backend: str = "auto", require: int = GL_REQUIRE) -> HeadlessContext:
     """Create a headless core-profile context of OpenGL `require` or newer, made current.
 
     `backend` is one of `BACKENDS`; ``"auto"`` tries EGL, then OSMesa.
@@ -280,7 +201,7 @@ def create_context(backend: str = "auto", require: int = 330) -> HeadlessContext
 
 def _failure_message(names: tuple[str, ...], failures: list[str], require: int) -> str:
     """One line: what failed and what to install."""
-    version = _version_text(require)
+    version = version_text(require)
     if len(names) == 1:
         kind = _BACKEND_TYPES[names[0]]
         reason = failures[0].removeprefix(f"{kind.label}: ")
@@ -289,42 +210,3 @@ def _failure_message(names: tuple[str, ...], failures: list[str], require: int) 
             f"it needs a driver with OpenGL {version}+ ({kind.packages})"
         )
     return f"no headless OpenGL {version}+ ({'; '.join(failures)}): {_INSTALL_HINT}"
-
-
-def gl_info(ctx: moderngl.Context | HeadlessContext) -> dict[str, str]:
-    """Driver facts for logs and reports, the same keys whatever the backend.
-
-    The context must be current. Keys: GL_VENDOR, GL_RENDERER, GL_VERSION,
-    GL_SHADING_LANGUAGE_VERSION, GL_MAX_TEXTURE_SIZE, GL_MAX_RENDERBUFFER_SIZE,
-    GL_MAX_SAMPLES.
-    """
-    if isinstance(ctx, HeadlessContext):
-        ctx = ctx.ctx
-    info = ctx.info
-    return {
-        "GL_VENDOR": str(info["GL_VENDOR"]),
-        "GL_RENDERER": str(info["GL_RENDERER"]),
-        "GL_VERSION": str(info["GL_VERSION"]),
-        "GL_SHADING_LANGUAGE_VERSION": _glsl_version(ctx),
-        "GL_MAX_TEXTURE_SIZE": str(info["GL_MAX_TEXTURE_SIZE"]),
-        "GL_MAX_RENDERBUFFER_SIZE": str(info["GL_MAX_RENDERBUFFER_SIZE"]),
-        "GL_MAX_SAMPLES": str(info["GL_MAX_SAMPLES"]),
-    }
-
-
-def _glsl_version(ctx: moderngl.Context) -> str:
-    """glGetString(GL_SHADING_LANGUAGE_VERSION), which moderngl's `info` lacks.
-
-    The function pointer comes from the context's own loader (glcontext's or
-    ours), reached through moderngl's private ``mglo._context``; should that go
-    away, fall back to the rule that from GL 3.3 on GLSL's version is GL's.
-    """
-    loader = getattr(ctx.mglo, "_context", None)
-    address = loader.load_opengl_function("glGetString") if loader is not None else 0
-    if address:
-        get_string = ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_uint)(address)
-        value = get_string(_GL_SHADING_LANGUAGE_VERSION)
-        if value:
-            return value.decode("ascii", "replace")
-    code = ctx.version_code
-    return f"{code // 100}.{code % 100:02d}"

@@ -11,7 +11,9 @@ moderngl calls ``loader.load_opengl_function(name)`` for every GL entry point
 it uses, ``__enter__``/``__exit__`` from ``Context.__enter__``/``__exit__`` and
 ``release()`` from ``Context.release()``.
 
-Only this module touches libOSMesa; app/platforms/headless.py decides when to use it.
+`OSMesaBackend` wraps the loader and moderngl's context in the platforms'
+protocol (app/platforms/base.py). Only this module touches libOSMesa;
+app/platforms/headless.py decides when to use it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import ctypes
 import ctypes.util
 import functools
 import os
+
+import moderngl
 
 # From Mesa's GL/osmesa.h (not installed without libosmesa6-dev).
 OSMESA_RGBA = 0x1908  # == GL_RGBA
@@ -31,6 +35,8 @@ OSMESA_CORE_PROFILE = 0x34
 OSMESA_CONTEXT_MAJOR_VERSION = 0x36
 OSMESA_CONTEXT_MINOR_VERSION = 0x37
 GL_UNSIGNED_BYTE = 0x1401
+
+PACKAGES = "apt-get install libosmesa6"
 
 #: Environment variable naming the library to load instead (a soname or a path).
 LIBRARY_ENV = "SHADELAB_OSMESA_LIBRARY"
@@ -71,8 +77,6 @@ def _load(name: str) -> ctypes.CDLL:
     lib.OSMesaMakeCurrent.restype = ctypes.c_ubyte
     lib.OSMesaGetProcAddress.argtypes = [ctypes.c_char_p]
     lib.OSMesaGetProcAddress.restype = c_void_p
-    lib.OSMesaGetCurrentContext.argtypes = []
-    lib.OSMesaGetCurrentContext.restype = c_void_p
     lib.OSMesaDestroyContext.argtypes = [c_void_p]
     lib.OSMesaDestroyContext.restype = None
     return lib
@@ -151,10 +155,6 @@ class OSMesaLoader:
         """Leave no OSMesa context current (Mesa accepts a NULL context and buffer)."""
         self._lib.OSMesaMakeCurrent(None, None, GL_UNSIGNED_BYTE, 0, 0)
 
-    def is_current(self) -> bool:
-        """Whether OSMesa reports this context as the calling thread's current one."""
-        return self._handle is not None and self._lib.OSMesaGetCurrentContext() == self._handle
-
     # --- moderngl's loader protocol -------------------------------------
     def load_opengl_function(self, name: str) -> int:
         """Address of GL function `name` (0 when Mesa does not know it)."""
@@ -178,3 +178,37 @@ class OSMesaLoader:
             return
         self._lib.OSMesaDestroyContext(self._handle)
         self._handle = None
+
+
+class OSMesaBackend:
+    """The `Platform` protocol over an OSMesa context handed to moderngl as its loader."""
+
+    name = "osmesa"
+    label = "OSMesa"
+    packages = PACKAGES
+
+    def __init__(self, ctx: moderngl.Context, loader: OSMesaLoader) -> None:
+        self.ctx, self._loader = ctx, loader
+
+    @classmethod
+    def create(cls, require: int) -> OSMesaBackend:
+        """Create a core context of at least `require`, current on return."""
+        loader = OSMesaLoader.create(require)
+        try:
+            ctx = moderngl.create_context(require=require, standalone=True, context=loader)
+        except Exception:
+            loader.release()  # moderngl does not release what it rejected
+            raise
+        return cls(ctx, loader)
+
+    def make_current(self) -> None:
+        """OSMesaMakeCurrent with the loader's backing buffer."""
+        self._loader.make_current()
+
+    def unbind(self) -> None:
+        """OSMesaMakeCurrent(NULL, ...)."""
+        self._loader.unbind()
+
+    def release(self) -> None:
+        """Destroy the context (moderngl calls the loader's release)."""
+        self.ctx.release()
