@@ -1,8 +1,12 @@
-"""The interactive viewer, tested in a real window: Xvfb, real key presses and drags.
+"""The interactive viewer: its behaviour in a headless window, and what only a real window shows.
 
-The first group drives `python -m app view` with xdotool and reads the window
-back with the viewer's own screenshot key; the second exercises the
-controller directly on the session's real (EGL) GL context — no GL mocks.
+Most tests drive the viewer in app/platforms/headless_window.py (an FBO in the
+suite's EGL context, input by calls) and read it back with the viewer's own
+screenshot key; images are compared with the headless renderer and with
+analytic facts (one colour per flat face). Tests marked `window` run
+`python -m app view` in Xvfb with real X input from xdotool, for what only a
+real window shows: it opens, real keys and mouse, real resizes, quitting.
+No GL mocks anywhere.
 """
 
 import json
@@ -10,7 +14,6 @@ import math
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import moderngl
@@ -18,18 +21,17 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from app.platforms.headless import HeadlessContext
 from app.render.renderer import Renderer
 from app.scene.contract import MODES
 from app.scene.parse import load_scene
-from app.viewer import keymap
 from app.viewer.camera import OrbitCamera
-from app.viewer.controller import SceneSource, ViewerController, WindowHooks
-from app.viewer.glstate import context_loader, probe_gl_objects
+from app.viewer.glstate import probe_gl_objects
 from app.viewer.hot_reload import FileWatcher
 from app.viewer.hud import FrameTimer
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import split_rects
-from tests.viewer_harness import REPO, Viewer, XServer, write_scene
+from tests.viewer_harness import REPO, HeadlessViewer, Viewer, XServer, write_scene
 
 SIZE = (320, 240)
 
@@ -51,7 +53,7 @@ def scene_path(tmp_path: Path) -> Path:
 
 @pytest.fixture
 def launch(xserver: XServer, tmp_path: Path, scene_path: Path):
-    """Start viewers on the low-poly sphere at 320x240; all are closed after the test."""
+    """Start real viewers on the low-poly sphere at 320x240; all are closed after the test."""
     viewers: list[Viewer] = []
     shots = tmp_path / "shots"
     shots.mkdir()
@@ -67,6 +69,30 @@ def launch(xserver: XServer, tmp_path: Path, scene_path: Path):
         v.close()
 
 
+@pytest.fixture
+def open_viewer(gl_headless: HeadlessContext, tmp_path: Path, scene_path: Path):
+    """Start headless viewers (the low-poly sphere, 320x240 by default); closed after the test."""
+    viewers: list[HeadlessViewer] = []
+    shots = tmp_path / "shots"
+    shots.mkdir()
+
+    def start(scene: Path | None = None, size: tuple[int, int] = SIZE, **options) -> HeadlessViewer:
+        options = ViewerOptions(**{"screenshot_dir": shots, "vsync": False, "poll_interval": 0.05,
+                                   **options})
+        viewers.append(HeadlessViewer(gl_headless, scene or scene_path, size, options))
+        viewers[-1].frame()
+        return viewers[-1]
+
+    yield start
+    for v in viewers:
+        v.close()
+
+
+@pytest.fixture
+def viewer(open_viewer) -> HeadlessViewer:
+    return open_viewer()
+
+
 def headless(gl_ctx: moderngl.Context, scene: Path) -> Renderer:
     renderer = Renderer(gl_ctx)
     renderer.load(load_scene(scene))
@@ -78,11 +104,10 @@ def differing(a: np.ndarray, b: np.ndarray, tol: int = 2) -> float:
     return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > tol).mean())
 
 
-# ---------------------------------------------------------------- the real window
+# ---------------------------------------------------------------- behaviour, headless window
 
 
-def test_three_modes_differ_and_flat_has_one_colour_per_face(launch, scene_path, gl_ctx):
-    viewer = launch()
+def test_three_modes_differ_and_flat_has_one_colour_per_face(viewer, scene_path, gl_ctx):
     images = {}
     for key, mode in (("1", "flat"), ("2", "gouraud"), ("3", "phong")):
         viewer.key(key)
@@ -94,7 +119,7 @@ def test_three_modes_differ_and_flat_has_one_colour_per_face(launch, scene_path,
     renderer = headless(gl_ctx, scene_path)
     try:
         targets = renderer.render_targets("flat", SIZE)
-        for mode in MODES:  # the window shows exactly what the headless renderer draws
+        for mode in MODES:  # the viewer shows exactly what the headless renderer draws
             assert differing(images[mode], renderer.render(mode, SIZE)) < 0.005
     finally:
         renderer.release()
@@ -108,13 +133,10 @@ def test_three_modes_differ_and_flat_has_one_colour_per_face(launch, scene_path,
     n_faces = len(np.unique(face[covered]))
     assert len(np.unique(flat[covered], axis=0)) <= n_faces
     assert len(np.unique(images["gouraud"][covered], axis=0)) > 5 * n_faces
-    viewer.key("Escape")
-    assert viewer.wait_exit() == 0
 
 
-def test_split_view_shows_the_three_modes_side_by_side(launch, scene_path, gl_ctx):
-    viewer = launch()
-    viewer.key("b")
+def test_split_view_shows_the_three_modes_side_by_side(viewer, scene_path, gl_ctx):
+    viewer.key("B")
     path, image = viewer.screenshot()
     assert "split" in path.name
     rects = split_rects(*SIZE)
@@ -133,25 +155,23 @@ def test_split_view_shows_the_three_modes_side_by_side(launch, scene_path, gl_ct
     assert differing(panels[1][:, :width], panels[2][:, :width]) > 0.01
 
 
-def test_difference_view_is_black_for_phong_and_hot_for_gouraud(launch):
-    viewer = launch()
-    viewer.key("3", "d")
+def test_difference_view_is_black_for_phong_and_hot_for_gouraud(viewer):
+    viewer.key("3", "D")
     _, phong_diff = viewer.screenshot()
     assert phong_diff.max() <= 2  # |Phong - Phong| = 0 everywhere: heat(0) is black
     viewer.key("2")
     path, gouraud_diff = viewer.screenshot()
     assert "diff-gouraud" in path.name
     assert (gouraud_diff.max(axis=2) > 60).sum() > 50  # the missed highlight stands out
-    viewer.key("d")
+    viewer.key("D")
     _, plain = viewer.screenshot()
     assert differing(plain, gouraud_diff) > 0.2
 
 
-def test_normals_and_wireframe_overlays(launch):
-    viewer = launch()
+def test_normals_and_wireframe_overlays(viewer):
     _, base = viewer.screenshot()
     seen = []
-    for key in ("n", "n", "n", "n", "w", "w"):  # vertex, face, both, off; wire on, off
+    for key in ("N", "N", "N", "N", "W", "W"):  # vertex, face, both, off; wire on, off
         viewer.key(key)
         seen.append(viewer.screenshot()[1])
     vertex, face, both, off, wire, wire_off = seen
@@ -163,92 +183,82 @@ def test_normals_and_wireframe_overlays(launch):
     assert yellow.sum() > 20  # the vertex-normal lines' colour
 
 
-def test_resize_and_tiny_sizes_keep_rendering(launch):
-    viewer = launch()
+def test_resize_and_tiny_sizes_keep_rendering(viewer):
     _, first = viewer.screenshot()
-    viewer.resize(400, 300)
+    viewer.window.resize(400, 300)
     assert viewer.screenshot()[1].shape == (300, 400, 3)
-    viewer.resize(1, 1)  # X has no 0 x 0 window; the 0 x 0 path is tested below
+    viewer.window.resize(1, 1)
     assert viewer.screenshot()[1].shape == (1, 1, 3)
-    viewer.key("b")  # split view in a 1-pixel window: panels of width 0 are skipped
+    viewer.key("B")  # split view in a 1-pixel window: panels of width 0 are skipped
     assert viewer.screenshot()[1].shape == (1, 1, 3)
-    viewer.key("b")
-    viewer.x.xdotool("windowunmap", "--sync", viewer.window)
-    viewer.x.xdotool("windowmap", "--sync", viewer.window)
-    viewer.resize(*SIZE)
+    viewer.key("B")
+    viewer.window.resize(*SIZE)
     _, again = viewer.screenshot()
     assert differing(first, again) == 0
-    viewer.key("q")
-    assert viewer.wait_exit() == 0
 
 
-def test_zero_size_framebuffer_in_a_real_window(launch, tmp_path):
-    """GLFW's framebuffer-size callback with 0 x 0 (what minimising reports), in-process."""
-    script = tmp_path / "zero.txt"
-    script.write_text("frame 2\nresize 0x0\nstats zero\nframe 5\nkey S\nstats still\nrestore\n"
-                      "frame 2\nkey S\nframe\nstats back\nquit\n")
-    viewer = launch("--script", str(script))
-    zero, still = (json.loads(viewer.wait_line(f"stats {k}").split(" ", 2)[2])
-                   for k in ("zero", "still"))
-    assert zero["size"] == [0, 0] and still["frames"] == zero["frames"]  # nothing drawn
-    assert viewer.wait_line("screenshot: ")  # only from the second S
-    back = json.loads(viewer.wait_line("stats back").split(" ", 2)[2])
-    assert back["size"] == list(SIZE) and back["frames"] > still["frames"]
-    assert viewer.wait_exit() == 0
-    assert sum("minimised" in line for line in viewer.stderr) == 1
-    assert sum(line.startswith("screenshot: ") for line in viewer.stdout) == 1
+def test_zero_size_framebuffer_draws_nothing_and_refuses_screenshots(viewer, capfd):
+    viewer.window.resize(0, 0)
+    frames = viewer.stats()["frames"]
+    assert viewer.frame(5) is False and viewer.stats()["frames"] == frames
+    viewer.key("S")
+    assert viewer.controller.status.message.startswith("error: screenshot: the window is minimised")
+    viewer.window.resize(*SIZE)
+    assert viewer.frame() is True
+    path, image = viewer.screenshot()
+    assert image.shape == (SIZE[1], SIZE[0], 3)
+    assert sum(line.startswith("screenshot: ") for line in viewer.lines) == 1
+    assert capfd.readouterr().err.count("minimised") == 1
 
 
-def test_screenshots_never_overwrite(launch, tmp_path):
+def test_screenshots_never_overwrite(viewer, tmp_path):
     existing = tmp_path / "shots" / "shadelab-sphere-phong.png"
     existing.write_bytes(b"not a png, and must stay so")
-    viewer = launch()
     paths = [viewer.screenshot()[0] for _ in range(3)]
     assert len(set(paths)) == 3 and existing not in paths
     assert all(p.is_file() and p.parent == existing.parent for p in paths)
     assert existing.read_bytes() == b"not a png, and must stay so"
 
 
-@pytest.mark.parametrize("key", ["Escape", "q"])
-def test_quit_keys_exit_with_code_0(launch, key):
-    viewer = launch()
+@pytest.mark.parametrize("key", ["ESCAPE", "Q"])
+def test_quit_keys_close_the_window(viewer, key):
+    viewer.key("M")
+    assert not viewer.window.closed
     viewer.key(key)
-    assert viewer.wait_exit() == 0
+    assert viewer.window.closed
 
 
-def test_mouse_orbit_pan_zoom_and_reset(launch):
-    viewer = launch()
+def test_mouse_orbit_pan_zoom_and_reset(viewer):
     _, home = viewer.screenshot()
-    for button, delta in ((1, (60, 25)), (3, (40, -20)), (2, (-30, 30))):
-        viewer.drag(button, (160, 120), delta)
+    for button, delta in (("left", (60, 25)), ("right", (40, -20)), ("middle", (-30, 30))):
+        viewer.window.drag(button, *delta)
         _, moved = viewer.screenshot()
-        assert differing(moved, home) > 0.01, f"button {button} drag changed nothing"
-        viewer.key("r")
+        assert differing(moved, home) > 0.01, f"{button} drag changed nothing"
+        viewer.key("R")
         assert differing(viewer.screenshot()[1], home) == 0
-    viewer.x.xdotool("mousemove", "--window", viewer.window, "160", "120")
-    viewer.x.xdotool("click", "--repeat", "3", "4")  # scroll up: zoom in
+    viewer.window.scroll(3)  # scroll up: zoom in
     _, zoomed = viewer.screenshot()
     covered = lambda img: (np.abs(img.astype(int) - home[0, 0]).max(axis=2) > 8).mean()  # noqa: E731
     assert covered(zoomed) > covered(home) * 1.2
 
 
-def test_hud_is_drawn_in_the_window_and_s_leaves_it_out(launch):
-    viewer = launch()
+def test_hud_is_drawn_and_s_leaves_it_out(viewer):
     _, view = viewer.screenshot()
     _, with_hud = viewer.screenshot(hud=True)
     assert differing(view[:60, :200], with_hud[:60, :200]) > 0.05  # status, top-left
-    viewer.key("h")
+    assert differing(viewer.window.read(), with_hud) == 0  # Shift+S is what the window shows
+    viewer.key("H")
     _, with_help = viewer.screenshot(hud=True)
     assert differing(with_hud[:, 200:], with_help[:, 200:]) > 0.05  # the key list
-    viewer.key("h", "u")  # help off, HUD off: what is on screen is the 3D view
+    viewer.key("H", "U")  # help off, HUD off: what is on screen is the 3D view
     _, hidden = viewer.screenshot(hud=True)
     assert differing(hidden, view) == 0
 
 
-def test_keys_change_light_material_and_normals(launch):
-    viewer = launch()
+def test_keys_change_light_material_and_normals(viewer):
     _, base = viewer.screenshot()
-    checks = [("plus", "shininess"), ("Right", "light"), ("c", "crease"), ("o", "light off")]
+    checks = [("shift+EQUAL", "shininess"), ("RIGHT", "light"), ("C", "crease"),
+              ("O", "light off")]
     for key, what in checks:
         viewer.key(key)
         _, img = viewer.screenshot()
@@ -256,10 +266,25 @@ def test_keys_change_light_material_and_normals(launch):
         base = img
 
 
-def test_shader_hot_reload_keeps_last_good_program(launch, tmp_path):
+def test_title_follows_mode_and_view(viewer):
+    assert viewer.window.title == "shadelab - sphere.toml - phong"
+    viewer.key("1", "B")
+    assert viewer.window.title == "shadelab - sphere.toml - flat (split)"
+    viewer.key("B", "D")
+    assert viewer.window.title == "shadelab - sphere.toml - flat (difference)"
+
+
+def test_v_toggles_the_windows_vsync(viewer):
+    viewer.key("V")
+    assert viewer.window.vsync is True and viewer.controller.state.vsync is True
+    viewer.key("V")
+    assert viewer.window.vsync is False
+
+
+def test_shader_hot_reload_keeps_last_good_program(open_viewer, tmp_path):
     shaders = tmp_path / "shaders"
     shutil.copytree(REPO / "shaders", shaders)
-    viewer = launch("--shader-dir", str(shaders))
+    viewer = open_viewer(shader_dir=shaders)
     _, good = viewer.screenshot()
     phong = shaders / "phong.frag"
     original = phong.read_text()
@@ -279,11 +304,9 @@ def test_shader_hot_reload_keeps_last_good_program(launch, tmp_path):
     assert ((red_sphere == [255, 0, 0]).all(axis=2)).sum() > 2000
 
 
-def test_scene_hot_reload_and_scene_errors(launch, scene_path):
-    viewer = launch()
+def test_scene_hot_reload_and_scene_errors(viewer, scene_path):
     _, before = viewer.screenshot()
     text = scene_path.read_text()
-    time.sleep(0.01)
     scene_path.write_text(text.replace("diffuse = [0.8, 0.3, 0.25]", "diffuse = [0.2, 0.8, 0.3]"))
     viewer.wait_line("scene reloaded")
     _, after = viewer.screenshot()
@@ -293,6 +316,107 @@ def test_scene_hot_reload_and_scene_errors(launch, scene_path):
     assert differing(viewer.screenshot()[1], after) == 0  # the last good scene keeps drawing
 
 
+def test_drop_loads_a_mesh_file_and_rejects_a_bad_one(viewer, tmp_path):
+    obj = tmp_path / "tetra.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    viewer.window.drop(obj)
+    viewer.frame()
+    renderer = viewer.controller.renderer
+    assert sum(g.face_count for g in renderer.gpu_meshes) == 4
+    assert viewer.window.title.startswith("shadelab - tetra.obj")
+    assert viewer.lines[-1] == f"loaded: {obj}"
+    bad = tmp_path / "bad.obj"
+    bad.write_text("this is not a mesh\n")
+    viewer.window.drop(bad)
+    assert viewer.controller.status.message.startswith("error: cannot load bad.obj")
+    assert sum(g.face_count for g in renderer.gpu_meshes) == 4
+
+
+# ---------------------------------------------------------------- only a real window shows
+
+
+@pytest.mark.window
+def test_the_window_shows_what_the_headless_renderer_draws(launch, scene_path, gl_ctx):
+    viewer = launch()
+    renderer = headless(gl_ctx, scene_path)
+    try:
+        for key, mode in (("1", "flat"), ("2", "gouraud"), ("3", "phong")):
+            viewer.key(key)
+            path, image = viewer.screenshot()
+            assert mode in path.name and image.shape == (SIZE[1], SIZE[0], 3)
+            assert differing(image, renderer.render(mode, SIZE)) < 0.005
+    finally:
+        renderer.release()
+    viewer.key("Escape")
+    assert viewer.wait_exit() == 0
+
+
+@pytest.mark.window
+def test_real_keys_and_mouse_reach_the_viewer(launch):
+    """X key events (Shift, keysyms like `plus`) and button + motion events, through GLFW."""
+    viewer = launch()
+    _, home = viewer.screenshot()
+    _, with_hud = viewer.screenshot(hud=True)
+    assert differing(home[:60, :200], with_hud[:60, :200]) > 0.05  # Shift+S keeps the HUD
+    for button, delta in ((1, (60, 25)), (3, (40, -20))):
+        viewer.drag(button, (160, 120), delta)
+        _, moved = viewer.screenshot()
+        assert differing(moved, home) > 0.01, f"button {button} drag changed nothing"
+        viewer.key("r")
+        assert differing(viewer.screenshot()[1], home) == 0
+    viewer.x.xdotool("mousemove", "--window", viewer.window, "160", "120")
+    viewer.x.xdotool("click", "--repeat", "3", "4")  # scroll up: zoom in
+    _, zoomed = viewer.screenshot()
+    covered = lambda img: (np.abs(img.astype(int) - home[0, 0]).max(axis=2) > 8).mean()  # noqa: E731
+    assert covered(zoomed) > covered(home) * 1.2
+    viewer.key("r", "plus", "bracketleft")
+    assert differing(viewer.screenshot()[1], home) > 0.002  # shininess up, through `plus`
+
+
+@pytest.mark.window
+def test_real_window_resizes_keep_rendering(launch):
+    viewer = launch()
+    _, first = viewer.screenshot()
+    viewer.resize(400, 300)
+    assert viewer.screenshot()[1].shape == (300, 400, 3)
+    viewer.resize(1, 1)  # X has no 0 x 0 window; the 0 x 0 path is tested below
+    assert viewer.screenshot()[1].shape == (1, 1, 3)
+    viewer.x.xdotool("windowunmap", "--sync", viewer.window)
+    viewer.x.xdotool("windowmap", "--sync", viewer.window)
+    viewer.resize(*SIZE)
+    _, again = viewer.screenshot()
+    assert differing(first, again) == 0
+    viewer.key("q")
+    assert viewer.wait_exit() == 0
+
+
+@pytest.mark.window
+def test_zero_size_framebuffer_in_a_real_window(launch, tmp_path):
+    """GLFW's framebuffer-size callback with 0 x 0 (what minimising reports), in-process."""
+    script = tmp_path / "zero.txt"
+    script.write_text("frame 2\nresize 0x0\nstats zero\nframe 5\nkey S\nstats still\nrestore\n"
+                      "frame 2\nkey S\nframe\nstats back\nquit\n")
+    viewer = launch("--script", str(script))
+    zero, still = (json.loads(viewer.wait_line(f"stats {k}").split(" ", 2)[2])
+                   for k in ("zero", "still"))
+    assert zero["size"] == [0, 0] and still["frames"] == zero["frames"]  # nothing drawn
+    assert viewer.wait_line("screenshot: ")  # only from the second S
+    back = json.loads(viewer.wait_line("stats back").split(" ", 2)[2])
+    assert back["size"] == list(SIZE) and back["frames"] > still["frames"]
+    assert viewer.wait_exit() == 0
+    assert sum("minimised" in line for line in viewer.stderr) == 1
+    assert sum(line.startswith("screenshot: ") for line in viewer.stdout) == 1
+
+
+@pytest.mark.window
+@pytest.mark.parametrize("key", ["Escape", "q"])
+def test_quit_keys_exit_with_code_0(launch, key):
+    viewer = launch()
+    viewer.key(key)
+    assert viewer.wait_exit() == 0
+
+
+@pytest.mark.window
 def test_plain_shadelab_with_a_display_opens_the_viewer(xserver, tmp_path):
     viewer = Viewer(xserver, [], cwd=tmp_path)
     try:
@@ -303,6 +427,7 @@ def test_plain_shadelab_with_a_display_opens_the_viewer(xserver, tmp_path):
         viewer.close()
 
 
+@pytest.mark.window
 def test_bench_viewer_times_every_mode_in_the_window_and_headless(xserver, tmp_path):
     """`shadelab bench viewer` draws through the real window path and headless, per mode."""
     done = subprocess.run([sys.executable, "-m", "app", "bench", "viewer", "--size", "160x120",
@@ -320,78 +445,37 @@ def test_bench_viewer_times_every_mode_in_the_window_and_headless(xserver, tmp_p
         assert 0 < stats["offscreen_median_ms"] < 10_000
 
 
-# ---------------------------------------------------------------- the controller, real GL
+# ---------------------------------------------------------------- the controller, headless window
 
 
-@pytest.fixture
-def controller(gl_ctx: moderngl.Context, scene_path: Path, tmp_path: Path):
-    lines: list[str] = []
-    hooks = WindowHooks(announce=lines.append, gl_loader=context_loader(gl_ctx))
-    c = ViewerController(gl_ctx, SceneSource(scene_path),
-                         ViewerOptions(screenshot_dir=tmp_path), hooks)
-    c.lines = lines
-    yield c
-    c.release()
+def test_controller_survives_zero_size_and_resizes(viewer):
+    window, c = viewer.window, viewer.controller
+    window.resize(0, 0)
+    assert viewer.frame() is False
+    for view in ("single", "split", "difference"):
+        c.state.view = view
+        for size in ((1, 1), (2, 1), (5, 3), (0, 7), (64, 48)):
+            window.resize(*size)
+            assert viewer.frame() is (size[0] > 0 and size[1] > 0)
 
 
-class Screen:
-    """An FBO standing in for the window's framebuffer, resized like one."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        self.ctx, self.fbo, self.parts = ctx, None, []
-
-    def resize(self, size: tuple[int, int]) -> moderngl.Framebuffer:
-        self.release()
-        self.parts = [self.ctx.renderbuffer(size, 4), self.ctx.depth_renderbuffer(size)]
-        self.fbo = self.ctx.framebuffer([self.parts[0]], self.parts[1])
-        return self.fbo
-
-    def release(self) -> None:
-        for obj in [self.fbo, *self.parts]:
-            if obj is not None:
-                obj.release()
-        self.fbo, self.parts = None, []
+def test_mode_switches_compile_nothing_and_allocate_nothing(viewer):
+    c = viewer.controller
+    for view in ("single", "split", "difference", "single"):  # warm every path once
+        c.state.view = view
+        viewer.frame()
+    compiles = c.renderer.programs.compile_count
+    before = probe_gl_objects(viewer.window.gl_loader)
+    for i in range(60):
+        viewer.key("M")
+        if i % 20 == 0:
+            viewer.key("B")
+    assert c.renderer.programs.compile_count == compiles
+    assert probe_gl_objects(viewer.window.gl_loader) == before
 
 
-def test_controller_survives_zero_size_and_resizes(controller, gl_ctx):
-    screen = Screen(gl_ctx)
-    try:
-        controller.on_resize(0, 0)
-        assert controller.on_render(screen.resize((4, 4)), 0.0) is False
-        controller.perform("screenshot")
-        assert "minimised" in controller.state.message
-        for view in ("single", "split", "difference"):
-            controller.state.view = view
-            for size in ((1, 1), (2, 1), (5, 3), (0, 7), (64, 48)):
-                controller.on_resize(*size)
-                drawn = controller.on_render(screen.resize((max(size[0], 1), size[1] or 1)), 0.1)
-                assert drawn is (size[0] > 0 and size[1] > 0)
-    finally:
-        screen.release()
-
-
-def test_mode_switches_compile_nothing_and_allocate_nothing(controller, gl_ctx):
-    screen = Screen(gl_ctx)
-    fbo = screen.resize(SIZE)
-    controller.on_resize(*SIZE)
-    try:
-        for view in ("single", "split", "difference", "single"):  # warm every path once
-            controller.state.view = view
-            controller.on_render(fbo, 0.0)
-        compiles = controller.renderer.programs.compile_count
-        before = probe_gl_objects(controller.hooks.gl_loader)
-        for i in range(60):
-            controller.perform("cycle_mode")
-            if i % 20 == 0:
-                controller.perform("split")
-            controller.on_render(fbo, i / 60)
-        assert controller.renderer.programs.compile_count == compiles
-        assert probe_gl_objects(controller.hooks.gl_loader) == before
-    finally:
-        screen.release()
-
-
-def test_actions_edit_material_lights_and_normals(controller):
+def test_actions_edit_material_lights_and_normals(viewer):
+    controller = viewer.controller
     scene = controller.renderer.scene
     n = scene.objects[0].material.shininess
     controller.on_key("EQUAL", shift=True)
@@ -421,84 +505,61 @@ def test_actions_edit_material_lights_and_normals(controller):
     assert controller.state.crease_angle == 180.0 and controller.state.crease is True
 
 
-def test_orbit_cam_keeps_distance_and_reset_restores(controller):
+def test_orbit_cam_keeps_distance_and_reset_restores(viewer):
+    controller = viewer.controller
     cam = controller.renderer.camera
     home_eye = cam.eye.copy()
     distance = np.linalg.norm(cam.eye - cam.target)
-    controller.on_drag("left", 40, 15, 240)
+    viewer.window.drag("left", 40, 15)
     assert np.linalg.norm(cam.eye - cam.target) == pytest.approx(distance)
     assert not np.allclose(cam.eye, home_eye)
-    controller.on_drag("right", 10, 0, 240)
-    controller.on_scroll(2)
+    viewer.window.drag("right", 10, 0)
+    viewer.window.scroll(2)
     assert np.linalg.norm(controller.renderer.camera.eye - controller.renderer.camera.target) \
         == pytest.approx(distance * 0.81)
-    controller.on_key("R")
+    viewer.key("R")
     assert np.allclose(controller.renderer.camera.eye, home_eye)
 
 
-def test_drop_loads_a_mesh_file_and_rejects_a_bad_one(controller, tmp_path):
-    obj = tmp_path / "tetra.obj"
-    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
-    controller.on_drop([str(obj)])
-    assert sum(g.face_count for g in controller.renderer.gpu_meshes) == 4
-    assert controller.title().startswith("shadelab - tetra.obj")
-    bad = tmp_path / "bad.obj"
-    bad.write_text("this is not a mesh\n")
-    controller.on_drop([str(bad)])
-    assert controller.state.message.startswith("error: cannot load bad.obj")
-    assert sum(g.face_count for g in controller.renderer.gpu_meshes) == 4
-
-
-def _draw_every_mode(c: ViewerController, fbo: moderngl.Framebuffer, now: float) -> None:
-    for mode in MODES:
-        c.perform(f"mode {mode}")
-        c.on_render(fbo, now)
-
-
-def test_shader_reload_error_keeps_programs_and_leaks_nothing(gl_ctx, scene_path, tmp_path):
+def test_shader_reload_error_keeps_programs_and_leaks_nothing(open_viewer, tmp_path):
     shaders = tmp_path / "shaders"
     shutil.copytree(REPO / "shaders", shaders)
-    hooks = WindowHooks(announce=lambda line: None, gl_loader=context_loader(gl_ctx))
-    c = ViewerController(gl_ctx, SceneSource(scene_path), ViewerOptions(shader_dir=shaders), hooks)
-    screen = Screen(gl_ctx)
-    try:
-        fbo = screen.resize(SIZE)
-        c.on_resize(*SIZE)
-        c.reload_shaders()  # the driver may keep one deleted program referenced: settle first
-        _draw_every_mode(c, fbo, 0.0)
-        before = probe_gl_objects(hooks.gl_loader)
-        for i in range(3):  # good reloads replace programs one for one
-            c.reload_shaders()
-            _draw_every_mode(c, fbo, 0.1 * i)
-        assert c.state.shader_error == ""
-        assert probe_gl_objects(hooks.gl_loader) == before
-        programs = dict(c.overlay_programs.programs)
-        (shaders / "overlay_text.frag").write_text("#version 330 core\nvoid main() { oops }\n")
+    viewer = open_viewer(shader_dir=shaders, poll_interval=3600.0)
+    c, loader = viewer.controller, viewer.window.gl_loader
+
+    def draw_every_mode() -> None:
+        for key in ("1", "2", "3"):
+            viewer.key(key)
+
+    c.reload_shaders()  # the driver may keep one deleted program referenced: settle first
+    draw_every_mode()
+    before = probe_gl_objects(loader)
+    for _ in range(3):  # good reloads replace programs one for one
         c.reload_shaders()
-        assert "overlay_text.frag:2" in c.state.shader_error
-        assert c.overlay_programs.programs == programs  # the last good ones, still drawing
-        assert c.on_render(fbo, 0.5)
-    finally:
-        screen.release()
-        c.release()
+        draw_every_mode()
+    assert c.status.shader_error == ""
+    assert probe_gl_objects(loader) == before
+    programs = dict(c.overlay_programs.programs)
+    (shaders / "overlay_text.frag").write_text("#version 330 core\nvoid main() { oops }\n")
+    c.reload_shaders()
+    assert "overlay_text.frag:2" in c.status.shader_error
+    assert c.overlay_programs.programs == programs  # the last good ones, still drawing
+    assert viewer.frame()
+
+
+def test_screenshot_png_is_what_the_controller_drew(viewer):
+    viewer.window.key("S")
+    assert viewer.frame()
+    path = Path(viewer.lines[-1].removeprefix("screenshot: "))
+    shot = np.asarray(Image.open(path))
+    drawn = viewer.window.read()
+    assert shot.shape == (SIZE[1], SIZE[0], 3)
+    assert (shot != drawn).any()  # the HUD was drawn after the shot was taken ...
+    hud_free = slice(SIZE[1] - 40, None)  # below the status panel
+    assert (shot[hud_free] == drawn[hud_free]).mean() > 0.99  # ... top-left only
 
 
 # ---------------------------------------------------------------- pure parts
-
-
-def test_every_key_binding_is_documented_and_is_a_glfw_key():
-    import glfw
-
-    doc = (REPO / "README.md").read_text()
-    for binding in keymap.KEYMAP:
-        assert f"`{binding.label}`" in doc, f"{binding.label} missing from the README"
-        for key in binding.keys:
-            assert hasattr(glfw, "KEY_" + key.removeprefix("shift+")), key
-    for gesture, _ in keymap.MOUSE_HELP:
-        assert gesture in doc
-    assert keymap.lookup("S", shift=True).action == "screenshot hud"
-    assert keymap.lookup("S").action == "screenshot"
-    assert keymap.lookup("TAB").action == keymap.lookup("M").action == "cycle_mode"
 
 
 def test_split_rects_fill_the_width():
@@ -545,21 +606,3 @@ def test_file_watcher_sees_edits_and_new_files(tmp_path):
     assert watcher.poll(3.0) == [b]
     a.unlink()
     assert watcher.poll(4.0) == [a]
-
-
-def test_screenshot_png_is_what_the_controller_drew(controller, gl_ctx, tmp_path):
-    screen = Screen(gl_ctx)
-    try:
-        fbo = screen.resize(SIZE)
-        controller.on_resize(*SIZE)
-        controller.perform("screenshot")
-        controller.on_render(fbo, 0.0)
-        path = Path(controller.lines[-1].removeprefix("screenshot: "))
-        shot = np.asarray(Image.open(path))
-        drawn = np.frombuffer(fbo.read(components=3), np.uint8).reshape(SIZE[1], SIZE[0], 3)
-        assert shot.shape == (SIZE[1], SIZE[0], 3)
-        assert (shot != drawn[::-1]).any()  # the HUD was drawn after the shot was taken ...
-        hud_free = slice(SIZE[1] - 40, None)  # below the status panel
-        assert (shot[hud_free] == drawn[::-1][hud_free]).mean() > 0.99  # ... top-left only
-    finally:
-        screen.release()

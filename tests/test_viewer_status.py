@@ -1,46 +1,40 @@
 """The HUD's status text names the active program key (issue 6), on a real GL context.
 
-The controller draws into an FBO standing in for the window, as in
-tests/test_viewer.py's controller tests; the text is the HUD's own
-(app/viewer/status.py), before Pillow draws it.
+The viewer draws in a headless window (app/platforms/headless_window.py), as in
+tests/test_viewer.py; the text is the HUD's own (app/viewer/status.py),
+before Pillow draws it.
 """
 
 from dataclasses import replace
 from pathlib import Path
 
-import moderngl
 import numpy as np
 import pytest
 
+from app.platforms.headless import HeadlessContext
 from app.render.variants import scene_keys
 from app.scene.contract import MODES
-from app.viewer.controller import SceneSource, ViewerController, WindowHooks
-from app.viewer.glstate import context_loader
 from app.viewer.options import ViewerOptions
 from app.viewer.status import program_key_line, status_lines
-from tests.viewer_harness import write_scene
+from tests.viewer_harness import HeadlessViewer, write_scene
 
 SIZE = (96, 72)
 
 
 @pytest.fixture
-def viewer(gl_ctx: moderngl.Context, tmp_path: Path):
-    """A controller on the low-poly sphere (one point light, specular) and its screen FBO."""
-    hooks = WindowHooks(announce=lambda line: None, gl_loader=context_loader(gl_ctx))
-    c = ViewerController(gl_ctx, SceneSource(write_scene(tmp_path)),
-                         ViewerOptions(screenshot_dir=tmp_path), hooks)
-    parts = [gl_ctx.renderbuffer(SIZE, 4), gl_ctx.depth_renderbuffer(SIZE)]
-    fbo = gl_ctx.framebuffer([parts[0]], parts[1])
-    c.on_resize(*SIZE)
+def viewer(gl_headless: HeadlessContext, tmp_path: Path):
+    """The viewer on the low-poly sphere (one point light, specular), and a draw that
+    returns the status lines of the frame it drew."""
+    v = HeadlessViewer(gl_headless, write_scene(tmp_path), SIZE,
+                       ViewerOptions(screenshot_dir=tmp_path))
+    c = v.controller
 
     def draw() -> list[str]:
-        assert c.on_render(fbo, 0.0)
-        return status_lines(c, 0.0)
+        assert v.frame()
+        return status_lines(c, v.now)
 
     yield c, draw
-    c.release()
-    for obj in (fbo, *parts):
-        obj.release()
+    v.close()
 
 
 def key_line(lines: list[str]) -> str:

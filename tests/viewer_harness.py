@@ -1,4 +1,8 @@
-"""Xvfb + xdotool helpers: run the real viewer in a virtual X server and drive it.
+"""Viewer test helpers: the viewer in a headless window, or for real in Xvfb with xdotool.
+
+`HeadlessViewer` runs the controller in app/platforms/headless_window.py on
+the suite's EGL context: input by calls, frames on demand, no X server. What
+only a real window shows uses `XServer` + `Viewer` below.
 
 Input is real X input: `xdotool key` / `mousedown` go through the XTEST
 extension, exactly like a keyboard and mouse; `windowsize` is a real window
@@ -21,6 +25,13 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from app.platforms.headless import HeadlessContext
+from app.platforms.headless_window import HeadlessWindow
+from app.viewer.controller import ViewerController
+from app.viewer.hooks import WindowHooks
+from app.viewer.options import ViewerOptions
+from app.viewer.scene_source import SceneSource
+
 REPO = Path(__file__).resolve().parents[1]
 TIMEOUT = 30.0  # seconds for any one wait; llvmpipe on 2 cores is slow, not this slow
 
@@ -31,6 +42,61 @@ def require_tools() -> None:
     if missing:
         raise RuntimeError(f"viewer tests need {', '.join(missing)}: "
                            "apt-get install xvfb xdotool")
+
+
+class HeadlessViewer:
+    """The viewer in a HeadlessWindow; announced lines are collected in `lines`."""
+
+    def __init__(self, context: HeadlessContext, scene: Path | None, size: tuple[int, int],
+                 options: ViewerOptions) -> None:
+        self.window = HeadlessWindow(size, context=context)
+        self.lines: list[str] = []
+        hooks = WindowHooks.of(self.window, announce=self.lines.append)
+        try:
+            self.controller = ViewerController(self.window.ctx, SceneSource(scene), options, hooks)
+        except BaseException:
+            self.window.release()
+            raise
+        self.window.attach(self.controller)
+        self.now = 0.0
+
+    def frame(self, count: int = 1, dt: float = 1 / 60) -> bool:
+        """Let `count` frames pass (`dt` seconds each); whether the last one drew."""
+        drawn = False
+        for _ in range(count):
+            self.now += dt
+            drawn = self.window.frame(self.now)
+        return drawn
+
+    def key(self, *names: str) -> None:
+        """Key presses by GLFW token name ("M", "shift+S", "LEFT_BRACKET"), a frame after each."""
+        for name in names:
+            self.window.key(name)
+            self.frame()
+
+    def wait_line(self, prefix: str, frames: int = 60) -> str:
+        """The first line starting with `prefix` announced within `frames` frames (dt 1/20 s)."""
+        seen = len(self.lines)
+        for _ in range(frames):
+            self.frame(dt=0.05)
+            found = [line for line in self.lines[seen:] if line.startswith(prefix)]
+            if found:
+                return found[0]
+        raise AssertionError(f"no {prefix!r} line in {self.lines[seen:]}")
+
+    def screenshot(self, hud: bool = False) -> tuple[Path, np.ndarray]:
+        """Press S (or Shift+S) and load the PNG the viewer says it wrote."""
+        self.window.key("shift+S" if hud else "S")
+        line = self.wait_line("screenshot: ", frames=1)
+        path = Path(line.removeprefix("screenshot: "))
+        return path, np.asarray(Image.open(path).convert("RGB"))
+
+    def stats(self) -> dict:
+        return self.controller.debug_stats()
+
+    def close(self) -> None:
+        self.controller.release()
+        self.window.release()
 
 
 class XServer:

@@ -60,14 +60,17 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
     """Per-mode frame times through Window + ViewerController, as the viewer draws."""
     import glfw
 
-    from app.viewer.controller import SceneSource, ViewerController
+    from app.platforms.glfw_window import Window
+    from app.viewer.controller import ViewerController
+    from app.viewer.hooks import WindowHooks
     from app.viewer.options import ViewerOptions
-    from app.viewer.window import Window
+    from app.viewer.scene_source import SceneSource
 
     window = Window("shadelab bench", size, vsync=False)
     try:
         options = ViewerOptions(size=size, hud=hud, vsync=False)
-        controller = ViewerController(window.ctx, SceneSource(scene), options, window.hooks())
+        controller = ViewerController(window.ctx, SceneSource(scene), options,
+                                      WindowHooks.of(window))
         try:
             window.attach(controller)
             result = {"framebuffer": list(controller.size),

@@ -9,16 +9,13 @@ shows up in the soak test, not only leaks the registry knows about.
 import ctypes
 import os
 from collections import Counter
-from collections.abc import Callable
 
-import moderngl
+from app.platforms.info import ProcLoader
 
 # glIs* per object kind. Programs and shaders share one name space.
 _PROBES = ("Buffer", "Texture", "Framebuffer", "Renderbuffer", "VertexArray", "Program",
            "Shader", "Query", "Sampler")
 PROBE_NAMES = 8192  # names 1..N are probed; the viewer's whole working set is far below
-
-ProcLoader = Callable[[str], int]
 
 
 class GLRegistry:
@@ -48,16 +45,6 @@ class GLRegistry:
 
     def __len__(self) -> int:
         return len(self._live)
-
-
-def context_loader(ctx: moderngl.Context) -> ProcLoader | None:
-    """A GL function loader for `ctx`, through moderngl's (private) glcontext loader.
-
-    The GLFW window passes glfw.get_proc_address instead; this one serves
-    headless contexts (tests). None when moderngl no longer exposes it.
-    """
-    loader = getattr(ctx.mglo, "_context", None)
-    return getattr(loader, "load_opengl_function", None)
 
 
 def probe_gl_objects(loader: ProcLoader | None, limit: int = PROBE_NAMES) -> dict[str, int]:

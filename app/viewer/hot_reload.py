@@ -7,6 +7,10 @@ per shader file per frame would show up in the frame time of small scenes.
 import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Protocol
+
+from app.render.renderer import Renderer
+from app.render.shader_source import ShaderCompileError
 
 SHADER_SUFFIXES = (".vert", ".frag", ".geom", ".glsl")
 
@@ -57,3 +61,21 @@ def shader_files(folder: Path) -> list[Path]:
         return sorted(p for p in folder.iterdir() if p.suffix in SHADER_SUFFIXES)
     except OSError:
         return []
+
+
+class ProgramLibrary(Protocol):
+    def reload(self) -> None: ...
+
+
+def recompile_shaders(renderer: Renderer, *others: ProgramLibrary) -> list[str]:
+    """Recompile every program; the errors (a library that fails keeps its last good ones)."""
+    for gpu in renderer.gpu_meshes:  # GpuMesh keys vertex arrays by GL program name:
+        for program in renderer.programs.programs.values():  # drop them before it is reused
+            gpu.forget(program)
+    errors = []
+    for library in (renderer.programs, *others):
+        try:
+            library.reload()
+        except ShaderCompileError as exc:
+            errors.append(str(exc))
+    return errors

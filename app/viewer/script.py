@@ -26,11 +26,10 @@ from pathlib import Path
 import glfw
 
 from app.errors import ShadelabError
+from app.platforms.glfw_window import KEY_CODES, Window
 from app.viewer.controller import ViewerController
-from app.viewer.window import KEY_NAMES, Window
 
 RESIZE_TIMEOUT = 3.0
-_CODES = {name: code for code, name in KEY_NAMES.items()}
 
 
 def parse_script(text: str) -> list[list[str]]:
@@ -82,7 +81,7 @@ class Script:
 
     def _cmd_key(self, name: str) -> None:
         shift = name.startswith("shift+")
-        code = _CODES[name.removeprefix("shift+")]
+        code = KEY_CODES[name.removeprefix("shift+")]
         mods = glfw.MOD_SHIFT if shift else 0
         self.window.on_key_code(code, glfw.PRESS, mods)
         self.window.on_key_code(code, glfw.RELEASE, mods)
@@ -99,7 +98,7 @@ class Script:
         glfw.set_window_size(self.window.handle, w, h)
         deadline = time.monotonic() + RESIZE_TIMEOUT
         while self.controller.size != self.window.framebuffer_size() or \
-                glfw.get_window_size(self.window.handle) != (w, h):
+                self.window.window_size() != (w, h):
             if time.monotonic() > deadline:
                 raise ShadelabError(f"script: the window did not reach {w}x{h}")
             glfw.poll_events()
@@ -109,7 +108,7 @@ class Script:
         self.window.on_framebuffer_size(self.window.handle, *self.window.framebuffer_size())
 
     def _cmd_drag(self, button: str, dx: str, dy: str) -> None:
-        height = glfw.get_window_size(self.window.handle)[1]
+        height = self.window.window_size()[1]
         self.controller.on_drag(button, float(dx), float(dy), height)
 
     def _cmd_scroll(self, dy: str) -> None:

@@ -14,6 +14,7 @@ class HudSource(Protocol):
     """What the HUD reads from the viewer (the controller), without importing it."""
 
     state: Any
+    status: Any
     renderer: Any
     hud: Any
     timer: Any
@@ -29,7 +30,7 @@ def hud_layout(c: HudSource, now: float) -> HudLayout:
                        help=keymap.help_lines() if c.state.help else None)
     w, h = c.size
     if c.state.view == "split":
-        layout.labels = [(_panel_label(s), r) for s, r in zip(c.state.panels, split_rects(w, h),
+        layout.labels = [(_panel_label(s), r) for s, r in zip(c.status.panels, split_rects(w, h),
                                                               strict=False)]
     if c.state.view == "difference":
         scale = c.hud.scale
@@ -45,25 +46,25 @@ def _panel_label(stats: DrawStats) -> str:
 
 
 def status_lines(c: HudSource, now: float) -> list[str]:
-    state = c.state
+    state, status = c.state, c.status
     ms, fps = c.timer.snapshot(now)
     lines = [
         f"{MODE_NAMES[state.mode].upper()} ({state.view} view)   {ms:.1f} ms/frame (median 1 s)"
         f"   {fps:.0f} fps   vsync {_on(state.vsync)}   H: keys",
         _geometry_line(c),
-        _lighting_cost_line(state.panels),
+        _lighting_cost_line(status.panels),
         _light_line(c),
         *_material_lines(c.renderer.scene),
         _normals_line(c),
         f"{program_key_line(c)}   ({len(c.renderer.programs.programs)} programs live, "
         f"{c.renderer.programs.compile_count} compiled; mode switches compile nothing)",
     ]
-    if state.message:
-        lines.append((ERROR_PREFIX if state.message.startswith("error") else "") + state.message)
-    if state.shader_error:
-        lines.append(f"{ERROR_PREFIX}shader error (last good program kept): {state.shader_error}")
-    if state.scene_error:
-        lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {state.scene_error}")
+    if status.message:
+        lines.append((ERROR_PREFIX if status.message.startswith("error") else "") + status.message)
+    if status.shader_error:
+        lines.append(f"{ERROR_PREFIX}shader error (last good program kept): {status.shader_error}")
+    if status.scene_error:
+        lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {status.scene_error}")
     return lines
 
 
@@ -75,7 +76,7 @@ def program_key_line(c: HudSource) -> str:
     names what the program models: `phong 1d 1p 0s att spec 2-sided float32`.
     """
     renderer = c.renderer
-    modes = [s.mode for s in c.state.panels] or [c.state.mode]
+    modes = [s.mode for s in c.status.panels] or [c.state.mode]
     if c.state.view == "difference" and "phong" not in modes:
         modes.append("phong")
     keys = [key for mode in modes for key in scene_keys(renderer.scene, renderer.lights, mode,
@@ -111,7 +112,7 @@ def _on(flag: bool) -> str:
 def _geometry_line(c: HudSource) -> str:
     faces = sum(g.face_count for g in c.renderer.gpu_meshes)
     vertices = sum(g.vertex_count for g in c.renderer.gpu_meshes)
-    fragments = max((s.fragments for s in c.state.panels), default=0)
+    fragments = max((s.fragments for s in c.status.panels), default=0)
     covered = f", {count(fragments)} covered fragments" if fragments else ""
     return (f"{c.source.path.name}: {len(c.renderer.gpu_meshes)} objects, {count(faces)} faces, "
             f"{count(vertices)} vertices{covered}")

@@ -1,0 +1,27 @@
+"""What the viewer asks of its window (vsync, close, title, a GL loader) and where it prints."""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from app.platforms.info import ProcLoader
+
+
+def stdout_line(line: str) -> None:
+    print(line, flush=True)  # tests and scripts read these lines as they come
+
+
+@dataclass
+class WindowHooks:
+    """The defaults do nothing (a viewer drawing into a bare framebuffer)."""
+
+    set_vsync: Callable[[bool], None] = lambda on: None
+    close: Callable[[], None] = lambda: None
+    set_title: Callable[[str], None] = lambda title: None
+    announce: Callable[[str], None] = stdout_line
+    gl_loader: ProcLoader | None = None  # for the GL object probe in debug stats
+
+    @classmethod
+    def of(cls, window, announce: Callable[[str], None] = stdout_line) -> "WindowHooks":
+        """The hooks of a window (GLFW or headless): both offer the same four."""
+        return cls(set_vsync=window.set_vsync, close=window.close, set_title=window.set_title,
+                   announce=announce, gl_loader=window.gl_loader)
