@@ -1,4 +1,5 @@
-"""The viewer's key map, as data: shown on screen with H / F1 and listed in the README (Viewer).
+"""The viewer's key map, as data: shown on screen with H / F1, and docs/keys.md is generated
+from it (`python -m app.viewer.keymap > docs/keys.md`; a test keeps the two equal).
 
 Key names are GLFW's key tokens without the ``KEY_`` prefix (``"M"``, ``"TAB"``,
 ``"LEFT_BRACKET"``, ``"KP_ADD"``). GLFW reports physical keys in US layout, so
@@ -15,7 +16,7 @@ class Binding:
     """Keys that trigger one action, and the line shown in the help overlay."""
 
     keys: tuple[str, ...]
-    action: str           # a ViewerController action name, optionally "name argument"
+    action: str           # an app/viewer/actions.py action name, optionally "name argument"
     label: str            # how the keys are written for people
     help: str
     repeat: bool = False  # also fires on key auto-repeat (adjustments, not toggles)
@@ -85,6 +86,26 @@ def help_lines() -> list[str]:
     return lines + [""] + [f"{m}\t{h}" for m, h in MOUSE_HELP]
 
 
-def all_key_names() -> set[str]:
-    """Every key token the map uses (without modifiers), for the window's code table."""
-    return {key.removeprefix("shift+") for b in KEYMAP for key in b.keys}
+def markdown_table() -> str:
+    """docs/keys.md: every binding and mouse gesture, in the words of the help overlay."""
+    lines = ["# Viewer keys", "",
+             "Generated from app/viewer/keymap.py by `python -m app.viewer.keymap > docs/keys.md`;",
+             "`H` / `F1` shows the same list in the viewer.", "",
+             "| Key | Action |", "| --- | --- |"]
+    lines += [f"| {_cell(b.label)} | {_escape(b.help)} |" for b in KEYMAP]
+    lines += ["", "| Mouse | Action |", "| --- | --- |"]
+    lines += [f"| {m} | {_escape(h)} |" for m, h in MOUSE_HELP]
+    return "\n".join(lines) + "\n"
+
+
+def _cell(label: str) -> str:
+    """`1` / `F`: each key as code, the separators as text."""
+    return " / ".join(f"`{key}`" for key in label.split(" / "))
+
+
+def _escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+if __name__ == "__main__":
+    print(markdown_table(), end="")
