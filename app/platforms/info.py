@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable
+from typing import Protocol
 
 import moderngl
 
@@ -28,10 +29,15 @@ def context_loader(ctx: moderngl.Context) -> ProcLoader | None:
     return getattr(loader, "load_opengl_function", None)
 
 
-def gl_info(ctx: moderngl.Context) -> dict[str, str]:
+class HasContext(Protocol):
+    """Anything holding a moderngl context as `.ctx` (a HeadlessContext, a window)."""
+
+    ctx: moderngl.Context
+
+
+def gl_info(ctx: moderngl.Context | HasContext) -> dict[str, str]:
     """Driver facts for logs and reports, the same keys whatever the backend.
 
-    Takes a moderngl context or anything with one as ``.ctx`` (a HeadlessContext).
     The context must be current. Keys: GL_VENDOR, GL_RENDERER, GL_VERSION,
     GL_SHADING_LANGUAGE_VERSION, GL_MAX_TEXTURE_SIZE, GL_MAX_RENDERBUFFER_SIZE,
     GL_MAX_SAMPLES.

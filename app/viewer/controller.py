@@ -26,9 +26,9 @@ from app.viewer.compose import FrameComposer
 from app.viewer.glstate import GLRegistry
 from app.viewer.hooks import WindowHooks
 from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
-from app.viewer.hud import FrameTimer
+from app.viewer.hud import FrameTimer, Hud
 from app.viewer.options import ViewerOptions
-from app.viewer.overlays import NORMAL_LENGTH
+from app.viewer.overlays import NORMAL_LENGTH, OverlayPrograms
 from app.viewer.scene_source import SceneSource, same_camera
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
@@ -62,11 +62,11 @@ class ViewerController:
             raise
 
     @property
-    def hud(self):
+    def hud(self) -> Hud:
         return self.composer.hud
 
     @property
-    def overlay_programs(self):
+    def overlay_programs(self) -> OverlayPrograms:
         return self.composer.programs
 
     # ------------------------------------------------------------ the scene

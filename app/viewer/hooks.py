@@ -2,12 +2,23 @@
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 from app.platforms.info import ProcLoader
 
 
 def stdout_line(line: str) -> None:
     print(line, flush=True)  # tests and scripts read these lines as they come
+
+
+class WindowControls(Protocol):
+    """What both windows (GLFW, headless) offer the viewer."""
+
+    def set_vsync(self, on: bool) -> None: ...
+    def close(self) -> None: ...
+    def set_title(self, title: str) -> None: ...
+    @property
+    def gl_loader(self) -> ProcLoader | None: ...
 
 
 @dataclass
@@ -21,7 +32,7 @@ class WindowHooks:
     gl_loader: ProcLoader | None = None  # for the GL object probe in debug stats
 
     @classmethod
-    def of(cls, window, announce: Callable[[str], None] = stdout_line) -> "WindowHooks":
+    def of(cls, window: WindowControls, announce: Callable[[str], None] = stdout_line) -> "WindowHooks":
         """The hooks of a window (GLFW or headless): both offer the same four."""
         return cls(set_vsync=window.set_vsync, close=window.close, set_title=window.set_title,
                    announce=announce, gl_loader=window.gl_loader)
