@@ -8,6 +8,9 @@ import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from app.render.renderer import Renderer
+from app.render.shader_source import ShaderCompileError
+
 SHADER_SUFFIXES = (".vert", ".frag", ".geom", ".glsl")
 
 Stamp = tuple[int, int] | None  # (mtime_ns, size); None while the file is missing
@@ -57,3 +60,15 @@ def shader_files(folder: Path) -> list[Path]:
         return sorted(p for p in folder.iterdir() if p.suffix in SHADER_SUFFIXES)
     except OSError:
         return []
+
+
+def recompile_shaders(renderer: Renderer) -> list[str]:
+    """Recompile every program (shading and overlays share one cache), all or none; the errors."""
+    for gpu in renderer.gpu_meshes:  # GpuMesh keys vertex arrays by GL program name:
+        for program in renderer.programs.programs.values():  # drop them before it is reused
+            gpu.forget(program)
+    try:
+        renderer.programs.reload()
+    except ShaderCompileError as exc:
+        return [str(exc)]
+    return []
