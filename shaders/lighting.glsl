@@ -83,15 +83,31 @@ float spot_factor(float alpha, float cutoff, float beam_width) {
     return clamp((cutoff - alpha) / (cutoff - beam_width), 0.0, 1.0);
 }
 
+// Where 1 - N.H reaches this, N.H is far enough from 1 for pow(N.H, n) to be accurate.
+const float FAR_FROM_ONE = 0.0625;
+
+// log(1 - x) for 0 < x < FAR_FROM_ONE, to float32 rounding: -2 atanh(t) with t = x / (2 - x)
+// < 1/31, whose series is exact to float32 after t^5. No 1 - x is formed: it would round.
+float log_one_minus(float x) {
+    float t = x / (2.0 - x);
+    float t2 = t * t;
+    // x * (2 / (2 - x)) rather than 2 t: t can be a flushed denormal where x is not
+    return -(x * (2.0 / (2.0 - x))) * (1.0 + t2 * (1.0 / 3.0 + t2 * 0.2));
+}
+
 // S = max(N.H, 0)^n where N.L > 0, else 0; 0^0 = 1 (pow(0, 0) is undefined in GLSL).
-float specular_factor(float n_dot_h, float n_dot_l, float n) {
+// x = 1 - N.H, passed as |N - H|^2 / 2 (equal for unit N, H, and without cancellation):
+// pow(N.H, n) near N.H = 1 amplified N.H's float32 rounding by n (1 % at n = 1e5), while
+// exp(n log(1 - x)) only carries x's relative error, ~1e-7, into the exponent.
+float specular_factor(float n_dot_h, float n_dot_l, float n, float x) {
     if (!(n_dot_l > 0.0)) return 0.0;
     if (n == 0.0) return 1.0;               // x^0 = 1 for every x, 0^0 included
-    // N.H can round to just above 1 (pow(1.0000001, 1e30) = inf) or just below 0.
-    float base = min(n_dot_h, 1.0);
-    if (!(base >= FLOAT32_MIN_NORMAL)) return 0.0;  // 0^n = 0 for n > 0
-    if (base == 1.0) return 1.0;            // 1^n = 1, even for n = inf (pow gives NaN)
-    return pow(base, n);                    // in (0, 1); underflows to 0 at huge n
+    // N.H can round just below 0; H = 0 (L = -V) gives 0 too.
+    if (!(n_dot_h >= FLOAT32_MIN_NORMAL)) return 0.0;  // 0^n = 0 for n > 0
+    if (!(x >= FLOAT32_MIN_NORMAL)) return 1.0;        // N = H: 1^n = 1, even for n = inf
+    if (x < FAR_FROM_ONE) return exp(n * log_one_minus(x));  // underflows to 0 at huge n
+    // a base below 1 (unit N, H give N.H <= 15/16 here): pow(1, inf) is NaN
+    return pow(min(n_dot_h, 1.0 - FAR_FROM_ONE), n);
 }
 
 // One light's contribution. `type` is a constant in specialised programs (the
@@ -126,8 +142,9 @@ vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
     // specular (ks * Is = 0 for every light makes it 0: skipped then)
     if (SPECULAR) {
         vec3 H = safe_normalize(L + V);
+        vec3 d = N - H;
         colour += light.specular * u_material.specular
-                * specular_factor(dot(N, H), n_dot_l, u_material.shininess);
+                * specular_factor(dot(N, H), n_dot_l, u_material.shininess, 0.5 * dot(d, d));
     }
     return factor * colour;
 }

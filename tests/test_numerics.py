@@ -218,20 +218,20 @@ def test_spot_factor_guard_over_degenerate_cones(glsl):
 
 
 def test_specular_factor_guard_over_extreme_exponents(glsl):
-    n_dot_h = [-1.0, -1e-8, 0.0, 1e-39, 1e-30, 0.5, 0.9999, 1.0 - 2**-24, 1.0, 1.0 + 2**-23]
+    n_dot_h = [-1.0, -1e-8, 0.0, 1e-39, 1e-30, 0.5, 0.9, 0.9999, 1.0 - 2**-24, 1.0, 1.0 + 2**-23]
     n_dot_l = [-0.5, 0.0, 0.5]
     shininess = [0.0, 1e-30, 0.5, 1.0, 40.0, 1e4, 1e6, 1e30, np.inf]
     grid = ns.f32(_grid(n_dot_h, n_dot_l, shininess))
-    gpu = glsl.run("specular_factor", grid)[:, 0]
+    x = 1.0 - grid[:, 0]   # 1 - N.H, exact in float32 for N.H in [0.5, 1] (where it is used)
+    gpu = glsl.run("specular_factor", np.c_[grid, ns.f32(x)])[:, 0]
     assert np.isfinite(gpu).all() and (gpu >= 0).all() and (gpu <= 1).all()
     from app.reference.lighting import specular_factor
 
     h = np.where(np.abs(grid[:, 0]) < FLOAT32_MIN_NORMAL, 0.0, grid[:, 0])
-    ref = np.array([specular_factor(a, b, n) for a, b, n in zip(h, grid[:, 1], grid[:, 2], strict=True)])
-    # float32 pow = exp2(n·log2(base)): its error grows with n (README: 4 % at n = 1e6 next to N·H = 1)
-    moderate = grid[:, 2] <= 1e4
-    np.testing.assert_allclose(gpu[moderate], ref[moderate], rtol=2e-3, atol=1e-6)
-    np.testing.assert_allclose(gpu[~moderate], ref[~moderate], atol=0.05)
+    ref = np.array([specular_factor(a, b, n, xx) for a, b, n, xx in
+                    zip(h, grid[:, 1], grid[:, 2], ns.f32(x), strict=True)])
+    # exp(n log(1 - x)) carries no n-fold rounding of N.H (pow(N.H, n) had 4 % at n = 1e6)
+    np.testing.assert_allclose(gpu, ref, rtol=1e-5, atol=1e-30)
     lit = grid[:, 1] > 0
     assert (gpu[~lit] == 0).all()                       # N·L <= 0: no specular
     assert (gpu[lit & (grid[:, 2] == 0)] == 1).all()    # n = 0: 1 wherever N·L > 0

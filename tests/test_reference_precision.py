@@ -303,7 +303,14 @@ def test_specular_factor_against_decimal(n):
         for h in N_DOT_H:
             got = specular_factor(np.array(h), np.array(n_dot_l), n)
             assert 0.0 <= got <= 1.0
-            assert_ulps(got, exact_specular(h, n_dot_l, n))
+            exact = exact_specular(h, n_dot_l, n)
+            assert_ulps(got, exact, ulps=ULPS * (1 + _exponent(exact)))
+
+
+def _exponent(s: Decimal) -> float:
+    """|ln S|: exp(E) turns E's relative rounding into |E| times that in S (its condition)."""
+    with _ctx():
+        return float(abs(s.ln())) if s > 0 else 0.0
 
 
 def test_specular_factor_documented_values_exactly():

@@ -4,7 +4,8 @@ This is one of the two places the equation is written (the other is
 shaders/lighting.glsl). For each light, in eye space:
 
     term  = f_att · f_spot · (Ia·ka + Id·kd·max(N·L, 0) + Is·ks·S)
-    S     = max(N·H, 0)^n  if N·L > 0 else 0      (0^0 = 1)
+    S     = max(N·H, 0)^n  if N·L > 0 else 0      (0^0 = 1), as exp(n·log1p(−x)) near N·H = 1,
+            x = |N − H|²/2 = 1 − N·H for unit N, H (see specular_factor)
     f_att = 1 / max(c1 + c2·d + c3·d², 1)          (1 for directional lights)
     f_spot: 0 if α >= cutoff, 1 if α <= beam_width, else (cutoff − α)/(cutoff − beam_width),
             α = atan2(|−L × axis|, −L · axis); f_spot = 0 where −L · axis <= 0
@@ -79,19 +80,29 @@ def spot_term(l_vec: np.ndarray, axis: np.ndarray, cutoff: float, beam_width: fl
     return np.where(c > 0, spot_factor(spot_angle(l_vec, axis), cutoff, beam_width), 0.0)
 
 
-def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float) -> np.ndarray:
+#: Where 1 − N·H reaches this, N·H is far enough from 1 for pow(N·H, n) (as the shader's).
+FAR_FROM_ONE = 0.0625
+
+
+def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float,
+                    x: np.ndarray | None = None) -> np.ndarray:
     """S = max(N·H, 0)^n where N·L > 0, else 0; with 0^0 = 1.
 
-    As in the shader: N·H is clamped to at most 1 (rounding), a base below
-    FLOAT32_MIN_NORMAL counts as 0, and 1^n = 1 for every n (inf included).
+    x = 1 − N·H, which light_term passes as |N − H|²/2 (the same for unit N, H, and
+    without cancellation); omitted, 1 − n_dot_h (exact for n_dot_h in [0.5, 1]). As in
+    the shader: S = exp(n·log1p(−x)) while x < FAR_FROM_ONE, else pow(N·H, n); N·H
+    below FLOAT32_MIN_NORMAL gives 0, x below it gives 1 (1^n = 1, n = inf included).
     """
-    base = np.minimum(np.asarray(n_dot_h, dtype=np.float64), 1.0)
+    n_dot_h = np.asarray(n_dot_h, dtype=np.float64)
+    x = 1.0 - n_dot_h if x is None else np.asarray(x, dtype=np.float64)
     if shininess == 0:
-        s = np.ones_like(base)
+        s = np.ones(np.broadcast(n_dot_h, x).shape)
     else:
-        with np.errstate(under="ignore", invalid="ignore"):
-            s = np.where(base >= FLOAT32_MIN_NORMAL,
-                         np.where(base == 1.0, 1.0, np.power(np.maximum(base, 0.0), shininess)), 0.0)
+        with np.errstate(under="ignore", invalid="ignore", divide="ignore", over="ignore"):
+            near_one = np.exp(shininess * np.log1p(-np.minimum(x, FAR_FROM_ONE)))
+            far = np.power(np.clip(n_dot_h, 0.0, 1.0 - FAR_FROM_ONE), shininess)
+            s = np.where(x < FAR_FROM_ONE, near_one, far)
+            s = np.where(n_dot_h >= FLOAT32_MIN_NORMAL, np.where(x >= FLOAT32_MIN_NORMAL, s, 1.0), 0.0)
     return np.where(n_dot_l > 0, s, 0.0)
 
 
@@ -110,11 +121,12 @@ def light_term(light: EyeLight, material: Material, p: np.ndarray, n: np.ndarray
     h = _unit(l_vec + v)
     n_dot_l = np.sum(n * l_vec, axis=-1)
     n_dot_h = np.sum(n * h, axis=-1)
+    one_minus_n_dot_h = 0.5 * np.sum((n - h) ** 2, axis=-1)  # |N − H|²/2: no cancellation
     # ambient, diffuse, specular
     ambient = light.ambient * material.ambient
     diffuse = light.diffuse * material.diffuse * np.maximum(n_dot_l, 0.0)[..., None]
     specular = (light.specular * material.specular
-                * specular_factor(n_dot_h, n_dot_l, material.shininess)[..., None])
+                * specular_factor(n_dot_h, n_dot_l, material.shininess, one_minus_n_dot_h)[..., None])
     factor = np.ones(p.shape[:-1])
     if light.type != "directional":
         factor = attenuation(light.attenuation, d)
