@@ -89,10 +89,10 @@ const float FAR_FROM_ONE = 0.0625;
 // log(1 - x) for 0 < x < FAR_FROM_ONE, to float32 rounding: -2 atanh(t) with t = x / (2 - x)
 // < 1/31, whose series is exact to float32 after t^5. No 1 - x is formed: it would round.
 float log_one_minus(float x) {
-    float t = x / (2.0 - x);
-    float t2 = t * t;
-    // x * (2 / (2 - x)) rather than 2 t: t can be a flushed denormal where x is not
-    return -(x * (2.0 / (2.0 - x))) * (1.0 + t2 * (1.0 / 3.0 + t2 * 0.2));
+    float r = 1.0 / (2.0 - x);
+    float t2 = (x * r) * (x * r);
+    // -(x * 2r) rather than -2t: t can flush to 0 (a denormal) where x does not
+    return -(x * (2.0 * r)) * (1.0 + t2 * (1.0 / 3.0 + t2 * 0.2));
 }
 
 // S = max(N.H, 0)^n where N.L > 0, else 0; 0^0 = 1 (pow(0, 0) is undefined in GLSL).
@@ -105,9 +105,9 @@ float specular_factor(float n_dot_h, float n_dot_l, float n, float x) {
     // N.H can round just below 0; H = 0 (L = -V) gives 0 too.
     if (!(n_dot_h >= FLOAT32_MIN_NORMAL)) return 0.0;  // 0^n = 0 for n > 0
     if (!(x >= FLOAT32_MIN_NORMAL)) return 1.0;        // N = H: 1^n = 1, even for n = inf
-    if (x < FAR_FROM_ONE) return exp(n * log_one_minus(x));  // underflows to 0 at huge n
-    // a base below 1 (unit N, H give N.H <= 15/16 here): pow(1, inf) is NaN
-    return pow(min(n_dot_h, 1.0 - FAR_FROM_ONE), n);
+    // log(N.H) < 0: from x near 1, from N.H (clamped below 1 against rounding) farther away
+    float log_base = x < FAR_FROM_ONE ? log_one_minus(x) : log(min(n_dot_h, 1.0 - FAR_FROM_ONE));
+    return exp(n * log_base);               // underflows to 0 at huge n
 }
 
 // One light's contribution. `type` is a constant in specialised programs (the

@@ -13,10 +13,13 @@ out, −L·axis <= 0 is outside every cone.
 Tolerances (float64 ulps, ulp(x) = np.spacing(|x|) at the exact value x), with the
 largest error measured on these inputs:
 
-- attenuation, spot ramp, _unit, specular_factor: within ULPS = 4 ulps, or within
-  FLOOR = 2^-1022 where the exact value is below float64's normal range (an
-  intermediate that overflows to inf gives 0 there: 1 / inf, a ratio that
-  underflows). Measured: 1.9, 0.5 (ramp, 2 allowed), 1.5 and 0.5 ulps.
+- attenuation, spot ramp, _unit: within ULPS = 4 ulps, or within FLOOR = 2^-1022
+  where the exact value is below float64's normal range (an intermediate that
+  overflows to inf gives 0 there: 1 / inf, a ratio that underflows). Measured:
+  1.9, 0.5 (ramp, 2 allowed) and 1.5 ulps.
+- specular_factor, S = exp(n·log N·H): within ULPS·(1 + |ln S|) ulps, exp's condition
+  number carrying the rounding of n·log(N·H) (35 ulps at N·H = 0.9999, n = 1e6,
+  where S = 3.7e-44; tests/test_specular_exactness.py checks it from vectors).
 - spot angle: within 4 ulps of α plus 4·2^-53 rad absolute: atan2 of the cross
   product is accurate to float64's absolute rounding of unit vectors, at every
   angle (measured 1.7e-16 rad); arccos(−L·axis), which it replaced, is off by up

@@ -147,3 +147,39 @@ def test_float32_pow_would_miss_the_bound():
     dot32 = np.minimum(nv.astype(np.float32) @ h, np.float32(1.0))
     old = np.power(dot32.astype(np.float64), n)   # even an exact pow of the rounded base
     assert np.max(np.abs(old - exact) - (REL * exact + FLOOR)) > 0.01
+
+
+def test_glsl_specular_guards_inconsistent_inputs(glsl):
+    """x and N·H from non-unit vectors (the harness's, not the renderer's): never NaN, Inf
+    or above 1, pow(1, inf) and log of a base above 1 never formed."""
+    rows = [(n_dot_h, 0.5, n, x) for n_dot_h in (2.0, 1.0, 0.999, 1e-30)
+            for x in (1e-3, 0.0625, 0.5, 3.0) for n in (1.0, 1e6, 1e30, np.inf)]
+    gpu = glsl.run("specular_factor", ns.f32(rows))[:, 0]
+    assert np.isfinite(gpu).all() and (gpu >= 0).all() and (gpu <= 1).all()
+
+
+def highlight_scene(n: float):
+    """A unit sphere seen through a 1° field of view at its highlight (light and eye on +z)."""
+    from app.scene.parse import parse_scene
+
+    return parse_scene({
+        "camera": {"eye": [0.0, 0.0, 4.5], "target": [0.0, 0.0, 0.0], "fov_y": 1.0},
+        "render": {"size": [64, 64]},
+        "light": [{"type": "directional", "direction": [0.004, -0.003, -1.0], "ambient": [0.0] * 3,
+                   "diffuse": [0.2] * 3, "specular": [1.0] * 3}],
+        "object": [{"mesh": "sphere", "segments": 256, "rings": 128,
+                    "material": {"ambient": [0.0] * 3, "diffuse": [0.3] * 3, "specular": [0.7] * 3,
+                                 "emission": [0.0] * 3, "shininess": n}}]}, "<highlight>")
+
+
+@pytest.mark.parametrize("n", [1e4, 1e5, 1e6])
+def test_phong_highlight_is_exact_at_high_shininess(renderer, n):
+    """Through the renderer: each fragment against the float64 reference at the float32 P and
+    N it was shaded with (the float targets), within 1e-3·colour + FLOOR."""
+    renderer.load(highlight_scene(n))
+    t = ns.render_float(renderer, "phong", (64, 64))
+    ref = ns.phong_reference(t, renderer.frame(1.0), renderer.scene.objects[0].material)
+    err = np.abs(t.color - ref)[t.covered]
+    assert (err <= REL * ref[t.covered] + FLOOR).all(), f"worst {err.max():.2e}"
+    spec = ref[t.covered][:, 0] - 0.2 * 0.3   # above the diffuse's ~0.06: the highlight
+    assert spec.max() > 0.6 and ((spec > 0.01) & (spec < 0.5)).sum() >= 8   # its flank is sampled

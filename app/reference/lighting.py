@@ -80,7 +80,7 @@ def spot_term(l_vec: np.ndarray, axis: np.ndarray, cutoff: float, beam_width: fl
     return np.where(c > 0, spot_factor(spot_angle(l_vec, axis), cutoff, beam_width), 0.0)
 
 
-#: Where 1 − N·H reaches this, N·H is far enough from 1 for pow(N·H, n) (as the shader's).
+#: Where 1 − N·H reaches this, N·H is far enough from 1 for log(N·H) (as the shader's).
 FAR_FROM_ONE = 0.0625
 
 
@@ -90,7 +90,7 @@ def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float,
 
     x = 1 − N·H, which light_term passes as |N − H|²/2 (the same for unit N, H, and
     without cancellation); omitted, 1 − n_dot_h (exact for n_dot_h in [0.5, 1]). As in
-    the shader: S = exp(n·log1p(−x)) while x < FAR_FROM_ONE, else pow(N·H, n); N·H
+    the shader: S = exp(n·log(N·H)), log(N·H) = log1p(−x) while x < FAR_FROM_ONE; N·H
     below FLOAT32_MIN_NORMAL gives 0, x below it gives 1 (1^n = 1, n = inf included).
     """
     n_dot_h = np.asarray(n_dot_h, dtype=np.float64)
@@ -99,9 +99,9 @@ def specular_factor(n_dot_h: np.ndarray, n_dot_l: np.ndarray, shininess: float,
         s = np.ones(np.broadcast(n_dot_h, x).shape)
     else:
         with np.errstate(under="ignore", invalid="ignore", divide="ignore", over="ignore"):
-            near_one = np.exp(shininess * np.log1p(-np.minimum(x, FAR_FROM_ONE)))
-            far = np.power(np.clip(n_dot_h, 0.0, 1.0 - FAR_FROM_ONE), shininess)
-            s = np.where(x < FAR_FROM_ONE, near_one, far)
+            log_base = np.where(x < FAR_FROM_ONE, np.log1p(-np.minimum(x, FAR_FROM_ONE)),
+                                np.log(np.clip(n_dot_h, FLOAT32_MIN_NORMAL, 1.0 - FAR_FROM_ONE)))
+            s = np.exp(shininess * log_base)
             s = np.where(n_dot_h >= FLOAT32_MIN_NORMAL, np.where(x >= FLOAT32_MIN_NORMAL, s, 1.0), 0.0)
     return np.where(n_dot_l > 0, s, 0.0)
 
