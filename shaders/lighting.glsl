@@ -83,7 +83,7 @@ float spot_factor(float alpha, float cutoff, float beam_width) {
     return clamp((cutoff - alpha) / (cutoff - beam_width), 0.0, 1.0);
 }
 
-// Where 1 - N.H reaches this, N.H is far enough from 1 for pow(N.H, n) to be accurate.
+// Where 1 - N.H reaches this, N.H is far enough from 1 for log(N.H) to be accurate.
 const float FAR_FROM_ONE = 0.0625;
 
 // log(1 - x) for 0 < x < FAR_FROM_ONE, to float32 rounding: -2 atanh(t) with t = x / (2 - x)
