@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Rerun every benchmark into docs/results/, one folder per bench, one after another
+# (never in parallel: they time frames on the same cores). Takes about 10-15 minutes
+# on 2 cores; the docs quote these files, so commit what it writes.
+#   docs/results/regenerate.sh            # from anywhere in the checkout
+#   SHADELAB=shadelab docs/results/regenerate.sh   # another install
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+S=${SHADELAB:-.venv/bin/shadelab}
+R=docs/results
+
+# The run a tee'd file comes from (the other benches record this in their own JSON).
+run_header() {
+  echo "Written by \`docs/results/regenerate.sh\` from the command's stdout."
+  echo
+  echo "- command: \`$1\`"
+  echo "- commit: $(git rev-parse --short HEAD)"
+  echo "- date: $(date -u +%FT%TZ)"
+  echo "- CPU:$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2-) ($(nproc) cores)"
+  echo "- load average (1/5/15 min) at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+  echo
+}
+
+run_footer() {
+  echo
+  echo "- load average (1/5/15 min) at end: $(cut -d' ' -f1-3 /proc/loadavg)"
+}
+
+timed() {  # NAME CMD...: run, then say how long it took on stderr
+  local name=$1 start=$SECONDS
+  shift
+  "$@"
+  echo "regenerate.sh: $name done in $((SECONDS - start)) s" >&2
+}
+
+timed matrix $S bench --out $R/matrix --force
+timed normals $S bench normals --out $R/normals --force
+timed peers $S bench peers --out $R/peers --force   # needs pip install -e '.[peers]'
+
+# bench variants has no --out yet: its stdout is the summary.
+mkdir -p $R/variants
+{ run_header "shadelab bench variants"; timed variants $S bench variants; run_footer; } \
+  | tee $R/variants/summary.md
+
+# bench viewer needs a display (Xvfb) and has no --out either.
+mkdir -p $R/viewer
+cmd='xvfb-run -a -s "-screen 0 1920x1080x24" shadelab bench viewer --frames 120'
+{ run_header "$cmd"; timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120;
+  run_footer; } | tee $R/viewer/summary.md
