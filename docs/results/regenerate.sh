@@ -42,8 +42,9 @@ mkdir -p $R/variants
 { run_header "shadelab bench variants"; timed variants $S bench variants; run_footer; } \
   | tee $R/variants/summary.md
 
-# bench viewer needs a display (Xvfb) and has no --out either.
+# bench viewer needs a display (Xvfb) and has no --out either; it prints plain text.
 mkdir -p $R/viewer
 cmd='xvfb-run -a -s "-screen 0 1920x1080x24" shadelab bench viewer --frames 120'
-{ run_header "$cmd"; timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120;
-  run_footer; } | tee $R/viewer/summary.md
+{ run_header "$cmd"; echo '```'
+  timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120
+  echo '```'; run_footer; } | tee $R/viewer/summary.md
