@@ -3,7 +3,8 @@
 # (never in parallel: they time frames on the same cores). Takes about 10-15 minutes
 # on 2 cores; the docs quote these files, so commit what it writes.
 #   docs/results/regenerate.sh            # from anywhere in the checkout
-#   SHADELAB=shadelab docs/results/regenerate.sh   # another install
+#   docs/results/regenerate.sh peers numerics     # only those steps, in this order
+#   SHADELAB=shadelab PYTHON=python3 docs/results/regenerate.sh   # another install
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=${SHADELAB:-.venv/bin/shadelab}
@@ -33,18 +34,32 @@ timed() {  # NAME CMD...: run, then say how long it took on stderr
   echo "regenerate.sh: $name done in $((SECONDS - start)) s" >&2
 }
 
-timed matrix $S bench --out $R/matrix --force
-timed normals $S bench normals --out $R/normals --force
-timed peers $S bench peers --out $R/peers --force   # needs pip install -e '.[peers]'
+PY=${PYTHON:-.venv/bin/python}
 
-# bench variants has no --out yet: its stdout is the summary.
-mkdir -p $R/variants
-{ run_header "shadelab bench variants"; timed variants $S bench variants; run_footer; } \
-  | tee $R/variants/summary.md
+matrix() { timed matrix $S bench --out $R/matrix --force; }
+normals() { timed normals $S bench normals --out $R/normals --force; }
+peers() { timed peers $S bench peers --out $R/peers --force; }  # needs pip install -e '.[peers]'
 
-# bench viewer needs a display (Xvfb) and has no --out either; it prints plain text.
-mkdir -p $R/viewer
-cmd='xvfb-run -a -s "-screen 0 1920x1080x24" shadelab bench viewer --frames 120'
-{ run_header "$cmd"; echo '```'
-  timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120
-  echo '```'; run_footer; } | tee $R/viewer/summary.md
+variants() {  # bench variants has no --out yet: its stdout is the summary.
+  mkdir -p $R/variants
+  { run_header "shadelab bench variants"; timed variants $S bench variants; run_footer; } \
+    | tee $R/variants/summary.md
+}
+
+viewer() {  # needs a display (Xvfb) and has no --out either; it prints plain text.
+  mkdir -p $R/viewer
+  local cmd='xvfb-run -a -s "-screen 0 1920x1080x24" shadelab bench viewer --frames 120'
+  { run_header "$cmd"; echo '```'
+    timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120
+    echo '```'; run_footer; } | tee $R/viewer/summary.md
+}
+
+numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few seconds)
+  mkdir -p $R/numerics
+  { run_header "python tests/measure_numerics.py"; timed numerics "$PY" tests/measure_numerics.py
+    run_footer; } | tee $R/numerics/summary.md
+}
+
+steps=("$@")
+[ $# -gt 0 ] || steps=(matrix normals peers variants viewer numerics)
+for name in "${steps[@]}"; do "$name"; done
