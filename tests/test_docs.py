@@ -83,3 +83,13 @@ def test_the_readme_python_runs_as_written(index, tmp_path):
     done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_ci_runs_the_readme_test_command():
+    """The README's second command (set up and run the suite) is the one `.ci/run` runs."""
+    blocks = re.findall(r"^```sh\n(.*?)\n^```", README.read_text(), re.S | re.M)
+    assert len(blocks) >= 2, "README.md lost its two commands"
+    test_command = blocks[1].strip()
+    assert "pytest" in test_command
+    assert test_command in (ROOT / ".ci" / "run").read_text().splitlines()
+    assert test_command in (ROOT / "docs" / "testing.md").read_text()
