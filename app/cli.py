@@ -1,4 +1,4 @@
-"""The `shadelab` command: render, info, view, bench.
+"""The `shadelab` command: render, info, view, bench, lecture.
 
 User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 """
@@ -45,12 +45,22 @@ def build_parser() -> argparse.ArgumentParser:
     from app.viewer.options import add_view_arguments  # cheap: no GLFW import
 
     add_view_arguments(view)
+    view.add_argument("--lecture", type=int, metavar="N",
+                      help="open the scene of lecture figure N (shadelab lecture)")
 
     # Everything after `bench`, options and --help included, is app.bench's to parse: with
     # "-" not a prefix char here, "--quick" or "-h" first is a plain string REMAINDER takes.
     bench = sub.add_parser("bench", help="measure speed and accuracy (shadelab bench --help)",
                            add_help=False, prefix_chars="\0")
     bench.add_argument("args", nargs=argparse.REMAINDER)
+
+    lecture = sub.add_parser("lecture", help="render the lecture's figures, numbers and index.html")
+    lecture.add_argument("--out", type=Path, required=True, metavar="DIR",
+                         help="folder for the PNGs, numbers.json and index.html")
+    lecture.add_argument("--size", type=size_arg, help="panel size WxH (default: 320x240)")
+    lecture.add_argument("--force", action="store_true", help="overwrite DIR's existing files")
+    lecture.add_argument("--only", metavar="N,...", help="only these figures, e.g. 1,3,5")
+    _backend_option(lecture)
     return parser
 
 
@@ -124,13 +134,29 @@ def cmd_view(args: argparse.Namespace) -> int:
     from app.viewer import run_viewer
     from app.viewer.options import options_from_args
 
-    return run_viewer(args.scene, options_from_args(args))
+    scene = args.scene
+    if args.lecture is not None:
+        from app.lecture.registry import figure
+
+        if scene is not None:
+            raise ShadelabError(f"give a scene ({scene}) or --lecture {args.lecture}, not both")
+        scene = str(figure(args.lecture).scene_path())
+    return run_viewer(scene, options_from_args(args))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import main as bench_main
 
     return bench_main(args.args)
+
+
+def cmd_lecture(args: argparse.Namespace) -> int:
+    from app.lecture.command import run_lecture
+    from app.lecture.registry import parse_only
+
+    figures = parse_only(args.only) if args.only else None
+    print(run_lecture(args.out, args.size, args.force, figures, args.backend))
+    return 0
 
 
 def _has_display() -> bool:
@@ -147,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
             print("shadelab: no display found; rendering the default scene headless instead",
                   file=sys.stderr)
             args = build_parser().parse_args(["render", "--mode", "all"])
-    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench}
+    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench,
+               "lecture": cmd_lecture}
     install_signal_exit()
     try:
         status = handler[args.command](args)

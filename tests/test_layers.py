@@ -20,7 +20,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("app.reference", "app.render"),
     ("app.api", "app.argparsing"),
     ("app.viewer",),
-    ("app.bench",),
+    ("app.bench", "app.lecture"),
     ("app.cli",),
     ("app.__main__",),
 ]

@@ -1,0 +1,94 @@
+"""`shadelab lecture --out DIR`: draw every figure, write the PNGs, numbers.json and index.html.
+
+Nothing in DIR is replaced without `force`: the names a run would write are
+checked before any drawing, and every file is written atomically.
+"""
+
+import datetime
+import glob
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from app.errors import ShadelabError
+from app.files import write_atomic
+from app.lecture.gallery import Gallery
+from app.lecture.machine import machine
+from app.lecture.page import PageFigure, page_html
+from app.lecture.registry import FIGURES, Figure
+from app.platforms.headless import create_context
+from app.scene.parse import load_scene
+
+DEFAULT_SIZE = (320, 240)
+INDEX, NUMBERS = "index.html", "numbers.json"
+
+
+def _clashes(out: Path, figures: list[Figure]) -> list[str]:
+    """Files of DIR that this run would write."""
+    names = [out / INDEX, out / NUMBERS]
+    found = [str(p) for p in names if p.exists() or p.is_symlink()]
+    for f in figures:
+        found += sorted(glob.glob(str(out / f"{glob.escape(f.stem)}-*.png")))
+    return found
+
+
+def _prepare(out: Path, figures: list[Figure], force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ShadelabError(f"{out}: exists and is not a folder")
+    clash = _clashes(out, figures) if out.exists() else []
+    if clash and not force:
+        raise ShadelabError(f"{clash[0]}: already exists (use --force to overwrite)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ShadelabError(f"{out}: cannot create folder: {exc.strerror}") from None
+
+
+def _write_png(path: Path, image: np.ndarray, force: bool) -> None:
+    write_atomic(path, lambda f: Image.fromarray(image).save(f, format="PNG"), overwrite=force)
+
+
+def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
+    result = f.draw(g, load_scene(f.scene_path()))
+    files = []
+    for panel in result.panels:
+        name = f"{f.stem}-{panel.name}.png"
+        _write_png(out / name, panel.image, force)
+        files.append(name)
+    return PageFigure(f.number, f.title, result, files)
+
+
+def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = False,
+                figures: list[Figure] | None = None, backend: str = "auto") -> Path:
+    """Draw `figures` (default: all) into `out`; returns the index.html path."""
+    figures = figures or FIGURES
+    size = tuple(size or DEFAULT_SIZE)
+    out = Path(out)
+    _prepare(out, figures, force)
+    start = time.perf_counter()
+    drawn: list[PageFigure] = []
+    with create_context(backend) as headless:
+        facts = machine(headless.ctx)
+        g = Gallery(headless.ctx, size)
+        try:
+            for k, f in enumerate(figures, start=1):
+                t0 = time.perf_counter()
+                print(f"figure {k} of {len(figures)}: {f.number}. {f.title}", end="", flush=True)
+                drawn.append(_draw_one(g, f, out, force))
+                print(f" ({time.perf_counter() - t0:.1f} s)", flush=True)
+        finally:
+            g.release()
+    seconds = time.perf_counter() - start
+    run = {"panel size": f"{size[0]}x{size[1]}", "date": datetime.date.today().isoformat(),
+           "run time": f"{seconds:.1f} s for {len(drawn)} figures"}
+    numbers = {"machine": facts, "run": run,
+               "figures": {str(p.number): {"title": p.title, "caption": p.result.caption,
+                                           "numbers": p.result.numbers, "values": p.result.values,
+                                           "files": p.files} for p in drawn}}
+    write_atomic(out / NUMBERS, lambda f: f.write(json.dumps(numbers, indent=2, default=float).encode()),
+                 overwrite=force)
+    return write_atomic(out / INDEX, lambda f: f.write(page_html(drawn, facts, run).encode()),
+                        overwrite=force)

@@ -1,0 +1,132 @@
+"""Figures 1-3: the lighting equation's parts — the four factors, attenuation, the spotlight."""
+
+import copy
+
+import numpy as np
+
+from app.lecture.gallery import Gallery
+from app.lecture.plots import Series, line_plot
+from app.lecture.result import Panel, Result
+from app.reference.lighting import shade
+from app.scene.contract import Material, Scene
+
+FACTORS = ("ambient", "diffuse", "specular", "emission")
+
+
+def only(material: Material, factor: str) -> Material:
+    """`material` with every factor but one set to zero."""
+    zero = np.zeros(3)
+    m = Material(ambient=zero, diffuse=zero, specular=zero, emission=zero,
+                 shininess=material.shininess)
+    setattr(m, factor, getattr(material, factor))
+    return m
+
+
+def four_factors(g: Gallery, scene: Scene) -> Result:
+    obj = scene.objects[0]
+    full = obj.material
+    panels, parts = [], []
+    for factor in FACTORS:
+        obj.material = only(full, factor)
+        image = g.render(scene, "phong")
+        parts.append(image.astype(np.int32))
+        panels.append(Panel(factor, f"{factor} only", image))
+    obj.material = full
+    total = g.render(scene, "phong")
+    panels.append(Panel("sum", "all four (the renderer's sum)", total))
+    summed = np.clip(sum(parts), 0, 255)
+    diff = np.abs(total.astype(np.int32) - summed).max(axis=-1)
+    r = Result(panels, "Final light = ambient + diffuse + specular + emission: one sphere lit by "
+               "each factor alone, and by the full equation. The sum image equals the per-pixel "
+               "clamped sum of the four, up to the 8-bit rounding of each part.")
+    r.add("largest |sum − clamped sum of the four|", f"{diff.max()} levels", "max_diff", int(diff.max()))
+    r.add("pixels within 1 level", f"{(diff <= 1).mean() * 100:.2f} %", "within_1",
+          float((diff <= 1).mean()))
+    return r
+
+
+def centre_row_world(g: Gallery, scene: Scene, mode: str = "phong"):
+    """The image, and the world-space hit points and coverage along its middle row."""
+    t = g.targets(scene, mode)
+    row = t.position.shape[0] // 2
+    p = t.position[row, :, :3].astype(np.float64)
+    view = g.renderer.frame(g.size[0] / g.size[1]).view
+    world = (np.c_[p, np.ones(len(p))] @ np.linalg.inv(view).T)[:, :3]
+    return t, world, t.covered[row]
+
+
+def _lights_one_at_a_time(scene: Scene):
+    """Each of the scene's lights alone (the file enables the first; the others are variants)."""
+    lights = scene.lights
+    for i, light in enumerate(lights):
+        s = copy.copy(scene)
+        lone = copy.copy(light)
+        lone.enabled = True
+        s.lights = [lone]
+        yield i, s, lone
+
+
+def attenuation(g: Gallery, scene: Scene) -> Result:
+    panels, series, deviations = [], [], []
+    r = Result([], "")
+    for i, s, light in _lights_one_at_a_time(scene):
+        c = light.attenuation
+        t, world, covered = centre_row_world(g, s)
+        x = world[covered, 0]
+        measured = t.color[t.color.shape[0] // 2, covered, 0] / 255.0
+        frame = g.renderer.frame(g.size[0] / g.size[1])
+        p_eye = t.position[t.position.shape[0] // 2, covered, :3].astype(np.float64)
+        n_eye = np.broadcast_to(frame.view[:3, :3] @ [0.0, 1.0, 0.0], p_eye.shape)
+        expected = shade(p_eye, n_eye, frame.lights, s.objects[0].material)[:, 0]
+        deviations.append(float(np.abs(measured - expected).max() * 255))
+        label = f"c = ({c[0]:g}, {c[1]:g}, {c[2]:g})"
+        panels.append(Panel(f"c{i + 1}", label, t.color))
+        series.append(Series(label, x, measured))
+        d_edge = float(np.linalg.norm(light.position - [x.max(), 0.0, 0.0]))
+        f_edge = 1.0 / max(c[0] + c[1] * d_edge + c[2] * d_edge ** 2, 1.0)
+        r.add(f"f_att at the plane's edge (d = {d_edge:.2f}), {label}", f"{f_edge:.3f}",
+              f"f_edge_{i + 1}", f_edge)
+    plot = line_plot(series, (2 * g.size[0], g.size[1]), "intensity along the middle row",
+                     "x (world units)", "red channel / 255", (0.0, 1.0))
+    panels.append(Panel("profile", "profile along the middle row (measured)", plot))
+    r.panels = panels
+    r.caption = ("f_att = min(1 / (c1 + c2·d + c3·d²), 1): a plane under a point light with three "
+                 "(c1, c2, c3). Only diffuse reflection, so the profile is (N·L)·f_att(d).")
+    r.add("largest |profile − float64 equation|", f"{max(deviations):.2f} levels", "max_deviation",
+          max(deviations))
+    return r
+
+
+def spot_radii(world: np.ndarray, covered: np.ndarray, red: np.ndarray, centre: np.ndarray
+               ) -> tuple[float, float]:
+    """(core, cone) radius on the plane: farthest hit at full intensity, and farthest lit."""
+    r = np.linalg.norm((world - centre)[:, [0, 2]], axis=1)
+    core = r[covered & (red >= 254)]
+    lit = r[covered & (red > 0)]
+    return (float(core.max()) if core.size else 0.0), (float(lit.max()) if lit.size else 0.0)
+
+
+def spotlight(g: Gallery, scene: Scene) -> Result:
+    panels, series = [], []
+    r = Result([], "")
+    for i, s, light in _lights_one_at_a_time(scene):
+        t, world, covered = centre_row_world(g, s)
+        red = t.color[t.color.shape[0] // 2, :, 0]
+        centre = light.position * [1.0, 0.0, 1.0]
+        core, cone = spot_radii(world, covered, red, centre)
+        height = float(light.position[1])
+        label = f"cutoff {light.cutoff:g}°, beam {light.beam_width:g}°"
+        panels.append(Panel(f"spot{i + 1}", label, t.color))
+        series.append(Series(label, world[covered, 0], red[covered] / 255.0))
+        r.add(f"{label}: core radius measured / h·tan(beam)",
+              f"{core:.3f} / {height * np.tan(np.radians(light.beam_width)):.3f}", f"core_{i + 1}", core)
+        r.add(f"{label}: cone radius measured / h·tan(cutoff)",
+              f"{cone:.3f} / {height * np.tan(np.radians(light.cutoff)):.3f}", f"cone_{i + 1}", cone)
+    plot = line_plot(series, (2 * g.size[0], g.size[1]), "f_spot along the middle row",
+                     "x (world units)", "red / 255", (0.0, 1.0))
+    panels.append(Panel("profile", "profile across the cone edge (measured)", plot))
+    r.panels = panels
+    r.caption = ("f_spot(L, direction, cutoff, beam width): a spot straight above a plane, lit "
+                 "by ambient light only so that the image is f_spot itself: full intensity inside "
+                 "the beam width, a linear ramp in angle out to the cutoff, zero outside.")
+    return r

@@ -1,0 +1,138 @@
+"""The drawing kit every figure uses: one renderer on one context, at the gallery's size.
+
+Besides the normal renderer it draws the gallery's *demonstration* programs
+(shaders/lecture/: deliberately wrong variants that #include the one lighting
+equation) and measures what figures quote: errors against the analytic
+ray caster and frame times.
+"""
+
+import time
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from app.reference.raycast import Reference, raycast
+from app.render.programs import program_spec
+from app.render.renderer import DrawStats, Renderer, RenderTargets
+from app.render.targets import OffscreenTarget
+from app.render.uniforms import set_lights, set_material, set_object
+from app.render.variants import group_lights, object_keys
+from app.scene.contract import Scene
+
+TIMED_FRAMES = 9   # median of this many draws after WARM_FRAMES
+WARM_FRAMES = 2
+
+
+@dataclass
+class ImageError:
+    """|image − reference| in 8-bit levels (largest channel) over pixels both cover."""
+
+    mean: float
+    max: float
+    pixels: int
+
+    def text(self) -> str:
+        return f"mean {self.mean:.2f}, max {self.max:.0f} levels ({self.pixels} px)"
+
+
+def erode(mask: np.ndarray, steps: int = 1) -> np.ndarray:
+    """Pixels whose 4-neighbours are all in `mask` (silhouette pixels are partly covered)."""
+    m = mask.copy()
+    for _ in range(steps):
+        inner = m.copy()
+        inner[1:] &= m[:-1]
+        inner[:-1] &= m[1:]
+        inner[:, 1:] &= m[:, :-1]
+        inner[:, :-1] &= m[:, 1:]
+        inner[[0, -1], :] = False
+        inner[:, [0, -1]] = False
+        m = inner
+    return m
+
+
+def image_error(color: np.ndarray, covered: np.ndarray, ref: Reference) -> ImageError:
+    """Error of a render (its colour and coverage) against the ray-cast reference."""
+    mask = erode(covered & ref.covered)
+    diff = np.abs(color.astype(np.int32) - ref.color.astype(np.int32)).max(axis=-1)[mask]
+    if diff.size == 0:
+        return ImageError(0.0, 0.0, 0)
+    return ImageError(float(diff.mean()), float(diff.max()), int(diff.size))
+
+
+class Gallery:
+    """Renders scenes at `size` = (W, H) on `ctx`, in the normal modes or a demonstration program."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int]) -> None:
+        self.ctx, self.size = ctx, tuple(size)
+        self.renderer = Renderer(ctx)
+        self._target = OffscreenTarget(ctx, self.size, 0, floats=True)
+
+    def render(self, scene: Scene, mode: str) -> np.ndarray:
+        """The normal renderer's image of `scene` in `mode`."""
+        self.renderer.load(scene)
+        return self.renderer.render(mode, self.size)
+
+    def targets(self, scene: Scene, mode: str) -> RenderTargets:
+        """Colour plus the eye-space position and normal the equation used."""
+        self.renderer.load(scene)
+        return self.renderer.render_targets(mode, self.size)
+
+    @property
+    def stats(self) -> DrawStats:
+        """What the last normal draw cost (faces, vertices, fragments, evaluations)."""
+        return self.renderer.stats
+
+    def reference(self, scene: Scene) -> Reference:
+        """The analytic ray-cast image of `scene` (analytic shapes only)."""
+        return raycast(scene, self.size)
+
+    def error(self, scene: Scene, mode: str, ref: Reference | None = None) -> ImageError:
+        t = self.targets(scene, mode)
+        return image_error(t.color, t.covered, ref or self.reference(scene))
+
+    def frame_ms(self, scene: Scene, mode: str) -> float:
+        """Median milliseconds of one draw + glFinish (the renderer's programs, this size)."""
+        self.renderer.load(scene)
+        w, h = self.size
+        times = []
+        for i in range(WARM_FRAMES + TIMED_FRAMES):
+            self._target.clear(scene.render.background)
+            start = time.perf_counter()
+            self.renderer.draw(mode, w, h)
+            self.ctx.finish()
+            if i >= WARM_FRAMES:
+                times.append(time.perf_counter() - start)
+        return float(np.median(times) * 1e3)
+
+    def demonstration(self, scene: Scene, stages: dict[str, str]) -> RenderTargets:
+        """Draw `scene` with a demonstration program: the Phong program's lighting
+        defines, but these stage files (under shaders/)."""
+        r = self.renderer
+        r.load(scene)
+        w, h = self.size
+        self._target.clear(scene.render.background)
+        ctx = self.ctx
+        ctx.viewport = (0, 0, w, h)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        ctx.disable(moderngl.CULL_FACE)
+        frame = r.frame(w / h)
+        lights = group_lights(frame.lights)
+        keys = object_keys(scene, lights, "phong")
+        for obj, of, gpu, (_, key) in zip(scene.objects, frame.objects, r.gpu_meshes, keys, strict=True):
+            spec = program_spec(stages, key.defines(), name=f"lecture-{key.slug}",
+                                about=f"lecture demonstration {stages}", kind="lecture")
+            program = r.programs.get(spec)
+            set_lights(program, lights)
+            set_object(program, of)
+            set_material(program, obj.material)
+            ctx.front_face = "cw" if of.mirrored else "ccw"
+            gpu.vao(program).render(moderngl.TRIANGLES)
+        ctx.front_face = "ccw"
+        return RenderTargets(color=self._target.read_color(), position=self._target.read_float(1),
+                             normal=self._target.read_float(2))
+
+    def release(self) -> None:
+        self._target.release()
+        self.renderer.release()

@@ -1,0 +1,82 @@
+"""Profile plots drawn with Pillow, so a plain install (no matplotlib) draws the whole gallery."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+COLOURS = [(230, 90, 60), (70, 150, 230), (90, 190, 90), (220, 180, 60), (180, 110, 220)]
+BACKGROUND = (255, 255, 255)
+INK = (40, 40, 40)
+GRID = (225, 225, 225)
+
+
+@dataclass
+class Series:
+    label: str
+    x: np.ndarray
+    y: np.ndarray
+    dashed: bool = False
+    steps: bool = False  # drawn as a staircase (value held until the next sample)
+
+
+def _font(size: int) -> ImageFont.ImageFont:
+    return ImageFont.load_default(size=size)
+
+
+def _tick(value: float, span: float) -> str:
+    """A tick label; rounding noise near zero (-1.2e-07) reads 0."""
+    return f"{0.0 if abs(value) < 1e-6 * span else value:.3g}"
+
+
+def line_plot(series: list[Series], size: tuple[int, int], title: str, x_label: str, y_label: str,
+              y_range: tuple[float, float] | None = None) -> np.ndarray:
+    """A line plot of `series` as an (H, W, 3) uint8 image, with axes, ticks and a legend."""
+    w, h = size
+    img = Image.new("RGB", (w, h), BACKGROUND)
+    draw = ImageDraw.Draw(img)
+    fs = max(9, h // 22)
+    left, right, top, bottom = 5 * fs, w - fs, 2 * fs, h - 3 * fs
+    xs = np.concatenate([s.x for s in series])
+    ys = np.concatenate([s.y for s in series])
+    x0, x1 = float(xs.min()), float(xs.max())
+    y0, y1 = y_range or (float(ys.min()), float(ys.max()))
+    x1, y1 = (x1 if x1 > x0 else x0 + 1), (y1 if y1 > y0 else y0 + 1)
+
+    def px(x: np.ndarray, y: np.ndarray) -> list[tuple[float, float]]:
+        u = left + (np.asarray(x) - x0) / (x1 - x0) * (right - left)
+        v = bottom - (np.asarray(y) - y0) / (y1 - y0) * (bottom - top)
+        return list(zip(u.tolist(), v.tolist(), strict=True))
+
+    for t in np.linspace(y0, y1, 5):
+        (_, v), = px([x0], [t])
+        draw.line([(left, v), (right, v)], fill=GRID)
+        draw.text((left - 4, v), _tick(t, y1 - y0), fill=INK, anchor="rm", font=_font(fs))
+    for t in np.linspace(x0, x1, 5):
+        (u, _), = px([t], [y0])
+        draw.text((u, bottom + 4), _tick(t, x1 - x0), fill=INK, anchor="ma", font=_font(fs))
+    draw.rectangle([left, top, right, bottom], outline=INK)
+    for i, s in enumerate(series):
+        x, y = np.asarray(s.x, float), np.clip(np.asarray(s.y, float), y0, y1)
+        if s.steps:
+            x, y = np.repeat(x, 2)[1:], np.repeat(y, 2)[:-1]
+        points = px(x, y)
+        colour = COLOURS[i % len(COLOURS)]
+        if s.dashed:
+            for a, b in list(zip(points, points[1:], strict=False))[::2]:
+                draw.line([a, b], fill=colour, width=2)
+        else:
+            draw.line(points, fill=colour, width=2)
+        draw.text((right - 4, top + 4 + i * (fs + 3)), s.label, fill=colour, anchor="ra", font=_font(fs))
+    draw.text((w / 2, 4), title, fill=INK, anchor="ma", font=_font(fs))
+    draw.text(((left + right) / 2, h - 4), x_label, fill=INK, anchor="md", font=_font(fs))
+    draw.text((4, top - 4), y_label, fill=INK, anchor="ld", font=_font(fs))
+    return np.asarray(img)
+
+
+def bands(levels: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """A strip of uniform grey bands, one per level (0..255), left to right."""
+    w, h = size
+    edges = np.linspace(0, w, len(levels) + 1).astype(int)
+    column = np.repeat(np.asarray(levels, np.uint8), np.diff(edges))
+    return np.repeat(np.repeat(column[None, :, None], h, axis=0), 3, axis=2)

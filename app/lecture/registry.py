@@ -1,0 +1,64 @@
+"""The lecture's figures, in the slides' order: number, title, scene file and drawing function.
+
+To add a figure: write its scene as assets/scenes/lecture/NN-slug.toml, a function
+`draw(g: Gallery, scene: Scene) -> Result` in one of the fig_* modules, and a line
+here; then a test in tests/test_lecture_figures.py (docs/lecture.md).
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from app.errors import ShadelabError
+from app.lecture import fig_equation
+from app.lecture.gallery import Gallery
+from app.lecture.result import Result
+from app.resources import asset_dir
+from app.scene.contract import Scene
+
+
+@dataclass(frozen=True)
+class Figure:
+    number: int
+    slug: str
+    title: str
+    draw: Callable[[Gallery, Scene], Result]
+
+    @property
+    def stem(self) -> str:
+        """`01-four-factors`: the scene file's and the PNGs' name."""
+        return f"{self.number:02d}-{self.slug}"
+
+    def scene_path(self) -> Path:
+        return scene_dir() / f"{self.stem}.toml"
+
+
+FIGURES: list[Figure] = [
+    Figure(1, "four-factors", "The four factors", fig_equation.four_factors),
+    Figure(2, "attenuation", "Attenuation", fig_equation.attenuation),
+    Figure(3, "spotlight", "The spotlight", fig_equation.spotlight),
+]
+BY_NUMBER = {f.number: f for f in FIGURES}
+
+
+def scene_dir() -> Path:
+    return asset_dir() / "scenes" / "lecture"
+
+
+def figure(number: int) -> Figure:
+    """Figure `number`, or a one-line error naming the numbers there are."""
+    if number not in BY_NUMBER:
+        raise ShadelabError(f"no lecture figure {number} (there are 1 to {len(FIGURES)})")
+    return BY_NUMBER[number]
+
+
+def parse_only(text: str) -> list[Figure]:
+    """`--only 1,3,5` as figures in the lecture's order; a bad entry is a one-line error."""
+    numbers = set()
+    for part in text.split(","):
+        try:
+            numbers.add(int(part.strip()))
+        except ValueError:
+            raise ShadelabError(f"--only: {part.strip()!r} is not a figure number "
+                                f"(expected numbers such as 1,3,5)") from None
+    return [figure(n) for n in sorted(numbers)]
