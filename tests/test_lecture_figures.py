@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from lecture_support import SIZE, gallery_run
 
+from app.geometry.shapes import make_shape
 from app.lecture.registry import figure
+from app.reference.lighting import shade, to_8bit
 from app.reference.raycast import pixel_rays, raycast
 from app.scene.frame import prepare_frame
 from app.scene.parse import load_scene
@@ -89,3 +91,102 @@ def test_3_the_measured_core_and_cone_radii_match_the_angles(run):
         assert values[f"core_{i + 1}"] == pytest.approx(core, abs=1.5 * pixel)
         assert values[f"cone_{i + 1}"] == pytest.approx(cone, abs=1.5 * pixel)
         assert (red[inside[row] & (r > cone + pixel)] == 0).all()  # nothing outside the cone
+
+
+def eye_mesh(number: int):
+    """Figure `number`'s first object as an analytic mesh in eye space, the scene's frame,
+    and each face's centroid and unit normal N = (v1 − v0) × (v2 − v0), seen side out."""
+    scene = scene_of(number)
+    obj = scene.objects[0]
+    mesh = make_shape(obj.mesh, obj.params)
+    frame = prepare_frame(scene, scene.camera, SIZE[0] / SIZE[1])
+    mv = frame.objects[0].model_view
+    p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+    v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
+    n = np.cross(v1 - v0, v2 - v0)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    centre = (v0 + v1 + v2) / 3
+    return scene, frame, (v0, v1, v2), centre, n
+
+
+def row_faces(frame, triangles, row: int) -> np.ndarray:
+    """Index of the nearest triangle each pixel ray of `row` hits (Möller–Trumbore), -1 if none."""
+    rays = pixel_rays(frame.projection, SIZE)[row]
+    v0, v1, v2 = triangles
+    e1, e2 = v1 - v0, v2 - v0
+    pv = np.cross(rays[:, None, :], e2[None])
+    det = np.einsum("fk,rfk->rf", e1, pv)
+    tv = -v0[None]  # the eye is the origin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.einsum("rfk,rfk->rf", np.broadcast_to(tv, pv.shape), pv) / det
+        qv = np.cross(np.broadcast_to(tv, pv.shape), e1[None])
+        v = np.einsum("rk,rfk->rf", rays, qv) / det
+        t = np.einsum("fk,rfk->rf", e2, qv) / det
+    hit = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    t = np.where(hit, t, np.inf)
+    return np.where(np.isfinite(t.min(axis=1)), t.argmin(axis=1), -1)
+
+
+def test_4_each_face_has_the_equations_colour_at_its_centroid(run):
+    scene, frame, _, centre, n = eye_mesh(4)
+    facing = np.sum(n * -centre, axis=1) / np.linalg.norm(centre, axis=1)
+    front = facing > 0.3  # faces seen well enough to cover several pixels
+    expected = to_8bit(shade(centre[front], n[front], frame.lights, scene.objects[0].material))
+    clip = np.c_[centre[front], np.ones(front.sum())] @ frame.projection.T
+    ndc = clip[:, :2] / clip[:, 3:]
+    col = np.floor((ndc[:, 0] + 1) / 2 * SIZE[0]).astype(int)
+    row = np.floor((1 - ndc[:, 1]) / 2 * SIZE[1]).astype(int)
+    image = run.panel(4, "flat")
+    got = image[row, col].astype(int)
+    assert front.sum() >= 15
+    assert np.abs(got - expected.astype(int)).max() <= 1
+    assert run.figure(4)["values"]["max_diff"] <= 1
+
+
+def test_5_flat_shading_shows_false_edges_the_sphere_does_not_have(run):
+    ref = raycast(scene_of(5), SIZE)
+    inner = ref.covered.copy()
+    for axis, shift in ((0, 2), (0, -2), (1, 2), (1, -2)):
+        inner &= np.roll(ref.covered, shift, axis)
+
+    def jumps(img):
+        a = img.astype(int)
+        return np.abs(a[:, 1:] - a[:, :-1]).max(axis=-1)[inner[:, 1:] & inner[:, :-1]]
+
+    flat, exact = jumps(run.panel(5, "flat")), jumps(ref.color)
+    assert flat.max() >= 20 and flat.max() >= 5 * exact.max()
+
+
+@pytest.mark.parametrize("number", [6, 7])
+def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
+    scene, frame, triangles, centre, n = eye_mesh(number)
+    row = SIZE[1] // 2
+    face = row_faces(frame, triangles, row)
+    hit = face >= 0
+    seen = np.where((np.sum(n * -centre, axis=1) < 0)[:, None], -n, n)
+    expected = to_8bit(shade(centre[face[hit]], seen[face[hit]], frame.lights,
+                             scene.objects[0].material))[:, 0].astype(int)
+    got = run.panel(number, "flat")[row, hit, 0].astype(int)
+    f = face[hit]
+    # both sample pixel centres, so only a centre on an edge can pick the other face
+    assert hit.sum() > SIZE[0] // 2
+    assert (np.abs(got - expected) <= 1).mean() > 0.95
+    steps = np.abs(np.diff(expected))[f[1:] != f[:-1]]
+    assert steps.mean() >= 1.0  # the steps are still there, by the equation itself
+    if number == 6:
+        assert len(scene_of(6).objects) == 1 and len(triangles[0]) > 10_000
+        assert run.figure(6)["values"]["mean_step"] == pytest.approx(
+            np.abs(np.diff(got))[f[1:] != f[:-1]].mean(), abs=1e-6)
+
+
+def test_7_the_bands_are_the_flat_rows_plateaus_uniform(run):
+    flat_row = run.panel(7, "flat")[SIZE[1] // 2, :, 0].astype(int)
+    background = round(scene_of(7).render.background[0] * 255)
+    inside = np.flatnonzero(flat_row != background)
+    values = flat_row[inside[0]:inside[-1] + 1]
+    plateaus = values[np.r_[True, values[1:] != values[:-1]]]
+    strip = run.panel(7, "bands")
+    assert (strip == strip[:1]).all()  # every column one uniform colour
+    top = strip[0, :, 0].astype(int)
+    assert list(top[np.r_[True, top[1:] != top[:-1]]]) == list(plateaus)
+    assert run.figure(7)["values"]["levels"] == list(plateaus)

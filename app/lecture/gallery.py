@@ -19,6 +19,8 @@ from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object
 from app.render.variants import group_lights, object_keys
 from app.scene.contract import Scene
+from app.viewer.glstate import GLRegistry
+from app.viewer.overlays import NORMAL_LENGTH, MeshOverlays, OverlayPrograms
 
 TIMED_FRAMES = 9   # median of this many draws after WARM_FRAMES
 WARM_FRAMES = 2
@@ -104,6 +106,25 @@ class Gallery:
             if i >= WARM_FRAMES:
                 times.append(time.perf_counter() - start)
         return float(np.median(times) * 1e3)
+
+    def with_normals(self, scene: Scene, mode: str, normals: str = "face") -> np.ndarray:
+        """`mode`'s image with the viewer's normal lines ("face", "vertex" or "both") over it."""
+        r = self.renderer
+        r.load(scene)
+        w, h = self.size
+        registry = GLRegistry()
+        overlays = MeshOverlays(self.ctx, OverlayPrograms(r.programs), registry)
+        try:
+            self._target.clear(scene.render.background)
+            r.draw(mode, w, h)
+            lo, hi = r.world_bounds()
+            frame = r.frame(w / h)
+            length = NORMAL_LENGTH * 2.5 * float(np.linalg.norm(hi - lo)) * frame.eye_scale
+            overlays.draw(r, frame, wireframe=False, normals=normals, length=length)
+            return self._target.read_color()
+        finally:
+            overlays.release()
+            registry.release_all()
 
     def demonstration(self, scene: Scene, stages: dict[str, str]) -> RenderTargets:
         """Draw `scene` with a demonstration program: the Phong program's lighting

@@ -62,9 +62,11 @@ def line_plot(series: list[Series], size: tuple[int, int], title: str, x_label: 
             x, y = np.repeat(x, 2)[1:], np.repeat(y, 2)[:-1]
         points = px(x, y)
         colour = COLOURS[i % len(COLOURS)]
-        if s.dashed:
-            for a, b in list(zip(points, points[1:], strict=False))[::2]:
-                draw.line([a, b], fill=colour, width=2)
+        if s.dashed:  # dashes of about 8 pixels, whatever the sample spacing
+            length = np.r_[0.0, np.cumsum(np.hypot(*np.diff(np.array(points), axis=0).T))]
+            for j, (a, b) in enumerate(zip(points, points[1:], strict=False)):
+                if int(length[j] // 8) % 2 == 0:
+                    draw.line([a, b], fill=colour, width=2)
         else:
             draw.line(points, fill=colour, width=2)
         draw.text((right - 4, top + 4 + i * (fs + 3)), s.label, fill=colour, anchor="ra", font=_font(fs))

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.lecture import fig_equation
+from app.lecture import fig_equation, fig_flat
 from app.lecture.gallery import Gallery
 from app.lecture.result import Result
 from app.resources import asset_dir
@@ -37,6 +37,10 @@ FIGURES: list[Figure] = [
     Figure(1, "four-factors", "The four factors", fig_equation.four_factors),
     Figure(2, "attenuation", "Attenuation", fig_equation.attenuation),
     Figure(3, "spotlight", "The spotlight", fig_equation.spotlight),
+    Figure(4, "face-normal", "The face normal", fig_flat.face_normal),
+    Figure(5, "flat-false-edges", "Flat shading's false edges", fig_flat.false_edges),
+    Figure(6, "more-faces", "More faces, still edges", fig_flat.more_faces),
+    Figure(7, "mach-bands", "Mach bands", fig_flat.mach_bands),
 ]
 BY_NUMBER = {f.number: f for f in FIGURES}
 
