@@ -190,3 +190,135 @@ def test_7_the_bands_are_the_flat_rows_plateaus_uniform(run):
     top = strip[0, :, 0].astype(int)
     assert list(top[np.r_[True, top[1:] != top[:-1]]]) == list(plateaus)
     assert run.figure(7)["values"]["levels"] == list(plateaus)
+
+
+def inner_mask(covered: np.ndarray, steps: int = 2) -> np.ndarray:
+    m = covered.copy()
+    for axis, shift in ((0, steps), (0, -steps), (1, steps), (1, -steps)):
+        m &= np.roll(covered, shift, axis)
+    return m
+
+
+def error_against(image: np.ndarray, ref_color: np.ndarray, mask: np.ndarray) -> float:
+    return float(np.abs(image.astype(int) - ref_color.astype(int)).max(axis=-1)[mask].mean())
+
+
+def test_8_evaluations_are_faces_vertices_and_fragments(run):
+    scene = scene_of(8)
+    obj = scene.objects[0]
+    mesh = make_shape(obj.mesh, obj.params)
+    values = run.figure(8)["values"]
+    assert not scene.render.two_sided
+    assert values["evaluations_flat"] == len(mesh.faces)
+    assert values["evaluations_gouraud"] == len(np.unique(mesh.faces))  # every vertex a face uses
+    covered = raycast(scene, SIZE).covered.sum()
+    assert covered * 0.9 <= values["evaluations_phong"] <= 2 * covered  # fragments, with overdraw
+    assert values["evaluations_flat"] < values["evaluations_phong"]
+
+
+def welded(obj):
+    """The shape's faces on its unique positions (the seam and poles closed)."""
+    mesh = make_shape(obj.mesh, obj.params)
+    positions, inverse = np.unique(mesh.positions, axis=0, return_inverse=True)
+    faces = inverse.reshape(-1)[mesh.faces]
+    return positions, faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
+                            & (faces[:, 0] != faces[:, 2])]
+
+
+def summed_normals(positions, faces, weighting: str) -> np.ndarray:
+    """The lecture's N = Σ wᵢ N̂ᵢ over the faces around each vertex, normalised."""
+    corners = positions[faces]
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    unit = cross / np.linalg.norm(cross, axis=1, keepdims=True)
+    total = np.zeros_like(positions)
+    for k in range(3):
+        if weighting == "uniform":
+            w = np.ones(len(faces))
+        elif weighting == "area":
+            w = np.linalg.norm(cross, axis=1) / 2
+        else:
+            a = corners[:, (k + 1) % 3] - corners[:, k]
+            b = corners[:, (k + 2) % 3] - corners[:, k]
+            w = np.arccos(np.clip(np.sum(a * b, 1) / np.linalg.norm(a, axis=1)
+                                  / np.linalg.norm(b, axis=1), -1, 1))
+        np.add.at(total, faces[:, k], w[:, None] * unit)
+    return total / np.linalg.norm(total, axis=1, keepdims=True)
+
+
+def degrees(a, b):
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=1) / np.linalg.norm(b, axis=1), -1, 1)))
+
+
+@pytest.mark.parametrize("weighting", ["uniform", "area", "angle"])
+def test_9_each_weightings_error_against_the_analytic_normal(run, weighting):
+    positions, faces = welded(scene_of(9).objects[0])
+    err = degrees(summed_normals(positions, faces, weighting), positions)
+    mean, worst = run.figure(9)["values"][f"error_{weighting}"]
+    assert mean == pytest.approx(err.mean(), abs=1e-3) and worst == pytest.approx(err.max(), abs=1e-3)
+    assert 0.1 < err.mean() < 10  # a real, visible error on this irregular mesh
+
+
+def test_10_computed_normals_differ_from_the_analytic_ones_by_what_is_quoted(run):
+    scene = scene_of(10)
+    positions, faces = welded(scene.objects[0])
+    err = degrees(summed_normals(positions, faces, "angle"), positions)
+    mean, worst = run.figure(10)["values"]["angle"]
+    assert mean == pytest.approx(err.mean(), abs=1e-3) and worst == pytest.approx(err.max(), abs=1e-3)
+    ref = raycast(scene, SIZE)
+    mask = inner_mask(ref.covered)
+    born, computed = run.panel(10, "born"), run.panel(10, "computed")
+    assert error_against(born, ref.color, mask) < 6 and error_against(computed, ref.color, mask) < 6
+    assert not np.array_equal(born, computed)
+
+
+def test_11_renormalising_brings_phong_to_the_reference(run):
+    ref = raycast(scene_of(11), SIZE)
+    mask = inner_mask(ref.covered, 3)
+    right, wrong = run.panel(11, "phong"), run.panel(11, "unnormalised")
+    assert error_against(right, ref.color, mask) < 0.5 * error_against(wrong, ref.color, mask)
+    assert wrong[mask].astype(int).sum() < right[mask].astype(int).sum()  # too dark, not too bright
+
+
+def test_12_phong_finds_the_small_highlight_gouraud_misses(run):
+    ref = raycast(scene_of(12), SIZE)
+    mask = inner_mask(ref.covered, 3)
+    phong, gouraud = run.panel(12, "phong"), run.panel(12, "gouraud")
+    assert error_against(phong, ref.color, mask) < error_against(gouraud, ref.color, mask)
+    peak = ref.color[mask].astype(int).sum(axis=-1).max()
+    assert phong[mask].astype(int).sum(axis=-1).max() > peak - 60
+    values = run.figure(12)["values"]
+    assert values["error_phong"] < values["error_gouraud"]
+    assert values["ms_phong"] > 0 and values["ms_gouraud"] > 0
+
+
+def cube_truth(scene):
+    """Ray-cast the first object, the cube [-1, 1]³, with its exact face normals (slab method)."""
+    frame = prepare_frame(scene, scene.camera, SIZE[0] / SIZE[1])
+    of = frame.objects[0]
+    rays = pixel_rays(frame.projection, SIZE).reshape(-1, 3)
+    to_obj = np.linalg.inv(of.model_view)
+    o, d = to_obj[:3, 3], rays @ to_obj[:3, :3].T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-1 - o) / d, (1 - o) / d
+    t_in = np.minimum(t1, t2)
+    t_enter, axis = t_in.max(axis=1), t_in.argmax(axis=1)
+    hit = t_enter <= np.maximum(t1, t2).min(axis=1)
+    local = o + t_enter[:, None] * d
+    n = np.zeros_like(local)
+    n[np.arange(len(n)), axis] = np.sign(local[np.arange(len(n)), axis])
+    n = n @ of.normal_matrix.T
+    colour = to_8bit(shade(t_enter[:, None] * rays, n, frame.lights, scene.objects[0].material))
+    return colour.reshape(SIZE[1], SIZE[0], 3), hit.reshape(SIZE[1], SIZE[0])
+
+
+def test_13_duplicated_vertices_keep_the_cubes_real_edges(run):
+    truth, hit = cube_truth(scene_of(13))
+    left = np.zeros_like(hit)
+    left[:, : SIZE[0] // 2] = True  # the cube's half of the image (the cylinder is on the right)
+    mask = inner_mask(hit & left, 2)
+    right, wrong = run.panel(13, "duplicated"), run.panel(13, "averaged")
+    e_right, e_wrong = error_against(right, truth, mask), error_against(wrong, truth, mask)
+    assert e_right < 1.5 and e_wrong > 5 * e_right
+    values = run.figure(13)["values"]
+    assert values["error_duplicated"] < values["error_averaged"]
+    assert values["vertices_duplicated"] > values["vertices_averaged"]

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.lecture import fig_equation, fig_flat
+from app.lecture import fig_equation, fig_flat, fig_smooth
 from app.lecture.gallery import Gallery
 from app.lecture.result import Result
 from app.resources import asset_dir
@@ -41,6 +41,13 @@ FIGURES: list[Figure] = [
     Figure(5, "flat-false-edges", "Flat shading's false edges", fig_flat.false_edges),
     Figure(6, "more-faces", "More faces, still edges", fig_flat.more_faces),
     Figure(7, "mach-bands", "Mach bands", fig_flat.mach_bands),
+    Figure(8, "gouraud", "Gouraud, 1971", fig_smooth.gouraud),
+    Figure(9, "vertex-normals", "Vertex normals", fig_smooth.vertex_normals),
+    Figure(10, "normal-source", "Where the normal comes from", fig_smooth.normal_source),
+    Figure(11, "renormalisation", "Phong, 1973, and renormalisation", fig_smooth.renormalisation),
+    Figure(12, "small-highlight", "Gouraud against Phong on a small highlight",
+           fig_smooth.small_highlight),
+    Figure(13, "real-edges", "Smooth shading also removes the real edges", fig_smooth.real_edges),
 ]
 BY_NUMBER = {f.number: f for f in FIGURES}
 
