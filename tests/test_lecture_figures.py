@@ -322,3 +322,31 @@ def test_13_duplicated_vertices_keep_the_cubes_real_edges(run):
     values = run.figure(13)["values"]
     assert values["error_duplicated"] < values["error_averaged"]
     assert values["vertices_duplicated"] > values["vertices_averaged"]
+
+
+@pytest.mark.parametrize("number", [14, 15])
+def test_14_15_normals_get_the_inverse_transpose_of_the_model_view_only(run, number):
+    ref = raycast(scene_of(number), SIZE)  # the exact sphere or ellipsoid
+    mask = inner_mask(ref.covered)
+    right = error_against(run.panel(number, "right"), ref.color, mask)
+    wrong = error_against(run.panel(number, "wrong"), ref.color, mask)
+    assert right < 1.0  # within the suite's tolerance for a finely tessellated surface
+    assert wrong > 10 and wrong > 20 * right  # clearly wrong
+    values = run.figure(number)["values"]
+    assert values["angle_right"] < 0.5 < 5 < values["angle_wrong"]
+
+
+def test_16_the_table_counts_faces_vertices_fragments_and_phong_is_closest(run):
+    scene = scene_of(16)
+    obj = scene.objects[0]
+    mesh = make_shape(obj.mesh, obj.params)
+    values = run.figure(16)["values"]
+    sides = 2 if scene.render.two_sided else 1
+    assert values["evaluations_flat"] == len(mesh.faces)
+    assert values["evaluations_gouraud"] == sides * len(np.unique(mesh.faces))
+    assert values["evaluations_phong"] >= raycast(scene, SIZE).covered.sum() * 0.9
+    ref = raycast(scene, SIZE)
+    mask = inner_mask(ref.covered)
+    errors = {m: error_against(run.panel(16, m), ref.color, mask) for m in ("flat", "gouraud", "phong")}
+    assert errors["phong"] < errors["gouraud"] < errors["flat"]
+    assert all(values[f"ms_{m}"] > 0 for m in errors)

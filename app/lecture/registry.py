@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.lecture import fig_equation, fig_flat, fig_smooth
+from app.lecture import fig_equation, fig_flat, fig_smooth, fig_transform
 from app.lecture.gallery import Gallery
 from app.lecture.result import Result
 from app.resources import asset_dir
@@ -48,6 +48,10 @@ FIGURES: list[Figure] = [
     Figure(12, "small-highlight", "Gouraud against Phong on a small highlight",
            fig_smooth.small_highlight),
     Figure(13, "real-edges", "Smooth shading also removes the real edges", fig_smooth.real_edges),
+    Figure(14, "no-projection", "Normals get the model-view, not the projection",
+           fig_transform.no_projection),
+    Figure(15, "normal-matrix", "The normal matrix", fig_transform.normal_matrix),
+    Figure(16, "where-computed", "Where the lighting is computed", fig_transform.where_computed),
 ]
 BY_NUMBER = {f.number: f for f in FIGURES}
 
