@@ -11,7 +11,7 @@ from app.lecture.result import Result
 
 STYLE = """
 body { font-family: sans-serif; max-width: 1400px; margin: 1em auto; padding: 0 1em; color: #222; }
-figure { margin: 2em 0; border-top: 1px solid #ccc; padding-top: 1em; }
+.figure { margin: 2em 0; border-top: 1px solid #ccc; padding-top: 1em; }
 .panels { display: flex; flex-wrap: wrap; gap: 8px; }
 .panel { margin: 0; }
 .panel img { display: block; max-width: 100%; }
