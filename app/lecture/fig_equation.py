@@ -39,7 +39,9 @@ def four_factors(g: Gallery, scene: Scene) -> Result:
     r = Result(panels, "Final light = ambient + diffuse + specular + emission: one sphere lit by "
                "each factor alone, and by the full equation. The sum image equals the per-pixel "
                "clamped sum of the four, up to the 8-bit rounding of each part.")
-    r.add("largest |sum − clamped sum of the four|", f"{diff.max()} level{'' if diff.max() == 1 else 's'}", "max_diff", int(diff.max()))
+    worst = int(diff.max())
+    r.add("largest |sum − clamped sum of the four|", f"{worst} level{'' if worst == 1 else 's'}",
+          "max_diff", worst)
     r.add("pixels within 1 level", f"{(diff <= 1).mean() * 100:.2f} %", "within_1",
           float((diff <= 1).mean()))
     return r

@@ -175,7 +175,8 @@ def real_edges(g: Gallery, scene: Scene) -> Result:
                "also the real ones. Averaging the normals across a crease (wrong) rounds the cube and "
                "the cylinder's rim; the fix is to duplicate the vertices at the creases, each copy with "
                "the normal of its own side (right). Error: against the equation with the true face "
-               "normal at each pixel.")
+               "normal at each pixel (exact for the cube and the cylinder's rim; on fandisk.obj, "
+               "whose curved parts are meant smooth, only on its flat parts).")
     for crease, name, label, wrong in ((180.0, "averaged", "normals averaged across the creases", True),
                                        (30.0, "duplicated", "vertices duplicated at creases > 30°", False)):
         image, vertices, mean, worst = edge_error(g, scene, crease)
@@ -193,11 +194,15 @@ def _fandisk(g: Gallery, scene: Scene, r: Result) -> None:
         r.add("fandisk.obj", f"not found (set ${SHARED_MESHES_ENV})", "fandisk", None)
         return
     s = copy.copy(scene)
-    s.camera = None  # frame the fan disk
     base = copy.copy(scene.objects[0])
     base.mesh, base.base_dir, base.params = str(path), path.parent, {}
-    base.translate, base.rotate, base.scale = np.zeros(3), np.array([-60.0, 0.0, 30.0]), np.ones(3)
+    base.translate, base.rotate, base.scale = np.zeros(3), np.array([30.0, -40.0, 0.0]), np.ones(3)
     s.objects = [base]
+    s.camera = None
+    g.renderer.load(s)
+    camera = g.renderer.framing_camera()  # framed with room to spare: move in
+    camera.eye = camera.target + 0.6 * (camera.eye - camera.target)
+    s.camera = camera
     for crease in (10.0, 40.0, 180.0):
         image, vertices, mean, _ = edge_error(g, s, crease)
         r.panels.append(Panel(f"fandisk-{int(crease)}", f"fandisk.obj, crease {crease:g}°, "

@@ -43,7 +43,8 @@ def _right_and_wrong(g: Gallery, scene: Scene, stages: dict, wrong_label: str,
 
 def no_projection(g: Gallery, scene: Scene) -> Result:
     return _right_and_wrong(
-        g, scene, BY_PROJECTION, "normals given the projection too (lighting after projection)",
+        g, scene, BY_PROJECTION, "normals given the projection too (lighting after projection; "
+        "its z flip turns them away from the eye)",
         "normals given the model-view only (lighting in eye space)",
         "What happens to the normals? They get the model-view matrix but not the projection: "
         "that is why the two are kept apart. Modelling and viewing are rigid (or at least keep "
