@@ -16,7 +16,11 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 ARTEFACTS_ENV = "SHADELAB_TEST_ARTEFACTS"
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (.ci/run installs it)")
+@pytest.fixture(autouse=True)
+def _needs_chromium() -> None:
+    """A missing browser fails (a skip would pass the requirement unchecked)."""
+    if CHROMIUM is None:
+        pytest.fail("chromium not installed: apt-get install chromium (.ci/run does)")
 
 
 @pytest.fixture(scope="session")
