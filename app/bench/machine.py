@@ -12,21 +12,10 @@ from pathlib import Path
 
 import moderngl
 
-from app.platforms.info import gl_info
+from app.platforms.info import cpu_model, gl_info
 
 _PACKAGES = ("shadelab", "numpy", "moderngl", "glcontext", "trimesh", "flip-evaluator",
              "matplotlib", "scipy", "pyrender", "pyvista", "vtk")
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else platform's best guess."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def versions() -> dict[str, str]:

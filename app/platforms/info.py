@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import ctypes
+import platform
 from collections.abc import Callable
+from pathlib import Path
 from typing import Protocol
 
 import moderngl
@@ -70,3 +72,14 @@ def glsl_version(ctx: moderngl.Context) -> str:
             return value.decode("ascii", "replace")
     code = ctx.version_code
     return f"{code // 100}.{code % 100:02d}"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else platform's best guess."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
