@@ -15,9 +15,9 @@ from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
-from app.scene.parse import load_scene
+from app.scene.parse import load_scene, load_scene_or_mesh
 
-__all__ = ["load_scene", "render", "render_modes", "default_scene_path"]
+__all__ = ["load_scene", "load_scene_or_mesh", "render", "render_modes", "default_scene_path"]
 
 
 class _Contexts(threading.local):
@@ -53,14 +53,15 @@ def _release_contexts() -> None:
 def _as_scene(scene: Scene | str | Path | None) -> Scene:
     if scene is None:
         return load_scene(default_scene_path())
-    return scene if isinstance(scene, Scene) else load_scene(scene)
+    return scene if isinstance(scene, Scene) else load_scene_or_mesh(scene)
 
 
 def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...] = MODES,
                  size: tuple[int, int] | None = None,
                  backend: str = "auto", shaders: str = "specialised",
                  after: Callable[[Renderer], None] | None = None) -> dict[str, np.ndarray]:
-    """Render a scene (default: the bundled one) headless in each mode.
+    """Render a scene (a Scene, a TOML file or a mesh file; default: the bundled scene)
+    headless in each mode.
 
     `shaders`: "specialised" (programs generated from the scene) or "uber".
     `after(renderer)` runs once the modes are rendered, before the context goes

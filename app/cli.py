@@ -1,4 +1,4 @@
-"""The `shadelab` command: render, info, view, bench.
+"""The `shadelab` command: render, info, view, init, bench.
 
 User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 """
@@ -9,20 +9,24 @@ import os
 import sys
 from pathlib import Path
 
+from app import __version__
 from app.argparsing import ArgumentParser, size_arg
 from app.errors import SceneError, ShadelabError
 from app.files import describe_os_error, install_signal_exit
-from app.scene.contract import MODES
+from app.scene.contract import MODES, UP_AXES
 
 EXIT_USAGE = 2
+SCENE_HELP = ("scene TOML, or a mesh file (OBJ, PLY, STL, OFF, glTF/GLB) in a default scene "
+              "(default: the bundled scene)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="shadelab", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"shadelab {__version__}")
     sub = parser.add_subparsers(dest="command")
 
-    render = sub.add_parser("render", help="render a scene headless to PNG")
-    render.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+    render = sub.add_parser("render", help="render a scene or a mesh headless to PNG")
+    render.add_argument("scene", nargs="?", help=SCENE_HELP)
     render.add_argument("--mode", choices=[*MODES, "all"], help="shading mode (default: scene's)")
     render.add_argument("--size", type=size_arg, help="WxH in pixels (default: scene's)")
     render.add_argument("--out", type=Path,
@@ -35,16 +39,26 @@ def build_parser() -> argparse.ArgumentParser:
                              "uber program per mode driven by uniforms")
     render.add_argument("--dump-shaders", type=Path, metavar="DIR",
                         help="write the final GLSL of each program used, with its cache key, to DIR")
+    _up_option(render)
     _backend_option(render)
 
     info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
     _backend_option(info)
 
     view = sub.add_parser("view", help="open the interactive viewer")
-    view.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
+    view.add_argument("scene", nargs="?", help=SCENE_HELP)
     from app.viewer.options import add_view_arguments  # cheap: no GLFW import
 
     add_view_arguments(view)
+
+    init = sub.add_parser("init", help="write a commented scene file to start editing from")
+    init.add_argument("mesh", nargs="?", type=Path,
+                      help="mesh file to frame and light (default: a copy of the bundled scene, "
+                           "assets/scenes/default.toml)")
+    init.add_argument("--out", type=Path,
+                      help="scene file to write (default: scene.toml here, or the first free "
+                           "scene-N.toml); an existing file is never replaced")
+    _up_option(init)
 
     # Everything after `bench`, options and --help included, is app.bench's to parse: with
     # "-" not a prefix char here, "--quick" or "-h" first is a plain string REMAINDER takes.
@@ -55,17 +69,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _backend_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto",
-                   help="headless OpenGL backend (default: EGL, then OSMesa)")
+    from app.platforms.headless import BACKENDS
+
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
+                   help="headless OpenGL backend; auto (the default) tries EGL, then OSMesa")
+
+
+def _up_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--up", choices=UP_AXES,
+                   help="the mesh's up axis, turned to point up in the picture (default: y; "
+                        "e.g. z for CAD and Blender exports)")
+
+
+def _print_notes(scene) -> None:
+    for note in scene.notes:  # what the mesh file has that the picture will not show
+        print(f"shadelab: note: {note}", file=sys.stderr)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
     from app.images import image_format, write_image, write_new_image
-    from app.scene.parse import load_scene
+    from app.scene.parse import load_scene_or_mesh
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
-    scene = load_scene(scene_path)
+    scene = load_scene_or_mesh(scene_path, args.up, args.size)
+    _print_notes(scene)
     mode = args.mode or scene.render.mode
     modes = MODES if mode == "all" else (mode,)
     if args.out is not None:  # refuse a bad name before the work, not after
@@ -127,6 +155,24 @@ def cmd_view(args: argparse.Namespace) -> int:
     return run_viewer(args.scene, options_from_args(args))
 
 
+def cmd_init(args: argparse.Namespace) -> int:
+    from app.files import write_atomic, write_new
+    from app.scene.from_mesh import scene_toml
+
+    out = args.out or Path("scene.toml")
+    text = scene_toml(args.mesh, out, args.up or "y").encode()
+    if args.out is None:
+        written = write_new(out, lambda f: f.write(text))
+    else:
+        try:
+            written = write_atomic(out, lambda f: f.write(text))
+        except ShadelabError as exc:  # init has no --force: say so without suggesting one
+            raise ShadelabError(str(exc).replace(" (use --force to overwrite)",
+                                                 "; init never replaces a file")) from None
+    print(written)
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import main as bench_main
 
@@ -147,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
             print("shadelab: no display found; rendering the default scene headless instead",
                   file=sys.stderr)
             args = build_parser().parse_args(["render", "--mode", "all"])
-    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench}
+    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
+               "bench": cmd_bench}
     install_signal_exit()
     try:
         status = handler[args.command](args)

@@ -25,6 +25,8 @@ class Mesh:
     faces: np.ndarray
     normals: np.ndarray | None
     name: str = ""
+    # what the file held that shadelab does not draw ("texture", "material", ...): for notes
+    unused: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.positions = _rows(self.positions, np.float64, "positions")

@@ -48,12 +48,31 @@ def load_mesh_file(path: Path) -> Mesh:
     try:
         scene = _load_scene(path, data, suffix[1:])
         positions, faces, normals = _flatten(scene)
+        unused = unused_content(scene, suffix)
     except MeshError as exc:  # raised by _flatten, which does not know the path
         raise MeshError(source, exc.message) from None
     except Exception as exc:  # trimesh raises many types (ValueError, IndexError, KeyError...)
         raise MeshError(source, f"cannot read {suffix[1:].upper()} file: {_describe(exc)}") from exc
     _check(source, positions, faces)
-    return Mesh(positions, faces, normals, path.stem)
+    return Mesh(positions, faces, normals, path.stem, unused)
+
+
+def unused_content(scene: trimesh.Scene, suffix: str) -> tuple[str, ...]:
+    """What the file carries that shadelab ignores, in a fixed order: textures, materials,
+    colours (shading uses the scene's material), and STL's per-face normals."""
+    found = set()
+    for geometry in scene.geometry.values():
+        visual = getattr(geometry, "visual", None)
+        material = getattr(visual, "material", None)
+        if material is not None:
+            found.add("material")
+            if any(getattr(material, a, None) is not None for a in ("image", "baseColorTexture")):
+                found.add("texture")
+        if getattr(visual, "kind", None) in ("vertex", "face"):
+            found.add("colours")
+    if suffix == ".stl":  # the format holds face normals only
+        found.add("per-face normals")
+    return tuple(k for k in ("texture", "material", "colours", "per-face normals") if k in found)
 
 
 def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:

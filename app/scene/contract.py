@@ -17,6 +17,8 @@ MODES = ("flat", "gouraud", "phong")
 LIGHT_TYPES = ("directional", "point", "spot")
 LIGHT_SPACES = ("world", "camera")
 MAX_LIGHTS = 16
+# An object's up axis in its file: the object is turned so that axis points along world +Y.
+UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
 MAX_SIZE = 16384
 # Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
 # products of three stay finite and eye-space values fit float32 (README "Numerical behaviour").
@@ -82,6 +84,7 @@ class SceneObject:
     scale: np.ndarray = field(default_factory=lambda: np.ones(3))
     material: Material = field(default_factory=Material)
     base_dir: Path = field(default_factory=Path.cwd)
+    up: str = "y"  # one of UP_AXES
 
     def mesh_path(self) -> Path | None:
         """The mesh file this object loads, or None for a built-in shape."""
@@ -97,6 +100,7 @@ class Scene:
     camera: Camera | None = None
     render: RenderSettings = field(default_factory=RenderSettings)
     source: str = "<scene>"
+    notes: list[str] = field(default_factory=list)  # one line each: what a mesh file had unused
 
 
 def headlight() -> Light:

@@ -1,10 +1,33 @@
-"""The CPU mesh of a scene object: built-in shape or file, with its normals resolved."""
+"""The CPU mesh of a scene object: built-in shape or file, turned to its up axis, with its
+normals resolved."""
+
+import numpy as np
 
 from app.errors import MeshError, SceneError
 from app.geometry.mesh import Mesh, prepare_mesh
 from app.geometry.mesh_io import load_mesh_file
 from app.geometry.shapes import make_shape
 from app.scene.contract import SceneObject
+
+# Rotations (det +1, so faces keep their winding) taking each up axis to +Y; a Z-up
+# model's front (-Y, as in Blender) then faces +Z, towards the default camera.
+UP_ROTATIONS = {
+    "y": np.eye(3),
+    "z": np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
+    "x": np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]]),
+    "-y": np.diag([1, -1, -1]),
+    "-z": np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]]),
+    "-x": np.array([[0, 1, 0], [-1, 0, 0], [0, 0, 1]]),
+}
+
+
+def reoriented(mesh: Mesh, up: str) -> Mesh:
+    """`mesh` turned so that its `up` axis points along +Y (exact: signed axis swaps)."""
+    if up == "y":
+        return mesh
+    r = UP_ROTATIONS[up].astype(np.float64)
+    normals = None if mesh.normals is None else mesh.normals @ r.T
+    return Mesh(mesh.positions @ r.T, mesh.faces, normals, mesh.name, mesh.unused)
 
 
 def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:
@@ -16,6 +39,7 @@ def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:
         raise SceneError(source, key, str(exc)) from None
     name = obj.mesh if path is None else str(path)
     try:
-        return prepare_mesh(raw, obj.normals, obj.weighting, obj.crease_angle, name)
+        return prepare_mesh(reoriented(raw, obj.up), obj.normals, obj.weighting, obj.crease_angle,
+                            name)
     except ValueError as exc:
         raise MeshError(name, str(exc)) from None

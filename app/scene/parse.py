@@ -26,6 +26,7 @@ from app.scene.contract import (
     MAX_LIGHTS,
     MAX_SIZE,
     MODES,
+    UP_AXES,
     Camera,
     Light,
     Material,
@@ -33,6 +34,28 @@ from app.scene.contract import (
     Scene,
     SceneObject,
 )
+
+
+def load_scene_or_mesh(path: str | Path, up: str | None = None,
+                       size: tuple[int, int] | None = None) -> Scene:
+    """A scene TOML, or a mesh file (any other suffix) in its default scene (app/scene/from_mesh.py).
+
+    `up` (one of UP_AXES) and `size` shape a mesh's default scene; a scene file sets
+    them itself (`[[object]] up`, `[render] size`), so `up` is refused for one.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".toml":
+        from app.geometry.mesh_io import SUPPORTED_SUFFIXES  # trimesh: only for a mesh
+        from app.scene.from_mesh import mesh_scene
+
+        if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+            raise SceneError(str(path), None, f"neither a scene (.toml) nor a mesh file "
+                             f"({', '.join(SUPPORTED_SUFFIXES)})")
+        return mesh_scene(path, up or "y", size)
+    if up is not None:
+        raise SceneError(str(path), None, "--up applies to a mesh file; a scene sets `up` "
+                         "in each [[object]]")
+    return load_scene(path)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -144,7 +167,7 @@ def _light(r: "_Reader", t: Any, key: str) -> Light:
 
 
 _OBJECT_KEYS = {"mesh", "normals", "weighting", "crease_angle", "translate", "rotate", "scale",
-                "material"}
+                "material", "up"}
 
 
 def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
@@ -170,6 +193,7 @@ def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
         scale=r.vec3(t, key, "scale", d.scale),
         material=_material(r, t.get("material", {}), f"{key}.material"),
         base_dir=base_dir,
+        up=r.choice(t, key, "up", d.up, UP_AXES),
     )
     path = obj.mesh_path()
     if path is None:

@@ -22,8 +22,8 @@ from app.render.renderer import DrawStats, Renderer
 from app.render.shader_source import ShaderCompileError
 from app.resources import default_scene_path
 from app.resources import shader_dir as default_shader_dir
-from app.scene.contract import MODES, Camera, Light, Scene, SceneObject
-from app.scene.parse import load_scene
+from app.scene.contract import MODES, Camera, Light, Scene
+from app.scene.parse import load_scene_or_mesh
 from app.viewer import edits, keymap
 from app.viewer.camera import OrbitCamera
 from app.viewer.glstate import GLRegistry, ProcLoader, probe_gl_objects, rss_bytes
@@ -88,12 +88,7 @@ class SceneSource:
         self.kind = "scene" if self.path.suffix.lower() == ".toml" else "mesh"
 
     def load(self) -> Scene:
-        if self.kind == "scene":
-            return load_scene(self.path)
-        if not self.path.is_file():
-            raise ShadelabError(f"{self.path}: no such mesh file")
-        obj = SceneObject(mesh=str(self.path.resolve()), base_dir=self.path.resolve().parent)
-        return Scene(objects=[obj], source=str(self.path))  # headlight, framed camera
+        return load_scene_or_mesh(self.path)  # a mesh gets its default scene (scene/from_mesh.py)
 
     def files(self, scene: Scene | None) -> list[Path]:
         """The files whose change means a reload: the source and the meshes it loads."""
