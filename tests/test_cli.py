@@ -122,3 +122,47 @@ def test_egl_and_osmesa_give_the_same_image(tmp_path):
     for mode in ("flat", "gouraud", "phong"):
         a, b = png(tmp_path / f"egl-{mode}.png"), png(tmp_path / f"osmesa-{mode}.png")
         assert np.array_equal(a, b), f"{mode}: {np.abs(a.astype(int) - b).max()}"
+
+
+def test_render_takes_a_mesh_file_and_notes_what_it_ignores(tmp_path, mesh_dir):
+    r = shadelab("render", str(mesh_dir / "Duck.glb"), "--size", "64x48", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip() == "shadelab: note: Duck.glb: texture ignored; material from the scene"
+    assert png(tmp_path / "Duck-phong.png").shape == (48, 64, 3)
+    r = shadelab("render", str(mesh_dir / "bunny.ply"), "--size", "64x48", cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
+def test_init_writes_a_scene_that_renders_like_the_mesh_and_never_overwrites(tmp_path, mesh_dir):
+    teapot = str(mesh_dir / "teapot.stl")
+    r = shadelab("init", teapot, "--up", "z", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == "scene.toml", r.stderr
+    text = (tmp_path / "scene.toml").read_text()
+    for args in (("render", teapot, "--up", "z"), ("render", "scene.toml")):
+        r = shadelab(*args, "--mode", "all", "--separate", "--out", f"{args[1][-4:]}.png",
+                     cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+    for m in ("flat", "gouraud", "phong"):
+        assert np.array_equal(png(tmp_path / f".stl-{m}.png"), png(tmp_path / f"toml-{m}.png")), m
+    r = shadelab("init", str(mesh_dir / "bunny.ply"), "--out", "scene.toml", cwd=tmp_path)
+    assert r.returncode == 2 and "already exists" in r.stderr and "--force" not in r.stderr
+    assert (tmp_path / "scene.toml").read_text() == text
+    r = shadelab("init", cwd=tmp_path)  # no mesh: the bundled scene, under a free name
+    assert r.returncode == 0 and r.stdout.strip() == "scene-1.toml", r.stderr
+    assert (tmp_path / "scene-1.toml").read_bytes() == (REPO / "assets/scenes/default.toml").read_bytes()
+
+
+def test_version_prints_the_pyproject_version(tmp_path):
+    import tomllib
+
+    version = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["version"]
+    r = shadelab("--version", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == f"shadelab {version}"
+
+
+def test_backend_help_names_every_backend_and_says_auto_tries_egl_then_osmesa(tmp_path):
+    from app.platforms.headless import BACKENDS
+
+    r = shadelab("render", "--help", cwd=tmp_path)
+    assert "{" + ",".join(BACKENDS) + "}" in r.stdout
+    assert "tries EGL, then OSMesa" in " ".join(r.stdout.split())

@@ -6,7 +6,7 @@
     shadelab bench variants ...                         specialised programs and lean buffers
     shadelab bench viewer ...                           the interactive viewer's frame loop
 
-matplotlib and flip-evaluator (``pip install 'shadelab[bench]'``) are imported
+matplotlib and flip-evaluator (``pip install -e '.[bench]'``) are imported
 only here, never by the core package.
 """
 

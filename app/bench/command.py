@@ -53,7 +53,7 @@ def common_options(parser: argparse.ArgumentParser, out: str) -> None:
     parser.add_argument("--out", type=Path, default=Path(out), help=f"output folder (default: {out})")
     parser.add_argument("--force", action="store_true", help="replace this benchmark's files in --out")
     parser.add_argument("--backend", choices=BACKENDS, default="auto",
-                        help="headless OpenGL backend (default: EGL, then OSMesa)")
+                        help="headless OpenGL backend; auto (the default) tries EGL, then OSMesa")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -102,7 +102,7 @@ def require_optional() -> None:
         except ImportError:
             missing.append(package)
     if missing:
-        raise ShadelabError(f"bench: needs {' and '.join(missing)}: pip install 'shadelab[bench]'")
+        raise ShadelabError(f"bench: needs {' and '.join(missing)}: pip install -e '.[bench]'")
 
 
 def prepare_out(out: Path, paths: list[Path], force: bool) -> None:

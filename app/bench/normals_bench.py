@@ -148,7 +148,7 @@ def normals_command(argv: list[str]) -> int:
     paths = {ext: args.out / f"normals.{ext}" for ext in ("csv", "json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)
     if not has_scipy():
-        print("trimesh's vertex_normals left out: it needs scipy (pip install 'shadelab[bench]')")
+        print("trimesh's vertex_normals left out: it needs scipy (pip install -e '.[bench]')")
     machine = machine_info(None, None, ["normals", *argv])
     rows: list[dict] = []
     try:

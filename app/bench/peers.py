@@ -15,7 +15,7 @@ Frames are timed by wall clock in the worker; median of `--frames` after warm-up
   hard-coded in its framebuffer, it cannot be switched off);
 - PyVista (VTK, off screen; Phong with smooth shading; anti-aliasing off).
 
-pyrender and PyVista are optional (``pip install 'shadelab[peers]'``); a peer
+pyrender and PyVista are optional (``pip install -e '.[peers]'``); a peer
 that is not installed, or fails, is reported as such.
 """
 
@@ -184,7 +184,7 @@ def worker(argv: list[str]) -> int:
                 _say({"ms": (time.perf_counter() - start) * 1e3})
             _say({"image_mean": float(np.asarray(image).mean())})
     except ImportError as exc:
-        _say({"error": f"not installed ({exc.name}): pip install 'shadelab[peers]'"})
+        _say({"error": f"not installed ({exc.name}): pip install -e '.[peers]'"})
     except Exception as exc:  # a peer's own failure is a result to report, not a crash
         _say({"error": f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"})
     return 0

@@ -1,0 +1,110 @@
+"""A mesh file on its own: its default scene (app/scene/from_mesh.py), `up`, notes, and init's TOML.
+
+Oracles: the mesh file's own extents (analytic geometry) and the scene's background
+colour; the images come from the real renderer on the session's GL context.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.api import render
+from app.errors import SceneError
+from app.geometry.mesh import Mesh
+from app.geometry.mesh_io import SUPPORTED_SUFFIXES, load_mesh_file
+from app.scene.contract import UP_AXES
+from app.scene.from_mesh import MESH_CREASE_ANGLE, mesh_scene, scene_toml
+from app.scene.object_mesh import UP_ROTATIONS, reoriented
+from app.scene.parse import load_scene, load_scene_or_mesh, parse_scene
+
+SIZE = (160, 120)
+
+
+def silhouette(scene, size=SIZE) -> np.ndarray:
+    """Pixels that differ from the scene's background: the object's coverage."""
+    img = render(scene, size=size).astype(int)
+    return np.abs(img - np.round(scene.render.background * 255)).sum(axis=2) > 6
+
+
+def box(mask: np.ndarray) -> tuple[int, int]:
+    ys, xs = np.nonzero(mask)
+    return int(np.ptp(ys)) + 1, int(np.ptp(xs)) + 1
+
+
+def shared_meshes(mesh_dir: Path) -> list[Path]:
+    return sorted(p for p in mesh_dir.iterdir() if p.suffix.lower() in SUPPORTED_SUFFIXES)
+
+
+def test_every_shared_mesh_fills_most_of_the_frame_and_stays_inside(mesh_dir):
+    meshes = shared_meshes(mesh_dir)
+    assert len(meshes) >= 10
+    for path in meshes:
+        for size in (SIZE, (90, 160)):  # landscape and portrait
+            mask = silhouette(mesh_scene(path, size=size), size)
+            h, w = box(mask)
+            assert max(h, w) >= 0.7 * min(mask.shape), f"{path.name} {size}: {h}x{w} pixels"
+            border = np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
+            assert not border.any(), f"{path.name} {size}: cut off at the border"
+
+
+def test_teapot_with_up_z_is_seen_from_the_side_right_way_up(mesh_dir):
+    path = mesh_dir / "teapot.stl"
+    extent = np.ptp(load_mesh_file(path).positions, axis=0)  # Z-up file: x long, z height
+    side, top = extent[2] / extent[0], extent[1] / extent[0]
+    scene = mesh_scene(path, "z", SIZE)
+    cam = scene.camera  # level the camera so the silhouette's ratio is the extents' ratio
+    cam.eye = cam.target + np.array([0.0, 0.0, np.linalg.norm(cam.eye - cam.target)])
+    mask = silhouette(scene)
+    h, w = box(mask)
+    assert abs(h / w - side) < 0.1 < abs(h / w - top), (h / w, side, top)
+    rows = np.nonzero(mask.any(axis=1))[0]
+    top_width, bottom_width = (mask[r].sum() for r in (rows[1], rows[-2]))
+    assert top_width < bottom_width / 2  # the lid's knob is at the top, the base at the bottom
+
+
+@pytest.mark.parametrize("up", UP_AXES)
+def test_each_up_axis_is_turned_to_plus_y_without_mirroring(up):
+    axis = np.zeros(3)
+    axis["xyz".index(up[-1])] = -1.0 if up.startswith("-") else 1.0
+    turned = reoriented(Mesh([axis, [0.0, 0.0, 0.0], [0.5, 0.5, 0.5]], [[0, 1, 2]], None), up)
+    assert np.array_equal(turned.positions[0], [0.0, 1.0, 0.0])
+    assert np.linalg.det(UP_ROTATIONS[up]) == 1.0
+    assert set(UP_ROTATIONS) == set(UP_AXES)
+
+
+def test_notes_name_what_the_file_has_and_the_picture_does_not(mesh_dir):
+    assert mesh_scene(mesh_dir / "Duck.glb").notes == [
+        "Duck.glb: texture ignored; material from the scene"]
+    (stl,) = mesh_scene(mesh_dir / "teapot.stl").notes
+    assert stl.startswith("teapot.stl: per-face normals only") and "30°" in stl
+    assert mesh_scene(mesh_dir / "bunny.ply").notes == []
+
+
+def test_normals_from_the_file_else_computed_with_a_30_degree_crease(mesh_dir):
+    (obj,) = mesh_scene(mesh_dir / "fandisk.obj").objects
+    assert (obj.normals, obj.crease_angle) == ("auto", MESH_CREASE_ANGLE) == ("auto", 30.0)
+
+
+def test_init_toml_loads_back_to_the_same_scene(mesh_dir, tmp_path):
+    out = tmp_path / "scene.toml"
+    out.write_text(scene_toml(mesh_dir / "teapot.stl", out, "z"))
+    a, b = mesh_scene(mesh_dir / "teapot.stl", "z"), load_scene(out)
+    for f in ("eye", "target", "up", "fov_y", "near", "far"):
+        assert np.array_equal(getattr(a.camera, f), getattr(b.camera, f)), f
+    for la, lb in zip(a.lights, b.lights, strict=True):
+        assert all(np.array_equal(getattr(la, f), getattr(lb, f)) for f in vars(la))
+    assert b.objects[0].mesh_path().resolve() == (mesh_dir / "teapot.stl").resolve()
+    assert b.objects[0].up == "z" and "#" in out.read_text()
+
+
+def test_up_key_is_validated_and_up_is_refused_for_a_scene_file(tmp_path):
+    with pytest.raises(SceneError, match=r"object\[0\]\.up: must be one of"):
+        parse_scene({"object": [{"mesh": "sphere", "up": "w"}]})
+    assert parse_scene({"object": [{"mesh": "sphere", "up": "-x"}]}).objects[0].up == "-x"
+    scene = tmp_path / "s.toml"
+    scene.write_text("[[object]]\nmesh = 'sphere'\n")
+    with pytest.raises(SceneError, match="--up applies to a mesh file"):
+        load_scene_or_mesh(scene, up="z")
+    with pytest.raises(SceneError, match=r"neither a scene \(\.toml\) nor a mesh file"):
+        load_scene_or_mesh(tmp_path / "notes.txt")
