@@ -528,3 +528,39 @@ def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
     md = markdown(report, machine)
     assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 2.50 |" in md  # layer = window - FBO
     assert "commit abc1234" in md and "- command: `shadelab bench viewer`" in md
+
+
+def test_a_missed_budget_names_the_closest_cell_by_its_worst_case_in_plain_words():
+    rows = [_row("gouraud", 400, 2.0, 0.03, evaluations=80), _row("phong", 400, 1.9, 0.01, evaluations=60),
+            _row("gouraud", 400, 2.0, 0.07, shininess=512.0, evaluations=80),
+            _row("phong", 400, 1.9, 0.02, shininess=512.0, evaluations=60)]
+    rec = recommend(rows, budget=0.001)
+    # phong's best case is 0.01 (n=8); its worst, 0.02 at n=512, is what misses the budget
+    assert rec["sizes"]["10x10"]["closest"] == {"mode": "phong", "faces": 400, "error": 0.02,
+                                                "shininess": 512.0}
+    assert "whose worst case is 0.020 (at n=512)" in rec["lines"][0]
+    assert "Gouraud draws a frame faster than Phong at every face count measured" in rec["lines"][1]
+    assert "stops being cheaper" not in " ".join(rec["lines"])
+
+
+def test_a_custom_matrix_is_not_labelled_as_a_preset():
+    from app.bench.command import build_plan, parser
+
+    assert build_plan(parser().parse_args([])).name == "default"
+    assert build_plan(parser().parse_args(["--quick"])).name == "quick"
+    assert build_plan(parser().parse_args(["--modes", "phong"])).name.startswith("custom")
+
+
+def test_every_bench_option_has_help_text():
+    import inspect
+    import re
+
+    from app.bench import command, normals_bench, peers, variants, viewer
+
+    # the sub-commands build their parsers inside their functions: read every add_argument call
+    for module in (command, normals_bench, peers, variants, viewer):
+        source = inspect.getsource(module)
+        calls = re.findall(r"add_argument\((.*?)\)\n", source, re.S)
+        assert len(calls) == source.count("add_argument("), module.__name__
+        assert [c for c in calls if "help=" not in c] == [], module.__name__
+    assert all(action.help for action in command.parser()._actions)

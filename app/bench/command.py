@@ -71,7 +71,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, help="untimed frames before them")
     p.add_argument("--rounds", type=int, help="visits to each mesh its timed frames are spread over "
                    "(default 3)")
-    p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the recommendation")
+    p.add_argument("--budget", type=float, default=0.05,
+                   help="error budget of the recommendation, in --metric's units (default 0.05)")
     p.add_argument("--metric", choices=METRICS, default=METRICS[0],
                    help="the error the budget and the Pareto plot use: mean ꟻLIP over the pixels "
                         "either image covers (default), the whole image, or the silhouette-free interior")
@@ -89,8 +90,10 @@ def build_plan(args: argparse.Namespace) -> Plan:
         if getattr(args, name) is not None and getattr(args, name) < (name == "rounds"):
             raise ShadelabError(f"bench: --{name} must be at least {int(name == 'rounds')}, "
                                 f"got {getattr(args, name)}")
-    return with_overrides(plan, modes=args.modes, rings=rings, shininess=args.shininess,
-                          sizes=args.sizes, frames=args.frames, warmup=args.warmup, rounds=args.rounds)
+    changes = dict(modes=args.modes, rings=rings, shininess=args.shininess, sizes=args.sizes,
+                   frames=args.frames, warmup=args.warmup, rounds=args.rounds)
+    custom = any(v is not None for v in changes.values())  # then the preset's name would mislead
+    return with_overrides(plan, **changes, name=f"custom ({plan.name} preset changed)" if custom else None)
 
 
 def require_optional() -> None:

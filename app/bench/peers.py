@@ -167,10 +167,10 @@ def _say(message: dict) -> None:
 def worker(argv: list[str]) -> int:
     """One peer in this process, driven over stdin: each 'frame' line renders one frame
     and answers its wall-clock milliseconds; the first line says ready or why not."""
-    p = argparse.ArgumentParser()
-    p.add_argument("peer", choices=PEERS)
-    p.add_argument("--rings", type=int, required=True)
-    p.add_argument("--size", type=size_arg, required=True)
+    p = argparse.ArgumentParser()  # internal: started by peers_command, never by a user
+    p.add_argument("peer", choices=PEERS, help="the renderer to drive")
+    p.add_argument("--rings", type=int, required=True, help="the sphere's rings")
+    p.add_argument("--size", type=size_arg, required=True, help="image size WxH")
     a = p.parse_args(argv)
     try:
         with _setup(a.peer, a.rings, a.size) as (frame, info):
@@ -271,9 +271,10 @@ def peers_command(argv: list[str]) -> int:
     p = ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
     common_options(p, "out/bench")
     p.add_argument("--faces", type=int, default=100_000, help="sphere face count (default 100000)")
-    p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)))
-    p.add_argument("--frames", type=int, default=30)
-    p.add_argument("--warmup", type=int, default=3)
+    p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)),
+                   help="comma-separated image sizes WxH (default 512x512,1920x1080)")
+    p.add_argument("--frames", type=int, default=30, help="timed frames per peer and size (default 30)")
+    p.add_argument("--warmup", type=int, default=3, help="untimed frames before them (default 3)")
     args = p.parse_args(argv)
     paths = {ext: args.out / f"peers.{ext}" for ext in ("json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)

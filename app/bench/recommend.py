@@ -1,5 +1,5 @@
 """From the measured cells to a choice: the cheapest mode and tessellation within
-an error budget, and where Gouraud stops being cheaper than Phong.
+an error budget, and up to which face count Gouraud is cheaper than Phong.
 """
 
 from __future__ import annotations
@@ -31,10 +31,16 @@ def cheapest_within(rows: list[dict], budget: float, metric: str) -> dict | None
     return {"mode": mode, "faces": faces, "ms": ms, "error": error}
 
 
-def _best_error(rows: list[dict], metric: str) -> dict:
-    best = min((r for r in rows if r[metric] is not None), key=lambda r: r[metric])
-    return {"mode": best["mode"], "faces": best["faces"], "error": best[metric],
-            "shininess": best["shininess"]}
+def closest(rows: list[dict], metric: str) -> dict:
+    """The (mode, faces) whose worst error over the shininess values is smallest, with that
+    worst error: what missing the budget "at every shininess" means, not the best case."""
+    groups: dict[tuple[str, int], list[dict]] = {}
+    for r in rows:
+        if r[metric] is not None:
+            groups.setdefault((r["mode"], r["faces"]), []).append(r)
+    worst = min((max(g, key=lambda r: r[metric]) for g in groups.values()), key=lambda r: r[metric])
+    return {"mode": worst["mode"], "faces": worst["faces"], "error": worst[metric],
+            "shininess": worst["shininess"]}
 
 
 def crossover(rows: list[dict], pixels: int) -> dict:
@@ -65,7 +71,7 @@ def recommend(rows: list[dict], budget: float, metric: str = "object_flip") -> d
     for (w, h), here in sorted(_by_size(rows).items()):
         pick = cheapest_within(here, budget, metric)
         cross = crossover(here, w * h)
-        result["sizes"][f"{w}x{h}"] = {"cheapest": pick, "best": _best_error(here, metric),
+        result["sizes"][f"{w}x{h}"] = {"cheapest": pick, "closest": closest(here, metric),
                                        "crossover": cross}
         result["lines"] += [f"- **{w}x{h}**: {_pick_sentence(pick, here, budget, metric)}",
                             f"  {_crossover_sentence(cross, here)}"]
@@ -75,10 +81,10 @@ def recommend(rows: list[dict], budget: float, metric: str = "object_flip") -> d
 def _pick_sentence(pick: dict | None, rows: list[dict], budget: float, metric: str) -> str:
     name = METRIC_NAMES.get(metric, metric)
     if pick is None:
-        best = _best_error(rows, metric)
-        return (f"nothing measured meets {name} ≤ {budget:g} at every shininess; the most accurate "
-                f"cell is {best['mode']} at {faces_label(best['faces'])} faces ({best['error']:.3f} "
-                f"at n={best['shininess']:g})")
+        near = closest(rows, metric)
+        return (f"nothing measured meets {name} ≤ {budget:g} at every shininess; the closest is "
+                f"{near['mode']} at {faces_label(near['faces'])} faces, whose worst case is "
+                f"{near['error']:.3f} (at n={near['shininess']:g})")
     return (f"for {name} ≤ {budget:g} at every shininess, the cheapest is **{pick['mode']} at "
             f"{faces_label(pick['faces'])} faces**: {pick['ms']:.1f} ms a frame, worst {name} "
             f"{pick['error']:.3f}")
@@ -88,14 +94,16 @@ def _crossover_sentence(cross: dict, rows: list[dict]) -> str:
     covered = max(r["fragments"] for r in rows)
     top = cross["table"][-1]["faces"] if cross["table"] else 0
 
-    def where(faces: int | None) -> str:
+    def below(faces: int | None, what: str) -> str:
         if faces is None:
-            return f"not up to {faces_label(top)} faces (faces/pixels {top / cross['pixels']:.2f})"
-        return (f"from {faces_label(faces)} faces (faces/pixels {faces / cross['pixels']:.2f}, "
-                f"faces/covered {faces / covered:.2f})")
+            return f"{what} at every face count measured (up to {faces_label(top)} faces)"
+        return (f"{what} below {faces_label(faces)} faces and not from there on "
+                f"({faces / cross['pixels']:.2f} faces per image pixel, "
+                f"{faces / covered:.2f} per covered pixel)")
 
-    sentence = (f"Gouraud stops being cheaper than Phong in time {where(cross['by_time'])}; "
-                f"in lighting evaluations {where(cross['by_evaluations'])}.")
+    sentence = (f"{below(cross['by_time'], 'Gouraud draws a frame faster than Phong')}. "
+                f"{below(cross['by_evaluations'], 'It evaluates the lighting fewer times')}: "
+                "once per vertex against once per covered pixel.")
     if cross["table"]:
         last = cross["table"][-1]
         sentence += (f" At {faces_label(last['faces'])} faces Gouraud's frame takes "

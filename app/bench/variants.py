@@ -302,7 +302,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--modes", default=",".join(MODES), help="comma-separated modes to time")
     p.add_argument("--only", default="frames,compile,memory,normals",
                    help="comma-separated sections to run")
-    p.add_argument("--backend", choices=BACKENDS, default="auto")
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
+                   help="headless OpenGL backend; auto (the default) tries EGL, then OSMesa")
     p.add_argument("--out", type=Path, help="also write variants.md (these tables and the machine) here")
     p.add_argument("--force", action="store_true", help="replace variants.md in --out")
     p.add_argument("--compile-rows", action="store_true", help=argparse.SUPPRESS)  # the cold child
