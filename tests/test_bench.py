@@ -539,7 +539,7 @@ def test_a_missed_budget_names_the_closest_cell_by_its_worst_case_in_plain_words
     assert rec["sizes"]["10x10"]["closest"] == {"mode": "phong", "faces": 400, "error": 0.02,
                                                 "shininess": 512.0}
     assert "whose worst case is 0.020 (at n=512)" in rec["lines"][0]
-    assert "Gouraud draws a frame faster than Phong at every face count measured" in rec["lines"][1]
+    assert "Gouraud draws a frame faster than Phong below 400 faces and not from there on" in rec["lines"][1]
     assert "stops being cheaper" not in " ".join(rec["lines"])
 
 
@@ -564,3 +564,20 @@ def test_every_bench_option_has_help_text():
         assert len(calls) == source.count("add_argument("), module.__name__
         assert [c for c in calls if "help=" not in c] == [], module.__name__
     assert all(action.help for action in command.parser()._actions)
+
+
+def test_no_strip_label_is_wider_than_its_panel():
+    from PIL import ImageFont
+
+    from app.bench.strip import StripRow, title_font
+
+    side = min(min(s) for s in PRESETS["quick"].sizes + PRESETS["default"].sizes)  # 160
+    img = np.zeros((side, side, 3), np.uint8)
+    row = StripRow(499_000, 512.0, img)
+    for mode in ("flat", "gouraud", "phong"):
+        row.add(mode, img, np.full((side, side), 0.123))
+    font = ImageFont.load_default(size=max(12, side // 20))  # as images.labelled_strip draws
+    assert all(8 + font.getlength(label) <= side for label in row.labels()), row.labels()
+    strip = row.image()
+    assert 8 + title_font().getlength(row.heading()) <= strip.shape[1]
+    assert strip.shape[1] == 7 * side + 6 * 4

@@ -1,7 +1,7 @@
 """A mesh file on its own: its default scene (app/scene/from_mesh.py), `up`, notes, and init's TOML.
 
 Oracles: the mesh file's own extents (analytic geometry) and the scene's background
-colour; the images come from the real renderer on the session's GL context.
+colour; the images come from the real renderer on the session's GL context (the `renderer` fixture).
 """
 
 from pathlib import Path
@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.api import render
 from app.errors import SceneError
 from app.geometry.mesh import Mesh
 from app.geometry.mesh_io import SUPPORTED_SUFFIXES, load_mesh_file
@@ -21,9 +20,10 @@ from app.scene.parse import load_scene, load_scene_or_mesh, parse_scene
 SIZE = (160, 120)
 
 
-def silhouette(scene, size=SIZE) -> np.ndarray:
+def silhouette(renderer, scene, size=SIZE) -> np.ndarray:
     """Pixels that differ from the scene's background: the object's coverage."""
-    img = render(scene, size=size).astype(int)
+    renderer.load(scene)
+    img = renderer.render(scene.render.mode, size).astype(int)
     return np.abs(img - np.round(scene.render.background * 255)).sum(axis=2) > 6
 
 
@@ -36,26 +36,26 @@ def shared_meshes(mesh_dir: Path) -> list[Path]:
     return sorted(p for p in mesh_dir.iterdir() if p.suffix.lower() in SUPPORTED_SUFFIXES)
 
 
-def test_every_shared_mesh_fills_most_of_the_frame_and_stays_inside(mesh_dir):
+def test_every_shared_mesh_fills_most_of_the_frame_and_stays_inside(renderer, mesh_dir):
     meshes = shared_meshes(mesh_dir)
     assert len(meshes) >= 10
     for path in meshes:
         for size in (SIZE, (90, 160)):  # landscape and portrait
-            mask = silhouette(mesh_scene(path, size=size), size)
+            mask = silhouette(renderer, mesh_scene(path, size=size), size)
             h, w = box(mask)
             assert max(h, w) >= 0.7 * min(mask.shape), f"{path.name} {size}: {h}x{w} pixels"
             border = np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
             assert not border.any(), f"{path.name} {size}: cut off at the border"
 
 
-def test_teapot_with_up_z_is_seen_from_the_side_right_way_up(mesh_dir):
+def test_teapot_with_up_z_is_seen_from_the_side_right_way_up(renderer, mesh_dir):
     path = mesh_dir / "teapot.stl"
     extent = np.ptp(load_mesh_file(path).positions, axis=0)  # Z-up file: x long, z height
     side, top = extent[2] / extent[0], extent[1] / extent[0]
     scene = mesh_scene(path, "z", SIZE)
     cam = scene.camera  # level the camera so the silhouette's ratio is the extents' ratio
     cam.eye = cam.target + np.array([0.0, 0.0, np.linalg.norm(cam.eye - cam.target)])
-    mask = silhouette(scene)
+    mask = silhouette(renderer, scene)
     h, w = box(mask)
     assert abs(h / w - side) < 0.1 < abs(h / w - top), (h / w, side, top)
     rows = np.nonzero(mask.any(axis=1))[0]
