@@ -106,5 +106,8 @@ def test_up_key_is_validated_and_up_is_refused_for_a_scene_file(tmp_path):
     scene.write_text("[[object]]\nmesh = 'sphere'\n")
     with pytest.raises(SceneError, match="--up applies to a mesh file"):
         load_scene_or_mesh(scene, up="z")
-    with pytest.raises(SceneError, match=r"neither a scene \(\.toml\) nor a mesh file"):
+    (tmp_path / "notes.txt").write_text("v 0 0 0\n")
+    with pytest.raises(SceneError, match=r"notes.txt: neither a scene \(\.toml\) nor a mesh file"):
         load_scene_or_mesh(tmp_path / "notes.txt")
+    with pytest.raises(SceneError, match=r"missing.ply: no such scene or mesh file"):
+        load_scene_or_mesh(tmp_path / "missing.ply")

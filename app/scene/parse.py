@@ -48,6 +48,10 @@ def load_scene_or_mesh(path: str | Path, up: str | None = None,
         from app.geometry.mesh_io import SUPPORTED_SUFFIXES  # trimesh: only for a mesh
         from app.scene.from_mesh import mesh_scene
 
+        try:  # a device or a folder says so first, whatever its name
+            check_regular(path, "scene or mesh file")
+        except ShadelabError as exc:
+            raise SceneError(str(path), None, str(exc).removeprefix(f"{path}: ")) from None
         if path.suffix.lower() not in SUPPORTED_SUFFIXES:
             raise SceneError(str(path), None, f"neither a scene (.toml) nor a mesh file "
                              f"({', '.join(SUPPORTED_SUFFIXES)})")
