@@ -15,7 +15,7 @@ Frames are timed by wall clock in the worker; median of `--frames` after warm-up
   hard-coded in its framebuffer, it cannot be switched off);
 - PyVista (VTK, off screen; Phong with smooth shading; anti-aliasing off).
 
-pyrender and PyVista are optional (``pip install 'shadelab[peers]'``); a peer
+pyrender and PyVista are optional (``pip install -e '.[peers]'``); a peer
 that is not installed, or fails, is reported as such.
 """
 
@@ -168,10 +168,10 @@ def _say(message: dict) -> None:
 def worker(argv: list[str]) -> int:
     """One peer in this process, driven over stdin: each 'frame' line renders one frame
     and answers its wall-clock milliseconds; the first line says ready or why not."""
-    p = argparse.ArgumentParser()
-    p.add_argument("peer", choices=PEERS)
-    p.add_argument("--rings", type=int, required=True)
-    p.add_argument("--size", type=size_arg, required=True)
+    p = argparse.ArgumentParser()  # internal: started by peers_command, never by a user
+    p.add_argument("peer", choices=PEERS, help="the renderer to drive")
+    p.add_argument("--rings", type=int, required=True, help="the sphere's rings")
+    p.add_argument("--size", type=size_arg, required=True, help="image size WxH")
     a = p.parse_args(argv)
     try:
         with _setup(a.peer, a.rings, a.size) as (frame, info):
@@ -185,7 +185,7 @@ def worker(argv: list[str]) -> int:
                 _say({"ms": (time.perf_counter() - start) * 1e3})
             _say({"image_mean": float(np.asarray(image).mean())})
     except ImportError as exc:
-        _say({"error": f"not installed ({exc.name}): pip install 'shadelab[peers]'"})
+        _say({"error": f"not installed ({exc.name}): pip install -e '.[peers]'"})
     except Exception as exc:  # a peer's own failure is a result to report, not a crash
         _say({"error": f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"})
     return 0
@@ -272,9 +272,10 @@ def peers_command(argv: list[str]) -> int:
     p = ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
     common_options(p, "out/bench")
     p.add_argument("--faces", type=int, default=100_000, help="sphere face count (default 100000)")
-    p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)))
-    p.add_argument("--frames", type=int, default=30)
-    p.add_argument("--warmup", type=int, default=3)
+    p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)),
+                   help="comma-separated image sizes WxH (default 512x512,1920x1080)")
+    p.add_argument("--frames", type=int, default=30, help="timed frames per peer and size (default 30)")
+    p.add_argument("--warmup", type=int, default=3, help="untimed frames before them (default 3)")
     args = p.parse_args(argv)
     paths = {ext: args.out / f"peers.{ext}" for ext in ("json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)

@@ -4,26 +4,20 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import ShadelabError
 from app.resources import default_scene_path
-from app.scene.contract import Camera, Scene, SceneObject
-from app.scene.parse import load_scene
+from app.scene.contract import Camera, Scene
+from app.scene.parse import load_scene_or_mesh
 
 
 class SceneSource:
-    """A scene file or a mesh file (with a headlight and a framed camera)."""
+    """A scene file or a mesh file (framed, with a key and a fill light)."""
 
     def __init__(self, path: Path | None) -> None:
         self.path = Path(path) if path is not None else default_scene_path()
         self.kind = "scene" if self.path.suffix.lower() == ".toml" else "mesh"
 
     def load(self) -> Scene:
-        if self.kind == "scene":
-            return load_scene(self.path)
-        if not self.path.is_file():
-            raise ShadelabError(f"{self.path}: no such mesh file")
-        obj = SceneObject(mesh=str(self.path.resolve()), base_dir=self.path.resolve().parent)
-        return Scene(objects=[obj], source=str(self.path))  # headlight, framed camera
+        return load_scene_or_mesh(self.path)  # a mesh gets its default scene (scene/from_mesh.py)
 
     def files(self, scene: Scene | None) -> list[Path]:
         """The files whose change means a reload: the source and the meshes it loads."""
