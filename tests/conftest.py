@@ -1,4 +1,5 @@
-"""Shared fixtures. GL contexts for tests are created here and in tests/test_headless.py only."""
+"""Shared fixtures (helpers live in tests/support/). GL contexts for tests are created here and in
+tests/test_headless.py only."""
 
 from collections.abc import Iterator
 from pathlib import Path
@@ -8,6 +9,8 @@ import pytest
 
 from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
+from tests.support.meshes import find_mesh_dir, shared_mesh_candidates
+from tests.support.numerics import GlslEquation
 
 
 @pytest.fixture(scope="session")
@@ -45,31 +48,14 @@ def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
     hc.gc()
 
 
-def _shared_mesh_candidates() -> list[Path]:
-    """Where shared/meshes may be: $SHADELAB_SHARED_MESHES, beside the repository, or
-    beside the repository a local clone was made from (`git clone . /tmp/x`)."""
-    import os
-    import subprocess
-
-    repo = Path(__file__).resolve().parents[1]
-    found = [Path(os.environ["SHADELAB_SHARED_MESHES"])] if "SHADELAB_SHARED_MESHES" in os.environ else []
-    found.append(repo.parent / "shared" / "meshes")
-    origin = subprocess.run(["git", "-C", str(repo), "config", "--get", "remote.origin.url"],
-                            capture_output=True, text=True).stdout.strip()
-    if origin and Path(origin).is_dir():
-        found.append(Path(origin).resolve().parent / "shared" / "meshes")
-    return found
-
-
 @pytest.fixture(scope="session")
 def mesh_dir() -> Path:
     """The real public meshes of shared/meshes (CI has them beside the repository)."""
-    candidates = _shared_mesh_candidates()
-    for path in candidates:
-        if path.is_dir():
-            return path
-    pytest.fail(f"test meshes not found at {', '.join(map(str, candidates))} "
-                "(CI puts shared/ beside the repo; or set SHADELAB_SHARED_MESHES)")
+    found = find_mesh_dir()
+    if found is None:
+        pytest.fail(f"test meshes not found at {', '.join(map(str, shared_mesh_candidates()))} "
+                    "(CI puts shared/ beside the repo; or set SHADELAB_SHARED_MESHES)")
+    return found
 
 
 @pytest.fixture(scope="module")
@@ -82,9 +68,7 @@ def renderer(gl_ctx: moderngl.Context) -> Iterator[Renderer]:
 
 @pytest.fixture(scope="module")
 def glsl(gl_ctx: moderngl.Context):
-    """lighting.glsl's own functions on exact float32 inputs (tests/numerics_support.py)."""
-    import numerics_support
-
-    eq = numerics_support.GlslEquation(gl_ctx)
+    """lighting.glsl's own functions on exact float32 inputs (tests/support/numerics.py)."""
+    eq = GlslEquation(gl_ctx)
     yield eq
     eq.release()

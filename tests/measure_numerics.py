@@ -23,15 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import numerics_support as ns  # noqa: E402
-import test_numerics as tn  # noqa: E402
+# Run as a script: the repository root on sys.path, for `tests.support` as in the suite.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.errors import SceneError  # noqa: E402
 from app.platforms.headless import create_context  # noqa: E402
 from app.reference.lighting import to_8bit  # noqa: E402
 from app.render.renderer import Renderer  # noqa: E402
+from tests import test_numerics as tn  # noqa: E402
+from tests.support import numerics as ns  # noqa: E402
 
 MODES = tn.MODES
 FAR_SIZE = (160, 120)

@@ -8,7 +8,7 @@ Three levels, each against the float64 reference (app/reference/lighting.py):
    at the point, N·H rounded just below 0, -L·axis rounded above 1), with the value
    worked out by hand where the README documents one.
 2. Whole renders of each case in each mode into float targets, colour included
-   (tests/numerics_support.py): no NaN/Inf in colour, position or normal, the
+   (tests/support/numerics.py): no NaN/Inf in colour, position or normal, the
    pixels within the suite's tolerance of the reference, no black pixel where the
    reference is lit, and the documented value.
 3. Scene validation: the inputs with no defined image are rejected at load.
@@ -18,7 +18,6 @@ The README's "Numerical behaviour" section lists the behaviours.
 
 import math
 
-import numerics_support as ns
 import numpy as np
 import pytest
 
@@ -27,6 +26,7 @@ from app.reference.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
 from app.scene.contract import MAX_COORDINATE, MAX_INTENSITY, Material
 from app.scene.frame import EyeLight
 from app.scene.parse import parse_scene
+from tests.support import numerics as ns
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (64, 48)

@@ -9,7 +9,7 @@ Two levels, as in test_numerics.py:
 2. Whole random scenes (light types, positions, attenuation, cones, materials,
    shininess, rotation, non-uniform, mirrored and tiny scales, one- or two-sided)
    rendered by the real Renderer in every mode into float targets, against the
-   references of tests/numerics_support.py with the suite's tolerance (99.5 % of
+   references of tests/support/numerics.py with the suite's tolerance (99.5 % of
    covered pixels within 2/255), no NaN/Inf and no black pixel where lit.
 
 Reproducible: derandomize=True (the examples follow from the test's code, not from
@@ -19,7 +19,6 @@ module runs in seconds on llvmpipe.
 
 import math
 
-import numerics_support as ns
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -28,6 +27,7 @@ from app.reference.lighting import _unit, shade
 from app.scene.contract import Material
 from app.scene.frame import EyeLight
 from app.scene.parse import parse_scene
+from tests.support import numerics as ns
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (48, 36)

@@ -15,11 +15,11 @@ the last bits differ).
 
 import numpy as np
 import pytest
-from numerics_support import rasterise_vertex_colours
 
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
 from app.scene.parse import parse_scene
+from tests.support.numerics import eye_positions, flat_faces, rasterise_vertex_colours
 
 SIZE = (160, 120)
 TOL, SHARE = 2, 0.995
@@ -125,26 +125,45 @@ def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
     assert np.mean(diff <= TOL) >= SHARE, f"max diff {diff.max()}"
 
 
-def flat_reference(renderer, scene, two_sided=True) -> np.ndarray:
-    """Per-face colour: centroid, normalize((v1-v0)x(v2-v0)), in float64 eye space."""
+def flat_reference(renderer, scene) -> np.ndarray:
+    """Per-face colour by the suite's flat-mode rule (tests/support/numerics.py: flat_faces),
+    in float64 eye space."""
     frame = renderer.frame(SIZE[0] / SIZE[1])
     of, mesh = frame.objects[0], renderer.meshes[0]
-    p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
-    v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
-    n = np.cross(v1 - v0, v2 - v0)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    if of.mirrored:
-        n = -n
-    centroid = (v0 + v1 + v2) / 3
-    if two_sided:  # seen from behind (eye at the origin): lit with -N
-        n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
+    centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored, scene.render.two_sided)
     return shade(centroid, n, frame.lights, scene.objects[0].material)
 
 
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("lights", LIGHTS)
 def test_flat_matches_reference_and_has_one_colour_per_face(renderer, lights, shape):
-    scene = make_scene(LIGHTS[lights], shape)
+    assert_flat_matches(renderer, make_scene(LIGHTS[lights], shape))
+
+
+def _plane_from_behind(two_sided: bool):
+    """An open plane tilted away from the eye: only its back is seen."""
+    scene = make_scene(LIGHTS["mixed"], rotate=(-110.0, 0.0, 0.0), two_sided=two_sided)
+    scene.objects[0].mesh, scene.objects[0].params = "plane", {"subdivisions": 8}
+    return scene
+
+
+# The cases where the sign of the face normal shows: a closed mesh seen from outside
+# looks the same one- or two-sided, so the mirror flip shows only one-sided, and the
+# two-sided flip only on an open mesh seen from behind.
+FLAT_RULE_SCENES = {
+    "mirrored one-sided": lambda: make_scene(LIGHTS["mixed"], scale=(-1.4, 0.8, 1.0), two_sided=False),
+    "plane from behind two-sided": lambda: _plane_from_behind(True),
+    "plane from behind one-sided": lambda: _plane_from_behind(False),
+}
+
+
+@pytest.mark.parametrize("case", FLAT_RULE_SCENES)
+def test_flat_follows_the_mirror_and_two_sided_rules(renderer, case):
+    assert_flat_matches(renderer, FLAT_RULE_SCENES[case]())
+
+
+def assert_flat_matches(renderer, scene) -> None:
+    """Flat against `flat_reference` through the face index, and one colour per face."""
     renderer.load(scene)
     t = renderer.render_targets("flat")
     mask = t.covered

@@ -31,7 +31,7 @@ from app.viewer.hot_reload import FileWatcher
 from app.viewer.hud import FrameTimer
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import split_rects
-from tests.viewer_harness import REPO, HeadlessViewer, Viewer, XServer, write_scene
+from tests.support.viewer import REPO, HeadlessViewer, Viewer, XServer, write_scene
 
 SIZE = (320, 240)
 

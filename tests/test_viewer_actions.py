@@ -14,7 +14,7 @@ from app.viewer import keymap
 from app.viewer.actions import NO_LIGHTS, Actions
 from app.viewer.overlays import NORMALS_MODES
 from app.viewer.state import ViewState, ViewStatus
-from tests.viewer_harness import write_scene
+from tests.support.viewer import write_scene
 
 
 class Recorder:

@@ -6,7 +6,7 @@ import sys
 
 from app.platforms.glfw_window import KEY_NAMES
 from app.viewer import keymap
-from tests.viewer_harness import REPO
+from tests.support.viewer import REPO
 
 
 def test_every_key_is_a_glfw_key_and_lookup_honours_shift():

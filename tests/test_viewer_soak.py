@@ -15,7 +15,7 @@ import pytest
 
 from app.platforms.headless import HeadlessContext
 from app.viewer.options import ViewerOptions
-from tests.viewer_harness import HeadlessViewer, Viewer, XServer
+from tests.support.viewer import HeadlessViewer, Viewer, XServer
 
 MAX_RSS_GROWTH = 20 * 1024 * 1024
 SIZE = (320, 240)

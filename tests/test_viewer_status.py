@@ -16,7 +16,7 @@ from app.render.variants import scene_keys
 from app.scene.contract import MODES
 from app.viewer.options import ViewerOptions
 from app.viewer.status import program_key_line, status_lines
-from tests.viewer_harness import HeadlessViewer, write_scene
+from tests.support.viewer import HeadlessViewer, write_scene
 
 SIZE = (96, 72)
 

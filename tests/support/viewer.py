@@ -32,7 +32,7 @@ from app.viewer.hooks import WindowHooks
 from app.viewer.options import ViewerOptions
 from app.viewer.scene_source import SceneSource
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TIMEOUT = 30.0  # seconds for any one wait; llvmpipe on 2 cores is slow, not this slow
 
 

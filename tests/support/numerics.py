@@ -8,7 +8,9 @@
   the public `Renderer.draw`.
 - References for each mode from the same Frame: Phong from the float targets,
   Gouraud from CPU vertex colours rasterised by a test-only program, flat per
-  face through the face index (as tests/test_render_reference.py does). Gouraud
+  face through the face index. `flat_faces` is the flat-mode rule (face normal
+  at the centroid, flipped for mirrors and for faces seen from behind), written
+  once for the whole suite (tests/test_render_reference.py uses it too). Gouraud
   triangles, flat faces and Phong pixels whose colour sits on a discontinuity of
   the equation (`unstable`) are left out of the comparison.
 """
@@ -257,8 +259,7 @@ def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.nda
     GL, and the mask of pixels to compare: covered, in no triangle with an `unstable` vertex."""
     of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
     material = f32_material(renderer.scene.objects[obj_index].material)
-    mv = of.model_view
-    p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+    p = eye_positions(mesh, of)
     n = mesh.normals @ of.normal_matrix.T
     lights = [f32_light(light) for light in frame.lights]
     front = shade(p, n, lights, material)
@@ -276,20 +277,37 @@ def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.nda
     return colours, covered
 
 
-def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Per-face colour at the centroid with normalize((v1-v0)x(v2-v0)), looked up per pixel,
-    and the mask of pixels to compare: covered, on no `unstable` face."""
-    of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
-    material = renderer.scene.objects[obj_index].material
-    mv = of.model_view
-    p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
-    v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
+def flat_faces(positions_eye: np.ndarray, faces: np.ndarray, mirrored: bool,
+               two_sided: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The flat-mode rule: each face's (centroid, unit normal) in eye space.
+
+    N = normalize((v1-v0)x(v2-v0)), negated under a mirroring transform (det < 0
+    reverses the winding); two-sided, a face seen from behind (the eye is at the
+    origin) is lit with -N.
+    """
+    v0, v1, v2 = (positions_eye[faces[:, k]] for k in range(3))
     n = _unit(np.cross(v1 - v0, v2 - v0))
-    if of.mirrored:
+    if mirrored:
         n = -n
     centroid = (v0 + v1 + v2) / 3
-    if renderer.scene.render.two_sided:
+    if two_sided:
         n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
+    return centroid, n
+
+
+def eye_positions(mesh, of) -> np.ndarray:
+    """The mesh's vertices in eye space, in float64."""
+    mv = of.model_view
+    return mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+
+
+def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Per-face colour by `flat_faces`, looked up per pixel through the face index, and the
+    mask of pixels to compare: covered, on no `unstable` face."""
+    of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
+    material = renderer.scene.objects[obj_index].material
+    centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored,
+                             renderer.scene.render.two_sided)
     lights = [f32_light(light) for light in frame.lights]
     material = f32_material(material)
     per_face = shade(centroid, n, lights, material)
