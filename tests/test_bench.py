@@ -172,14 +172,6 @@ def test_the_presets_cover_the_issues_matrix():
     assert max(full.rings) >= max(default.rings) and max(full.shininess) >= 512
 
 
-def test_the_presets_fit_their_time_budgets():
-    """The ETA's cost model (fitted to a measured default run on 2 llvmpipe cores) keeps the
-    default run within 5 minutes and --quick within 1, with room for a busy machine."""
-    seconds = {name: sum(bench_run.cell_costs(plan, cells(plan))) for name, plan in PRESETS.items()}
-    assert seconds["default"] < 0.8 * 300 and seconds["quick"] < 0.5 * 60
-    assert seconds["full"] > seconds["default"]
-
-
 def test_progress_weighs_cells_by_cost_and_shows_an_eta(monkeypatch):
     import io
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.geometry import normals as nrm
-from app.geometry.normal_encoding import NORMAL_ENCODINGS, vertex_stride
+from app.geometry.normal_encoding import NORMAL_ENCODINGS
 from app.render.renderer import Renderer
 from app.scene.contract import MODES
 from app.scene.parse import parse_scene
@@ -66,12 +66,17 @@ def test_flat_mode_draws_from_the_same_indexed_buffers(renderer):
     assert flat_bytes == gpu.vertex_count * 24 + gpu.face_count * 12
 
 
+# Bytes per vertex: 3 x float32 position, then the normal as README.md's encoding table
+# stores it (3 x float32; 3 x float16 + 2 padding; one uint32; 2 x int16).
+VERTEX_BYTES = {"float32": 12 + 12, "half": 12 + 8, "packed": 12 + 4, "octahedral": 12 + 4}
+
+
 @pytest.mark.parametrize("encoding", NORMAL_ENCODINGS)
 def test_vertex_buffer_size_follows_the_normal_encoding(renderer, encoding):
     renderer.load(make_scene({"mesh": "icosphere"}, normal_encoding=encoding))
     renderer.render("phong")
     gpu = renderer.gpu_meshes[0]
-    assert gpu.vbo.size == gpu.vertex_count * vertex_stride(encoding)
+    assert gpu.vbo.size == gpu.vertex_count * VERTEX_BYTES[encoding]
 
 
 def _count_normal_computation(monkeypatch) -> dict[str, int]:

@@ -97,6 +97,9 @@ def test_the_vertex_shader_decodes_what_numpy_decodes(gl_ctx, name):
     gpu = gpu_decode(gl_ctx, n, name)
     cpu = ne.decode(ne.encode(n, name), name)
     assert ne.angle_deg(gpu, cpu).max() < 1e-4  # float32 arithmetic on the GPU, float64 here
+    # and against the true directions, not only numpy's twin decoder: within the encoding's bound
+    cos = np.clip(np.sum(gpu * n, axis=1), -1.0, 1.0)
+    assert np.degrees(np.arccos(cos)).max() <= MAX_ERROR_DEG[name] + 1e-3
 
 
 @pytest.mark.parametrize("mode", ["gouraud", "phong"])

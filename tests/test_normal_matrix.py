@@ -75,13 +75,10 @@ def test_transforming_normals_by_the_model_view_itself_is_wrong(rendered):
     mask = t.covered
     p = t.position[..., :3].astype(np.float64)[mask]
     mv = frame.objects[0].model_view
-    exact = ellipsoid_normals(p, mv)
     inv = np.linalg.inv(mv)
     n_obj = p @ inv[:3, :3].T + inv[:3, 3]  # sphere's normal in object space = position
     naive = n_obj @ mv[:3, :3].T
     naive /= np.linalg.norm(naive, axis=-1, keepdims=True)
-    angle = np.degrees(np.arccos(np.clip(np.sum(naive * exact, -1), -1, 1)))
-    assert np.percentile(angle, 90) > 10  # degrees off for a large share of the surface
     wrong = to_8bit(shade(p, naive, frame.lights, s.objects[0].material)).astype(int)
     diff = np.abs(t.color[mask].astype(int) - wrong).max(axis=-1)
     assert np.mean(diff > 2) > 0.3

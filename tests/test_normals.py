@@ -1,7 +1,6 @@
 """Face and vertex normals, welding and crease splitting (app/geometry/normals.py)."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -339,16 +338,17 @@ def test_connected_components_of_a_shuffled_chain_and_isolated_nodes():
     np.testing.assert_array_equal(labels[5000:], [5000, 5001, 5002])
 
 
-def test_weld_and_split_scale_to_large_meshes():
-    # about 330k faces as a soup of 1M corners; a quadratic step would take minutes
+@pytest.mark.slow
+def test_weld_and_split_a_large_soup_back_into_the_mesh():
+    """About 330k faces as a soup of 1M corners weld back to the icosphere's vertices, and a
+    smooth sphere splits nothing at 30 degrees (how fast: `shadelab bench normals`)."""
     mesh = make_shape("icosphere", {"subdivisions": 7})
     soup = mesh.positions[mesh.faces].reshape(-1, 3)
-    start = time.perf_counter()
     positions, faces = weld(soup, np.arange(len(soup)).reshape(-1, 3))
     positions, faces, normals = split_creases(positions, faces, 30, "angle")
-    elapsed = time.perf_counter() - start
-    assert len(positions) == len(mesh.positions)
-    assert elapsed < 10.0, f"weld + split of {len(faces)} faces took {elapsed:.1f} s"
+    assert len(positions) == len(mesh.positions) and len(faces) == len(mesh.faces)
+    np.testing.assert_array_equal(positions[faces], soup.reshape(-1, 3, 3))
+    assert_unit(normals)
 
 
 def _assert_closed(faces: np.ndarray) -> None:

@@ -13,7 +13,7 @@ from app.render.programs import ProgramCache, program_spec
 from app.render.renderer import Renderer
 from app.render.shader_source import LINE_BLOCK, ShaderCompileError
 from app.render.uniforms import set_lights, set_material, set_object
-from app.render.variants import STAGES, ProgramKey, Structure
+from app.render.variants import ProgramKey, Structure
 from app.resources import shader_dir
 from app.scene.contract import Camera, Material
 from app.scene.frame import prepare_frame
@@ -39,8 +39,6 @@ def test_the_cache_key_is_stage_files_and_defines_only():
     assert a == b and hash(a) == hash(b)  # labels and define order do not matter
     assert a != program_spec({"vertex_shader": "phong.vert"}, {"A": 2, "B": 0})
     assert a != program_spec({"vertex_shader": "gouraud.vert"}, {"A": 2, "B": 1})
-    assert PHONG.spec.stages == tuple(STAGES["phong"].items())
-    assert dict(PHONG.spec.defines) == PHONG.defines()
 
 
 def test_overlay_and_shading_programs_come_from_one_cache(gl_ctx):

@@ -1,6 +1,5 @@
 """The scene contract: defaults, and errors that name the file and the key."""
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -8,7 +7,6 @@ import pytest
 
 from app.errors import SceneError
 from app.render.renderer import Renderer
-from app.scene.contract import Camera, Light, Material, RenderSettings, SceneObject
 from app.scene.frame import prepare_frame, scene_lights
 from app.scene.parse import load_scene, parse_scene
 
@@ -32,21 +30,31 @@ def test_a_scene_can_be_one_object_and_everything_else_defaults():
     np.testing.assert_array_equal(o.scale, [1, 1, 1])
 
 
-def _same_fields(got: object, want: object, skip: tuple[str, ...] = ()) -> None:
-    for f in dataclasses.fields(want):
-        if f.name not in skip:
-            np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name), err_msg=f.name)
+# The defaults README.md's "Scene files" lists, key by key: the oracle for an empty table.
+README_DEFAULTS = {
+    "camera": {"eye": [0.0, 1.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
+               "fov_y": 40.0, "near": 0.1, "far": 50.0},
+    "render": {"mode": "phong", "size": (640, 480), "background": [0.1, 0.1, 0.15],
+               "two_sided": True, "samples": 0, "normal_encoding": "float32"},
+    "light": {"type": "point", "position": [2.0, 4.0, 4.0], "direction": [-0.4, -0.8, -0.8],
+              "ambient": [0.0, 0.0, 0.0], "diffuse": [1.0, 1.0, 1.0], "specular": [1.0, 1.0, 1.0],
+              "attenuation": [1.0, 0.0, 0.0], "cutoff": 30.0, "beam_width": 20.0, "space": "world",
+              "enabled": True},
+    "object": {"normals": "auto", "weighting": "angle", "crease_angle": 180.0,
+               "translate": [0.0, 0.0, 0.0], "rotate": [0.0, 0.0, 0.0], "scale": [1.0, 1.0, 1.0]},
+    "material": {"ambient": [0.2, 0.2, 0.2], "diffuse": [0.8, 0.8, 0.8], "specular": [0.5, 0.5, 0.5],
+                 "emission": [0.0, 0.0, 0.0], "shininess": 32.0},
+}
 
 
-def test_empty_tables_parse_to_the_contracts_defaults(tmp_path):
-    """parse.py takes its defaults from the dataclasses: an empty table gives every one of them."""
+def test_empty_tables_parse_to_the_documented_defaults(tmp_path):
     s = parse_scene({"camera": {}, "render": {}, "light": [{}],
                      "object": [{"mesh": "sphere", "material": {}}]}, base_dir=tmp_path)
-    _same_fields(s.camera, Camera())
-    _same_fields(s.render, RenderSettings())
-    _same_fields(s.lights[0], Light())
-    _same_fields(s.objects[0], SceneObject(mesh="sphere", base_dir=tmp_path), skip=("material",))
-    _same_fields(s.objects[0].material, Material())
+    parsed = {"camera": s.camera, "render": s.render, "light": s.lights[0], "object": s.objects[0],
+              "material": s.objects[0].material}
+    for table, defaults in README_DEFAULTS.items():
+        for key, want in defaults.items():
+            np.testing.assert_array_equal(getattr(parsed[table], key), want, err_msg=f"{table}.{key}")
 
 
 def test_the_headlight_follows_the_camera(gl_ctx):

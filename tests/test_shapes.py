@@ -67,7 +67,7 @@ def test_sphere_grid_counts_and_normals_equal_positions():
 
 def test_sphere_defaults_fill_missing_parameters():
     mesh = make_shape("sphere", {"segments": 8})
-    assert len(mesh.positions) == 9 * (BUILTIN_PARAMS["sphere"]["rings"] + 1)
+    assert len(mesh.positions) == 9 * (32 + 1)  # README.md: rings defaults to 32
 
 
 @pytest.mark.parametrize("level", [0, 1, 2, 3])

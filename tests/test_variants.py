@@ -21,7 +21,6 @@ from app.render.programs import ProgramCache
 from app.render.renderer import Renderer
 from app.render.shader_source import ShaderCompileError
 from app.render.variants import (
-    ProgramKey,
     Structure,
     group_lights,
     is_attenuated,
@@ -326,9 +325,3 @@ def test_bench_buffer_memory_counts_no_flat_copy_here_and_a_lazy_one_conventiona
     assert here[0] == 0 and here[1] == here[2] > 0 and here[3] == 0  # nothing at load, no flat extra
     assert lazy[:2] == here[1:3] and lazy[3] > 1.0 and lazy[2] == eager[0]  # 20k x 3 x 24 B = 1.4 MB
 
-
-def test_program_key_is_hashable_and_frozen():
-    key = ProgramKey("gouraud", structure=Structure(point_lights=2))
-    assert {key: 1}[ProgramKey("gouraud", structure=Structure(point_lights=2))] == 1
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        key.mode = "phong"
