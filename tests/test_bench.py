@@ -36,6 +36,7 @@ def quick_run(tmp_path_factory):
     return rc, out, doc, rows
 
 
+@pytest.mark.slow
 def test_quick_run_writes_every_output(quick_run):
     rc, out, doc, rows = quick_run
     assert rc == 0
@@ -54,6 +55,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert np.asarray(strip.convert("RGB")).std() > 10
 
 
+@pytest.mark.slow
 def test_quick_run_values_are_sane(quick_run):
     _, _, doc, rows = quick_run
     for cell in doc["cells"]:
@@ -73,6 +75,7 @@ def test_quick_run_values_are_sane(quick_run):
         [(c["mode"], c["faces"], c["shininess"]) for c in doc["cells"]]
 
 
+@pytest.mark.slow
 def test_quick_run_counts_evaluations_where_each_mode_lights(quick_run):
     cells = quick_run[2]["cells"]
     for cell in cells:
@@ -81,6 +84,7 @@ def test_quick_run_counts_evaluations_where_each_mode_lights(quick_run):
         assert cell["evaluations"] == expected, cell
 
 
+@pytest.mark.slow
 def test_quick_run_error_falls_with_tessellation_and_phong_is_most_accurate(quick_run):
     cells = sorted(quick_run[2]["cells"], key=lambda c: c["faces"])
     for w, h in QUICK.sizes:
@@ -93,6 +97,7 @@ def test_quick_run_error_falls_with_tessellation_and_phong_is_most_accurate(quic
             assert by_mode["phong"] < by_mode["gouraud"] < by_mode["flat"], by_mode
 
 
+@pytest.mark.slow
 def test_quick_run_says_llvmpipe_timer_queries_are_not_frame_times(quick_run):
     _, _, doc, rows = quick_run
     timer = doc["meta"]["gpu_timer"]
@@ -100,6 +105,7 @@ def test_quick_run_says_llvmpipe_timer_queries_are_not_frame_times(quick_run):
     assert all(r["gpu_ms"] == "" for r in rows) and all(c["gpu_ms"] is None for c in doc["cells"])
 
 
+@pytest.mark.slow
 def test_quick_run_recommends_per_size(quick_run):
     rec = quick_run[2]["recommendation"]
     assert set(rec["sizes"]) == {f"{w}x{h}" for w, h in QUICK.sizes}
@@ -109,6 +115,7 @@ def test_quick_run_recommends_per_size(quick_run):
         assert [t["faces"] for t in size["crossover"]["table"]] == [sphere_faces(r) for r in QUICK.rings]
 
 
+@pytest.mark.slow
 def test_quick_run_records_the_machine_with_every_cell(quick_run):
     _, out, doc, rows = quick_run
     machine = doc["meta"]["machine"]
@@ -344,6 +351,7 @@ def test_frame_stats_are_the_percentiles_of_the_samples():
     assert stats.columns("median", "p25") == {"ms_median": 3.0, "ms_p25": 2.0, "frames": 5}
 
 
+@pytest.mark.slow
 def test_normals_bench_quick(tmp_path):
     assert bench_main(["normals", "--quick", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "normals.json").read_text())["rows"]
@@ -417,6 +425,7 @@ def test_a_peer_worker_gone_before_close_is_no_crash():
     assert peer.close() == {"error": "gone"}
 
 
+@pytest.mark.slow
 def test_full_preset_times_every_shininess_on_its_own(tmp_path):
     """--full's time_each_shininess: each exponent gets its own frames (the default shares them)."""
     args = ["--faces", "80", "--sizes", "64x48", "--shininess", "8,512", "--modes", "phong"]
@@ -444,6 +453,7 @@ def test_grid_cube_is_a_closed_cube_with_twelve_creased_edges(faces):
     assert np.allclose(np.abs(normals).max(axis=1), 1.0)  # every normal is a side's axis
 
 
+@pytest.mark.slow
 def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
     rc = bench_main(["peers", "--faces", "80", "--sizes", "64x48", "--frames", "30", "--out", str(tmp_path)])
     assert rc == 0

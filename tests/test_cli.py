@@ -37,6 +37,7 @@ def test_render_default_scene_one_mode(tmp_path):
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # a lit scene, not a flat fill
 
 
+@pytest.mark.slow
 def test_render_all_writes_a_labelled_strip_or_separate_files(tmp_path):
     r = shadelab("render", "--mode", "all", "--size", "80x60", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -50,6 +51,7 @@ def test_render_all_writes_a_labelled_strip_or_separate_files(tmp_path):
     assert not np.array_equal(images[0], images[2])
 
 
+@pytest.mark.slow
 def test_default_names_never_overwrite_and_explicit_out_is_protected(tmp_path):
     for _ in range(2):
         assert shadelab("render", "--size", "32x24", cwd=tmp_path).returncode == 0
@@ -90,7 +92,7 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, scene, expected
     (("render", "--mode", "gourand"), "gourand"),
     (("view", "--size", "10"), "WxH"),
     (("frob",), "frob"),
-    (("bench", "viewer", "--size", "x"), "WxH"),
+    pytest.param(("bench", "viewer", "--size", "x"), "WxH", marks=pytest.mark.slow),  # imports the bench
 ])
 def test_usage_errors_are_one_line_naming_the_value(tmp_path, args, named):
     r = shadelab(*args, cwd=tmp_path)
@@ -107,6 +109,7 @@ def test_info_names_backend_renderer_and_glsl(tmp_path):
     assert "GLSL" in r.stdout or "SHADING_LANGUAGE" in r.stdout
 
 
+@pytest.mark.slow
 def test_plain_shadelab_without_display_renders_headless(tmp_path):
     r = shadelab(cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -114,6 +117,7 @@ def test_plain_shadelab_without_display_renders_headless(tmp_path):
     assert (tmp_path / "default-all.png").exists()
 
 
+@pytest.mark.slow
 def test_egl_and_osmesa_give_the_same_image(tmp_path):
     for backend in ("egl", "osmesa"):
         r = shadelab("render", "--mode", "all", "--separate", "--size", "120x80", "--backend",

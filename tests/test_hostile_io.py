@@ -73,6 +73,7 @@ def test_inputs_over_the_size_limit_are_refused_before_reading(tmp_path, name, l
     assert_one_line_error(r, name, f"over the {limit} limit")
 
 
+@pytest.mark.slow
 def test_deeply_nested_toml_and_overlong_names_are_one_line(tmp_path):
     deep = tmp_path / "deep.toml"
     deep.write_text("x = " + "[" * 100_000 + "]" * 100_000 + "\n")
@@ -102,6 +103,7 @@ def _without_dac_override() -> None:
 PR_CAPBSET_DROP, CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH = 24, 1, 2
 
 
+@pytest.mark.slow
 def test_read_only_output_folder_and_current_folder(tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -150,6 +152,7 @@ def test_a_full_stdout_after_the_image_is_one_line(tmp_path):
     assert Image.open(tmp_path / "default-phong.png").size == (32, 24)  # the image is kept
 
 
+@pytest.mark.slow
 def test_sigterm_while_encoding_removes_the_temporary_file(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "app", "render", "--size", "4096x4096",
                              "--out", "big.png"], cwd=tmp_path, stderr=subprocess.PIPE)
@@ -162,6 +165,7 @@ def test_sigterm_while_encoding_removes_the_temporary_file(tmp_path):
     assert leftovers(tmp_path) == [] and not (tmp_path / "big.png").exists()
 
 
+@pytest.mark.slow
 def test_concurrent_renders_with_default_names_each_get_a_file(tmp_path):
     procs = [subprocess.Popen([sys.executable, "-m", "app", "render", *SMALL], cwd=tmp_path,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -181,6 +185,7 @@ def test_separate_default_names_share_one_suffix(tmp_path):
     assert (tmp_path / "default-phong.png").read_bytes() == b"mine"
 
 
+@pytest.mark.slow
 def test_jpeg_by_suffix_and_unknown_suffixes_refused_before_rendering(tmp_path):
     r = shadelab("render", *SMALL, "--out", "x.jpg", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -206,6 +211,7 @@ print(rss() - before)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["egl", "osmesa"])
 def test_200_api_renders_grow_memory_by_less_than_4_mb(backend):
     r = subprocess.run([sys.executable, "-c", LEAK_PROBE, backend], capture_output=True,

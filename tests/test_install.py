@@ -5,9 +5,12 @@ import venv
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
 REPO = Path(__file__).resolve().parents[1]
+
+pytestmark = pytest.mark.slow  # a wheel build and a pip install into a fresh venv
 
 
 def test_pip_install_renders_from_another_directory(tmp_path):

@@ -296,6 +296,7 @@ def test_cli_renders_with_uber_shaders_and_dumps_them(tmp_path):
     assert str(dump / "index.json") in r.stdout and out.exists()
 
 
+@pytest.mark.slow
 def test_bench_variants_runs_and_prints_every_section(tmp_path):
     """A tiny run of `shadelab bench variants` (the real figures come from the full-size run)."""
     r = subprocess.run([sys.executable, "-m", "app.bench.variants", "--size", "48x32", "--faces", "300",

@@ -83,6 +83,7 @@ def _resizes(v: HeadlessViewer) -> None:
         window.key("D")
 
 
+@pytest.mark.slow
 def test_soak_1000_mode_switches_and_100_resizes(gl_headless: HeadlessContext, tmp_path: Path):
     v = HeadlessViewer(gl_headless, None, SIZE, ViewerOptions(screenshot_dir=tmp_path, vsync=False))
     try:
