@@ -492,14 +492,12 @@ def test_bench_options_first_reach_the_bench(monkeypatch):
 
 @pytest.mark.parametrize("bench", ["matrix", "normals", "peers", "variants", "viewer"])
 def test_every_bench_takes_out_and_the_platforms_backends(bench, capsys):
-    from app.platforms.headless import BACKENDS
-
     with pytest.raises(SystemExit):
         bench_main([bench, "--help"])
     out = capsys.readouterr().out
     assert "--out" in out
-    if "--backend" in out:
-        assert "{" + ",".join(BACKENDS) + "}" in out
+    if "--backend" in out:  # the README's backends, not the module's own list
+        assert "{auto,egl,osmesa}" in out
 
 
 def test_variants_out_writes_its_tables_command_and_machine(tmp_path, capsys):
