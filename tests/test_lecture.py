@@ -3,10 +3,10 @@
 import re
 
 import pytest
-from lecture_support import REPO, SCENES, SIZE, gallery_run, shadelab
 
 from app.lecture.registry import FIGURES, figure, parse_only
 from app.scene.parse import load_scene
+from tests.support.lecture import REPO, SCENES, SIZE, gallery_run, shadelab
 
 
 @pytest.fixture(scope="session")

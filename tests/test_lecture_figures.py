@@ -3,7 +3,6 @@ the float64 equation written out here or in app/reference, analytic geometry, th
 
 import numpy as np
 import pytest
-from lecture_support import SIZE, gallery_run
 
 from app.geometry.shapes import make_shape
 from app.lecture.registry import figure
@@ -11,6 +10,7 @@ from app.reference.lighting import shade, to_8bit
 from app.reference.raycast import pixel_rays, raycast
 from app.scene.frame import prepare_frame
 from app.scene.parse import load_scene
+from tests.support.lecture import SIZE, gallery_run
 
 
 @pytest.fixture(scope="session")

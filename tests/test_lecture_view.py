@@ -1,11 +1,11 @@
 """`shadelab view --lecture N` opens figure N's scene in the real viewer (Xvfb)."""
 
 import numpy as np
-from viewer_harness import Viewer, XServer
 
 from app.lecture.registry import figure
 from app.render.renderer import Renderer
 from app.scene.parse import load_scene
+from tests.support.viewer import Viewer, XServer
 
 SIZE = (160, 120)
 

@@ -8,7 +8,7 @@ Three levels, each against the float64 reference (app/reference/lighting.py):
    at the point, N·H rounded just below 0, -L·axis rounded above 1), with the value
    worked out by hand where the README documents one.
 2. Whole renders of each case in each mode into float targets, colour included
-   (tests/numerics_support.py): no NaN/Inf in colour, position or normal, the
+   (tests/support/numerics.py): no NaN/Inf in colour, position or normal, the
    pixels within the suite's tolerance of the reference, no black pixel where the
    reference is lit, and the documented value.
 3. Scene validation: the inputs with no defined image are rejected at load.
@@ -18,7 +18,6 @@ The README's "Numerical behaviour" section lists the behaviours.
 
 import math
 
-import numerics_support as ns
 import numpy as np
 import pytest
 
@@ -27,6 +26,7 @@ from app.reference.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
 from app.scene.contract import MAX_COORDINATE, MAX_INTENSITY, Material
 from app.scene.frame import EyeLight
 from app.scene.parse import parse_scene
+from tests.support import numerics as ns
 
 MODES = ("flat", "gouraud", "phong")
 SIZE = (64, 48)
@@ -490,7 +490,7 @@ def test_a_uniformly_scaled_scene_renders_the_scale_1_image(renderer, s):
 
 
 def test_a_scene_far_from_the_origin_renders_the_image_at_the_origin(renderer):
-    """The limits the README's "Numerical behaviour" states (measured by tests/measure_numerics.py far, on
+    """The limits docs/numerics.md states (measured by tests/measure_numerics.py far, on
     llvmpipe): every pixel within 1/255 up to an offset of 1e11; the suite's tolerance up
     to 1e14 (silhouettes move by float64's rounding of the coordinates, ulp(1e14) = 0.016);
     beyond (2e14: 99.3 %, 1e15: 76 %) it fails, and from 1e16 the camera is rejected."""

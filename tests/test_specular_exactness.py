@@ -19,10 +19,10 @@ FLOOR = 1e-3/255:
 import math
 from decimal import Context, Decimal, localcontext
 
-import numerics_support as ns
 import numpy as np
 import pytest
 
+import tests.support.numerics as ns
 from app.reference.lighting import shade
 from app.scene.contract import Material
 from app.scene.frame import EyeLight

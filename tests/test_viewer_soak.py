@@ -15,7 +15,7 @@ import pytest
 
 from app.platforms.headless import HeadlessContext
 from app.viewer.options import ViewerOptions
-from tests.viewer_harness import HeadlessViewer, Viewer, XServer
+from tests.support.viewer import HeadlessViewer, Viewer, XServer
 
 MAX_RSS_GROWTH = 20 * 1024 * 1024
 SIZE = (320, 240)
@@ -83,6 +83,7 @@ def _resizes(v: HeadlessViewer) -> None:
         window.key("D")
 
 
+@pytest.mark.slow
 def test_soak_1000_mode_switches_and_100_resizes(gl_headless: HeadlessContext, tmp_path: Path):
     v = HeadlessViewer(gl_headless, None, SIZE, ViewerOptions(screenshot_dir=tmp_path, vsync=False))
     try:
