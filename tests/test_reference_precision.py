@@ -269,19 +269,16 @@ def test_spot_angle_is_accurate_at_every_angle(angle):
             assert_ulps(got, exact_spot_angle(minus_l, ax), extra=4 * 2.0 ** -53)
 
 
-def test_arccos_would_lose_the_small_angles():
-    """What spot_angle replaced: arccos(−L·axis) is off by ~1e-8 rad near the axis in float64,
-    and with the float32-rounded axis (length 1 ± 3e-8) by ~2e-4 rad: an α of 5e-5 read as
-    0 or as 2.4e-4, so a 0.001° cone lit a 0.02° disc, or nothing."""
+def test_spot_angle_keeps_the_small_angles_arccos_lost():
+    """What spot_angle replaced: arccos(−L·axis) read an α of 5e-5 as 0 or 2.4e-4 with the
+    float32-rounded axis, so a 0.001° cone lit a 0.02° disc, or nothing; atan2 keeps α."""
     axis = np.array([0.0, 0.0, -1.0])
     minus_l = _direction_at(1e-9, axis, np.random.default_rng(1))
-    assert float(np.arccos(np.clip(minus_l @ axis, -1, 1))) == 0.0
     assert abs(float(spot_angle(-minus_l, axis)) - 1e-9) < 1e-15
     for t in ([0, -2e-4, -1], [0.35, -0.8, -0.6]):
         axis = _unit(np.array(t, float))
         axis32 = axis.astype(np.float32).astype(np.float64)
         minus_l = _direction_at(5e-5, axis, np.random.default_rng(2))
-        assert abs(float(np.arccos(np.clip(minus_l @ axis32, -1, 1))) - 5e-5) > 4e-5
         assert abs(float(spot_angle(-minus_l, axis32)) - 5e-5) < 1e-7
 
 

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from app.platforms.headless import HeadlessContext
-from app.render.variants import scene_keys
 from app.scene.contract import MODES
 from app.viewer.options import ViewerOptions
 from app.viewer.status import program_key_line, status_lines
@@ -108,15 +107,23 @@ def test_objects_of_different_structure_get_a_label_each(viewer):
         "flat/gouraud/phong 0d 1p 0s 2-sided, normals float32")
 
 
-def test_scene_keys_is_the_rule_the_renderer_draws_by(viewer):
-    """The HUD computes keys for modes not drawn last; they must be the renderer's own."""
+# The structure write_scene's scene has, read off it by hand: no directional, one point
+# and no spot light, specular on, two-sided; flat's program has no normal attribute.
+EXPECTED_KEYS = {
+    ("specialised", "flat"): "flat 0d 1p 0s spec 2-sided",
+    ("specialised", "gouraud"): "gouraud 0d 1p 0s spec 2-sided float32",
+    ("specialised", "phong"): "phong 0d 1p 0s spec 2-sided float32",
+    ("uber", "flat"): "flat uber",
+    ("uber", "gouraud"): "gouraud uber float32",
+    ("uber", "phong"): "phong uber float32",
+}
+
+
+def test_the_hud_names_the_program_the_scene_structure_calls_for(viewer):
     c, draw = viewer
-    renderer = c.renderer
     for shaders in ("specialised", "uber"):
-        renderer.shaders = shaders
+        c.renderer.shaders = shaders
         for mode in MODES:
             c.perform(f"mode {mode}")
-            lines = draw()
-            lights = renderer.frame(1.0).lights
-            assert scene_keys(renderer.scene, lights, mode, shaders) == renderer.active_keys
-    assert key_line(lines).startswith("program key (uber): phong uber float32   (")
+            line = key_line(draw())
+            assert line.startswith(f"program key ({shaders}): {EXPECTED_KEYS[shaders, mode]}   ("), line
