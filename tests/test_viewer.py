@@ -266,6 +266,13 @@ def test_keys_change_light_material_and_normals(viewer):
         base = img
 
 
+def test_f12_prints_one_line_of_pure_json(viewer):
+    viewer.key("B", "F12")
+    stats = json.loads(viewer.lines[-1])  # the whole line: no prefix, nothing after
+    assert stats["view"] == "split" and stats["size"] == list(SIZE)
+    assert stats["frames"] >= 1 and stats["gl_total"] >= 0
+
+
 def test_title_follows_mode_and_view(viewer):
     assert viewer.window.title == "shadelab - sphere.toml - phong"
     viewer.key("1", "B")

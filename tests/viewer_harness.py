@@ -7,7 +7,7 @@ only a real window shows uses `XServer` + `Viewer` below.
 Input is real X input: `xdotool key` / `mousedown` go through the XTEST
 extension, exactly like a keyboard and mouse; `windowsize` is a real window
 resize. The viewer reports on stdout ("ready ...", "screenshot: PATH",
-"stats LABEL {json}"), which these helpers wait for.
+"stats LABEL {json}" from a script, F12's bare JSON line), which these helpers wait for.
 """
 
 from __future__ import annotations
@@ -211,10 +211,9 @@ class Viewer:
         return path, np.asarray(Image.open(path).convert("RGB"))
 
     def stats(self) -> dict:
-        """Press F12 and parse the debug counters it prints."""
+        """Press F12 and parse the debug counters it prints (a line of pure JSON)."""
         self.key("F12")
-        line = self.wait_line("stats ")
-        return json.loads(line[line.index("{"):])
+        return json.loads(self.wait_line("{"))
 
     def wait_exit(self, timeout: float = TIMEOUT) -> int:
         return self.proc.wait(timeout=timeout)

@@ -185,7 +185,8 @@ class ViewerController:
         self.hooks.set_vsync(on)
 
     def print_stats(self) -> None:
-        self.hooks.announce("stats " + json.dumps(self.debug_stats(), sort_keys=True))
+        """F12: one line of JSON on stdout, nothing else (scripts pipe it to a JSON reader)."""
+        self.hooks.announce(json.dumps(self.debug_stats(), sort_keys=True))
 
     def quit(self) -> None:
         self.hooks.close()
