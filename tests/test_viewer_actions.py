@@ -94,14 +94,15 @@ def test_modes_and_views(actions):
 
 def test_crease_keys_clamp_the_angle_and_ask_for_new_normals(actions):
     state = actions.state
-    actions.perform("crease")  # None (the scene's own) counts as off: now on
-    assert state.crease is True
-    actions.perform("crease")
-    assert state.crease is False
+    seen = []
+    for _ in range(3):  # the file's normals -> split at the angle -> smooth -> the file's
+        actions.perform("crease")
+        seen.append(state.crease)
+    assert seen == [True, False, None]
     for _ in range(100):
         actions.perform("crease_angle -5")
     assert state.crease_angle == 0.0 and state.crease is True  # an angle key turns it on
-    assert actions.effects.asked == ["rebuild"] * 102
+    assert actions.effects.asked == ["rebuild"] * 103
 
 
 def test_light_keys_select_toggle_and_swing_around_the_pivot(actions, scene):

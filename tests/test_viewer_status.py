@@ -120,3 +120,41 @@ def test_scene_keys_is_the_rule_the_renderer_draws_by(viewer):
             lights = renderer.frame(1.0).lights
             assert scene_keys(renderer.scene, lights, mode, shaders) == renderer.active_keys
     assert key_line(lines).startswith("program key (uber): phong uber float32   (")
+
+
+def normals_line(lines: list[str]) -> str:
+    found = [line for line in lines if line.startswith("normals (C): ")]
+    assert len(found) == 1, lines
+    return found[0].removeprefix("normals (C): ")
+
+
+def test_c_names_its_three_states_and_the_angle_in_use(viewer):
+    c, draw = viewer
+    assert normals_line(draw()).startswith("the file's normals   ")
+    seen = []
+    for _ in range(3):
+        c.on_key("C")
+        seen.append(normals_line(draw()))
+    assert seen[0].startswith("split at 30 degrees ")
+    assert seen[1].startswith("smooth, no split ")
+    assert seen[2].startswith("the file's normals ")
+    c.on_key("RIGHT_BRACKET")  # an angle key splits at the new angle
+    assert normals_line(draw()).startswith("split at 35 degrees ")
+
+
+def test_c_shows_the_crease_angle_a_scene_sets(gl_headless: HeadlessContext, tmp_path: Path):
+    scene = write_scene(tmp_path)
+    scene.write_text(scene.read_text().replace('mesh = "sphere"',
+                                               'mesh = "sphere"\nnormals = "computed"\n'
+                                               'crease_angle = 42.5'))
+    v = HeadlessViewer(gl_headless, scene, SIZE, ViewerOptions(screenshot_dir=tmp_path))
+    try:
+        assert v.frame()
+        c = v.controller
+        assert normals_line(status_lines(c, v.now)).startswith(
+            "the file's normals (computed ones split at 42.5 degrees) ")
+        c.on_key("C")  # the override starts at the scene's own angle
+        assert v.frame()
+        assert normals_line(status_lines(c, v.now)).startswith("split at 42.5 degrees ")
+    finally:
+        v.close()

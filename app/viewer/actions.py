@@ -15,6 +15,7 @@ from app.viewer.overlays import NORMALS_MODES
 from app.viewer.state import ViewState, ViewStatus
 
 NO_LIGHTS = "this scene has no lights: the headlight follows the camera"
+CREASE_CYCLE = {None: True, True: False, False: None}  # ViewState.crease, what C does next
 
 
 class Effects(Protocol):
@@ -77,7 +78,8 @@ class Actions:
     # ------------------------------------------------------------ normals and material
 
     def do_crease(self) -> None:
-        self.state.crease = not self.state.crease  # None (scene's own) counts as off
+        """The file's normals -> split at the crease angle -> smooth, no split -> the file's."""
+        self.state.crease = CREASE_CYCLE[self.state.crease]
         self.effects.rebuild_meshes()
 
     def do_crease_angle(self, delta: str) -> None:

@@ -6,6 +6,7 @@ from typing import Any, Protocol
 from app.render.renderer import DrawStats
 from app.render.variants import ProgramKey, scene_keys
 from app.viewer import keymap
+from app.viewer.edits import ObjectNormals
 from app.viewer.hud import ERROR_PREFIX, HudLayout, count, vec
 from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
 
@@ -19,6 +20,7 @@ class HudSource(Protocol):
     hud: Any
     timer: Any
     source: Any
+    own_normals: list[ObjectNormals]
     size: tuple[int, int]
 
 MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
@@ -151,13 +153,19 @@ def _material_lines(scene) -> list[str]:
 
 def _normals_line(c: HudSource) -> str:
     state = c.state
-    if state.crease is None:
-        crease = "scene's own"
-    elif state.crease:
-        crease = f"split at {state.crease_angle:.0f} deg"
-    else:
-        crease = "off (smooth)"
-    return (f"normals: {crease} (C, [ ])  show normals: {state.normals} (N)  "
-            f"wireframe: {_on(state.wireframe)} (W)")
+    return (f"normals (C): {crease_text(state.crease, state.crease_angle, c.own_normals)}   "
+            f"show normals: {state.normals} (N)   wireframe: {_on(state.wireframe)} (W)")
 
 
+def crease_text(crease: bool | None, angle: float, own: list[ObjectNormals]) -> str:
+    """The three states of C in plain words, with the angle in use."""
+    if crease is None:
+        angles = sorted({o.crease_angle for o in own if o.normals == "computed"})
+        if not angles:
+            return "the file's normals"
+        split = "smooth" if angles == [180.0] else "split at " + "/".join(
+            f"{a:g}" for a in angles) + " degrees"
+        return f"the file's normals (computed ones {split})"
+    if crease:
+        return f"split at {angle:g} degrees ([ ] change it)"
+    return "smooth, no split"
