@@ -7,8 +7,10 @@ from app.render.renderer import DrawStats
 from app.render.variants import ProgramKey, scene_keys
 from app.viewer import keymap
 from app.viewer.edits import ObjectNormals
-from app.viewer.hud import ERROR_PREFIX, HudLayout, count, vec
+from app.viewer.hud import count, vec
+from app.viewer.layout import HudLayout
 from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
+from app.viewer.text import ERROR_PREFIX
 
 
 class HudSource(Protocol):
@@ -27,18 +29,14 @@ MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
 
 
 def hud_layout(c: HudSource, now: float) -> HudLayout:
-    """Everything the HUD draws this frame."""
-    layout = HudLayout(status=status_lines(c, now),
+    """Everything the HUD shows this frame; app/viewer/layout.py places it."""
+    status = status_lines(c, now)
+    layout = HudLayout(status=status, brief=[status[0], *message_lines(c.status)],
                        help=keymap.help_lines() if c.state.help else None)
-    w, h = c.size
     if c.state.view == "split":
-        layout.labels = [(_panel_label(s), r) for s, r in zip(c.status.panels, split_rects(w, h),
+        layout.labels = [(_panel_label(s), r) for s, r in zip(c.status.panels, split_rects(*c.size),
                                                               strict=False)]
     if c.state.view == "difference":
-        scale = c.hud.scale
-        lw, lh = round(160 * scale), round(10 * scale)
-        margin = round(12 * scale)
-        layout.legend = (w - lw - margin, margin, lw, lh)
         layout.legend_text = f"|{c.state.mode} - Phong|: 0 .. {1 / DIFFERENCE_GAIN:g}+"
     return layout
 
@@ -61,6 +59,12 @@ def status_lines(c: HudSource, now: float) -> list[str]:
         f"{program_key_line(c)}   ({len(c.renderer.programs.programs)} programs live, "
         f"{c.renderer.programs.compile_count} compiled; mode switches compile nothing)",
     ]
+    return lines + message_lines(status)
+
+
+def message_lines(status: Any) -> list[str]:
+    """The last message and any shader or scene error (kept when room is short)."""
+    lines = []
     if status.message:
         lines.append((ERROR_PREFIX if status.message.startswith("error") else "") + status.message)
     if status.shader_error:
