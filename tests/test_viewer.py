@@ -141,8 +141,10 @@ def test_split_view_shows_the_three_modes_side_by_side(viewer, scene_path, gl_ct
     assert "split" in path.name
     rects = split_rects(*SIZE)
     renderer = headless(gl_ctx, scene_path)
+    fov = renderer.camera.fov_y
     try:
         for mode, (x, _y, w, h) in zip(MODES, rects, strict=True):
+            renderer.camera.fov_y = panel_fov(fov, SIZE, (w, h))
             expected = renderer.render(mode, (w, h))
             assert differing(image[:, x:x + w], expected) < 0.005, f"{mode} panel"
     finally:
@@ -153,6 +155,57 @@ def test_split_view_shows_the_three_modes_side_by_side(viewer, scene_path, gl_ct
     width = min(p.shape[1] for p in panels)
     assert differing(panels[0][:, :width], panels[1][:, :width]) > 0.01
     assert differing(panels[1][:, :width], panels[2][:, :width]) > 0.01
+
+
+def panel_fov(fov_y: float, window: tuple[int, int], panel: tuple[int, int]) -> float:
+    """The vertical field of view at which a panel sees all of the window's view: the same
+    horizontal extent when the panel is narrower (the window's vertical one otherwise)."""
+    t = math.tan(math.radians(fov_y) / 2)
+    horizontal = t * window[0] / window[1]
+    return math.degrees(2 * math.atan(max(t, horizontal * panel[1] / panel[0])))
+
+
+SMOOTH_SPHERE = """\
+[camera]
+eye = [0.0, 0.0, 4.0]
+target = [0.0, 0.0, 0.0]
+fov_y = 40.0
+[render]
+background = [0.0, 0.0, 0.0]
+[[light]]
+type = "point"
+position = [2.0, 2.0, 4.0]
+ambient = [0.4, 0.4, 0.4]
+[[object]]
+mesh = "sphere"
+scale = [{r}, {r}, {r}]
+"""
+
+
+@pytest.mark.parametrize("size", [(320, 240), (800, 500)])
+def test_split_panels_each_show_the_whole_sphere_where_geometry_puts_it(open_viewer, tmp_path,
+                                                                         size):
+    radius, distance = 1.2, 4.0  # a sphere filling most of the window's height
+    scene = tmp_path / "smooth.toml"
+    scene.write_text(SMOOTH_SPHERE.format(r=radius))
+    viewer = open_viewer(scene, size=size)
+    viewer.key("B")
+    _, image = viewer.screenshot()
+    # the silhouette of a centred sphere: a circle of angular radius asin(r / d)
+    apparent = math.tan(math.asin(radius / distance))
+    for mode, (x, _y, w, h) in zip(MODES, split_rects(*size), strict=True):
+        panel = image[:, x:x + w].max(axis=2) > 8
+        ys, xs = np.nonzero(panel)
+        assert panel[0].sum() == panel[-1].sum() == 0, f"{mode}: cut at the top or bottom"
+        assert panel[:, 0].sum() == panel[:, -1].sum() == 0, f"{mode}: cut at the sides"
+        pixels = apparent / math.tan(math.radians(panel_fov(40.0, size, (w, h))) / 2) * h / 2
+        assert (xs.max() + 1 - xs.min()) / 2 == pytest.approx(pixels, abs=1.5), mode
+        assert (ys.max() + 1 - ys.min()) / 2 == pytest.approx(pixels, abs=1.5), mode
+        assert xs.mean() + 0.5 == pytest.approx(w / 2, abs=1.0)  # the target: panel centre
+        assert ys.mean() + 0.5 == pytest.approx(h / 2, abs=1.0)
+        bright = image[:, x:x + w].max(axis=2)
+        hy, hx = np.unravel_index(np.argmax(bright), bright.shape)
+        assert hx > w / 2 and hy < h / 2, f"{mode}: the highlight is up and right of centre"
 
 
 def test_difference_view_is_black_for_phong_and_hot_for_gouraud(viewer):

@@ -4,12 +4,14 @@ the mesh overlays, then the HUD, into whatever framebuffer is current.
 Owns the overlay GL objects; all shading is `Renderer.draw`, unchanged.
 """
 
+import dataclasses
+import math
 
 import moderngl
 
 from app.render.programs import ProgramCache
 from app.render.renderer import DrawStats, Renderer
-from app.scene.contract import MODES
+from app.scene.contract import MODES, Camera
 from app.viewer.glstate import GLRegistry
 from app.viewer.hud import Hud, HudLayout
 from app.viewer.overlays import (
@@ -24,6 +26,17 @@ from app.viewer.overlays import (
 from app.viewer.state import ViewState
 
 SEPARATOR_COLOR = (0.0, 0.0, 0.0)
+MAX_PANEL_FOV = 170.0  # degrees: a very thin panel gets a wide, not a degenerate, view
+
+
+def panel_camera(camera: Camera, window: tuple[int, int], panel: tuple[int, int]) -> Camera:
+    """The window's camera for a panel of another shape: the same eye, target and up, and
+    a vertical field of view that shows the panel at least the window's view both ways."""
+    tan_half = math.tan(math.radians(camera.fov_y) / 2)
+    window_aspect, panel_aspect = window[0] / window[1], panel[0] / panel[1]
+    wanted = tan_half * max(1.0, window_aspect / panel_aspect)
+    fov_y = min(math.degrees(2 * math.atan(wanted)), MAX_PANEL_FOV)
+    return dataclasses.replace(camera, fov_y=fov_y)
 
 
 class FrameComposer:
@@ -70,14 +83,21 @@ class FrameComposer:
 
     def _draw_split(self, renderer: Renderer, state: ViewState, screen: moderngl.Framebuffer,
                     size: tuple[int, int], count: bool) -> list[DrawStats]:
+        """Each panel shows all the window would, at the same eye: the modes on the same
+        pixels of the scene, not three crops of it."""
         background = [float(c) for c in renderer.scene.render.background]
         screen.clear(*SEPARATOR_COLOR, 1.0, depth=1.0)
         stats = []
-        for mode, rect in zip(MODES, split_rects(*size), strict=True):
-            if rect[2] < 1:
-                continue  # a window narrower than three pixels
-            screen.clear(*background, 1.0, depth=1.0, viewport=rect)
-            stats.append(self._draw_panel(renderer, state, mode, rect, count))
+        camera = renderer.camera
+        try:
+            for mode, rect in zip(MODES, split_rects(*size), strict=True):
+                if rect[2] < 1:
+                    continue  # a window narrower than three pixels
+                renderer.camera = panel_camera(camera, size, rect[2:])
+                screen.clear(*background, 1.0, depth=1.0, viewport=rect)
+                stats.append(self._draw_panel(renderer, state, mode, rect, count))
+        finally:
+            renderer.camera = camera  # the orbit camera, which the mouse moves
         return stats
 
     def _draw_panel(self, renderer: Renderer, state: ViewState, mode: str, rect: Rect,
