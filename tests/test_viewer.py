@@ -326,6 +326,38 @@ def test_f12_prints_one_line_of_pure_json(viewer):
     assert stats["frames"] >= 1 and stats["gl_total"] >= 0
 
 
+def test_e_writes_the_view_as_a_scene_that_renders_the_same_headless(viewer, tmp_path,
+                                                                       gl_ctx):
+    viewer.window.drag("left", 50, -20)  # a view found by orbiting, an edited light, material
+    viewer.window.scroll(1)
+    viewer.key("RIGHT", "UP", "shift+EQUAL", "C", "2")
+    taken = tmp_path / "shots" / "shadelab-sphere-view.toml"
+    taken.write_text("# mine\n")
+    viewer.key("E")
+    path = Path(viewer.lines[-1].removeprefix("saved scene: "))
+    assert path.parent == taken.parent and path != taken
+    assert taken.read_text() == "# mine\n"  # never overwritten
+    _, shown = viewer.screenshot()
+
+    written = load_scene(path)
+    c = viewer.controller
+    for field in ("eye", "target", "up", "fov_y", "near", "far"):
+        assert np.array_equal(getattr(written.camera, field), getattr(c.orbit.camera, field))
+    for mine, theirs in zip(c.scene.lights, written.lights, strict=True):
+        for field in ("position", "direction", "diffuse", "specular", "cutoff", "enabled"):
+            assert np.array_equal(getattr(mine, field), getattr(theirs, field)), field
+    assert written.objects[0].material.shininess == c.scene.objects[0].material.shininess
+    assert written.render.mode == "gouraud" and tuple(written.render.size) == SIZE
+    renderer = Renderer(gl_ctx)
+    try:
+        renderer.load(written)
+        assert differing(renderer.render(), shown) < 0.002  # what `shadelab render` draws
+    finally:
+        renderer.release()
+    viewer.key("E")
+    assert Path(viewer.lines[-1].removeprefix("saved scene: ")) not in (path, taken)
+
+
 def test_title_follows_mode_and_view(viewer):
     assert viewer.window.title == "shadelab - sphere.toml - phong"
     viewer.key("1", "B")

@@ -34,6 +34,9 @@ class Recorder:
     def request_screenshot(self, what: str) -> None:
         self.asked.append(f"screenshot {what}")
 
+    def save_scene(self) -> None:
+        self.asked.append("save_scene")
+
     def reset_camera(self) -> None:
         self.asked.append("reset_camera")
 
@@ -61,7 +64,7 @@ def test_every_binding_names_an_action(actions):
     for binding in keymap.KEYMAP:
         actions.perform(binding.action)  # raises ValueError for an unknown one
     assert actions.effects.asked == ["rebuild", "rebuild", "rebuild", "screenshot view",
-                                     "screenshot hud", "reset_camera", "vsync False", "stats",
+                                     "screenshot hud", "save_scene", "reset_camera", "vsync False", "stats",
                                      "quit"]
 
 

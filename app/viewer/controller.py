@@ -29,6 +29,7 @@ from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import NORMAL_LENGTH, OverlayPrograms
+from app.viewer.scene_file import save_scene
 from app.viewer.scene_source import SceneSource, same_camera
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
@@ -177,6 +178,18 @@ class ViewerController:
             self._error("screenshot: the window is minimised (nothing is drawn)")
             return
         self.shot.request(what)  # taken by the next on_render, at the right point
+
+    def save_scene(self) -> None:
+        """E: the scene as drawn now, to a new TOML file next to the screenshots."""
+        size = self.size if self.has_area else tuple(self.scene.render.size)
+        try:
+            path = save_scene(self.options.screenshots(), self.source.path.stem, self.scene,
+                              self.orbit.camera, self.state.mode, size)
+        except ShadelabError as exc:
+            self._error(f"save scene: {exc}")
+            return
+        self.status.message = f"saved {path} (shadelab render {path.name})"
+        self.hooks.announce(f"saved scene: {path}")
 
     def reset_camera(self) -> None:
         self.renderer.camera = self.orbit.reset()

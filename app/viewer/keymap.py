@@ -44,6 +44,8 @@ KEYMAP: tuple[Binding, ...] = (
     Binding(("O",), "toggle_light", "O", "selected light on / off"),
     Binding(("S",), "screenshot", "S", "screenshot of the 3D view (no HUD) to a new PNG"),
     Binding(("shift+S",), "screenshot hud", "Shift+S", "screenshot of the window, HUD included"),
+    Binding(("E",), "save_scene", "E",
+            "write camera, lights and scene to a new TOML (shadelab render FILE)"),
     Binding(("R",), "reset_camera", "R", "reset the camera"),
     Binding(("V",), "vsync", "V", "vsync on / off"),
     Binding(("H", "F1"), "help", "H / F1", "show / hide this help"),
