@@ -15,6 +15,7 @@ import pytest
 
 from app.platforms.headless import HeadlessContext
 from app.viewer import keymap
+from app.viewer.glyphs import glyph_segments
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
 from app.viewer.text import render_text
@@ -40,16 +41,33 @@ def box_mask(shape: tuple[int, ...], boxes: list[Box], bar) -> np.ndarray:
     return mask
 
 
+def glyph_mask(viewer: HeadlessViewer, shape: tuple[int, ...]) -> np.ndarray:
+    """Around the light glyphs (tests/test_viewer_glyphs.py places them): drawn on top."""
+    mask = np.zeros(shape[:2], bool)
+    for (x, y, _w, h), glyphs in viewer.controller.composer.last_glyphs:
+        top = shape[0] - (y + h)  # the view rect's top row in the image
+        for glyph in glyphs:
+            points = np.array([p for seg in glyph_segments(glyph) for p in seg])
+            (x0, y0), (x1, y1) = points.min(axis=0), points.max(axis=0)
+            mask[max(int(top + y0) - 2, 0):int(top + y1) + 3,
+                 max(int(x + x0) - 2, 0):int(x + x1) + 3] = True
+    return mask
+
+
 def test_every_text_box_fits_the_window_and_no_two_overlap(viewer):
     for overlay, keys in OVERLAYS.items():
-        viewer.key(*keys)
+        viewer.window.keys(*keys)
         check_fit(viewer, overlay)
-        viewer.key(*keys)  # back to the plain view
+        viewer.window.keys(*keys)  # back to the plain view
 
 
 def check_fit(viewer: HeadlessViewer, overlay: str) -> None:
-    _, view = viewer.screenshot()
-    _, shown = viewer.screenshot(hud=True)
+    viewer.window.key("U")  # the view without the HUD, then with it
+    viewer.frame()
+    view = viewer.window.read()
+    viewer.window.key("U")
+    viewer.frame()
+    shown = viewer.window.read()
     placement = viewer.controller.hud.placement
     boxes, bar = placement.boxes, placement.bar
     size = viewer.window.size
@@ -68,7 +86,7 @@ def check_fit(viewer: HeadlessViewer, overlay: str) -> None:
     for box in boxes:  # text in every box: bright pixels the view did not have
         text = changed[box.y:box.y + box.h, box.x:box.x + box.w] > 60
         assert text.sum() > 20, f"{overlay}: no text in {box.name}"
-    outside = ~box_mask(shown.shape, boxes, bar)
+    outside = ~box_mask(shown.shape, boxes, bar) & ~glyph_mask(viewer, shown.shape)
     assert (changed[outside] == 0).all(), f"{overlay}: the HUD drew outside its boxes"
 
 

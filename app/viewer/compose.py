@@ -1,5 +1,5 @@
 """The composition of a frame: the scene in one, three (split) or a difference view,
-the mesh overlays, then the HUD, into whatever framebuffer is current.
+the mesh overlays, then the HUD (light glyphs and text), into whatever framebuffer is current.
 
 Owns the overlay GL objects; all shading is `Renderer.draw`, unchanged.
 """
@@ -8,11 +8,13 @@ import dataclasses
 import math
 
 import moderngl
+import numpy as np
 
 from app.render.programs import ProgramCache
 from app.render.renderer import DrawStats, Renderer
 from app.scene.contract import MODES, Camera
 from app.viewer.glstate import GLRegistry
+from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs
 from app.viewer.hud import Hud, HudLayout
 from app.viewer.overlays import (
     ColorTarget,
@@ -50,6 +52,9 @@ class FrameComposer:
         self.mesh_overlays = MeshOverlays(ctx, self.programs, registry)
         self.difference = DifferenceView(ctx, self.quad, registry)
         self.hud = Hud(ctx, self.quad, registry)
+        self.glyphs = GlyphPainter(ctx, self.programs, registry)
+        self.scene_bounds = (np.zeros(3), np.zeros(3))  # world; the controller's, per scene
+        self.last_glyphs: list[tuple[Rect, list[Glyph]]] = []  # the last HUD's, for tests
 
     def warm_up(self, renderer: Renderer) -> None:
         """Draw each mode once offscreen, so whatever programs the renderer picks for this
@@ -78,8 +83,28 @@ class FrameComposer:
                                          background, count)]
         return [self._draw_panel(renderer, state, state.mode, (0, 0, w, h), count)]
 
-    def draw_hud(self, layout: HudLayout, size: tuple[int, int]) -> None:
+    def draw_hud(self, renderer: Renderer, state: ViewState, layout: HudLayout,
+                 size: tuple[int, int]) -> None:
+        """The text boxes, then the light glyphs of each view over them (a light moved
+        behind the status must stay visible)."""
+        lo, hi = self.scene_bounds
+        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+        lights = renderer.scene.lights
+        selected = state.light % len(lights) if lights else -1
         self.hud.draw(layout, size, self.difference.draw_legend)
+        self.last_glyphs = []
+        for rect, camera in self.views(renderer, state, size):
+            glyphs = light_glyphs(renderer.scene, camera, rect[2:], selected, centre, radius)
+            self.glyphs.draw(glyphs, rect, size)
+            self.last_glyphs.append((rect, glyphs))
+
+    def views(self, renderer: Renderer, state: ViewState, size: tuple[int, int]
+              ) -> list[tuple[Rect, Camera]]:
+        """Each 3D view on screen (GL viewport rect) and the camera it is drawn with."""
+        if state.view != "split":
+            return [((0, 0, *size), renderer.camera)]
+        return [(rect, panel_camera(renderer.camera, size, rect[2:]))
+                for rect in split_rects(*size) if rect[2] >= 1]
 
     def _draw_split(self, renderer: Renderer, state: ViewState, screen: moderngl.Framebuffer,
                     size: tuple[int, int], count: bool) -> list[DrawStats]:
@@ -110,5 +135,5 @@ class FrameComposer:
         return stats
 
     def release(self) -> None:
-        for part in (self.hud, self.difference, self.mesh_overlays, self.quad, self.programs):
+        for part in (self.glyphs, self.hud, self.difference, self.mesh_overlays, self.quad, self.programs):
             part.release()

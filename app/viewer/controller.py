@@ -95,6 +95,7 @@ class ViewerController:
         self.renderer.camera = self.orbit.camera
         lo, hi = self.renderer.world_bounds()
         self.composer.normal_length = NORMAL_LENGTH * float(np.linalg.norm(hi - lo))
+        self.composer.scene_bounds = (lo, hi)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
 
@@ -256,7 +257,7 @@ class ViewerController:
         self.status.panels = self.composer.draw_view(self.renderer, self.state, screen, self.size)
         self._maybe_screenshot(screen, "view")
         if self.state.hud:
-            self.composer.draw_hud(hud_layout(self, now), self.size)
+            self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size)
         self._maybe_screenshot(screen, "hud")
         self.status.frames += 1
         self._update_title()
