@@ -18,7 +18,7 @@ from app.viewer import keymap
 from app.viewer.glyphs import glyph_segments
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
-from app.viewer.text import render_text
+from app.viewer.text import panel_size, render_text, wrap
 from tests.viewer_harness import HeadlessViewer
 
 SIZES = [(640, 480), (800, 500)]
@@ -99,3 +99,15 @@ def test_the_key_list_shows_every_key_and_mouse_gesture(viewer):
         assert binding.label in cells, binding.label
     for gesture, _ in keymap.MOUSE_HELP:
         assert gesture in cells, gesture
+
+
+@pytest.mark.parametrize("width", [120, 300, 640])
+def test_wrapped_lines_fit_and_keep_every_word(width):
+    line = ("program keys (specialised): flat/gouraud/phong 0d 1p 1s att spec 2-sided   "
+            "saved /tmp/" + "x" * 80 + ".png")
+    pieces = wrap(line, 13, width)
+    for piece in pieces:
+        assert panel_size([piece], 13)[0] <= width, piece
+    assert "".join(p.strip() for p in pieces).replace(" ", "") == line.replace(" ", "")
+    error = wrap("!" + line, 13, width)
+    assert all(p.startswith("!") for p in error) and len(error) == len(pieces)

@@ -119,6 +119,7 @@ class Hud:
         self.panels: dict[str, TextPanel] = {}
         self.scale = 1.0  # HiDPI: framebuffer pixels per window unit
         self.placement = Placement([])
+        self._placed: tuple | None = None
 
     @property
     def font_px(self) -> int:
@@ -132,8 +133,11 @@ class Hud:
              legend_drawer: Callable[[Rect, tuple[int, int]], None] | None = None) -> None:
         """Blend the panels over whatever is in the bound framebuffer."""
         ctx = self.ctx
-        self.placement = place(layout, viewport, self.font_px, self.scale,
-                               round(MARGIN * self.scale))
+        key = (repr(layout), tuple(viewport), self.font_px, self.scale)
+        if key != self._placed:  # the status text changes a few times a second, not per frame
+            self.placement = place(layout, viewport, self.font_px, self.scale,
+                                   round(MARGIN * self.scale))
+            self._placed = key
         ctx.viewport = (0, 0, *viewport)
         ctx.disable(moderngl.DEPTH_TEST)
         ctx.enable(moderngl.BLEND)

@@ -8,6 +8,7 @@ line and its messages); the first that fits is drawn.
 Pure placement over text measurements (app/viewer/text.py): no GL.
 """
 
+import functools
 from dataclasses import dataclass, field
 
 from app.viewer.text import cell_width, panel_size, wrap
@@ -83,12 +84,12 @@ def _try(layout: HudLayout, size: tuple[int, int], font: int, scale: float, marg
     boxes = [status, *bottom]
     fits = status.x + status.w <= w - margin and status.y + status.h <= top - margin
     if layout.help:
-        help_boxes = _help_columns(layout.help, font, margin, status.y + status.h + margin,
+        help_boxes = _help_columns(tuple(layout.help), font, margin, status.y + status.h + margin,
                                    top - margin, w - margin)
         if help_boxes is None:
             fits = False
-            help_boxes = _help_columns(layout.help, font, margin, status.y + status.h + margin,
-                                       h, w, columns=MAX_HELP_COLUMNS) or []
+            help_boxes = _help_columns(tuple(layout.help), font, margin, status.y + status.h + margin,
+                                       h, w, columns=MAX_HELP_COLUMNS) or ()
         boxes += help_boxes
     fits = fits and all(b.inside(size) for b in boxes)
     if not fits and not force:
@@ -125,13 +126,14 @@ def _bottom_boxes(layout: HudLayout, size: tuple[int, int], font: int, scale: fl
     return boxes, bar
 
 
-def _help_columns(lines: list[str], font: int, gap: int, top: int, bottom: int, right: int,
-                  columns: int | None = None) -> list[Box] | None:
+@functools.lru_cache(maxsize=256)
+def _help_columns(lines: tuple[str, ...], font: int, gap: int, top: int, bottom: int, right: int,
+                  columns: int | None = None) -> tuple[Box, ...] | None:
     """The key list in the fewest columns that fit between `top` and `bottom`, from `gap`
     to `right` (descriptions wrapped to the column); None when even MAX_HELP_COLUMNS do not."""
     for n in ([columns] if columns else range(1, MAX_HELP_COLUMNS + 1)):
         column_w = (right - gap - gap * (n - 1)) // n
-        chunks = _columns(_table_entries(lines, font, column_w), n)
+        chunks = _columns(_table_entries(tuple(lines), font, column_w), n)
         sizes = [panel_size(c, font) for c in chunks]
         width = sum(s[0] for s in sizes) + gap * (n - 1)
         if columns is None and (max(s[1] for s in sizes) > bottom - top or right - width < gap):
@@ -140,11 +142,12 @@ def _help_columns(lines: list[str], font: int, gap: int, top: int, bottom: int, 
         for i, (chunk, (cw, _)) in enumerate(zip(chunks, sizes, strict=True)):
             boxes.append(_box(f"help{i}", chunk, font, x, top))
             x += cw + gap
-        return boxes
+        return tuple(boxes)
     return None
 
 
-def _table_entries(lines: list[str], font: int, width: int) -> list[list[str]]:
+@functools.lru_cache(maxsize=256)  # the key list is fixed: per font and column width
+def _table_entries(lines: tuple[str, ...], font: int, width: int) -> list[list[str]]:
     """"keys<TAB>what" lines as entries of rows, `what` wrapped so a row fits `width`."""
     keys_w = max((cell_width(line.split("\t")[0], font) for line in lines if "\t" in line),
                  default=0)

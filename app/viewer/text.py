@@ -38,6 +38,7 @@ def _cell(text: str, font_px: int, color: tuple) -> Image.Image:
     return image
 
 
+@functools.lru_cache(maxsize=8192)
 def cell_width(text: str, font_px: int) -> int:
     """Pixel width of one cell of text (what `_cell` allocates)."""
     return max(1, int(_font(font_px).getlength(text)) + 1)
@@ -78,42 +79,54 @@ def _row_width(row: list[Image.Image], widths: list[int], gap: int) -> int:
     return sum(widths[: len(row) - 1]) + gap * (len(row) - 1) + row[-1].width
 
 
-_SIZE_CACHE: dict[tuple, tuple[int, int]] = {}
+def panel_size(lines: list[str] | tuple[str, ...], font_px: int) -> tuple[int, int]:
+    """(width, height) of `render_text(lines, font_px)`, measured without drawing."""
+    return _panel_size(tuple(lines), font_px)
 
 
-def panel_size(lines: list[str], font_px: int) -> tuple[int, int]:
-    """(width, height) of `render_text(lines, font_px)`, without drawing plain lines."""
-    pad, n = padding(font_px), len(lines)
-    if not any("\t" in line for line in lines):
-        width = max((cell_width(line.removeprefix(ERROR_PREFIX), font_px) for line in lines),
-                    default=0)
-        return width + 2 * pad, line_height(font_px) * n + 2 * pad
-    key = (tuple(lines), font_px)  # tables: the key list, which never changes
-    if key not in _SIZE_CACHE:
-        _SIZE_CACHE[key] = render_text(lines, font_px).size
-    return _SIZE_CACHE[key]
+@functools.lru_cache(maxsize=1024)  # the key list's columns are measured once per layout
+def _panel_size(lines: tuple[str, ...], font_px: int) -> tuple[int, int]:
+    rows = [[cell_width(cell, font_px) for cell in line.removeprefix(ERROR_PREFIX).split("\t")]
+            for line in lines]
+    ncols = max((len(r) for r in rows), default=1)
+    widths = [max((r[c] for r in rows if len(r) > c and len(r) > 1), default=0)
+              for c in range(ncols)]
+    text_w = max((r[0] if len(r) == 1 else sum(widths[:len(r) - 1]) + font_px * (len(r) - 1)
+                  + r[-1] for r in rows), default=0)
+    pad = padding(font_px)
+    return text_w + 2 * pad, line_height(font_px) * len(lines) + 2 * pad
 
 
-def wrap(line: str, font_px: int, width: int) -> list[str]:
+@functools.lru_cache(maxsize=1024)  # most status lines repeat from frame to frame
+def wrap(line: str, font_px: int, width: int) -> tuple[str, ...]:
     """A plain line broken at spaces (inside words only if it must) into lines whose panel
     is at most `width` pixels wide; continuations are indented, errors stay errors."""
     prefix = ERROR_PREFIX if line.startswith(ERROR_PREFIX) else ""
     text = line.removeprefix(prefix)
     room = width - 2 * padding(font_px)
     if "\t" in text or cell_width(text, font_px) <= room:
-        return [line]
-    out: list[str] = []
-    current = ""
-    for word in text.split(" "):
-        candidate = f"{current} {word}" if current else word
-        if cell_width(candidate, font_px) <= room or not current.strip():
-            current = candidate
-            continue
-        out.append(current.rstrip())
-        current = "  " + word
-    out.append(current.rstrip())
-    out = out[:1] + ["  " + piece.strip() for piece in out[1:]]
-    return [prefix + piece for line_ in out for piece in _break_word(line_, font_px, room)]
+        return (line,)
+    words, out = text.split(" "), []
+    while words:
+        indent = "  " if out else ""
+        k = _most_words(words, indent, font_px, room)
+        piece = indent + " ".join(words[:k]).strip()
+        words = words[k:]
+        if piece.strip():
+            out.append(piece)
+    return tuple(prefix + p for line_ in out for p in _break_word(line_, font_px, room))
+
+
+def _most_words(words: list[str], indent: str, font_px: int, room: int) -> int:
+    """How many leading words fit on one line (at least one: `_break_word` cuts it)."""
+    lo, hi = 1, len(words)
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if cell_width(indent + " ".join(words[:mid]).strip(), font_px) <= room:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
 
 
 def _break_word(text: str, font_px: int, room: int) -> list[str]:
