@@ -61,7 +61,8 @@ class Placement:
 def place(layout: HudLayout, size: tuple[int, int], font_px: int, scale: float = 1.0,
           margin: int = 8) -> Placement:
     """The boxes of `layout` in a window of `size` pixels, at the largest font that fits."""
-    fonts = list(range(font_px, min(MIN_FONT_PX, font_px) - 1, -1))
+    smallest = min(round(MIN_FONT_PX * scale), font_px)  # HiDPI: as small on screen, no smaller
+    fonts = list(range(font_px, smallest - 1, -1))
     briefs = [False, True] if layout.brief else [False]
     for font in fonts:
         for brief in briefs:
