@@ -34,6 +34,9 @@ class Recorder:
     def request_screenshot(self, what: str) -> None:
         self.asked.append(f"screenshot {what}")
 
+    def save_scene(self) -> None:
+        self.asked.append("save_scene")
+
     def reset_camera(self) -> None:
         self.asked.append("reset_camera")
 
@@ -61,7 +64,7 @@ def test_every_binding_names_an_action(actions):
     for binding in keymap.KEYMAP:
         actions.perform(binding.action)  # raises ValueError for an unknown one
     assert actions.effects.asked == ["rebuild", "rebuild", "rebuild", "screenshot view",
-                                     "screenshot hud", "reset_camera", "vsync False", "stats",
+                                     "screenshot hud", "save_scene", "reset_camera", "vsync False", "stats",
                                      "quit"]
 
 
@@ -94,14 +97,15 @@ def test_modes_and_views(actions):
 
 def test_crease_keys_clamp_the_angle_and_ask_for_new_normals(actions):
     state = actions.state
-    actions.perform("crease")  # None (the scene's own) counts as off: now on
-    assert state.crease is True
-    actions.perform("crease")
-    assert state.crease is False
+    seen = []
+    for _ in range(3):  # the file's normals -> split at the angle -> smooth -> the file's
+        actions.perform("crease")
+        seen.append(state.crease)
+    assert seen == [True, False, None]
     for _ in range(100):
         actions.perform("crease_angle -5")
     assert state.crease_angle == 0.0 and state.crease is True  # an angle key turns it on
-    assert actions.effects.asked == ["rebuild"] * 102
+    assert actions.effects.asked == ["rebuild"] * 103
 
 
 def test_light_keys_select_toggle_and_swing_around_the_pivot(actions, scene):

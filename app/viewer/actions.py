@@ -15,6 +15,7 @@ from app.viewer.overlays import NORMALS_MODES
 from app.viewer.state import ViewState, ViewStatus
 
 NO_LIGHTS = "this scene has no lights: the headlight follows the camera"
+CREASE_CYCLE = {None: True, True: False, False: None}  # ViewState.crease, what C does next
 
 
 class Effects(Protocol):
@@ -25,6 +26,7 @@ class Effects(Protocol):
     def light_pivot(self, light: Light) -> np.ndarray: ...
     def rebuild_meshes(self) -> None: ...
     def request_screenshot(self, what: str) -> None: ...
+    def save_scene(self) -> None: ...
     def reset_camera(self) -> None: ...
     def set_vsync(self, on: bool) -> None: ...
     def print_stats(self) -> None: ...
@@ -77,7 +79,8 @@ class Actions:
     # ------------------------------------------------------------ normals and material
 
     def do_crease(self) -> None:
-        self.state.crease = not self.state.crease  # None (scene's own) counts as off
+        """The file's normals -> split at the crease angle -> smooth, no split -> the file's."""
+        self.state.crease = CREASE_CYCLE[self.state.crease]
         self.effects.rebuild_meshes()
 
     def do_crease_angle(self, delta: str) -> None:
@@ -115,6 +118,9 @@ class Actions:
 
     def do_screenshot(self, what: str = "view") -> None:
         self.effects.request_screenshot(what)
+
+    def do_save_scene(self) -> None:
+        self.effects.save_scene()
 
     def do_reset_camera(self) -> None:
         self.effects.reset_camera()

@@ -29,6 +29,7 @@ from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import NORMAL_LENGTH, OverlayPrograms
+from app.viewer.scene_file import save_scene
 from app.viewer.scene_source import SceneSource, same_camera
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
@@ -94,6 +95,7 @@ class ViewerController:
         self.renderer.camera = self.orbit.camera
         lo, hi = self.renderer.world_bounds()
         self.composer.normal_length = NORMAL_LENGTH * float(np.linalg.norm(hi - lo))
+        self.composer.scene_bounds = (lo, hi)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
 
@@ -178,6 +180,18 @@ class ViewerController:
             return
         self.shot.request(what)  # taken by the next on_render, at the right point
 
+    def save_scene(self) -> None:
+        """E: the scene as drawn now, to a new TOML file next to the screenshots."""
+        size = self.size if self.has_area else tuple(self.scene.render.size)
+        try:
+            path = save_scene(self.options.screenshots(), self.source.path.stem, self.scene,
+                              self.orbit.camera, self.state.mode, size)
+        except ShadelabError as exc:
+            self._error(f"save scene: {exc}")
+            return
+        self.status.message = f"saved {path} (shadelab render {path.name})"
+        self.hooks.announce(f"saved scene: {path}")
+
     def reset_camera(self) -> None:
         self.renderer.camera = self.orbit.reset()
 
@@ -185,7 +199,8 @@ class ViewerController:
         self.hooks.set_vsync(on)
 
     def print_stats(self) -> None:
-        self.hooks.announce("stats " + json.dumps(self.debug_stats(), sort_keys=True))
+        """F12: one line of JSON on stdout, nothing else (scripts pipe it to a JSON reader)."""
+        self.hooks.announce(json.dumps(self.debug_stats(), sort_keys=True))
 
     def quit(self) -> None:
         self.hooks.close()
@@ -242,7 +257,7 @@ class ViewerController:
         self.status.panels = self.composer.draw_view(self.renderer, self.state, screen, self.size)
         self._maybe_screenshot(screen, "view")
         if self.state.hud:
-            self.composer.draw_hud(hud_layout(self, now), self.size)
+            self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size)
         self._maybe_screenshot(screen, "hud")
         self.status.frames += 1
         self._update_title()
