@@ -111,3 +111,13 @@ def test_up_key_is_validated_and_up_is_refused_for_a_scene_file(tmp_path):
         load_scene_or_mesh(tmp_path / "notes.txt")
     with pytest.raises(SceneError, match=r"missing.ply: no such scene or mesh file"):
         load_scene_or_mesh(tmp_path / "missing.ply")
+
+
+def test_the_viewer_takes_up_for_a_mesh_and_leaves_a_scene_file_its_own(mesh_dir):
+    from app.viewer.options import build_parser, options_from_args
+    from app.viewer.scene_source import SceneSource
+
+    options = options_from_args(build_parser().parse_args([str(mesh_dir / "teapot.stl"), "--up", "z"]))
+    assert SceneSource(mesh_dir / "teapot.stl", options.up).load().objects[0].up == "z"
+    scene = SceneSource(None, "z").load()  # the bundled scene: --up does not apply to it
+    assert all(o.up == "y" for o in scene.objects)

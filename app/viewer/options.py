@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
-from app.scene.contract import MODES
+from app.scene.contract import MODES, UP_AXES
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
 
@@ -25,6 +25,7 @@ class ViewerOptions:
     shader_dir: Path | None = None        # default: the bundled shaders/
     script: Path | None = None            # debug: actions to play (see app/viewer/script.py)
     poll_interval: float = 0.25           # seconds between hot-reload checks
+    up: str | None = None                 # a mesh file's up axis (default: y)
 
     def screenshots(self) -> Path:
         if self.screenshot_dir is not None:
@@ -44,6 +45,9 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                         help="show the HUD (U toggles it; default: on)")
     parser.add_argument("--shader-dir", type=Path,
                         help="GLSL folder to load and watch (default: the bundled shaders)")
+    parser.add_argument("--up", choices=UP_AXES,
+                        help="a mesh file's up axis, turned to point up (default: y; e.g. z for "
+                             "CAD and Blender exports)")
     parser.add_argument("--script", type=Path, help=argparse.SUPPRESS)  # debug and soak tests
     parser.add_argument("--poll-interval", type=float, default=0.25, help=argparse.SUPPRESS)
 
@@ -51,7 +55,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
 def options_from_args(args: argparse.Namespace) -> ViewerOptions:
     return ViewerOptions(size=args.size, mode=args.mode, screenshot_dir=args.screenshot_dir,
                          vsync=args.vsync, hud=args.hud, shader_dir=args.shader_dir,
-                         script=args.script, poll_interval=args.poll_interval)
+                         script=args.script, poll_interval=args.poll_interval,
+                         up=args.up)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,12 +12,14 @@ from app.scene.parse import load_scene_or_mesh
 class SceneSource:
     """A scene file or a mesh file (framed, with a key and a fill light)."""
 
-    def __init__(self, path: Path | None) -> None:
+    def __init__(self, path: Path | None, up: str | None = None) -> None:
         self.path = Path(path) if path is not None else default_scene_path()
+        self.up = up  # a mesh's up axis (--up); a scene file sets its own
         self.kind = "scene" if self.path.suffix.lower() == ".toml" else "mesh"
 
     def load(self) -> Scene:
-        return load_scene_or_mesh(self.path)  # a mesh gets its default scene (scene/from_mesh.py)
+        # a mesh gets its default scene (scene/from_mesh.py); a scene file sets its own up
+        return load_scene_or_mesh(self.path, self.up if self.kind == "mesh" else None)
 
     def files(self, scene: Scene | None) -> list[Path]:
         """The files whose change means a reload: the source and the meshes it loads."""
