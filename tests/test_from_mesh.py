@@ -121,3 +121,16 @@ def test_the_viewer_takes_up_for_a_mesh_and_leaves_a_scene_file_its_own(mesh_dir
     assert SceneSource(mesh_dir / "teapot.stl", options.up).load().objects[0].up == "z"
     scene = SceneSource(None, "z").load()  # the bundled scene: --up does not apply to it
     assert all(o.up == "y" for o in scene.objects)
+
+
+def test_the_viewer_says_what_a_mesh_file_has_that_it_does_not_draw(gl_headless, mesh_dir, capsys):
+    from app.viewer.options import ViewerOptions
+    from tests.support.viewer import HeadlessViewer
+
+    v = HeadlessViewer(gl_headless, mesh_dir / "Duck.glb", (64, 48), ViewerOptions())
+    try:
+        assert v.frame()
+        assert v.controller.status.message == "note: Duck.glb: texture ignored; material from the scene"
+    finally:
+        v.close()
+    assert "shadelab view: note: Duck.glb: texture ignored" in capsys.readouterr().err

@@ -98,6 +98,9 @@ class ViewerController:
         self.composer.scene_bounds = (lo, hi)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
+        for note in scene.notes:  # what the mesh file has that the picture will not show
+            self.status.message = f"note: {note}"
+            print(f"shadelab view: note: {note}", file=sys.stderr, flush=True)
 
     # ------------------------------------------------------------ window callbacks
 
