@@ -4,6 +4,7 @@ It never creates a context (the headless module and the viewer do), so the
 same drawing code runs in CI and in a window.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import moderngl
@@ -52,6 +53,10 @@ class DrawStats:
     fragments: int = 0    # samples that passed the depth test (occlusion query)
     evaluations: int = 0  # of the lighting equation, per light loop
     per: str = ""         # what one evaluation is for: face, vertex or fragment
+
+
+# One shading mode for every object, or one per object in object order (adaptive quality).
+Modes = str | Sequence[str]
 
 
 class Renderer:
@@ -117,14 +122,14 @@ class Renderer:
 
     # ------------------------------------------------------------ drawing
 
-    def draw(self, mode: str, width: int, height: int, count_fragments: bool = False,
+    def draw(self, mode: Modes, width: int, height: int, count_fragments: bool = False,
              origin: tuple[int, int] = (0, 0)) -> DrawStats:
         """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
 
-        The caller binds and clears the framebuffer; the aspect ratio is width / height.
+        `mode` is one mode for all objects or a sequence of one per object. The
+        caller binds and clears the framebuffer; the aspect ratio is width / height.
         """
-        if mode not in MODES:
-            raise ValueError(f"unknown shading mode {mode!r}; expected one of {', '.join(MODES)}")
+        modes = self._object_modes(mode)
         if width < 1 or height < 1:
             raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
         ctx = self.ctx
@@ -135,26 +140,36 @@ class Renderer:
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
-        draws = self._programs_for(mode, lights)
-        if count_fragments:
-            with self._query:
-                self._draw_objects(draws, frame, lights)
-        else:
-            self._draw_objects(draws, frame, lights)
+        draws = self._programs_for(modes, lights)
+        fragments = self._draw_objects(draws, frame, lights, count_fragments)
         ctx.front_face = "ccw"
-        self.stats = self._stats(mode, self._query.samples if count_fragments else 0)
+        self.stats = self._stats(modes, fragments)
         return self.stats
 
-    def _programs_for(self, mode: str, lights: list[EyeLight]
+    def _object_modes(self, mode: Modes) -> list[str]:
+        """One mode per object, each checked."""
+        count = len(self.scene.objects)
+        modes = [mode] * count if isinstance(mode, str) else list(mode)
+        if len(modes) != count:
+            raise ValueError(f"{len(modes)} modes for {count} objects")
+        for m in modes:
+            if m not in MODES:
+                raise ValueError(f"unknown shading mode {m!r}; expected one of {', '.join(MODES)}")
+        return modes
+
+    def _programs_for(self, modes: list[str], lights: list[EyeLight]
                       ) -> list[tuple[Structure, moderngl.Program]]:
-        """Each object's structure and program (compiled the first time its key is seen)."""
-        pairs = object_keys(self.scene, lights, mode, self.shaders)
+        """Each object's structure and program in its mode (compiled the first time its key is seen)."""
+        by_mode = {m: object_keys(self.scene, lights, m, self.shaders) for m in dict.fromkeys(modes)}
+        pairs = [by_mode[m][i] for i, m in enumerate(modes)]
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, self.programs.get(key.spec)) for s, key in pairs]
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
-                      lights: list[EyeLight]) -> None:
+                      lights: list[EyeLight], count_fragments: bool) -> list[int]:
+        """Draw every object; the samples each passed the depth test with (zeros unless counted)."""
         lit: set[int] = set()
+        fragments = []
         for obj, of, gpu, (s, program) in zip(self.scene.objects, frame.objects, self.gpu_meshes,
                                               draws, strict=True):
             if program.glo not in lit:  # lights are per frame: once per program
@@ -164,19 +179,26 @@ class Renderer:
             set_object(program, of)
             set_material(program, obj.material)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
-            gpu.vao(program).render(moderngl.TRIANGLES)
+            if count_fragments:  # per object: a Phong object's evaluations are its fragments
+                with self._query:
+                    gpu.vao(program).render(moderngl.TRIANGLES)
+                fragments.append(self._query.samples)
+            else:
+                gpu.vao(program).render(moderngl.TRIANGLES)
+                fragments.append(0)
+        return fragments
 
-    def _stats(self, mode: str, fragments: int) -> DrawStats:
+    def _stats(self, modes: list[str], fragments: list[int]) -> DrawStats:
         faces = sum(g.face_count for g in self.gpu_meshes)
         vertices = sum(g.vertex_count for g in self.gpu_meshes)
         sides = 2 if self.scene.render.two_sided else 1
-        per, evaluations = {
-            "flat": ("face", faces),
-            "gouraud": ("vertex", vertices * sides),
-            "phong": ("fragment", fragments),
-        }[mode]
-        return DrawStats(mode=mode, faces=faces, vertices=vertices, fragments=fragments,
-                         evaluations=evaluations, per=per)
+        per = {"flat": "face", "gouraud": "vertex", "phong": "fragment"}
+        evaluations = sum({"flat": g.face_count, "gouraud": g.vertex_count * sides, "phong": f}[m]
+                          for m, g, f in zip(modes, self.gpu_meshes, fragments, strict=True))
+        one = len(set(modes)) == 1
+        return DrawStats(mode=modes[0] if one else ",".join(modes), faces=faces, vertices=vertices,
+                         fragments=sum(fragments), evaluations=evaluations,
+                         per=per[modes[0]] if one else "mixed")
 
     # ------------------------------------------------------------ offscreen
 
@@ -200,15 +222,15 @@ class Renderer:
             t = self._target = OffscreenTarget(self.ctx, size, samples, floats)
         return t
 
-    def render(self, mode: str | None = None, size: tuple[int, int] | None = None) -> np.ndarray:
-        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top."""
+    def render(self, mode: Modes | None = None, size: tuple[int, int] | None = None) -> np.ndarray:
+        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top (`mode`: as draw's)."""
         mode, size = self._defaults(mode, size)
         target = self._offscreen(size, self.scene.render.samples, floats=False)
         target.clear(self.scene.render.background)
         self.draw(mode, *size, count_fragments=True)
         return target.read_color()
 
-    def render_targets(self, mode: str | None = None,
+    def render_targets(self, mode: Modes | None = None,
                        size: tuple[int, int] | None = None) -> RenderTargets:
         """Render without multisampling and read back colour, position and normal."""
         mode, size = self._defaults(mode, size)
@@ -218,7 +240,7 @@ class Renderer:
         return RenderTargets(color=target.read_color(), position=target.read_float(1),
                              normal=target.read_float(2))
 
-    def _defaults(self, mode: str | None, size: tuple[int, int] | None) -> tuple[str, tuple]:
+    def _defaults(self, mode: Modes | None, size: tuple[int, int] | None) -> tuple[Modes, tuple]:
         if self.scene is None:
             raise RuntimeError("Renderer.load(scene) must be called before rendering")
         return mode or self.scene.render.mode, tuple(size or self.scene.render.size)
