@@ -18,6 +18,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("app.images", "app.geometry", "app.platforms"),
     ("app.scene",),
     ("app.reference", "app.render"),
+    ("app.adaptive",),
     ("app.api", "app.argparsing"),
     ("app.viewer",),
     ("app.bench",),

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-# ꟻLIP's widest filter at 67 ppd reaches about 14 pixels; cropping to the pixels
-# that differ plus this margin gives the full image's map exactly, in half the time.
-_FLIP_MARGIN = 32
-OFF_BY = 2
+# The per-pixel metrics live with adaptive quality, which measures them at run time
+# too; re-exported here, where the benchmarks and their tests import them.
+from app.adaptive.error import OFF_BY, error_stats, flip_map
+
+__all__ = ["OFF_BY", "accuracy", "error_stats", "flip_map", "interior"]
 
 
 def interior(covered_a: np.ndarray, covered_b: np.ndarray) -> np.ndarray:
@@ -33,40 +34,6 @@ def interior(covered_a: np.ndarray, covered_b: np.ndarray) -> np.ndarray:
     for dy in range(3):
         for dx in range(3):
             out &= both[dy:dy + h, dx:dx + w]
-    return out
-
-
-def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None = None
-                ) -> dict[str, float | None]:
-    """Mean/max absolute error, PSNR and share off by more than 2/255 (8-bit images)."""
-    diff = np.abs(reference.astype(np.int16) - test.astype(np.int16))
-    if mask is not None:
-        diff = diff[mask]
-    diff = diff.reshape(-1, 3)
-    if len(diff) == 0:
-        return {"mean_abs": None, "max_abs": None, "psnr": None, "share_off": None}
-    mse = float(np.mean(diff.astype(np.float64) ** 2))
-    return {"mean_abs": float(diff.mean()), "max_abs": int(diff.max()),
-            # identical images have no finite PSNR: reported as None, never inf
-            "psnr": 10.0 * np.log10(255.0**2 / mse) if mse > 0 else None,
-            "share_off": float(np.mean(diff.max(axis=1) > OFF_BY))}
-
-
-def flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
-    """The per-pixel ꟻLIP error (H, W) of two 8-bit sRGB images."""
-    import flip_evaluator  # an optional dependency: shadelab[bench]
-
-    out = np.zeros(reference.shape[:2], dtype=np.float32)
-    ys, xs = np.nonzero(np.any(reference != test, axis=-1))
-    if len(ys) == 0:
-        return out
-    h, w = out.shape
-    rows = slice(max(ys.min() - _FLIP_MARGIN, 0), min(ys.max() + _FLIP_MARGIN + 1, h))
-    cols = slice(max(xs.min() - _FLIP_MARGIN, 0), min(xs.max() + _FLIP_MARGIN + 1, w))
-    ref = reference[rows, cols].astype(np.float32) / 255.0
-    tst = test[rows, cols].astype(np.float32) / 255.0
-    error, _, _ = flip_evaluator.evaluate(ref, tst, "LDR", applyMagma=False)
-    out[rows, cols] = error[..., 0]
     return out
 
 
