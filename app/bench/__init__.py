@@ -5,6 +5,8 @@
     shadelab bench peers [--out DIR]                    frame time beside pyrender and PyVista
     shadelab bench variants ...                         specialised programs and lean buffers
     shadelab bench viewer ...                           the interactive viewer's frame loop
+    shadelab bench SCENE.toml [--sizes ...] [--out DIR]  the trade on your scene, per object
+    shadelab bench auto [--quick] [--out DIR]           --mode auto against the exhaustive optimum
 
 matplotlib and flip-evaluator (``pip install 'shadelab[bench]'``) are imported
 only here, never by the core package.
@@ -22,7 +24,10 @@ COMMANDS = {
     "peers": ("app.bench.peers", "peers_command"),
     "variants": ("app.bench.variants", "bench_variants"),
     "viewer": ("app.bench.viewer", "bench_viewer"),
+    "auto": ("app.bench.auto", "auto_command"),
+    "scene": ("app.bench.scene_bench", "scene_command"),  # `bench SCENE`: a path, not a name
 }
+SCENE_SUFFIXES = (".toml",)
 
 
 HELP = ("-h", "--help", "help")
@@ -44,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["matrix", "--help"]
     command = argv[0] if argv and not argv[0].startswith("-") else "matrix"
     rest = argv[1:] if argv and argv[0] == command else argv
+    if command not in COMMANDS and command.lower().endswith(SCENE_SUFFIXES):
+        command, rest = "scene", argv
     if command not in COMMANDS:
         from app.errors import ShadelabError
 

@@ -1,0 +1,202 @@
+"""`shadelab bench SCENE`: the speed/accuracy trade measured on the user's own scene.
+
+For each object (drawn alone, through the scene's camera and lights) and for
+the whole image, every mode x level of detail x size: frame time (median and
+spread, all levels of a scope interleaved as the matrix is), lighting
+evaluations, and the error against the scene's reference (app/adaptive/
+reference.py: the ray-cast for analytic shapes, else k x k supersampled Phong
+of the full-detail meshes, whose own convergence, k against 2k, is reported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import time
+from pathlib import Path
+
+from app.adaptive.reference import alone, convergence, is_analytic, reference
+from app.adaptive.session import Session
+from app.argparsing import ArgumentParser, size_arg
+from app.bench.command import MIN_FRAMES, common_options, csv_of, prepare_out, require_optional
+from app.bench.machine import machine_info, machine_lines
+from app.bench.metrics import accuracy
+from app.bench.plot import pareto_plot
+from app.bench.report import faces_label
+from app.bench.timing import FrameTimer
+from app.files import write_atomic
+from app.render.renderer import Renderer
+from app.scene.contract import MODES, Scene
+from app.scene.parse import load_scene
+
+FIELDS = ("scope", "mesh", "mode", "level", "lod", "faces", "vertices", "width", "height",
+          "shininess", "ms_median", "ms_p25", "ms_p75", "ms_min", "ms_max", "frames", "evaluations",
+          "per", "object_flip", "object_mean_abs", "object_max_abs", "object_psnr", "total_flip",
+          "total_psnr", "reference")
+
+
+def load_bench_scene(path: Path) -> Scene:
+    """The one place a bench turns a path into a Scene (a mesh file will be one, too)."""
+    return load_scene(path)
+
+
+def parser() -> ArgumentParser:
+    p = ArgumentParser(prog="shadelab bench SCENE", description="Frame time against error, per "
+                       "object and for the whole image, for every mode and level of detail.")
+    p.add_argument("scene", type=Path, help="scene TOML")
+    common_options(p, "out/bench-scene")
+    p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240,640x480 (default: the scene's)")
+    p.add_argument("--frames", type=int, default=MIN_FRAMES, help=f"timed frames per cell (at least "
+                   f"{MIN_FRAMES})")
+    p.add_argument("--warmup", type=int, default=3, help="untimed frames first")
+    p.add_argument("--rounds", type=int, default=3, help="visits to each level its frames are spread over")
+    p.add_argument("--k", type=int, default=2, help="supersampling of the mesh reference (k x k)")
+    p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the summary's picks")
+    return p
+
+
+def scene_command(argv: list[str]) -> int:
+    from app.platforms.headless import create_context
+
+    args = parser().parse_args(argv)
+    if args.frames < MIN_FRAMES or args.k < 1:
+        raise_usage(f"--frames must be at least {MIN_FRAMES} and --k at least 1")
+    require_optional()
+    scene = load_bench_scene(args.scene)
+    paths = {n: args.out / f for n, f in (("csv", "scene.csv"), ("json", "scene.json"),
+                                           ("markdown", "scene.md"))}
+    prepare_out(args.out, list(paths.values()), args.force)
+    start = time.perf_counter()
+    with create_context(args.backend) as headless:
+        machine = machine_info(headless.ctx, headless.backend, [str(a) for a in argv])
+        rows, notes = [], {}
+        for size in args.sizes or (scene.render.size,):
+            size_rows, size_notes = bench_size(headless.ctx, scene, size, args)
+            rows += size_rows
+            notes[f"{size[0]}x{size[1]}"] = size_notes
+    meta = {"machine": machine, "seconds": time.perf_counter() - start, "scene": str(args.scene),
+            "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes}
+    for path in write_outputs(rows, meta, args.out, paths, args.force):
+        print(path)
+    return 0
+
+
+def raise_usage(message: str) -> None:
+    from app.errors import ShadelabError
+
+    raise ShadelabError(f"bench SCENE: {message}")
+
+
+def bench_size(ctx, scene: Scene, size: tuple[int, int], args: argparse.Namespace
+               ) -> tuple[list[dict], dict]:
+    """Every row of one size: each object alone at every level, then the whole image."""
+    session = Session(ctx, scene, size, timer=None, k=args.k)
+    rows, notes = [], {}
+    try:
+        for i, lad in enumerate(session.ladders):
+            renderers = {lv.index: session.renderer(i, lv.index) for lv in lad}
+            ref = session.reference(i)
+            notes[f"object[{i}]"] = _reference_note(ctx, alone(session.scene, lad[-1].object()),
+                                                    size, args.k, ref.kind)
+            times = _time(ctx, size, renderers, args)
+            for lv in lad:
+                for mode in MODES:
+                    rows.append(_row(f"object[{i}]", session.scene.objects[i], renderers[lv.index],
+                                     mode, lv.index, lv.label, size, ref, times[lv.index][mode]))
+        rows += _image_rows(ctx, session, size, args, notes)
+    finally:
+        session.release()
+    return rows, notes
+
+
+def _reference_note(ctx, scene: Scene, size, k: int, kind: str) -> dict:
+    if all(is_analytic(o) for o in scene.objects):
+        return {"kind": kind}
+    return {"kind": kind, "convergence": convergence(ctx, scene, size, k)}
+
+
+def _image_rows(ctx, session: Session, size, args, notes: dict) -> list[dict]:
+    """The whole image at each rung: every object at that level (or its last)."""
+    rungs = max(len(lad) for lad in session.ladders)
+    full = session.full_detail()
+    ref = reference(ctx, full, size, args.k)
+    notes["image"] = _reference_note(ctx, full, size, args.k, ref.kind)
+    renderers = {}
+    try:
+        for r in range(rungs):
+            objects = [lad[min(r, len(lad) - 1)].object() for lad in session.ladders]
+            renderers[r] = Renderer(ctx)
+            renderers[r].load(Scene(objects, session.scene.lights, session.scene.camera,
+                                    session.scene.render, session.scene.source))
+        times = _time(ctx, size, renderers, args)
+        return [_row("image", session.scene.objects[0], renderers[r], mode, r, f"rung {r}", size, ref,
+                     times[r][mode]) for r in range(rungs) for mode in MODES]
+    finally:
+        for renderer in renderers.values():
+            renderer.release()
+
+
+def _time(ctx, size, renderers: dict, args) -> dict:
+    timer = FrameTimer(ctx, size)
+    try:
+        return timer.time_interleaved(renderers, MODES, args.frames, args.warmup, args.rounds)
+    finally:
+        timer.release()
+
+
+def _row(scope: str, obj, renderer: Renderer, mode: str, level: int, lod: str, size, ref,
+         times) -> dict:
+    targets = renderer.render_targets(mode, size)
+    errors, _ = accuracy(ref.color, ref.covered, targets.color, targets.covered)
+    stats = renderer.stats
+    return {"scope": scope, "mesh": obj.mesh if scope != "image" else "(all)", "mode": mode,
+            "level": level, "lod": lod, "faces": stats.faces, "vertices": stats.vertices,
+            "width": size[0], "height": size[1], "shininess": obj.material.shininess,
+            **times.summary(), "evaluations": stats.evaluations, "per": stats.per,
+            **{k: errors[k] for k in ("object_flip", "object_mean_abs", "object_max_abs",
+                                      "object_psnr", "total_flip", "total_psnr")},
+            "reference": ref.kind}
+
+
+def write_outputs(rows: list[dict], meta: dict, out: Path, paths: dict, force: bool) -> list[Path]:
+    """CSV, JSON, Markdown and one Pareto plot per scope."""
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=FIELDS)
+    writer.writeheader()
+    writer.writerows({k: "" if r.get(k) is None else r[k] for k in FIELDS} for r in rows)
+    doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False, default=float) + "\n"
+    written = [write_atomic(paths["csv"], lambda f: f.write(text.getvalue().encode()), force),
+               write_atomic(paths["json"], lambda f: f.write(doc.encode()), force),
+               write_atomic(paths["markdown"], lambda f: f.write(markdown(rows, meta).encode()), force)]
+    for scope in dict.fromkeys(r["scope"] for r in rows):
+        name = "pareto-" + scope.replace("[", "").replace("]", "") + ".png"
+        written.append(pareto_plot([r for r in rows if r["scope"] == scope], out / name,
+                                   meta["budget"]))
+    return written
+
+
+def markdown(rows: list[dict], meta: dict) -> str:
+    lines = [f"# shadelab bench {meta['scene']} ({meta['seconds']:.0f} s)", "",
+             *machine_lines(meta["machine"]), "",
+             f"Frame time: wall clock of clear + draw + finish, median of {meta['frames']} frames, "
+             "every level of a scope interleaved, modes round-robin. Objects are drawn alone "
+             "through the scene's camera and lights; *image* is every object at one rung. "
+             "Error: mean ꟻLIP (and 8-bit mean/max abs, PSNR) over the pixels either image covers.",
+             ""]
+    for size, notes in meta["references"].items():
+        lines.append(f"References at {size}: " + "; ".join(
+            f"{scope} {n['kind']}" + (f" (against {n['convergence']['against']}x"
+                                      f"{n['convergence']['against']}: ꟻLIP "
+                                      f"{n['convergence']['flip']:.4f})" if "convergence" in n else "")
+            for scope, n in notes.items()))
+    lines += ["", "| size | scope | mode | level | faces | ms median [p25–p75] | evaluations "
+              "| ꟻLIP | mean abs | max abs | PSNR |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        psnr = "–" if r["object_psnr"] is None else f"{r['object_psnr']:.1f}"
+        lines.append(f"| {r['width']}x{r['height']} | {r['scope']} | {r['mode']} | {r['lod']} "
+                     f"| {faces_label(r['faces'])} | {r['ms_median']:.2f} [{r['ms_p25']:.2f}–"
+                     f"{r['ms_p75']:.2f}] | {r['evaluations']:,} | {r['object_flip']:.4f} "
+                     f"| {r['object_mean_abs']:.2f} | {r['object_max_abs']} | {psnr} |")
+    return "\n".join(lines) + "\n"
