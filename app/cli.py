@@ -23,7 +23,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     render = sub.add_parser("render", help="render a scene headless to PNG")
     render.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
-    render.add_argument("--mode", choices=[*MODES, "all"], help="shading mode (default: scene's)")
+    render.add_argument("--mode", choices=[*MODES, "all", "auto"],
+                        help="shading mode (default: scene's); auto: per object, the cheapest mode and "
+                             "level of detail within --budget, or the most accurate within --frame-budget")
+    render.add_argument("--budget", type=float, help="with --mode auto: mean ꟻLIP per object (default 0.05)")
+    render.add_argument("--frame-budget", type=float, metavar="MS",
+                        help="with --mode auto: the most accurate choice whose frame fits MS")
+    render.add_argument("--verify", action="store_true",
+                        help="with --mode auto: measure the final image's error into the sidecar")
     render.add_argument("--size", type=size_arg, help="WxH in pixels (default: scene's)")
     render.add_argument("--out", type=Path,
                         help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
@@ -67,6 +74,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene(scene_path)
     mode = args.mode or scene.render.mode
+    if mode == "auto" or args.budget is not None or args.frame_budget is not None or args.verify:
+        return _render_auto(args, scene, scene_path)
     modes = MODES if mode == "all" else (mode,)
     if args.out is not None:  # refuse a bad name before the work, not after
         image_format(args.out)
@@ -88,6 +97,45 @@ def cmd_render(args: argparse.Namespace) -> int:
     for path in dumped:
         print(path)
     return 0
+
+
+def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
+    """--mode auto: the image and a JSON sidecar beside it (same name, .json)."""
+    import json
+
+    from app.api import shared_context
+    from app.bench.auto import render_auto
+    from app.files import write_atomic
+    from app.images import image_format, write_image
+
+    if args.mode != "auto" or (args.budget is not None and args.frame_budget is not None):
+        raise ShadelabError("--budget, --frame-budget and --verify go with --mode auto, "
+                            "and only one budget at a time")
+    path = args.out or _free_pair(Path(f"{scene_path.stem}-auto.png"))
+    image_format(path)
+    sidecar_path = path.with_suffix(".json")
+    for target in (path, sidecar_path):
+        if os.path.lexists(target) and not args.force:
+            raise ShadelabError(f"{target}: already exists (use --force to overwrite)")
+    image, sidecar = render_auto(shared_context(args.backend).ctx, scene,
+                                 tuple(args.size or scene.render.size), args.budget,
+                                 args.frame_budget, args.verify)
+    text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
+    print(write_image(image, path, args.force))
+    print(write_atomic(sidecar_path, lambda f: f.write(text.encode()), args.force))
+    if not all(o["within_budget"] for o in sidecar["objects"]):
+        print("shadelab: warning: no choice meets the budget for some objects; they are drawn with "
+              "their most accurate choice (see the sidecar)", file=sys.stderr)
+    return 0
+
+
+def _free_pair(path: Path) -> Path:
+    """The first of path, path-1, ... free together with its .json sidecar."""
+    for n in range(10_000):
+        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}") if n else path
+        if not (os.path.lexists(candidate) or os.path.lexists(candidate.with_suffix(".json"))):
+            return candidate
+    raise ShadelabError(f"{path}: no free output name")
 
 
 def _output_names(args: argparse.Namespace, stem: str, modes: tuple[str, ...],

@@ -1,0 +1,75 @@
+"""`--mode auto` on the command line, and `shadelab bench auto`: the choice against the truth.
+
+`render_auto` decides (app/adaptive/session.py) with frames timed by the
+benchmarks' interleaved loop, renders the choice, and returns the image with
+its sidecar: each object's choice, predicted error, predicted and measured
+frame time, and with `verify` the measured error of the final image.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Hashable
+
+import moderngl
+import numpy as np
+
+from app.adaptive.session import Decision, Session, Timer
+from app.bench.timing import FrameTimer
+from app.render.renderer import Renderer
+from app.scene.contract import Scene
+
+DECISION_FRAMES = 7  # per (level, mode) when fitting the cost lines: a median, not a benchmark
+
+
+def frame_timer(ctx: moderngl.Context, size: tuple[int, int], frames: int = DECISION_FRAMES,
+                warmup: int = 1, rounds: int = 2) -> Timer:
+    """A Timer (median wall ms per renderer and mode) on FrameTimer's interleaved loop."""
+    def timer(renderers: dict[Hashable, Renderer], modes: tuple) -> dict[Hashable, dict]:
+        ft = FrameTimer(ctx, size)
+        try:
+            got = ft.time_interleaved(renderers, modes, frames, warmup, rounds)
+        finally:
+            ft.release()
+        return {key: {m: float(np.median(t.wall_ms)) for m, t in per.items()}
+                for key, per in got.items()}
+    return timer
+
+
+def render_auto(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], budget: float | None,
+                frame_budget: float | None, verify: bool) -> tuple[np.ndarray, dict]:
+    """The image drawn with each object's choice, and the sidecar describing it."""
+    timer = frame_timer(ctx, size)
+    session = Session(ctx, scene, size, timer)
+    try:
+        decision = session.decide(budget, frame_budget)
+        image, frame_ms = _draw_choice(ctx, session, decision, size, timer)
+        sidecar = {"scene": scene.source, "size": list(size), **decision.as_dict(),
+                   "measured_frame_ms": frame_ms}
+        if verify:
+            checked = session.verify(decision)
+            for obj, measured in zip(sidecar["objects"], checked["objects"], strict=True):
+                obj["measured_error"] = measured
+            sidecar["verify"] = {"reference": checked["reference"], "image": checked["image"]}
+        return image, sidecar
+    finally:
+        session.release()
+
+
+def _draw_choice(ctx, session: Session, decision: Decision, size, timer: Timer
+                 ) -> tuple[np.ndarray, float]:
+    renderer = Renderer(ctx)
+    try:
+        renderer.load(session.chosen_scene(decision))
+        frame_ms = timer({"chosen": renderer}, (decision.modes,))["chosen"][decision.modes]
+        return renderer.render(decision.modes, size), frame_ms
+    finally:
+        renderer.release()
+
+
+def auto_command(argv: list[str]) -> int:
+    """`shadelab bench auto` (app.bench.auto_bench does the work)."""
+    from app.bench.auto_bench import run
+
+    started = time.perf_counter()
+    return run(argv, started)
