@@ -1,0 +1,198 @@
+"""`shadelab bench auto`: the adaptive choice against always-Phong-at-full-detail and
+against the exhaustive optimum, on built-ins at several distances and shininesses
+and on real meshes, at equal error budgets.
+
+Per scene and size the exhaustive table times every (level, mode) of the object,
+interleaved (FrameTimer), and measures every error; the optimum at a budget is
+its cheapest entry within it. Auto decides on its own (its two timed levels and
+its probes, a fresh session per scene, so its cost is counted cold), and its
+choice is priced in the same table. The rules: auto's error within the budget in
+at least 95 % of the cases, its frame within 1.1x the optimum's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from app.adaptive.session import Session
+from app.argparsing import ArgumentParser, size_arg
+from app.bench.auto import frame_timer
+from app.bench.command import common_options, csv_of, prepare_out, require_optional
+from app.bench.machine import machine_info, machine_lines
+from app.bench.timing import FrameTimer
+from app.files import write_atomic
+from app.scene.contract import MODES, Scene
+from app.scene.parse import parse_scene
+
+BUDGETS = (0.02, 0.05, 0.1)
+MESHES = ("bunny.ply", "fandisk.obj", "suzanne.ply", "teapot.stl")
+QUICK = {"distances": (3.0, 8.0), "shininess": (8.0, 256.0), "meshes": ("bunny.ply", "suzanne.ply"),
+         "sizes": ((128, 96),)}
+DEFAULT = {"distances": (2.5, 5.0, 10.0), "shininess": (8.0, 64.0, 512.0), "meshes": MESHES,
+           "sizes": ((320, 240),)}
+TABLE_FRAMES = 15
+
+
+def shared_meshes() -> Path:
+    """shared/meshes: $SHADELAB_SHARED_MESHES, else beside the checkout."""
+    if os.environ.get("SHADELAB_SHARED_MESHES"):
+        return Path(os.environ["SHADELAB_SHARED_MESHES"])
+    return Path(__file__).resolve().parents[2].parent / "shared" / "meshes"
+
+
+def test_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
+    """One object at `distance` from the eye, a point light, the given shininess."""
+    return parse_scene({
+        "camera": {"eye": [0.0, 0.3 * distance, distance], "target": [0.0, 0.0, 0.0], "fov_y": 40.0,
+                   "near": 0.1, "far": 4.0 * distance},
+        "light": [{"type": "point", "position": [3.0, 4.0, 5.0]}],
+        "object": [{"mesh": mesh, "rotate": [20.0, 30.0, 0.0],
+                    "material": {"specular": [0.8, 0.8, 0.8], "shininess": shininess}}],
+    }, source=f"<{mesh} d={distance:g} n={shininess:g}>", base_dir=base)
+
+
+def test_scenes(preset: dict) -> list[Scene]:
+    base = shared_meshes()
+    scenes = [test_scene(shape, d, n, base) for shape in ("sphere", "torus")
+              for d in preset["distances"] for n in preset["shininess"]]
+    return scenes + [test_scene(m, 3.0, 64.0, base) for m in preset["meshes"] if (base / m).is_file()]
+
+
+def parser() -> ArgumentParser:
+    p = ArgumentParser(prog="shadelab bench auto", description="--mode auto against "
+                       "always-Phong-full-detail and the exhaustive optimum.")
+    p.add_argument("--quick", action="store_true", help="CI-sized: few scenes, small images")
+    common_options(p, "out/bench-auto")
+    p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240")
+    p.add_argument("--budgets", type=csv_of(float), help=f"ꟻLIP budgets (default {BUDGETS})")
+    return p
+
+
+def run(argv: list[str], started: float) -> int:
+    from app.platforms.headless import create_context
+
+    args = parser().parse_args(argv)
+    require_optional()
+    preset = QUICK if args.quick else DEFAULT
+    budgets = args.budgets or BUDGETS
+    paths = {n: args.out / f"auto.{n}" for n in ("json", "md")} | {"png": args.out / "auto.png"}
+    prepare_out(args.out, list(paths.values()), args.force)
+    rows = []
+    with create_context(args.backend) as headless:
+        machine = machine_info(headless.ctx, headless.backend, ["auto", *argv])
+        for size in args.sizes or preset["sizes"]:
+            for scene in test_scenes(preset):
+                rows += compare(headless.ctx, scene, size, budgets)
+                print(f"{scene.source} {size[0]}x{size[1]}: done", flush=True)
+    summary = rules(rows)
+    meta = {"machine": machine, "seconds": time.perf_counter() - started, "budgets": list(budgets),
+            "summary": summary}
+    doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False) + "\n"
+    write_atomic(paths["json"], lambda f: f.write(doc.encode()), args.force)
+    write_atomic(paths["md"], lambda f: f.write(markdown(rows, meta).encode()), args.force)
+    plot(rows, paths["png"])
+    print("\n".join(summary["lines"]))
+    for path in paths.values():
+        print(path)
+    return 0
+
+
+def compare(ctx, scene: Scene, size: tuple[int, int], budgets) -> list[dict]:
+    """One scene: auto at each budget (a fresh session, cold), then the exhaustive table."""
+    rows = []
+    session = Session(ctx, scene, size, frame_timer(ctx, size))
+    try:
+        decisions = [session.decide(b) for b in budgets]
+        table = exhaustive(ctx, session, size)
+        full = table[(len(session.ladders[0]) - 1, "phong")]
+        for b, d in zip(budgets, decisions, strict=True):
+            c = d.choices[0]
+            auto = table[(c.level, c.mode)]
+            within = [t for t in table.values() if t["error"] <= b]
+            best = min(within, key=lambda t: t["ms"]) if within else None
+            rows.append({"scene": scene.source, "width": size[0], "height": size[1], "budget": b,
+                         "auto": auto, "optimum": best, "phong_full": full,
+                         "predicted_error": c.predicted_error, "predicted_ms": c.predicted_ms,
+                         "decision_ms": d.cost_ms, "probes": c.probes,
+                         "within_budget": auto["error"] <= b,
+                         "cost_ratio": auto["ms"] / best["ms"] if best else None})
+    finally:
+        session.release()
+    return rows
+
+
+def exhaustive(ctx, session: Session, size) -> dict:
+    """Every (level, mode) of the object: median ms (interleaved) and ꟻLIP."""
+    lad = session.ladders[0]
+    renderers = {lv.index: session.renderer(0, lv.index) for lv in lad}
+    timer = FrameTimer(ctx, size)
+    try:
+        times = timer.time_interleaved(renderers, MODES, TABLE_FRAMES, 2, 3)
+    finally:
+        timer.release()
+    table = {}
+    for c in session.candidates(0):
+        table[(c.level, c.mode)] = {"mode": c.mode, "level": c.level, "lod": lad[c.level].label,
+                                    "faces": c.faces, "ms": times[c.level][c.mode].summary()["ms_median"],
+                                    "error": session.error(0, c)}
+    return table
+
+
+def rules(rows: list[dict]) -> dict:
+    """The 95 % within-budget and 1.1x cost rules over the cases an optimum exists for."""
+    feasible = [r for r in rows if r["optimum"] is not None]
+    within = sum(r["within_budget"] for r in feasible)
+    cheap = sum(r["cost_ratio"] <= 1.1 for r in feasible)
+    n = max(len(feasible), 1)
+    decision = sorted(r["decision_ms"]["total"] for r in rows)
+    lines = [f"- auto within the budget: {within}/{len(feasible)} cases ({within / n:.0%}; rule: 95 %)",
+             f"- auto's frame within 1.1x the exhaustive optimum: {cheap}/{len(feasible)} "
+             f"({cheap / n:.0%})",
+             f"- cases no candidate meets: {len(rows) - len(feasible)}",
+             f"- decision cost: median {decision[len(decision) // 2]:.0f} ms (the first budget of a "
+             f"scene pays its reference; later ones reuse it)"]
+    return {"cases": len(rows), "feasible": len(feasible), "within": within, "within_1_1x": cheap,
+            "lines": lines}
+
+
+def markdown(rows: list[dict], meta: dict) -> str:
+    lines = ["# shadelab bench auto", "", *machine_lines(meta["machine"]), "",
+             *meta["summary"]["lines"], "",
+             "| scene | size | budget | auto (mode, level) | auto ms | auto ꟻLIP | optimum (mode, level) "
+             "| optimum ms | ratio | Phong full ms | Phong full ꟻLIP | probes | decision ms |",
+             "|---|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        a, o, p = r["auto"], r["optimum"], r["phong_full"]
+        opt = f"{o['mode']}, {o['lod']} | {o['ms']:.2f}" if o else "none | –"
+        ratio = f"{r['cost_ratio']:.2f}" if r["cost_ratio"] else "–"
+        lines.append(f"| {r['scene']} | {r['width']}x{r['height']} | {r['budget']:g} | {a['mode']}, "
+                     f"{a['lod']} | {a['ms']:.2f} | {a['error']:.4f} | {opt} | {ratio} | {p['ms']:.2f} "
+                     f"| {p['error']:.4f} | {r['probes']} | {r['decision_ms']['total']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict], path: Path) -> Path:
+    """Auto's frame time against the optimum's (and Phong-full's), one point per case."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    done = [r for r in rows if r["optimum"]]
+    ax.scatter([r["optimum"]["ms"] for r in done], [r["auto"]["ms"] for r in done], s=14,
+               label="auto", color="#d62728")
+    ax.scatter([r["optimum"]["ms"] for r in done], [r["phong_full"]["ms"] for r in done], s=14,
+               label="always Phong, full detail", color="0.5", marker="x")
+    lo = min([r["optimum"]["ms"] for r in done] or [1.0])
+    hi = max([max(r["auto"]["ms"], r["phong_full"]["ms"]) for r in done] or [10.0])
+    ax.plot([lo, hi], [lo, hi], "k-", linewidth=0.8, label="= optimum")
+    ax.plot([lo, hi], [1.1 * lo, 1.1 * hi], "k--", linewidth=0.6, label="1.1x optimum")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("exhaustive optimum's frame (ms)")
+    ax.set_ylabel("frame (ms)")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    return path
