@@ -43,7 +43,7 @@ def shared_meshes() -> Path:
     return Path(__file__).resolve().parents[2].parent / "shared" / "meshes"
 
 
-def test_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
+def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
     """One object at `distance` from the eye, a point light, the given shininess."""
     return parse_scene({
         "camera": {"eye": [0.0, 0.3 * distance, distance], "target": [0.0, 0.0, 0.0], "fov_y": 40.0,
@@ -54,11 +54,11 @@ def test_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scen
     }, source=f"<{mesh} d={distance:g} n={shininess:g}>", base_dir=base)
 
 
-def test_scenes(preset: dict) -> list[Scene]:
+def auto_scenes(preset: dict) -> list[Scene]:
     base = shared_meshes()
-    scenes = [test_scene(shape, d, n, base) for shape in ("sphere", "torus")
+    scenes = [auto_scene(shape, d, n, base) for shape in ("sphere", "torus")
               for d in preset["distances"] for n in preset["shininess"]]
-    return scenes + [test_scene(m, 3.0, 64.0, base) for m in preset["meshes"] if (base / m).is_file()]
+    return scenes + [auto_scene(m, 3.0, 64.0, base) for m in preset["meshes"] if (base / m).is_file()]
 
 
 def parser() -> ArgumentParser:
@@ -84,7 +84,7 @@ def run(argv: list[str], started: float) -> int:
     with create_context(args.backend) as headless:
         machine = machine_info(headless.ctx, headless.backend, ["auto", *argv])
         for size in args.sizes or preset["sizes"]:
-            for scene in test_scenes(preset):
+            for scene in auto_scenes(preset):
                 rows += compare(headless.ctx, scene, size, budgets)
                 print(f"{scene.source} {size[0]}x{size[1]}: done", flush=True)
     summary = rules(rows)
