@@ -14,9 +14,14 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
+from app.adaptive.choose import Candidate
 from app.adaptive.session import Session
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.auto import frame_timer
@@ -34,31 +39,45 @@ QUICK = {"distances": (3.0, 8.0), "shininess": (8.0, 256.0), "meshes": ("bunny.p
 DEFAULT = {"distances": (2.5, 5.0, 10.0), "shininess": (8.0, 64.0, 512.0), "meshes": MESHES,
            "sizes": ((320, 240),)}
 TABLE_FRAMES = 15
+ORBIT = 10.0  # degrees
 
 
 def shared_meshes() -> Path:
-    """shared/meshes: $SHADELAB_SHARED_MESHES, else beside the checkout."""
+    """shared/meshes: $SHADELAB_SHARED_MESHES, else beside the checkout or its parent folder
+    (a worktree one level down), as the tests look for it."""
     if os.environ.get("SHADELAB_SHARED_MESHES"):
         return Path(os.environ["SHADELAB_SHARED_MESHES"])
-    return Path(__file__).resolve().parents[2].parent / "shared" / "meshes"
+    repo = Path(__file__).resolve().parents[2]
+    found = [p / "shared" / "meshes" for p in (repo.parent, repo.parent.parent)]
+    return next((p for p in found if p.is_dir()), found[0])
 
 
 def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
-    """One object at `distance` from the eye, a point light, the given shininess."""
-    return parse_scene({
-        "camera": {"eye": [0.0, 0.3 * distance, distance], "target": [0.0, 0.0, 0.0], "fov_y": 40.0,
-                   "near": 0.1, "far": 4.0 * distance},
+    """One object lit by a point light with the given shininess: a built-in seen from
+    `distance`, a mesh file framed by the renderer's framing camera (files differ in size)."""
+    data = {
         "light": [{"type": "point", "position": [3.0, 4.0, 5.0]}],
         "object": [{"mesh": mesh, "rotate": [20.0, 30.0, 0.0],
                     "material": {"specular": [0.8, 0.8, 0.8], "shininess": shininess}}],
-    }, source=f"<{mesh} d={distance:g} n={shininess:g}>", base_dir=base)
+    }
+    if "." not in mesh:
+        data["camera"] = {"eye": [0.0, 0.3 * distance, distance], "target": [0.0, 0.0, 0.0],
+                          "fov_y": 40.0, "near": 0.1, "far": 4.0 * distance}
+    where = f"d={distance:g} " if "." not in mesh else ""
+    return parse_scene(data, source=f"<{mesh} {where}n={shininess:g}>", base_dir=base)
 
 
 def auto_scenes(preset: dict) -> list[Scene]:
+    """Built-ins at every distance and shininess, then the preset's real meshes found."""
     base = shared_meshes()
     scenes = [auto_scene(shape, d, n, base) for shape in ("sphere", "torus")
               for d in preset["distances"] for n in preset["shininess"]]
-    return scenes + [auto_scene(m, 3.0, 64.0, base) for m in preset["meshes"] if (base / m).is_file()]
+    missing = [m for m in preset["meshes"] if not (base / m).is_file()]
+    if missing:
+        print(f"shadelab bench auto: {', '.join(missing)} not found in {base} "
+              "(set SHADELAB_SHARED_MESHES); measured without them", file=sys.stderr)
+    return scenes + [auto_scene(m, 0.0, n, base) for m in preset["meshes"] if m not in missing
+                     for n in preset["shininess"]]
 
 
 def parser() -> ArgumentParser:
@@ -100,10 +119,21 @@ def run(argv: list[str], started: float) -> int:
     return 0
 
 
+def orbited(scene: Scene, degrees: float) -> Scene:
+    """`scene` with its eye turned `degrees` about the target's vertical axis."""
+    cam = scene.camera
+    a = np.radians(degrees)
+    turn = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    return replace(scene, camera=replace(cam, eye=cam.target + turn @ (cam.eye - cam.target)))
+
+
 def compare(ctx, scene: Scene, size: tuple[int, int], budgets) -> list[dict]:
-    """One scene: auto at each budget (a fresh session, cold), then the exhaustive table."""
+    """One scene: auto at each budget (a fresh session, cold), then the exhaustive table, and
+    each choice's error once the camera has orbited ORBIT degrees (what a viewer holding a
+    decision while the camera moves would show)."""
     rows = []
     session = Session(ctx, scene, size, frame_timer(ctx, size))
+    moved = Session(ctx, orbited(session.scene, ORBIT), size, timer=None)
     try:
         decisions = [session.decide(b) for b in budgets]
         table = exhaustive(ctx, session, size)
@@ -118,9 +148,11 @@ def compare(ctx, scene: Scene, size: tuple[int, int], budgets) -> list[dict]:
                          "predicted_error": c.predicted_error, "predicted_ms": c.predicted_ms,
                          "decision_ms": d.cost_ms, "probes": c.probes,
                          "within_budget": auto["error"] <= b,
+                         "orbit_error": moved.error(0, Candidate(c.mode, c.level, c.faces)),
                          "cost_ratio": auto["ms"] / best["ms"] if best else None})
     finally:
         session.release()
+        moved.release()
     return rows
 
 
@@ -148,13 +180,17 @@ def rules(rows: list[dict]) -> dict:
     cheap = sum(r["cost_ratio"] <= 1.1 for r in feasible)
     n = max(len(feasible), 1)
     decision = sorted(r["decision_ms"]["total"] for r in rows)
+    orbit = sum(r["orbit_error"] <= r["budget"] for r in feasible)
     lines = [f"- auto within the budget: {within}/{len(feasible)} cases ({within / n:.0%}; rule: 95 %)",
              f"- auto's frame within 1.1x the exhaustive optimum: {cheap}/{len(feasible)} "
              f"({cheap / n:.0%})",
              f"- cases no candidate meets: {len(rows) - len(feasible)}",
+             f"- the choice kept after a {ORBIT:g}° orbit still within the budget: {orbit}/"
+             f"{len(feasible)} ({orbit / n:.0%})",
              f"- decision cost: median {decision[len(decision) // 2]:.0f} ms (the first budget of a "
              f"scene pays its reference; later ones reuse it)"]
     return {"cases": len(rows), "feasible": len(feasible), "within": within, "within_1_1x": cheap,
+            "orbit_within": orbit,
             "lines": lines}
 
 
@@ -162,15 +198,17 @@ def markdown(rows: list[dict], meta: dict) -> str:
     lines = ["# shadelab bench auto", "", *machine_lines(meta["machine"]), "",
              *meta["summary"]["lines"], "",
              "| scene | size | budget | auto (mode, level) | auto ms | auto ꟻLIP | optimum (mode, level) "
-             "| optimum ms | ratio | Phong full ms | Phong full ꟻLIP | probes | decision ms |",
-             "|---|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+             "| optimum ms | ratio | Phong full ms | Phong full ꟻLIP | ꟻLIP after orbit | probes "
+             "| decision ms |",
+             "|---|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         a, o, p = r["auto"], r["optimum"], r["phong_full"]
         opt = f"{o['mode']}, {o['lod']} | {o['ms']:.2f}" if o else "none | –"
         ratio = f"{r['cost_ratio']:.2f}" if r["cost_ratio"] else "–"
         lines.append(f"| {r['scene']} | {r['width']}x{r['height']} | {r['budget']:g} | {a['mode']}, "
                      f"{a['lod']} | {a['ms']:.2f} | {a['error']:.4f} | {opt} | {ratio} | {p['ms']:.2f} "
-                     f"| {p['error']:.4f} | {r['probes']} | {r['decision_ms']['total']:.0f} |")
+                     f"| {p['error']:.4f} | {r['orbit_error']:.4f} | {r['probes']} "
+                     f"| {r['decision_ms']['total']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
