@@ -119,11 +119,18 @@ class Session:
         if key not in self._errors:
             ref = self.reference(i)
             start = time.perf_counter()
-            targets = self.renderer(i, c.level).render_targets(c.mode, self.size)
-            self._errors[key] = object_errors(ref.color, ref.covered, targets.color, targets.covered)
+            r = self.renderer(i, c.level)
+            targets = r.render_targets(c.mode, self.size)
+            color = self._as_shown(r, c.mode, targets.color)
+            self._errors[key] = object_errors(ref.color, ref.covered, color, targets.covered)
             self._covered[key] = targets.covered
             self.spent["probes"] += (time.perf_counter() - start) * 1e3
         return self._errors[key]
+
+    def _as_shown(self, r: Renderer, mode, single_sample: np.ndarray) -> np.ndarray:
+        """The colour the final image would have: with the scene's multisampling, if any
+        (the float targets that give coverage have none)."""
+        return r.render(mode, self.size) if self.scene.render.samples else single_sample
 
     def error(self, i: int, c: Candidate) -> float:
         return self.errors(i, c)["flip"]
@@ -201,16 +208,17 @@ class Session:
         try:
             r.load(self.chosen_scene(decision))
             targets = r.render_targets(decision.modes, self.size)
+            color = self._as_shown(r, decision.modes, targets.color)
         finally:
             r.release()
-        flip = flip_map(ref.color, targets.color)
+        flip = flip_map(ref.color, color)
         per_object = []
         for c in decision.choices:
             cand = Candidate(c.mode, c.level, c.faces)
             mask = self.reference(c.object).covered | self._covered[(c.object, cand)]
             per_object.append(float(flip[mask].mean()) if mask.any() else 0.0)
         return {"objects": per_object, "reference": ref.kind,
-                "image": object_errors(ref.color, ref.covered, targets.color, targets.covered)}
+                "image": object_errors(ref.color, ref.covered, color, targets.covered)}
 
     def release(self) -> None:
         """Free every renderer (meshes, targets, programs) this session built."""
