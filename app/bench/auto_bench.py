@@ -215,6 +215,7 @@ def markdown(rows: list[dict], meta: dict) -> str:
 def plot(rows: list[dict], path: Path) -> Path:
     """Auto's frame time against the optimum's (and Phong-full's), one point per case."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     fig = Figure(figsize=(5.5, 4.5), layout="constrained")
     ax = fig.subplots()
@@ -229,6 +230,8 @@ def plot(rows: list[dict], path: Path) -> Path:
     ax.plot([lo, hi], [1.1 * lo, 1.1 * hi], "k--", linewidth=0.6, label="1.1x optimum")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_minor_formatter(NullFormatter())  # log minor labels overlap on a short range
     ax.set_xlabel("exhaustive optimum's frame (ms)")
     ax.set_ylabel("frame (ms)")
     ax.legend(fontsize=8)
