@@ -103,6 +103,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     """--mode auto: the image and a JSON sidecar beside it (same name, .json)."""
     import json
 
+    from app.adaptive.choose import check_budget, check_frame_budget
     from app.api import shared_context
     from app.bench.auto import render_auto
     from app.files import write_atomic
@@ -111,6 +112,10 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     if args.mode != "auto" or (args.budget is not None and args.frame_budget is not None):
         raise ShadelabError("--budget, --frame-budget and --verify go with --mode auto, "
                             "and only one budget at a time")
+    if args.budget is not None:  # refused before any GL work
+        check_budget(args.budget)
+    if args.frame_budget is not None:
+        check_frame_budget(args.frame_budget)
     path = args.out or _free_pair(Path(f"{scene_path.stem}-auto.png"))
     image_format(path)
     sidecar_path = path.with_suffix(".json")

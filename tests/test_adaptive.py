@@ -7,6 +7,9 @@ times, and the exhaustive search sees it at every candidate.
 """
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +27,6 @@ from app.adaptive.choose import (
 from app.adaptive.ladder import ladder
 from app.adaptive.session import Session
 from app.bench.auto_bench import auto_scene
-from app.cli import main as cli_main
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
 from app.scene.parse import parse_scene
@@ -210,6 +212,19 @@ def test_verify_measures_the_final_image_within_the_budget(gl_ctx):
         session.release()
 
 
+def test_probes_see_the_multisampling_the_image_will_have(gl_ctx, mesh_dir):
+    errors = []
+    for samples in (0, 4):
+        scene = auto_scene("suzanne.ply", 0.0, 32.0, mesh_dir)
+        scene.render.samples = samples
+        session = Session(gl_ctx, scene, SIZE, work_timer)
+        try:  # full detail in Phong: the only error left is the silhouette's aliasing
+            errors.append(session.error(0, Candidate("phong", len(session.ladders[0]) - 1, 0)))
+        finally:
+            session.release()
+    assert errors[1] < 0.7 * errors[0]
+
+
 # ------------------------------------------------------------ a mode per object
 
 def test_each_object_is_drawn_in_its_own_mode(gl_ctx):
@@ -247,14 +262,21 @@ def _scene_file(tmp_path: Path) -> Path:
     return path
 
 
-def test_render_auto_writes_the_image_and_its_sidecar(tmp_path, capsys):
+def shadelab(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """As a user runs it (in-process runs would leave the API's shared context behind)."""
+    env = {**os.environ, "SHADELAB_CACHE": str(cwd / "cache")}
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=600, env=env)
+
+
+def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     import json
 
-    out = tmp_path / "auto.png"
-    assert cli_main(["render", str(_scene_file(tmp_path)), "--mode", "auto", "--budget", "0.08",
-                     "--verify", "--out", str(out)]) == 0
-    side = json.loads(out.with_suffix(".json").read_text())
-    assert out.is_file() and side["budget"] == {"kind": "error", "flip": 0.08}
+    done = shadelab("render", "ball.toml", "--mode", "auto", "--budget", "0.08", "--verify",
+                    "--out", "auto.png", cwd=_scene_file(tmp_path).parent)
+    assert done.returncode == 0, done.stderr
+    side = json.loads((tmp_path / "auto.json").read_text())
+    assert (tmp_path / "auto.png").is_file() and side["budget"] == {"kind": "error", "flip": 0.08}
     obj = side["objects"][0]
     assert obj["mode"] in ("flat", "gouraud", "phong") and obj["measured_error"] <= 0.08
     assert side["measured_frame_ms"] > 0 and side["decision_ms"]["total"] > 0
@@ -264,13 +286,14 @@ def test_render_auto_writes_the_image_and_its_sidecar(tmp_path, capsys):
     (["--mode", "auto", "--budget", "nan"], "--budget nan"),
     (["--mode", "auto", "--budget", "-0.1"], "--budget -0.1"),
     (["--mode", "auto", "--budget", "1.5"], "--budget 1.5"),
-    (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09"),
+    (["--mode", "auto", "--frame-budget", "0"], "--frame-budget 0.0"),
+    (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09: object[0] alone"),
     (["--mode", "phong", "--budget", "0.05"], "go with --mode auto"),
 ])
-def test_bad_budgets_are_one_line_and_exit_2(tmp_path, capsys, args, message):
-    code = cli_main(["render", str(_scene_file(tmp_path)), *args, "--out", str(tmp_path / "x.png")])
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and message in err and "\n" not in err
+def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
+    done = shadelab("render", "ball.toml", *args, "--out", "x.png", cwd=_scene_file(tmp_path).parent)
+    err = done.stderr.strip()
+    assert done.returncode == 2 and message in err and "\n" not in err, err
     assert not (tmp_path / "x.png").exists()
 
 
