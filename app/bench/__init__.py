@@ -24,7 +24,7 @@ COMMANDS = {
     "peers": ("app.bench.peers", "peers_command"),
     "variants": ("app.bench.variants", "bench_variants"),
     "viewer": ("app.bench.viewer", "bench_viewer"),
-    "auto": ("app.bench.auto", "auto_command"),
+    "auto": ("app.bench.auto_bench", "auto_command"),
     "scene": ("app.bench.scene_bench", "scene_command"),  # `bench SCENE`: a path, not a name
 }
 SCENE_SUFFIXES = (".toml",)

@@ -1,4 +1,4 @@
-"""`--mode auto` on the command line, and `shadelab bench auto`: the choice against the truth.
+"""`--mode auto` on the command line: decide, draw, describe (`bench auto` is auto_bench.py).
 
 `render_auto` decides (app/adaptive/session.py) with frames timed by the
 benchmarks' interleaved loop, renders the choice, and returns the image with
@@ -8,7 +8,6 @@ frame time, and with `verify` the measured error of the final image.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Hashable
 
 import moderngl
@@ -66,10 +65,3 @@ def _draw_choice(ctx, session: Session, decision: Decision, size, timer: Timer
     finally:
         renderer.release()
 
-
-def auto_command(argv: list[str]) -> int:
-    """`shadelab bench auto` (app.bench.auto_bench does the work)."""
-    from app.bench.auto_bench import run
-
-    started = time.perf_counter()
-    return run(argv, started)

@@ -90,9 +90,11 @@ def parser() -> ArgumentParser:
     return p
 
 
-def run(argv: list[str], started: float) -> int:
+def auto_command(argv: list[str]) -> int:
+    """Run every test scene at every budget; write JSON, Markdown and the plot into --out."""
     from app.platforms.headless import create_context
 
+    started = time.perf_counter()
     args = parser().parse_args(argv)
     require_optional()
     preset = QUICK if args.quick else DEFAULT
