@@ -297,16 +297,27 @@ def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
     assert not (tmp_path / "x.png").exists()
 
 
-def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, capsys):
+def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, mesh_dir):
+    import csv
+    import json
+
     from app.bench import main as bench_main
 
+    scene = tmp_path / "two.toml"
+    scene.write_text('[camera]\neye = [0.0, 0.5, 5.0]\n[render]\nsize = [48, 36]\n'
+                     '[[object]]\nmesh = "sphere"\ntranslate = [-1.0, 0.0, 0.0]\n'
+                     f'[[object]]\nmesh = "{mesh_dir / "suzanne.ply"}"\ntranslate = [1.0, 0.0, 0.0]\n')
     out = tmp_path / "out"
-    assert bench_main([str(_scene_file(tmp_path)), "--out", str(out)]) == 0
-    import csv
-
+    assert bench_main([str(scene), "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "scene.csv").open()))
-    levels = len(ladder(parse_scene({"object": [{"mesh": "sphere"}]}).objects[0]))
-    assert len(rows) == 2 * 3 * levels  # object[0] and image, 3 modes each
+    loaded = parse_scene({"object": [{"mesh": "sphere"}, {"mesh": str(mesh_dir / "suzanne.ply")}]})
+    sphere, suzanne = (len(ladder(o)) for o in loaded.objects)
+    assert len(rows) == 3 * (sphere + suzanne + max(sphere, suzanne))  # 3 modes per level
     by = {(r["scope"], r["mode"], int(r["level"])): float(r["object_flip"]) for r in rows}
-    assert by[("object[0]", "phong", levels - 1)] < by[("object[0]", "flat", 0)]
-    assert all((out / f).is_file() for f in ("scene.json", "scene.md", "pareto-object0.png"))
+    assert by[("object[0]", "phong", sphere - 1)] < by[("object[0]", "flat", 0)]
+    notes = json.loads((out / "scene.json").read_text())["meta"]["references"]["48x36"]
+    assert notes["object[0]"] == {"kind": "raycast"}
+    assert notes["object[1]"]["kind"] == "supersampled 2x2"
+    assert notes["object[1]"]["convergence"]["against"] == 4
+    assert 0 <= notes["object[1]"]["convergence"]["flip"] < 0.5
+    assert all((out / f).is_file() for f in ("scene.md", "pareto-object0.png", "pareto-image.png"))

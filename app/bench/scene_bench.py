@@ -149,7 +149,9 @@ def _time(ctx, size, renderers: dict, args) -> dict:
 def _row(scope: str, obj, renderer: Renderer, mode: str, level: int, lod: str, size, ref,
          times) -> dict:
     targets = renderer.render_targets(mode, size)
-    errors, _ = accuracy(ref.color, ref.covered, targets.color, targets.covered)
+    # the colour as the image shows it, multisampled if the scene is (as --mode auto measures)
+    color = renderer.render(mode, size) if renderer.scene.render.samples else targets.color
+    errors, _ = accuracy(ref.color, ref.covered, color, targets.covered)
     stats = renderer.stats
     return {"scope": scope, "mesh": obj.mesh if scope != "image" else "(all)", "mode": mode,
             "level": level, "lod": lod, "faces": stats.faces, "vertices": stats.vertices,
