@@ -20,6 +20,7 @@ import moderngl
 import numpy as np
 
 from app.adaptive.choose import (
+    DEFAULT_BUDGET,
     Candidate,
     CostModel,
     cheapest_within,
@@ -74,8 +75,9 @@ class Decision:
 class Session:
     """One scene at one size: its ladders, the renderers and references built so far."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene, size: tuple[int, int], timer: Timer,
-                 k: int = SUPERSAMPLING) -> None:
+    def __init__(self, ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
+                 timer: Timer | None, k: int = SUPERSAMPLING) -> None:
+        """`timer` may be None where nothing is decided (errors and references only)."""
         require_flip("adaptive quality")
         self.ctx, self.size, self.timer, self.k = ctx, tuple(size), timer, k
         self.scene = with_camera(ctx, scene)
@@ -151,12 +153,13 @@ class Session:
 
     def decide(self, budget: float | None = None, frame_budget: float | None = None) -> Decision:
         """Per object, the cheapest choice within the error `budget` (default 0.05), or with
-        `frame_budget` (ms) the most accurate whose frame fits."""
+        `frame_budget` (ms) the most accurate whose frame fits. Mesh levels' face counts are
+        the decimation's targets."""
         start = time.perf_counter()
         before = dict(self.spent)
         models = [self.cost_model(i) for i in range(len(self.ladders))]
         if frame_budget is None:
-            budget = check_budget(0.05 if budget is None else budget)
+            budget = check_budget(DEFAULT_BUDGET if budget is None else budget)
             choices = [self._within_error(i, models[i], budget) for i in range(len(models))]
             about = {"kind": "error", "flip": budget}
         else:
