@@ -5,6 +5,8 @@
     shadelab bench peers [--out DIR]                    frame time beside pyrender and PyVista
     shadelab bench variants ...                         specialised programs and lean buffers
     shadelab bench viewer ...                           the interactive viewer's frame loop
+    shadelab bench SCENE.toml [--sizes ...] [--out DIR]  the trade on your scene, per object
+    shadelab bench auto [--quick] [--out DIR]           --mode auto against the exhaustive optimum
 
 matplotlib and flip-evaluator (``pip install -e '.[bench]'``) are imported
 only here, never by the core package.
@@ -22,7 +24,16 @@ COMMANDS = {
     "peers": ("app.bench.peers", "peers_command"),
     "variants": ("app.bench.variants", "bench_variants"),
     "viewer": ("app.bench.viewer", "bench_viewer"),
+    "auto": ("app.bench.auto_bench", "auto_command"),
+    "scene": ("app.bench.scene_bench", "scene_command"),  # `bench SCENE`: a path, not a name
 }
+
+
+def _is_scene_path(arg: str) -> bool:
+    """`bench SCENE`: a scene TOML or a mesh file, told apart from a benchmark's name."""
+    from app.geometry.mesh_io import SUPPORTED_SUFFIXES
+
+    return arg.lower().endswith((".toml", *SUPPORTED_SUFFIXES))
 
 
 HELP = ("-h", "--help", "help")
@@ -44,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["matrix", "--help"]
     command = argv[0] if argv and not argv[0].startswith("-") else "matrix"
     rest = argv[1:] if argv and argv[0] == command else argv
+    if command not in COMMANDS and _is_scene_path(command):
+        command, rest = "scene", argv
     if command not in COMMANDS:
         from app.errors import ShadelabError
 
