@@ -59,16 +59,18 @@ def _as_scene(scene: Scene | str | Path | None) -> Scene:
 def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...] = MODES,
                  size: tuple[int, int] | None = None,
                  backend: str = "auto", shaders: str = "specialised",
-                 after: Callable[[Renderer], None] | None = None) -> dict[str, np.ndarray]:
+                 after: Callable[[Renderer], None] | None = None,
+                 max_memory: int | None = None) -> dict[str, np.ndarray]:
     """Render a scene (default: the bundled one) headless in each mode.
 
     `shaders`: "specialised" (programs generated from the scene) or "uber".
     `after(renderer)` runs once the modes are rendered, before the context goes
-    (the CLI dumps the programs' GLSL there).
+    (the CLI dumps the programs' GLSL there). `max_memory`: the memory budget in
+    bytes (app/scene/budget.py; default half the available memory).
     """
     scene = _as_scene(scene)
     headless = shared_context(backend)
-    renderer = Renderer(headless.ctx, shaders=shaders)
+    renderer = Renderer(headless.ctx, shaders=shaders, max_memory=max_memory)
     try:
         renderer.load(scene)
         images = {mode: renderer.render(mode, size) for mode in modes}

@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "uber program per mode driven by uniforms")
     render.add_argument("--dump-shaders", type=Path, metavar="DIR",
                         help="write the final GLSL of each program used, with its cache key, to DIR")
+    render.add_argument("--max-memory", type=_memory_arg, metavar="SIZE",
+                        help="memory a scene may need, e.g. 8G (default: half the available memory)")
     _backend_option(render)
 
     info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
@@ -59,6 +61,15 @@ def _backend_option(p: argparse.ArgumentParser) -> None:
                    help="headless OpenGL backend (default: EGL, then OSMesa)")
 
 
+def _memory_arg(text: str) -> int:
+    from app.scene.budget import parse_memory
+
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
     from app.images import image_format, write_image, write_new_image
@@ -76,7 +87,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         dumped.extend(renderer.programs.dump(args.dump_shaders, overwrite=args.force))
 
     images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
-                          after=dump if args.dump_shaders else None)
+                          after=dump if args.dump_shaders else None, max_memory=args.max_memory)
     names = _output_names(args, scene_path.stem, modes, images)
     for path, _ in names:  # check every target before writing any (and its image type)
         image_format(path)

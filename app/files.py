@@ -29,6 +29,7 @@ MIB = 1 << 20
 # Scene files are small; mesh files can be large. Both limits are far above any real file.
 SCENE_LIMIT = 16 * MIB
 MESH_LIMIT = 2048 * MIB
+SHADER_LIMIT = 1 * MIB
 _MAX_FREE_NAME_TRIES = 10_000
 
 
@@ -70,6 +71,15 @@ def read_input(path: str | Path, limit: int, what: str = "file") -> bytes:
     if len(data) > limit:
         raise ShadelabError(f"{path}: larger than the {limit / MIB:.0f} MiB limit for a {what}")
     return data
+
+
+def read_text_input(path: str | Path, limit: int, what: str = "file") -> str:
+    """As read_input, decoded as UTF-8; other bytes are a one-line error naming the offset."""
+    data = read_input(path, limit, what)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ShadelabError(f"{path}: not UTF-8 text (byte {exc.start})") from None
 
 
 def _kind(mode: int) -> str:
@@ -136,6 +146,12 @@ def write_atomic(path: str | Path, write: Callable[[BinaryIO], None],
     except OSError as exc:
         raise ShadelabError(f"{path}: cannot write: {describe_os_error(exc)}") from None
     return path
+
+
+def write_text_atomic(path: str | Path, text: str, overwrite: bool = False) -> Path:
+    """write_atomic for UTF-8 text."""
+    data = text.encode("utf-8")
+    return write_atomic(path, lambda f: f.write(data), overwrite)
 
 
 def write_new(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:

@@ -50,13 +50,18 @@ def make_shape(name: str, params: Mapping[str, object] | None = None) -> Mesh:
 
     Errors are ShapeParamError; the caller adds the scene file.
     """
+    values = shape_params(name, params)
+    positions, faces, normals = _BUILDERS[name](**values)
+    return Mesh(positions, faces, normals, name)
+
+
+def shape_params(name: str, params: Mapping[str, object] | None = None) -> dict[str, int | float]:
+    """The checked parameters of a built-in (defaults filled in), without building it."""
     if name not in BUILTIN_PARAMS:
         raise ShapeParamError(
             None, f"unknown shape {name!r} (expected one of {', '.join(BUILTIN_PARAMS)})"
         )
-    values = _resolve_params(name, dict(params or {}))
-    positions, faces, normals = _BUILDERS[name](**values)
-    return Mesh(positions, faces, normals, name)
+    return _resolve_params(name, dict(params or {}))
 
 
 def analytic_normals(name: str, positions: np.ndarray, params: Mapping[str, object] | None = None

@@ -7,6 +7,7 @@ The shading programs' specs come from the scene's structure
 """
 
 import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,7 @@ from pathlib import Path
 import moderngl
 
 from app.errors import ShadelabError
+from app.files import describe_os_error, write_text_atomic
 from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
 from app.resources import shader_dir as default_shader_dir
 
@@ -128,12 +130,16 @@ class ProgramCache:
             index.append({"key": about, "mode": spec.kind, "defines": dict(spec.defines),
                           "files": names})
         files[directory / "index.json"] = json.dumps(index, indent=2) + "\n"
-        clash = [str(p) for p in files if p.exists()] if not overwrite else []
+        clash = [str(p) for p in files if os.path.lexists(p)] if not overwrite else []
         if clash:
             raise ShadelabError(f"{clash[0]}: already exists (use --force to overwrite)")
-        directory.mkdir(parents=True, exist_ok=True)
-        for path, text in files.items():
-            path.write_text(text)
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ShadelabError(f"{directory}: cannot create the folder: "
+                                f"{describe_os_error(exc)}") from None
+        for path, text in files.items():  # each file atomic: complete or untouched
+            write_text_atomic(path, text, overwrite)
         return list(files)
 
 

@@ -23,6 +23,7 @@ from app.render.variants import (
     object_keys,
     uber_uniforms,
 )
+from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
 from app.scene.contract import MODES, Camera, Scene
 from app.scene.frame import EyeLight, Frame, frame_camera, prepare_frame
 from app.scene.object_mesh import object_mesh
@@ -65,7 +66,8 @@ class Renderer:
     program cache; a viewer compiles its overlay programs in it too.
     """
 
-    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised") -> None:
+    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised",
+                 max_memory: int | None = None) -> None:
         if shaders not in SHADER_KINDS:
             raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
         self.ctx = ctx
@@ -78,6 +80,9 @@ class Renderer:
         self.meshes: list[Mesh] = []
         self.gpu_meshes: list[GpuMesh] = []
         self.stats = DrawStats()
+        # bytes a scene and its image may need (app/scene/budget.py); None: half of what is free
+        self.max_memory = default_limit() if max_memory is None else max_memory
+        self._mesh_bytes = 0
         self._target: OffscreenTarget | None = None
         self._query = ctx.query(samples=True)
 
@@ -85,10 +90,12 @@ class Renderer:
 
     def load(self, scene: Scene) -> None:
         """Build the meshes of `scene` (CPU then GPU) and choose its camera."""
+        need = estimate(scene)  # before building anything: refuse what cannot fit
+        check_budget(need, self.max_memory, scene.source)
         meshes = [object_mesh(obj, scene.source, f"object[{i}].mesh")
                   for i, obj in enumerate(scene.objects)]
         self._release_meshes()
-        self.scene, self.meshes = scene, meshes
+        self.scene, self.meshes, self._mesh_bytes = scene, meshes, need.meshes
         # GpuMesh uploads on first draw, so loading costs no GPU memory until then.
         self.gpu_meshes = [GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
         self.camera = scene.camera or self.framing_camera()
@@ -195,9 +202,15 @@ class Renderer:
                                 f"(1x1 to {max_w}x{max_h})")
         t = self._target
         if t is None or not t.matches(size, samples, floats):
+            need = Estimate(self._mesh_bytes, image_bytes((w, h), samples) * (4 if floats else 1))
+            check_budget(need, self.max_memory, f"{self.scene.source} at {w}x{h}")
             if t is not None:
                 t.release()
-            t = self._target = OffscreenTarget(self.ctx, size, samples, floats)
+            try:
+                t = self._target = OffscreenTarget(self.ctx, size, samples, floats)
+            except ShadelabError as exc:  # the driver's limits: say which scene asked
+                self._target = None
+                raise ShadelabError(f"{self.scene.source}: {exc}") from None
         return t
 
     def render(self, mode: str | None = None, size: tuple[int, int] | None = None) -> np.ndarray:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.errors import ShadelabError
+from app.files import SHADER_LIMIT, read_text_input
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _VERSION = re.compile(r"^\s*#version\b")
@@ -68,11 +69,11 @@ def _expand(shader_dir: Path, name: str, files: list[str], defines: str, stack: 
     if name in stack:
         raise ShaderCompileError(f"{name}: #include cycle through {' -> '.join(stack)}")
     path = shader_dir / name
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
+    try:  # regular files only, bounded, UTF-8: the viewer's hot reload must never die or block
+        lines = read_text_input(path, SHADER_LIMIT, "shader file").splitlines()
+    except ShadelabError as exc:
         where = f"{stack[-1]}: " if stack else ""
-        raise ShaderCompileError(f"{where}cannot read shader {path}: {exc.strerror}") from None
+        raise ShaderCompileError(f"{where}cannot read shader {exc}") from None
     index = len(files)
     files.append(name)
     out = []

@@ -3,6 +3,8 @@
 import moderngl
 import numpy as np
 
+from app.errors import ShadelabError
+
 
 class OffscreenTarget:
     """A framebuffer of one size; colour plus, on request, two RGBA32F targets.
@@ -13,18 +15,32 @@ class OffscreenTarget:
 
     def __init__(self, ctx: moderngl.Context, size: tuple[int, int], samples: int = 0,
                  floats: bool = False) -> None:
+        check_samples(ctx, samples)
         self.ctx, self.size, self.samples, self.floats = ctx, tuple(size), samples, floats
+        self._objects: list = []
+        self.fbo = self._resolved = None
+        try:
+            self._build(ctx, samples, floats)
+        except moderngl.Error as exc:  # e.g. a multisampled target this large is incomplete
+            self.release()
+            w, h = self.size
+            raise ShadelabError(f"render.samples = {samples} at {w}x{h}: this OpenGL driver cannot "
+                                f"create that target ({exc}); use fewer samples or a smaller size"
+                                ) from None
+
+    def _build(self, ctx: moderngl.Context, samples: int, floats: bool) -> None:
         color = [ctx.renderbuffer(self.size, 4, samples=samples)]
+        self._objects += color
         if floats:
             color += [ctx.renderbuffer(self.size, 4, dtype="f4", samples=samples) for _ in range(2)]
+            self._objects += color[1:]
         depth = ctx.depth_renderbuffer(self.size, samples=samples)
-        self._objects = [*color, depth]
+        self._objects.append(depth)
         self.fbo = ctx.framebuffer(color_attachments=color, depth_attachment=depth)
-        self._resolved = None
         if samples:
             rb = ctx.renderbuffer(self.size, 4)
-            self._resolved = ctx.framebuffer(color_attachments=[rb])
             self._objects.append(rb)
+            self._resolved = ctx.framebuffer(color_attachments=[rb])
 
     def matches(self, size: tuple[int, int], samples: int, floats: bool) -> bool:
         return self.size == tuple(size) and self.samples == samples and self.floats == floats
@@ -51,8 +67,26 @@ class OffscreenTarget:
         return np.frombuffer(data, np.float32).reshape(h, w, 4)[::-1].copy()
 
     def release(self) -> None:
-        if self._resolved is not None:
-            self._resolved.release()
-        self.fbo.release()
+        for fbo in (self._resolved, self.fbo):
+            if fbo is not None:
+                fbo.release()
         for obj in self._objects:
             obj.release()
+        self._objects = []
+
+
+def supported_samples(ctx: moderngl.Context) -> list[int]:
+    """Sample counts a target may have here: 0 (off), 1, and powers of two to ctx.max_samples."""
+    counts, n = [0, 1], 2
+    while n <= ctx.max_samples:
+        counts.append(n)
+        n *= 2
+    return counts
+
+
+def check_samples(ctx: moderngl.Context, samples: int) -> None:
+    """Refuse (never round) a sample count the driver does not offer: the image would differ."""
+    allowed = supported_samples(ctx)
+    if samples not in allowed:
+        raise ShadelabError(f"render.samples = {samples}: this OpenGL driver supports "
+                            f"{', '.join(map(str, allowed))}")

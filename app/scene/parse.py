@@ -186,10 +186,10 @@ def _object(r: "_Reader", t: Any, key: str, base_dir: Path) -> SceneObject:
 
 
 def _check_shape_params(r: "_Reader", obj: SceneObject, key: str) -> None:
-    from app.geometry.shapes import make_shape
+    from app.geometry.shapes import shape_params
 
-    try:  # build once at load time so a bad parameter fails here, not mid-render
-        make_shape(obj.mesh, obj.params)
+    try:  # check (not build: the memory budget comes first) so a bad parameter fails here
+        shape_params(obj.mesh, obj.params)
     except ValueError as exc:
         param = getattr(exc, "param", None)
         raise SceneError(r.source, f"{key}.{param}" if param else f"{key}.mesh", str(exc)) from None

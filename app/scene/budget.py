@@ -1,0 +1,139 @@
+"""A memory budget: what a scene will need, estimated before anything is built.
+
+A few max-tessellation spheres, or one huge image, would otherwise grow until
+the machine runs out of memory. `check_budget` adds up, per object, the
+vertices and faces its mesh will have (from the built-in's parameters, or from
+a mesh file's size) and, per image, the offscreen target and its readbacks,
+and refuses in one line, with the estimate and the limit, what does not fit.
+
+The byte costs are upper bounds measured on the pipeline (float64 positions and
+normals on the CPU with their working copies, the interleaved float32 upload,
+the index buffer): on llvmpipe GPU buffers live in system memory too.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+
+from app.errors import ShadelabError
+from app.files import MIB, read_input
+from app.scene.contract import Scene, SceneObject
+
+GIB = 1 << 30
+# CPU float64 copies while building + the GPU buffer, per vertex and per face.
+VERTEX_BYTES = 200
+FACE_BYTES = 200
+COMPUTED_NORMALS_FACE_BYTES = 200  # weld + crease split work arrays, when normals are computed
+# A mesh file's triangles are bounded by its size: binary PLY, the densest format, needs
+# about 9 bytes a face (shared vertices included); computed normals can split each
+# face's corners, so as many vertices as faces is assumed.
+MESH_FILE_BYTES_PER_FACE = 9
+# Per pixel of an image: colour + depth per sample, the resolved copy, and the
+# readback with its flipped copy and the encoder's buffer.
+TARGET_BYTES_PER_SAMPLE = 8
+IMAGE_BYTES_PER_PIXEL = 4 + 3 * 3
+
+_UNITS = {"": 1, "k": 1 << 10, "m": MIB, "g": GIB, "t": 1 << 40}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Bytes a scene needs, split so a message can say where they go."""
+
+    meshes: int
+    images: int
+
+    @property
+    def total(self) -> int:
+        return self.meshes + self.images
+
+
+def shape_counts(name: str, params: dict) -> tuple[int, int]:
+    """(vertices, faces) of a built-in shape, from its parameters, without building it."""
+    from app.geometry.shapes import BUILTIN_PARAMS
+
+    p = {**BUILTIN_PARAMS[name], **params}
+    counts = {
+        "sphere": lambda: ((p["rings"] + 1) * (p["segments"] + 1), 2 * p["segments"] * p["rings"]),
+        "icosphere": lambda: (10 * 4 ** p["subdivisions"] + 2, 20 * 4 ** p["subdivisions"]),
+        "cube": lambda: (24, 12),
+        "cylinder": lambda: (4 * p["segments"] + 2, 4 * p["segments"]),
+        "cone": lambda: (3 * p["segments"] + 1, 2 * p["segments"]),
+        "torus": lambda: ((p["segments"] + 1) * (p["rings"] + 1), 2 * p["segments"] * p["rings"]),
+        "plane": lambda: ((p["subdivisions"] + 1) ** 2, 2 * p["subdivisions"] ** 2),
+    }
+    return counts[name]()
+
+
+def object_bytes(obj: SceneObject) -> int:
+    """Upper bound of the memory building and uploading `obj`'s mesh takes."""
+    path = obj.mesh_path()
+    if path is None:
+        vertices, faces = shape_counts(obj.mesh, obj.params)
+        computed = obj.normals == "computed"
+    else:
+        try:
+            size = os.stat(path).st_size
+        except OSError:
+            size = 0  # the loader reports the file itself
+        faces = vertices = size // MESH_FILE_BYTES_PER_FACE + 1
+        computed = True
+    per_face = FACE_BYTES + (COMPUTED_NORMALS_FACE_BYTES if computed else 0)
+    return vertices * VERTEX_BYTES + faces * per_face
+
+
+def image_bytes(size: tuple[int, int], samples: int) -> int:
+    """An offscreen target of `size` with `samples`, and its readback."""
+    pixels = int(size[0]) * int(size[1])
+    return pixels * (TARGET_BYTES_PER_SAMPLE * max(1, samples) + IMAGE_BYTES_PER_PIXEL)
+
+
+def estimate(scene: Scene, size: tuple[int, int] | None = None) -> Estimate:
+    """What rendering `scene` at `size` (default: the scene's) needs."""
+    meshes = sum(object_bytes(obj) for obj in scene.objects)
+    return Estimate(meshes, image_bytes(size or scene.render.size, scene.render.samples))
+
+
+def available_memory() -> int | None:
+    """MemAvailable from /proc/meminfo, or physical memory; None if neither is known."""
+    try:
+        text = read_input("/proc/meminfo", MIB, "meminfo").decode("ascii", "replace")
+        match = re.search(r"^MemAvailable:\s+(\d+) kB", text, re.MULTILINE)
+        if match:
+            return int(match.group(1)) * 1024
+    except ShadelabError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return None
+
+
+def default_limit() -> int | None:
+    """Half the memory available now: room for the rest of the machine."""
+    available = available_memory()
+    return None if available is None else available // 2
+
+
+def parse_memory(text: str) -> int:
+    """Bytes from `8G`, `512M`, `1.5g`, `100000` (K, M, G, T are powers of 1024)."""
+    match = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*([kmgt]?)i?b?\s*", text.lower())
+    if not match or float(match.group(1)) <= 0:
+        raise ValueError(f"expected a size such as 8G or 512M, got {text!r}")
+    return int(float(match.group(1)) * _UNITS[match.group(2)])
+
+
+def human(n: int) -> str:
+    """Bytes as `1.5 GiB`, `12.0 MiB`."""
+    return f"{n / GIB:.1f} GiB" if n >= GIB else f"{n / MIB:.1f} MiB"
+
+
+def check_budget(need: Estimate, limit: int | None, what: str) -> None:
+    """Refuse, in one line with the estimate and the limit, what would not fit."""
+    if limit is None or need.total <= limit:
+        return
+    raise ShadelabError(f"{what}: needs about {human(need.total)} (meshes {human(need.meshes)}, "
+                        f"images {human(need.images)}), over the {human(limit)} memory limit "
+                        f"(--max-memory; default half the available memory)")
