@@ -15,6 +15,13 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def _parse_optional(self, arg_string: str):  # type: ignore[override]
+        # `--size -1x5` is a bad value, not an unknown option "-1x5" ("expected one
+        # argument"): no option here starts with a digit, so "-<digit>..." is a value.
+        if len(arg_string) > 1 and arg_string[0] == "-" and arg_string[1].isdigit():
+            return None
+        return super()._parse_optional(arg_string)
+
 
 def size_arg(text: str) -> tuple[int, int]:
     """argparse type for WxH (a window or an image)."""

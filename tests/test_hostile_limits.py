@@ -178,3 +178,9 @@ def test_dump_shaders_on_a_full_disk_keeps_the_old_dump_whole(tmp_path):
     assert_one_line_error(r, "glsl", "cannot write")
     assert {p.name: p.read_bytes() for p in (tmp_path / "glsl").iterdir()} == before
     assert leftovers(tmp_path / "glsl") == []
+
+
+@pytest.mark.parametrize("size", ["-1x5", "0x5", "5x-1"])
+def test_a_negative_or_zero_size_is_a_bad_value_not_a_missing_one(tmp_path, size):
+    r = shadelab("render", "--size", size, cwd=tmp_path)
+    assert_usage_error(r, "--size", "must be in 1..16384", repr(size))

@@ -3,24 +3,33 @@
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.machine import cell_columns, machine_info
-from app.bench.matrix import PRESETS, Plan, cells, rings_for_faces, with_overrides
+from app.bench.matrix import PRESETS, Plan, bench_scene, cells, rings_for_faces, sphere_faces, with_overrides
 from app.bench.progress import Progress, clock
 from app.bench.recommend import recommend
-from app.bench.report import CsvLog, summary_markdown, write_json
+from app.bench.report import CsvLog, faces_label, summary_markdown, write_json
 from app.bench.run import Run, cell_costs, output_paths, plan_dict, run_matrix
 from app.errors import ShadelabError
+from app.files import check_regular, describe_os_error, write_text_atomic
+from app.geometry.shapes import shape_params
 from app.platforms.headless import BACKENDS
+from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes, parse_memory
 from app.scene.contract import MODES
 
 MIN_FRAMES = 30
 METRICS = ("object_flip", "total_flip", "shading_flip")
 EXIT_INTERRUPTED = 130
+MAX_RINGS = 2048  # segments = 2 x rings, and the built-in sphere allows 4096 segments
+# The float64 ray-cast reference, ꟻLIP and the strip's heat maps, per pixel (measured ~300).
+REFERENCE_BYTES_PER_PIXEL = 512
 
 
 def exit_status(name: str, rows: list, machine: dict) -> int:
@@ -33,13 +42,28 @@ def exit_status(name: str, rows: list, machine: dict) -> int:
 
 
 def csv_of(kind):
-    """An argparse type: a comma-separated list of `kind`."""
+    """An argparse type: a comma-separated list of `kind`, at least one."""
     def parse(text: str) -> tuple:
         try:
-            return tuple(kind(v) for v in text.split(",") if v.strip())
+            values = tuple(kind(v) for v in text.split(",") if v.strip())
+        except argparse.ArgumentTypeError:
+            raise  # names the bad item: `width and height must be in 1..16384, got '-1x5'`
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}") from None
+        if not values:  # `--modes ,` would time nothing and exit 0
+            raise argparse.ArgumentTypeError(f"names no value, got {text!r}")
+        return values
     return parse
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
 
 
 def _mode(text: str) -> str:
@@ -65,13 +89,15 @@ def parser() -> argparse.ArgumentParser:
     common_options(p, "out/bench")
     p.add_argument("--modes", type=csv_of(_mode), help="e.g. gouraud,phong")
     p.add_argument("--faces", type=csv_of(int), help="approximate sphere face counts, e.g. 80,6000,500000")
-    p.add_argument("--shininess", type=csv_of(float), help="e.g. 8,64,512")
+    p.add_argument("--shininess", type=csv_of(_finite), help="e.g. 8,64,512")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 512x512,1920x1080")
     p.add_argument("--frames", type=int, help=f"timed frames per cell (at least {MIN_FRAMES})")
     p.add_argument("--warmup", type=int, help="untimed frames before them")
     p.add_argument("--rounds", type=int, help="visits to each mesh its timed frames are spread over "
                    "(default 3)")
-    p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the recommendation")
+    p.add_argument("--budget", type=_finite, default=0.05, help="ꟻLIP budget of the recommendation")
+    p.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
+                   help="memory one image size may need, e.g. 8G (default: half the available memory)")
     p.add_argument("--metric", choices=METRICS, default=METRICS[0],
                    help="the error the budget and the Pareto plot use: mean ꟻLIP over the pixels "
                         "either image covers (default), the whole image, or the silhouette-free interior")
@@ -84,6 +110,7 @@ def build_plan(args: argparse.Namespace) -> Plan:
     if args.frames is not None and args.frames < MIN_FRAMES:
         raise ShadelabError(f"bench: --frames must be at least {MIN_FRAMES} (a median and spread "
                             f"need them), got {args.frames}")
+    _check_values(args)
     rings = tuple(sorted({rings_for_faces(f) for f in args.faces})) if args.faces else None
     for name in ("warmup", "rounds"):
         if getattr(args, name) is not None and getattr(args, name) < (name == "rounds"):
@@ -91,6 +118,38 @@ def build_plan(args: argparse.Namespace) -> Plan:
                                 f"got {getattr(args, name)}")
     return with_overrides(plan, modes=args.modes, rings=rings, shininess=args.shininess,
                           sizes=args.sizes, frames=args.frames, warmup=args.warmup, rounds=args.rounds)
+
+
+def _check_values(args: argparse.Namespace) -> None:
+    """Every option in range before anything runs, each error naming what was typed."""
+    if not 0 < args.budget <= 1:
+        raise ShadelabError(f"bench: --budget must be a ꟻLIP value in (0, 1], got {args.budget:g}")
+    for faces in args.faces or ():
+        rings = rings_for_faces(faces)
+        try:
+            shape_params("sphere", {"segments": 2 * rings, "rings": rings})
+        except ValueError:
+            raise ShadelabError(f"bench: --faces {faces}: the benchmark's sphere has "
+                                f"{sphere_faces(2)} to {sphere_faces(MAX_RINGS):,} faces") from None
+    negative = [v for v in args.shininess or () if v < 0]
+    if negative:
+        raise ShadelabError(f"bench: --shininess must be >= 0, got {negative[0]:g}")
+
+
+def check_memory(plan: Plan, limit: int | None) -> None:
+    """Each image size's meshes (all uploaded together), targets and reference must fit."""
+    meshes = sum(estimate(bench_scene(r, plan.shininess[0])).meshes for r in plan.rings)
+    for w, h in plan.sizes:
+        images = image_bytes((w, h), 0) * 4 + w * h * REFERENCE_BYTES_PER_PIXEL
+        check_budget(Estimate(meshes, images), limit,
+                     f"bench: {w}x{h} with {faces_label(sphere_faces(max(plan.rings)))} faces")
+
+
+def memory_arg(text: str) -> int:
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def require_optional() -> None:
@@ -106,14 +165,24 @@ def require_optional() -> None:
 
 
 def prepare_out(out: Path, paths: list[Path], force: bool) -> None:
-    """Create the folder; refuse to replace a previous run's files unless --force."""
-    taken = [p for p in paths if p.exists()]
+    """Create the folder and check it takes files; refuse to replace a previous run's files
+    unless --force, and then only regular files, which go now: no stale half of the old run
+    may sit beside the new one."""
+    taken = [p for p in paths if os.path.lexists(p)]
     if taken and not force:
         raise ShadelabError(f"{taken[0]}: already exists (use --force to replace the bench files in {out})")
     try:
         out.mkdir(parents=True, exist_ok=True)
+        for path in taken:
+            check_regular(path)
+        with tempfile.TemporaryFile(dir=out):  # a read-only folder fails here, not after the run
+            pass
+        for path in taken:
+            path.unlink()
     except OSError as exc:
-        raise ShadelabError(f"{out}: cannot create the output folder: {exc.strerror or exc}") from None
+        raise ShadelabError(f"{out}: cannot write the output folder: {describe_os_error(exc)}") from None
+    except ShadelabError as exc:
+        raise ShadelabError(f"{exc}; refusing to replace it") from None
 
 
 def matrix_command(argv: list[str]) -> int:
@@ -122,6 +191,7 @@ def matrix_command(argv: list[str]) -> int:
 
     args = parser().parse_args(argv)
     plan = build_plan(args)
+    check_memory(plan, default_limit() if args.max_memory is None else args.max_memory)
     require_optional()
     paths = output_paths(args.out)
     prepare_out(args.out, list(paths.values()), args.force)
@@ -156,15 +226,19 @@ def finish(run: Run, machine: dict, seconds: float, args: argparse.Namespace, pa
             "timing_note": ("Each (mode, faces, size) is timed once, at the first shininess, and "
                             "that timing is given to every shininess (the exponent adds no work)."
                             if shared else "Every cell is timed on its own.")}
-    written = [paths["csv"]]
+    written = [paths["csv"]] if run.rows else []
     if run.rows:
         rec = recommend(run.rows, args.budget, args.metric)
+        try:  # the images first: a Ctrl-C here must not leave a JSON saying complete
+            written.append(pareto_plot(run.rows, paths["plot"], args.budget, args.metric))
+            strip = write_strip(run.strips, paths["strip"], overwrite=True)
+            written += [strip] if strip else []
+        except KeyboardInterrupt:
+            run.complete = meta["complete"] = False
         write_json(paths["json"], meta, run.rows, rec)
-        paths["markdown"].write_text(summary_markdown(meta, run.rows, rec) + "\n")
-        written += [paths["json"], paths["markdown"],
-                    pareto_plot(run.rows, paths["plot"], args.budget, args.metric)]
-        strip = write_strip(run.strips, paths["strip"], overwrite=True)
-        written += [strip] if strip else []
+        write_text_atomic(paths["markdown"], summary_markdown(meta, run.rows, rec) + "\n",
+                          overwrite=True)
+        written[1:1] = [paths["json"], paths["markdown"]]
         print("\n".join(rec["lines"]))
     state = "done" if run.complete else f"interrupted after {len(run.rows)} cells"
     print(f"{state} in {clock(seconds)}; wrote " + ", ".join(str(p) for p in written))

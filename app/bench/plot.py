@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from app.bench.report import faces_label
+from app.files import write_atomic
 
 _COLOURS = {"flat": "#1f77b4", "gouraud": "#2ca02c", "phong": "#d62728"}
 
@@ -42,7 +43,7 @@ def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "obje
     for row in axes:
         row[0].set_ylabel(f"mean FLIP {_REGIONS.get(metric, metric)} (log)")
     axes[0][0].legend(fontsize=8, loc="upper right")
-    fig.savefig(path, dpi=110)
+    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), overwrite=True)
     return path
 
 

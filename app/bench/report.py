@@ -6,6 +6,7 @@ an interrupted or killed run keeps everything it finished.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -13,6 +14,8 @@ from pathlib import Path
 from typing import TextIO
 
 from app.bench.machine import machine_lines
+from app.errors import ShadelabError
+from app.files import describe_os_error, write_text_atomic
 
 # The machine, in every row (`machine.cell_columns`): the same in all rows of a run.
 MACHINE_FIELDS = ("gl_renderer", "gl_version", "cpu", "versions")
@@ -29,26 +32,41 @@ FIELDS = (
 
 
 class CsvLog:
-    """cells.csv, written row by row."""
+    """cells.csv, written row by row; created with the first row, so a run that fails
+    before measuring anything leaves no header-only file to block its rerun."""
 
     def __init__(self, path: Path) -> None:
-        self._file: TextIO = path.open("w", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
-        self._writer.writeheader()
-        self._file.flush()
+        self.path = path
+        self._file: TextIO | None = None
+        self._writer: csv.DictWriter | None = None
+        self.rows = 0
 
     def write(self, row: dict) -> None:
-        self._writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in FIELDS})
-        self._file.flush()
+        try:
+            if self._file is None:
+                self._file = self.path.open("x", newline="")  # prepare_out cleared the way
+                self._writer = csv.DictWriter(self._file, fieldnames=FIELDS)
+                self._writer.writeheader()
+            self._writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in FIELDS})
+            self._file.flush()
+            self.rows += 1
+        except OSError as exc:  # a full disk, or the folder changed under the run
+            if self.rows == 0 and self._file is not None:  # ours, and a header alone would
+                self.close()                                   # only block the rerun
+                self.path.unlink(missing_ok=True)
+            raise ShadelabError(f"{self.path}: cannot write: {describe_os_error(exc)}") from None
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            with contextlib.suppress(OSError):  # write() has reported the error already
+                self._file.close()
+            self._file = None
 
 
 def write_json(path: Path, meta: dict, rows: list[dict], recommendation: dict) -> None:
-    """All cells with the run's metadata and recommendation."""
+    """All cells with the run's metadata and recommendation, written atomically."""
     doc = {"meta": meta, "recommendation": recommendation, "cells": rows}
-    path.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False) + "\n", overwrite=True)
 
 
 def _fmt(value: float | int | None, digits: int = 3) -> str:
