@@ -6,6 +6,7 @@ input (argparse's default prints the whole usage block first).
 
 import argparse
 
+from app.errors import one_line
 from app.scene.contract import MAX_SIZE
 
 
@@ -13,7 +14,7 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse.ArgumentParser whose errors are one line: `PROG: error: MESSAGE`."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
 
     def _parse_optional(self, arg_string: str):  # type: ignore[override]
         # `--size -1x5` is a bad value, not an unknown option "-1x5" ("expected one

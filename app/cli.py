@@ -5,12 +5,13 @@ User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 
 import argparse
 import contextlib
+import logging
 import os
 import sys
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
-from app.errors import SceneError, ShadelabError
+from app.errors import SceneError, ShadelabError, one_line
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES
 
@@ -159,13 +160,14 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             args = build_parser().parse_args(["render", "--mode", "all"])
     handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "bench": cmd_bench}
+    logging.basicConfig(format="shadelab: note: %(message)s")  # e.g. duplicated faces dropped
     install_signal_exit()
     try:
         status = handler[args.command](args)
         sys.stdout.flush()  # a full or closed stdout fails here, inside the handler below
         return status
     except (ShadelabError, SceneError) as exc:
-        print(f"shadelab: error: {exc}", file=sys.stderr)
+        print(f"shadelab: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("shadelab: interrupted", file=sys.stderr)

@@ -1,5 +1,17 @@
 """User-facing errors: the CLI prints them as one line and exits with code 2."""
 
+MAX_MESSAGE = 400  # characters: a message quoting a 2-million-element array stays one line
+
+
+def one_line(text: str, limit: int = MAX_MESSAGE) -> str:
+    """`text` safe to print as one line: control characters, NUL and undecodable bytes
+    escaped (a user's binary never reaches the terminal raw), cut to `limit` characters."""
+    safe = "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(text.split("\n")))
+    if len(safe) <= limit:
+        return safe
+    tail = f"... ({len(safe)} chars)"
+    return safe[:limit - len(tail)] + tail
+
 
 class ShadelabError(Exception):
     """A problem with the user's input (scene, mesh, option) or environment."""

@@ -12,8 +12,10 @@ from app.geometry.mesh_io import load_mesh_file
 from app.geometry.normals import face_normals, weld
 
 # face counts from shared/meshes/SOURCES.md
+# Faces as loaded: bunny.ply holds 16301, of which 87 repeat an earlier face's corners
+# (83 in the opposite winding) and are dropped (tests/test_hostile_meshes.py).
 EXPECTED_FACES = {
-    "bunny.ply": 16301, "fandisk.obj": 5750, "featuretype.STL": 3476, "suzanne.ply": 968,
+    "bunny.ply": 16214, "fandisk.obj": 5750, "featuretype.STL": 3476, "suzanne.ply": 968,
     "monkey.glb": 968, "teapot.stl": 894, "torus.STL": 8700, "quadknot.obj": 2880,
     "rabbit.obj": 1252, "fuze.obj": 1000, "Duck.glb": 4212, "busted.STL": 3878,
     "soup.stl": 100, "7_8ths_cube.stl": 24,

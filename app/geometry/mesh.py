@@ -10,6 +10,12 @@ from app.errors import MeshError
 from app.geometry import normals as nrm
 
 NORMAL_SOURCES = ("auto", "file", "computed")
+# Every finite coordinate of a mesh (file or built-in, after a glTF node's transform):
+# |x| <= MAX_COORDINATE, the scene contract's limit, so float64 products of three stay
+# finite and the float32 upload keeps what float64 had. A mesh whose largest |x| is below
+# MIN_EXTENT would reach the GPU as float32 denormals or zeros: nothing drawn.
+MAX_COORDINATE = 1e30
+MIN_EXTENT = 1e-30
 
 
 @dataclass
@@ -53,6 +59,19 @@ def usable_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.all(finite_vertex[faces], axis=1) if len(faces) else np.zeros(0, dtype=bool)
 
 
+def check_coordinates(source: str, positions: np.ndarray) -> None:
+    """MeshError unless every finite coordinate is within ±MAX_COORDINATE and the largest
+    reaches MIN_EXTENT (non-finite ones are dropped with their faces, not checked)."""
+    finite = positions[np.isfinite(positions)]
+    peak = float(np.abs(finite).max()) if finite.size else 0.0
+    if peak > MAX_COORDINATE:
+        raise MeshError(source, f"a vertex coordinate of {peak:.3g} is beyond the "
+                                f"±{MAX_COORDINATE:g} limit (scale the mesh down, or use `scale`)")
+    if finite.size and peak < MIN_EXTENT:
+        raise MeshError(source, f"every coordinate is at most {peak:.3g} in magnitude, below "
+                                f"the {MIN_EXTENT:g} that float32 carries (scale the mesh up)")
+
+
 def prepare_mesh(
     mesh: Mesh, normals: str, weighting: str, crease_angle: float, source: str
 ) -> Mesh:
@@ -86,13 +105,40 @@ def _drop_unusable(mesh: Mesh, source: str) -> Mesh:
     positions, faces = mesh.positions, mesh.faces
     if len(faces) and (faces.min() < 0 or faces.max() >= len(positions)):
         raise MeshError(source, "a face refers to a vertex that does not exist")
+    check_coordinates(source, positions)
     faces = faces[usable_faces(positions, faces)]
     _, double_area = nrm.face_normals(positions, faces)
     if not np.any(double_area > 0):
-        raise MeshError(source, "has no non-degenerate triangles")
+        raise MeshError(source, f"has no non-degenerate triangles (all {len(faces)} with finite "
+                                f"corners have zero area)")
     used, new_faces = np.unique(faces, return_inverse=True)
     new_normals = None if mesh.normals is None else mesh.normals[used]
     return Mesh(positions[used], new_faces.reshape(-1, 3), new_normals, mesh.name)
+
+
+def duplicate_and_degenerate(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """(mask of faces to keep, duplicates, degenerate): a face is a duplicate when an
+    earlier face has the same three corner positions, in either winding (two copies
+    fight in the depth test: specks); degenerate when two of its corners coincide.
+    Faces with non-finite corners are kept here (prepare_mesh drops them)."""
+    finite = usable_faces(positions, faces)
+    canon = _position_ids(positions)[faces]
+    corners = np.sort(canon, axis=1)
+    degenerate = finite & ((corners[:, 0] == corners[:, 1]) | (corners[:, 1] == corners[:, 2]))
+    keys = np.ascontiguousarray(corners).view(np.dtype((np.void, corners.itemsize * 3))).ravel()
+    _, first = np.unique(keys, return_index=True)
+    unique = np.zeros(len(faces), dtype=bool)
+    unique[first] = True
+    duplicate = finite & ~unique & ~degenerate
+    keep = ~(duplicate | degenerate)
+    return keep, int(duplicate.sum()), int(degenerate.sum())
+
+
+def _position_ids(positions: np.ndarray) -> np.ndarray:
+    """One id per distinct position (exact; -0.0 equals 0.0)."""
+    p = np.ascontiguousarray(positions, dtype=np.float64) + 0.0
+    keys = p.view(np.dtype((np.void, 24))).ravel()
+    return np.unique(keys, return_inverse=True)[1].reshape(-1)
 
 
 def _computed(mesh: Mesh, weighting: str, crease_angle: float) -> Mesh:

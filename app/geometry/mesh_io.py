@@ -12,6 +12,7 @@ welded later by :func:`app.mesh.prepare_mesh`).
 from __future__ import annotations
 
 import io
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +20,9 @@ import trimesh
 
 from app.errors import MeshError, ShadelabError
 from app.files import MESH_LIMIT, read_input
-from app.geometry.mesh import Mesh, usable_faces
+from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
 
+log = logging.getLogger("shadelab")  # notes, one line each (the CLI prefixes "shadelab: note:")
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")
 
@@ -53,7 +55,19 @@ def load_mesh_file(path: Path) -> Mesh:
     except Exception as exc:  # trimesh raises many types (ValueError, IndexError, KeyError...)
         raise MeshError(source, f"cannot read {suffix[1:].upper()} file: {_describe(exc)}") from exc
     _check(source, positions, faces)
+    faces = _drop_repeats(source, positions, faces)
     return Mesh(positions, faces, normals, path.stem)
+
+
+def _drop_repeats(source: str, positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The faces less duplicates and degenerate ones, with a one-line note saying how many."""
+    keep, duplicates, degenerate = duplicate_and_degenerate(positions, faces)
+    if duplicates or degenerate:
+        counts = [f"{n} {what}" for n, what in ((duplicates, "duplicated"),
+                                                (degenerate, "degenerate")) if n]
+        log.warning("%s: dropped %s faces of %d (each surface is drawn once)",
+                    source, " and ".join(counts), len(faces))
+    return faces[keep] if not keep.all() else faces
 
 
 def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:
@@ -111,7 +125,7 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
         if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces):
             parts.append(_transformed(geometry, np.asarray(transform, dtype=np.float64)))
     if not parts:
-        found = ", ".join(sorted(kinds)) if kinds else "nothing"
+        found = ", ".join(sorted(_KIND_WORDS.get(k, k) for k in kinds)) if kinds else "nothing"
         raise MeshError("", f"contains no triangles (found: {found})")
     offsets = np.cumsum([0] + [len(p) for p, _, _ in parts[:-1]])
     positions = np.concatenate([p for p, _, _ in parts])
@@ -120,6 +134,11 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
         return positions, faces, None
     normals = np.concatenate([np.zeros_like(p) if n is None else n for p, _, n in parts])
     return positions, faces, normals
+
+
+# trimesh's class names, as a user would say them.
+_KIND_WORDS = {"Trimesh": "a mesh without faces", "PointCloud": "points only",
+               "Path3D": "lines only", "Path2D": "2D lines only"}
 
 
 def _transformed(
@@ -148,13 +167,25 @@ def _check(source: str, positions: np.ndarray, faces: np.ndarray) -> None:
         raise MeshError(source, "a face refers to a vertex that does not exist")
     if not usable_faces(positions, faces).any():
         raise MeshError(source, "no triangle has finite vertex positions")
+    check_coordinates(source, positions)
+
+
+# Python's own errors from inside a reader mean the file broke an assumption of the
+# reader (a missing or out-of-range reference, a short array), never the user's Python.
+_READER_BUGS = (NameError, AttributeError, TypeError, IndexError, AssertionError)
 
 
 def _describe(exc: BaseException) -> str:
-    """One line for the user: trimesh's message, or a plain one where it would confuse."""
+    """One line for the user: what is wrong with the file, never the library's internals."""
+    text = " ".join(str(exc).split())
     if isinstance(exc, ImportError):  # trimesh reaching for charset_normalizer on binary junk
         return "content is neither valid binary data nor UTF-8 text"
     if isinstance(exc, KeyError):  # str(KeyError('x')) is just "'x'"
         return f"missing or unexpected entry {exc}"
-    text = " ".join(str(exc).split()) or type(exc).__name__
+    if "escapes resolver root" in text:  # a glTF buffer or image named outside its folder
+        name = text.split(" escapes")[0].strip("'\"")
+        return f"refers to {name}, outside the file's folder (refused)"
+    if isinstance(exc, _READER_BUGS) or "array element with a sequence" in text:
+        return "malformed or truncated (a count, index or reference does not match the data)"
+    text = text.split(" — ")[0] or type(exc).__name__  # drop trimesh's advice on its API
     return text if len(text) <= 200 else text[:197] + "..."

@@ -14,7 +14,8 @@ def object_mesh(obj: SceneObject, source: str, key: str) -> Mesh:
         raw = make_shape(obj.mesh, obj.params) if path is None else load_mesh_file(path)
     except ValueError as exc:
         raise SceneError(source, key, str(exc)) from None
-    name = obj.mesh if path is None else str(path)
+    # a built-in's errors (a radius beyond the coordinate limit) name the scene's key
+    name = f"{source}: {key.removesuffix('.mesh')} ({obj.mesh})" if path is None else str(path)
     try:
         return prepare_mesh(raw, obj.normals, obj.weighting, obj.crease_angle, name)
     except ValueError as exc:
