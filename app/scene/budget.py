@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass
 
 from app.errors import ShadelabError
-from app.files import MIB, read_input
+from app.files import MESH_LIMIT, MIB, read_input
 from app.scene.contract import Scene, SceneObject
 
 GIB = 1 << 30
@@ -26,10 +26,12 @@ GIB = 1 << 30
 VERTEX_BYTES = 200
 FACE_BYTES = 200
 COMPUTED_NORMALS_FACE_BYTES = 200  # weld + crease split work arrays, when normals are computed
-# A mesh file's triangles are bounded by its size: binary PLY, the densest format, needs
-# about 9 bytes a face (shared vertices included); computed normals can split each
-# face's corners, so as many vertices as faces is assumed.
-MESH_FILE_BYTES_PER_FACE = 9
+# A mesh file's triangles are bounded by its size: the fewest bytes a face can take in
+# each format (binary STL 50; binary PLY 13 + shared vertices; glTF u16 indices + shared
+# vertices; OBJ/OFF "f 1 2 3" lines). Computed normals can split each face's corners,
+# so as many vertices as faces is assumed.
+MESH_FILE_BYTES_PER_FACE = {".stl": 50, ".ply": 15}
+MIN_BYTES_PER_FACE = 9
 # Per pixel of an image: colour + depth per sample, the resolved copy, and the
 # readback with its flipped copy and the encoder's buffer.
 TARGET_BYTES_PER_SAMPLE = 8
@@ -78,7 +80,10 @@ def object_bytes(obj: SceneObject) -> int:
             size = os.stat(path).st_size
         except OSError:
             size = 0  # the loader reports the file itself
-        faces = vertices = size // MESH_FILE_BYTES_PER_FACE + 1
+        if size > MESH_LIMIT:
+            size = 0  # the loader refuses it, naming its own limit
+        per_face = MESH_FILE_BYTES_PER_FACE.get(path.suffix.lower(), MIN_BYTES_PER_FACE)
+        faces = vertices = size // per_face + 1
         computed = True
     per_face = FACE_BYTES + (COMPUTED_NORMALS_FACE_BYTES if computed else 0)
     return vertices * VERTEX_BYTES + faces * per_face
