@@ -35,3 +35,11 @@ def size_arg(text: str) -> tuple[int, int]:
     return w, h
 
 
+def memory_arg(text: str) -> int:
+    """argparse type for a memory size such as 8G or 512M (--max-memory)."""
+    from app.scene.budget import parse_memory
+
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -10,7 +10,7 @@ import os
 import sys
 from pathlib import Path
 
-from app.argparsing import ArgumentParser, size_arg
+from app.argparsing import ArgumentParser, memory_arg, size_arg
 from app.errors import SceneError, ShadelabError, one_line
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES
@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "uber program per mode driven by uniforms")
     render.add_argument("--dump-shaders", type=Path, metavar="DIR",
                         help="write the final GLSL of each program used, with its cache key, to DIR")
-    render.add_argument("--max-memory", type=_memory_arg, metavar="SIZE",
+    render.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
                         help="memory a scene may need, e.g. 8G (default: half the available memory)")
     _backend_option(render)
 
@@ -60,15 +60,6 @@ def build_parser() -> argparse.ArgumentParser:
 def _backend_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["auto", "egl", "osmesa"], default="auto",
                    help="headless OpenGL backend (default: EGL, then OSMesa)")
-
-
-def _memory_arg(text: str) -> int:
-    from app.scene.budget import parse_memory
-
-    try:
-        return parse_memory(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def cmd_render(args: argparse.Namespace) -> int:

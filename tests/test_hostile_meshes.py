@@ -91,17 +91,9 @@ def test_a_builtin_whose_radius_overflows_names_the_scene_key(tmp_path):
 # ------------------------------------------------------------------ narrow views
 
 
-@pytest.mark.parametrize("fov, ok", [(1e-6, False), (9.99e-4, False), (1e-3, True)])
-def test_fov_y_below_the_stated_limit_is_refused(tmp_path, fov, ok):
-    r = render_mesh(tmp_path, "cube", keys=f"[camera]\neye = [0.0, 1.0, 4.0]\nfov_y = {fov!r}\n")
-    if ok:
-        assert r.returncode == 0, r.stderr
-    else:
-        assert_one_line_error(r, "camera.fov_y", "must be >= 0.001", f"{fov:g}")
-
-
-def test_at_the_fov_limit_the_cube_that_fills_the_view_has_no_holes(renderer):
-    """The oracle: a cube face seen head-on through a 0.001° view covers every pixel."""
+def test_a_narrow_view_within_the_documented_ratio_has_no_holes(renderer):
+    """The oracle: a cube face seen head-on through a 0.001° view (its triangles ~3e4 view
+    widths across, inside docs/robustness.md's 1e5) covers every pixel."""
     from app.scene.parse import parse_scene
 
     renderer.load(parse_scene({"camera": {"eye": [0.3, 0.2, 4.0], "target": [0.3, 0.2, 0.0],

@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.argparsing import ArgumentParser, size_arg
+from app.argparsing import ArgumentParser, memory_arg, size_arg
 from app.bench.machine import cell_columns, machine_info
 from app.bench.matrix import PRESETS, Plan, bench_scene, cells, rings_for_faces, sphere_faces, with_overrides
 from app.bench.progress import Progress, clock
@@ -21,7 +21,7 @@ from app.errors import ShadelabError
 from app.files import check_regular, describe_os_error, write_text_atomic
 from app.geometry.shapes import shape_params
 from app.platforms.headless import BACKENDS
-from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes, parse_memory
+from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
 from app.scene.contract import MODES
 
 MIN_FRAMES = 30
@@ -143,13 +143,6 @@ def check_memory(plan: Plan, limit: int | None) -> None:
         images = image_bytes((w, h), 0) * 4 + w * h * REFERENCE_BYTES_PER_PIXEL
         check_budget(Estimate(meshes, images), limit,
                      f"bench: {w}x{h} with {faces_label(sphere_faces(max(plan.rings)))} faces")
-
-
-def memory_arg(text: str) -> int:
-    try:
-        return parse_memory(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def require_optional() -> None:

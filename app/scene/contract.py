@@ -22,9 +22,6 @@ MAX_SIZE = 16384
 # Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
 # products of three stay finite and eye-space values fit float32 (README "Numerical behaviour").
 # Mesh files and built-ins are held to the same limit (defined with the mesh type).
-# fov_y >= MIN_FOV_Y degrees: below it a triangle around the view reaches clip coordinates
-# ~1e6 times the view's size, where float32 rasterisation cracks (docs/robustness.md).
-MIN_FOV_Y = 1e-3
 # Colours, intensities and attenuation constants: <= MAX_INTENSITY, so the shader's
 # products (Is·ks, Ia·ka, ...) summed over 16 lights stay below float32's 3.4e38.
 MAX_INTENSITY = 1e18

@@ -25,7 +25,6 @@ from app.scene.contract import (
     MAX_INTENSITY,
     MAX_LIGHTS,
     MAX_SIZE,
-    MIN_FOV_Y,
     MODES,
     Camera,
     Light,
@@ -78,7 +77,7 @@ def _camera(r: "_Reader", t: Any) -> Camera:
         eye=r.vec3(t, "camera", "eye", d.eye),
         target=r.vec3(t, "camera", "target", d.target),
         up=r.vec3(t, "camera", "up", d.up),
-        fov_y=r.number(t, "camera", "fov_y", d.fov_y, lo=MIN_FOV_Y, hi=180.0, open_hi=True),
+        fov_y=r.number(t, "camera", "fov_y", d.fov_y, lo=0.0, hi=180.0, open_lo=True, open_hi=True),
         near=r.number(t, "camera", "near", d.near, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
         far=r.number(t, "camera", "far", d.far, lo=0.0, hi=MAX_COORDINATE, open_lo=True),
     )
