@@ -6,6 +6,7 @@ input (argparse's default prints the whole usage block first).
 
 import argparse
 
+from app.errors import one_line
 from app.scene.contract import MAX_SIZE
 
 
@@ -13,7 +14,14 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse.ArgumentParser whose errors are one line: `PROG: error: MESSAGE`."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+    def _parse_optional(self, arg_string: str):  # type: ignore[override]
+        # `--size -1x5` is a bad value, not an unknown option "-1x5" ("expected one
+        # argument"): no option here starts with a digit, so "-<digit>..." is a value.
+        if len(arg_string) > 1 and arg_string[0] == "-" and arg_string[1].isdigit():
+            return None
+        return super()._parse_optional(arg_string)
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -27,3 +35,11 @@ def size_arg(text: str) -> tuple[int, int]:
     return w, h
 
 
+def memory_arg(text: str) -> int:
+    """argparse type for a memory size such as 8G or 512M (--max-memory)."""
+    from app.scene.budget import parse_memory
+
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -5,13 +5,14 @@ User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 
 import argparse
 import contextlib
+import logging
 import os
 import sys
 from pathlib import Path
 
 from app import __version__
-from app.argparsing import ArgumentParser, size_arg
-from app.errors import SceneError, ShadelabError
+from app.argparsing import ArgumentParser, memory_arg, size_arg
+from app.errors import SceneError, ShadelabError, one_line
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES, UP_AXES
 
@@ -47,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--dump-shaders", type=Path, metavar="DIR",
                         help="write the final GLSL of each program used, with its cache key, to DIR")
     _up_option(render)
+    render.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
+                        help="memory a scene may need, e.g. 8G (default: half the available memory)")
     _backend_option(render)
 
     info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
@@ -123,7 +126,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         dumped.extend(renderer.programs.dump(args.dump_shaders, overwrite=args.force))
 
     images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
-                          after=dump if args.dump_shaders else None)
+                          after=dump if args.dump_shaders else None, max_memory=args.max_memory)
     names = _output_names(args, scene_path.stem, modes, images)
     for path, _ in names:  # check every target before writing any (and its image type)
         image_format(path)
@@ -275,13 +278,14 @@ def main(argv: list[str] | None = None) -> int:
             args = build_parser().parse_args(["render", "--mode", "all"])
     handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
                "bench": cmd_bench, "lecture": cmd_lecture}
+    logging.basicConfig(format="shadelab: note: %(message)s")  # e.g. duplicated faces dropped
     install_signal_exit()
     try:
         status = handler[args.command](args)
         sys.stdout.flush()  # a full or closed stdout fails here, inside the handler below
         return status
     except (ShadelabError, SceneError) as exc:
-        print(f"shadelab: error: {exc}", file=sys.stderr)
+        print(f"shadelab: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("shadelab: interrupted", file=sys.stderr)
