@@ -100,3 +100,21 @@ def test_ctrl_c_while_plotting_does_not_record_a_complete_run(tmp_path, monkeypa
 def test_max_memory_is_an_option_error_when_malformed(tmp_path):
     r = shadelab("bench", "--max-memory", "lots", "--out", "b", cwd=tmp_path, timeout=30)
     assert_usage_error(r, "--max-memory", "'lots'")
+
+
+@pytest.mark.parametrize("bench", [["normals", "--quick"],
+                                   ["variants", "--size", "48x32", "--faces", "300", "--frames", "3",
+                                    "--warmup", "1", "--only", "memory"]])
+def test_every_bench_writes_its_files_atomically_and_a_full_disk_is_one_line(tmp_path, bench):
+    r = shadelab("bench", *bench, "--out", "b", cwd=tmp_path, timeout=300,
+                 preexec_fn=_no_core_and_small_files(200))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "cannot write" in r.stderr.strip().splitlines()[-1]
+    assert not [p for p in (tmp_path / "b").iterdir() if p.name.startswith(".shadelab-")]
+
+
+def test_bench_variants_names_a_section_or_mode_it_does_not_have(tmp_path):
+    r = shadelab("bench", "variants", "--only", "memory,lights", cwd=tmp_path, timeout=30)
+    assert_error_line(r, "--only", "'lights' is not one of frames, compile, memory, normals")
+    r = shadelab("bench", "variants", "--modes", "phong,toon", cwd=tmp_path, timeout=30)
+    assert_error_line(r, "--modes", "'toon'")

@@ -66,10 +66,16 @@ def _finite(text: str) -> float:
     return value
 
 
-def _mode(text: str) -> str:
-    if text not in MODES:
-        raise ValueError(text)
-    return text
+def one_of(choices: tuple[str, ...]):
+    """An item type for csv_of: one of `choices`, named in the error."""
+    def parse(text: str) -> str:
+        if text not in choices:
+            raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(choices)}")
+        return text
+    return parse
+
+
+_mode = one_of(MODES)
 
 
 def common_options(parser: argparse.ArgumentParser, out: str) -> None:

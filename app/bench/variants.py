@@ -32,10 +32,11 @@ import moderngl
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import prepare_out
+from app.bench.command import csv_of, one_of, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces
 from app.bench.timing import FrameStats, FrameTimer, round_robin
+from app.files import write_text_atomic
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
 from app.platforms.headless import BACKENDS
 from app.render.renderer import Renderer
@@ -299,9 +300,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--warmup", type=int, default=2, help="untimed frames per kind first")
     p.add_argument("--random-normals", type=int, default=1_000_000,
                    help="random unit directions for the encodings' worst-case error")
-    p.add_argument("--modes", default=",".join(MODES), help="comma-separated modes to time")
-    p.add_argument("--only", default="frames,compile,memory,normals",
-                   help="comma-separated sections to run")
+    p.add_argument("--modes", type=csv_of(one_of(MODES)), default=MODES,
+                   help="comma-separated modes to time")
+    p.add_argument("--only", type=csv_of(one_of(SECTIONS)), default=SECTIONS,
+                   help=f"comma-separated sections to run (default: all of {','.join(SECTIONS)})")
     p.add_argument("--backend", choices=BACKENDS, default="auto",
                    help="headless OpenGL backend; auto (the default) tries EGL, then OSMesa")
     p.add_argument("--out", type=Path, help="also write variants.md (these tables and the machine) here")
@@ -310,13 +312,16 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+SECTIONS = ("frames", "compile", "memory", "normals")
+
+
 def bench_variants(argv: list[str]) -> int:
     """Run the benchmark with command-line `argv` (after `bench variants`); print Markdown; 0 = ok."""
     from app.platforms.headless import create_context
 
     args = parse_args(argv)
     opt = Options(size=args.size, faces=args.faces, frames=args.frames, warmup=args.warmup,
-                  modes=tuple(m for m in args.modes.split(",") if m),
+                  modes=args.modes,
                   random_normals=args.random_normals, backend=args.backend)
     sections = {"frames": ("Frame time, specialised vs uber", frame_times),
                 "compile": ("Compilation over a session toggling all modes", compile_session),
@@ -340,14 +345,14 @@ def bench_variants(argv: list[str]) -> int:
         say(f"shadelab bench variants {' '.join(argv)}".rstrip(),
             f"GL: {ctx.info['GL_RENDERER']}; {opt.size[0]}x{opt.size[1]}, about {opt.faces} faces, "
             f"median of {opt.frames} frames after {opt.warmup} warm-up, kinds interleaved")
-        for key in args.only.split(","):
+        for key in args.only:
             title, run = sections[key]
             start = time.perf_counter()
             say(f"\n### {title}\n", *run(ctx, opt), f"\n({time.perf_counter() - start:.0f} s)")
     if md is not None:
         machine["load_average_end"] = load_average()
-        md.write_text("\n".join(["# shadelab bench variants", "", *machine_lines(machine), "",
-                                 *text[1:]]) + "\n")
+        write_text_atomic(md, "\n".join(["# shadelab bench variants", "", *machine_lines(machine),
+                                         "", *text[1:]]) + "\n", overwrite=True)
         print(f"wrote {md}")
     return 0
 

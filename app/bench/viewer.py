@@ -26,6 +26,7 @@ from pathlib import Path
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
 from app.errors import ShadelabError
+from app.files import write_text_atomic
 from app.scene.contract import MODES
 
 DEFAULT_SIZE = (1280, 720)
@@ -224,7 +225,7 @@ def bench_viewer(argv: list[str] | None = None) -> int:
     print(json.dumps(report) if args.json else format_table(report))
     if args.out:
         machine["load_average_end"] = load_average()
-        (args.out / "viewer.md").write_text(markdown(report, machine))
+        write_text_atomic(args.out / "viewer.md", markdown(report, machine), overwrite=True)
         print(f"wrote {args.out / 'viewer.md'}", file=sys.stderr)  # stdout may be --json
     return 0
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
-from app.images import unique_path, write_png
+from app.images import write_new_image
 from app.viewer.state import ViewState
 
 
@@ -39,4 +39,4 @@ class PendingShot:
         if self.stage != stage:
             return None
         self.stage = None
-        return write_png(read_screen(screen, size), unique_path(folder / name))
+        return write_new_image(read_screen(screen, size), folder / name)  # name claimed atomically
