@@ -24,6 +24,7 @@ import numpy as np
 WEIGHTINGS = ("uniform", "area", "angle")
 #: The crease angles, in degrees, that may be asked for; at the top one nothing is split.
 CREASE_RANGE = (0.0, 180.0)
+NO_SPLIT = CREASE_RANGE[1]  # a crease angle that splits nothing: every edge smooth
 
 #: Normal given to vertices with no usable face (documented, deterministic).
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])

@@ -9,6 +9,7 @@ from typing import Protocol
 
 import numpy as np
 
+from app.geometry.normals import CREASE_RANGE
 from app.scene.contract import MODES, Light, Scene
 from app.viewer import edits
 from app.viewer.overlays import NORMALS_MODES
@@ -84,7 +85,8 @@ class Actions:
         self.effects.rebuild_meshes()
 
     def do_crease_angle(self, delta: str) -> None:
-        self.state.crease_angle = min(max(self.state.crease_angle + float(delta), 0.0), 180.0)
+        lo, hi = CREASE_RANGE
+        self.state.crease_angle = min(max(self.state.crease_angle + float(delta), lo), hi)
         self.state.crease = True
         self.effects.rebuild_meshes()
 

@@ -9,13 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.geometry.normals import NO_SPLIT
 from app.scene.contract import Light, Scene
 from app.viewer.camera import MIN_POLAR, rotate, unit
 
 SHININESS_STEP = 2 ** 0.25   # four presses double or halve the exponent
 SHININESS_RANGE = (1.0, 4096.0)
 LIGHT_STEP = math.radians(5.0)
-CREASE_STEP = 5.0
 DEFAULT_CREASE = 30.0
 WORLD_UP = np.array([0.0, 1.0, 0.0])
 
@@ -41,12 +41,12 @@ def apply_crease(scene: Scene, own: list[ObjectNormals], crease: bool | None,
             obj.normals, obj.crease_angle = original.normals, original.crease_angle
         else:
             obj.normals = "computed"
-            obj.crease_angle = float(angle) if crease else 180.0
+            obj.crease_angle = float(angle) if crease else NO_SPLIT
 
 
 def initial_crease_angle(scene: Scene) -> float:
     """The sharpest angle a scene asks for, else DEFAULT_CREASE."""
-    angles = [o.crease_angle for o in scene.objects if o.crease_angle < 180.0]
+    angles = [o.crease_angle for o in scene.objects if o.crease_angle < NO_SPLIT]
     return min(angles) if angles else DEFAULT_CREASE
 
 

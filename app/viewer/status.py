@@ -3,6 +3,7 @@
 from dataclasses import replace
 from typing import Any, Protocol
 
+from app.geometry.normals import NO_SPLIT
 from app.render.renderer import DrawStats
 from app.render.variants import ProgramKey, scene_keys
 from app.viewer import keymap
@@ -167,7 +168,7 @@ def crease_text(crease: bool | None, angle: float, own: list[ObjectNormals]) -> 
         angles = sorted({o.crease_angle for o in own if o.normals == "computed"})
         if not angles:
             return "the file's normals"
-        split = "smooth" if angles == [180.0] else "split at " + "/".join(
+        split = "smooth" if angles == [NO_SPLIT] else "split at " + "/".join(
             f"{a:g}" for a in angles) + " degrees"
         return f"the file's normals (computed ones {split})"
     if crease:
