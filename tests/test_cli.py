@@ -134,7 +134,9 @@ def test_render_takes_a_mesh_file_and_notes_what_it_ignores(tmp_path, mesh_dir):
     assert r.stderr.strip() == "shadelab: note: Duck.glb: texture ignored; material from the scene"
     assert png(tmp_path / "Duck-phong.png").shape == (48, 64, 3)
     r = shadelab("render", str(mesh_dir / "bunny.ply"), "--size", "64x48", cwd=tmp_path)
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.returncode == 0, r.stderr  # said once, although framing and drawing both read it
+    assert r.stderr.strip() == (f"shadelab: note: {mesh_dir / 'bunny.ply'}: dropped 87 duplicated "
+                                "faces of 16301 (each surface is drawn once)")
 
 
 def test_init_writes_a_scene_that_renders_like_the_mesh_and_never_overwrites(tmp_path, mesh_dir):

@@ -11,8 +11,11 @@ welded later by :func:`app.mesh.prepare_mesh`).
 
 from __future__ import annotations
 
+import functools
 import io
 import logging
+import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +31,29 @@ _TEXT_FORMATS = ("obj", "off")
 
 
 def load_mesh_file(path: Path) -> Mesh:
+    """The file's Mesh, parsed once per file version: framing a mesh-as-scene, rendering it
+    and building its levels of detail each ask for it, and its notes are said once.
+
+    The cache holds a few recent files, keyed by path and (inode, size, mtime), so an
+    edited file is read again; each caller gets its own copy of the arrays.
+    """
+    path = Path(path)
+    try:
+        st = os.stat(path)
+        version = (st.st_ino, st.st_size, st.st_mtime_ns)
+    except OSError:
+        version = None  # _read_mesh_file says what is wrong with it
+    mesh = _cached_mesh(str(path), version) if version else _read_mesh_file(path)
+    return replace(mesh, positions=mesh.positions.copy(), faces=mesh.faces.copy(),
+                   normals=None if mesh.normals is None else mesh.normals.copy())
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_mesh(path: str, _version: tuple[int, int, int]) -> Mesh:
+    return _read_mesh_file(Path(path))
+
+
+def _read_mesh_file(path: Path) -> Mesh:
     """Load the triangles of a mesh file as one Mesh (glTF scenes are flattened).
 
     Raises MeshError(str(path), one-line message) for a missing file, an
