@@ -10,9 +10,11 @@ uniform float u_winding;  // -1 for mirroring transforms (det < 0), else 1
 
 in vec3 v_position[];
 flat out vec3 g_color;
+#ifdef DIAGNOSTIC
 flat out vec3 g_position;
 flat out vec3 g_normal;
 flat out int g_face;
+#endif
 
 void main() {
     vec3 p0 = v_position[0], p1 = v_position[1], p2 = v_position[2];
@@ -23,9 +25,11 @@ void main() {
     vec3 colour = shade(center, N);
     for (int i = 0; i < 3; ++i) {
         g_color = colour;
+#ifdef DIAGNOSTIC
         g_position = center;
         g_normal = N;
         g_face = gl_PrimitiveIDIn;
+#endif
         gl_Position = gl_in[i].gl_Position;
         EmitVertex();
     }

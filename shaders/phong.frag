@@ -10,6 +10,8 @@ void main() {
     vec3 N = safe_normalize(v_normal);
     if (BACK_FACES_LIT && !gl_FrontFacing) N = -N;
     f_color = vec4(shade(v_position, N), 1.0);
+#ifdef DIAGNOSTIC
     f_position = vec4(v_position, 1.0);
     f_normal = vec4(N, 0.0);
+#endif
 }

@@ -155,7 +155,7 @@ def render_float(renderer, mode: str, size: tuple[int, int]) -> FloatTargets:
     try:
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        renderer.draw(mode, *size)
+        renderer.draw(mode, *size, diagnostic=True)  # the position and normal targets too
         w, h = size
         out = [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4", alignment=1),
                              np.float32).reshape(h, w, 4)[::-1].copy() for i in range(3)]

@@ -118,10 +118,14 @@ class Renderer:
     # ------------------------------------------------------------ drawing
 
     def draw(self, mode: str, width: int, height: int, count_fragments: bool = False,
-             origin: tuple[int, int] = (0, 0)) -> DrawStats:
+             origin: tuple[int, int] = (0, 0), diagnostic: bool = False) -> DrawStats:
         """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
 
         The caller binds and clears the framebuffer; the aspect ratio is width / height.
+        `count_fragments` runs an occlusion query (DrawStats.fragments); `diagnostic`
+        draws with the programs that also write the position and normal targets
+        (attachments 1 and 2, RenderTargets): both cost time, so only callers that
+        read them ask.
         """
         if mode not in MODES:
             raise ValueError(f"unknown shading mode {mode!r}; expected one of {', '.join(MODES)}")
@@ -135,7 +139,7 @@ class Renderer:
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
-        draws = self._programs_for(mode, lights)
+        draws = self._programs_for(mode, lights, diagnostic)
         if count_fragments:
             with self._query:
                 self._draw_objects(draws, frame, lights)
@@ -145,10 +149,10 @@ class Renderer:
         self.stats = self._stats(mode, self._query.samples if count_fragments else 0)
         return self.stats
 
-    def _programs_for(self, mode: str, lights: list[EyeLight]
+    def _programs_for(self, mode: str, lights: list[EyeLight], diagnostic: bool
                       ) -> list[tuple[Structure, moderngl.Program]]:
         """Each object's structure and program (compiled the first time its key is seen)."""
-        pairs = object_keys(self.scene, lights, mode, self.shaders)
+        pairs = object_keys(self.scene, lights, mode, self.shaders, diagnostic)
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, self.programs.get(key.spec)) for s, key in pairs]
 
@@ -200,21 +204,27 @@ class Renderer:
             t = self._target = OffscreenTarget(self.ctx, size, samples, floats)
         return t
 
-    def render(self, mode: str | None = None, size: tuple[int, int] | None = None) -> np.ndarray:
-        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top."""
+    def render(self, mode: str | None = None, size: tuple[int, int] | None = None,
+               count_fragments: bool = False) -> np.ndarray:
+        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top.
+
+        `count_fragments` fills `stats.fragments` (and Phong's evaluations) by an
+        occlusion query; without it they are 0 and no query runs.
+        """
         mode, size = self._defaults(mode, size)
         target = self._offscreen(size, self.scene.render.samples, floats=False)
         target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=True)
+        self.draw(mode, *size, count_fragments=count_fragments)
         return target.read_color()
 
     def render_targets(self, mode: str | None = None,
                        size: tuple[int, int] | None = None) -> RenderTargets:
-        """Render without multisampling and read back colour, position and normal."""
+        """Render without multisampling with the diagnostic programs and read back colour,
+        position and normal; counts fragments too (tests and benchmarks read both)."""
         mode, size = self._defaults(mode, size)
         target = self._offscreen(size, 0, floats=True)
         target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=True)
+        self.draw(mode, *size, count_fragments=True, diagnostic=True)
         return RenderTargets(color=target.read_color(), position=target.read_float(1),
                              normal=target.read_float(2))
 

@@ -7,7 +7,10 @@ The structure is what changes the *code* a program needs, never a value:
   and a scene without lights has the headlight: app.frame.scene_lights);
 - whether any point or spot light is attenuated, whether specular is used
   (some material ks times light Is non-zero), whether the material emits;
-- whether lighting is two-sided, and how vertex normals are stored.
+- whether lighting is two-sided, and how vertex normals are stored;
+- whether the caller reads the diagnostic targets (eye-space position and
+  normal, the face index): only tests and benchmarks do, so an image's
+  program writes colour alone and the DIAGNOSTIC variant writes all three.
 
 A specialised program gets all of it as constants (shaders/variant.glsl), so a
 colour, a position or a shininess never recompiles, while adding a spot light
@@ -64,10 +67,11 @@ class ProgramKey:
     uber: bool = False
     structure: Structure | None = None  # None for uber programs: it comes in uniforms
     normal_encoding: str | None = None  # None where the program reads no normals
+    diagnostic: bool = False            # also writes the position and normal targets
 
     def defines(self) -> dict[str, object]:
         """The #defines written after #version (shader_source.format_defines)."""
-        defines: dict[str, object] = {}
+        defines: dict[str, object] = {"DIAGNOSTIC": True} if self.diagnostic else {}
         if self.normal_encoding is not None:
             defines["NORMAL_ENCODING"] = encoding(self.normal_encoding).code
         if self.uber:
@@ -100,6 +104,8 @@ class ProgramKey:
             parts += [name for name, on in flags.items() if on]
         if self.normal_encoding is not None:
             parts.append(self.normal_encoding)
+        if self.diagnostic:
+            parts.append("diagnostic")
         return " ".join(parts)
 
     @property
@@ -140,14 +146,15 @@ def structure(lights: list[EyeLight], material: Material, two_sided: bool) -> St
 
 
 def program_key(mode: str, s: Structure, shaders: str = "specialised",
-                normal_encoding: str = "float32") -> ProgramKey:
-    """The cache key of the program drawing structure `s` in `mode` with these shaders."""
+                normal_encoding: str = "float32", diagnostic: bool = False) -> ProgramKey:
+    """The cache key of the program drawing structure `s` in `mode` with these shaders
+    (`diagnostic`: writing the position and normal targets too)."""
     if shaders not in SHADER_KINDS:
         raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
     encoding = normal_encoding if mode in _READS_NORMALS else None
     if shaders == "uber":
-        return ProgramKey(mode, uber=True, normal_encoding=encoding)
-    return ProgramKey(mode, structure=s, normal_encoding=encoding)
+        return ProgramKey(mode, uber=True, normal_encoding=encoding, diagnostic=diagnostic)
+    return ProgramKey(mode, structure=s, normal_encoding=encoding, diagnostic=diagnostic)
 
 
 def uber_uniforms(s: Structure) -> dict[str, object]:
@@ -157,8 +164,8 @@ def uber_uniforms(s: Structure) -> dict[str, object]:
             "u_two_sided": s.two_sided}
 
 
-def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised"
-                ) -> list[tuple[Structure, ProgramKey]]:
+def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised",
+                diagnostic: bool = False) -> list[tuple[Structure, ProgramKey]]:
     """Each of `scene`'s objects' structure and program key in `mode`, in object order.
 
     `lights` are the frame's shining lights (app.frame.prepare_frame). The
@@ -168,7 +175,7 @@ def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specia
     out = []
     for obj in scene.objects:
         s = structure(lights, obj.material, render.two_sided)
-        out.append((s, program_key(mode, s, shaders, render.normal_encoding)))
+        out.append((s, program_key(mode, s, shaders, render.normal_encoding, diagnostic)))
     return out
 
 

@@ -1,0 +1,93 @@
+"""What an image's draw carries: no diagnostic targets, no occlusion query, unless asked.
+
+The diagnostic variant's targets are compared with analytic geometry here (the
+sphere's eye-space surface), not with another output of the renderer.
+"""
+
+import numpy as np
+import pytest
+
+from app.render.renderer import Renderer
+from app.scene.contract import MODES
+from app.scene.parse import parse_scene
+
+SIZE = (64, 48)
+EYE = np.array([0.0, 0.0, 4.0])
+
+
+def sphere_scene(two_sided: bool = True):
+    return parse_scene({
+        "camera": {"eye": EYE.tolist(), "target": [0, 0, 0], "fov_y": 40.0},
+        "render": {"size": list(SIZE), "two_sided": two_sided},
+        "light": [{"type": "directional", "direction": [0.3, -0.5, -1.0], "ambient": [0.1] * 3,
+                   "diffuse": [0.8] * 3, "specular": [0.5] * 3}],
+        "object": [{"mesh": "sphere", "segments": 48, "rings": 24}]})
+
+
+@pytest.fixture
+def renderer(gl_ctx):
+    r = Renderer(gl_ctx)
+    r.load(sphere_scene())
+    yield r
+    r.release()
+
+
+def draw_three_targets(renderer, mode: str, diagnostic: bool) -> list[np.ndarray]:
+    """Draw into colour + two float attachments cleared to -7; read all three back."""
+    ctx = renderer.ctx
+    colour = [ctx.renderbuffer(SIZE, 4, dtype="f4") for _ in range(3)]
+    depth = ctx.depth_renderbuffer(SIZE)
+    fbo = ctx.framebuffer(color_attachments=colour, depth_attachment=depth)
+    try:
+        fbo.use()
+        fbo.clear(-7.0, -7.0, -7.0, -7.0, depth=1.0)
+        renderer.draw(mode, *SIZE, diagnostic=diagnostic)
+        return [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4"), np.float32)
+                .reshape(SIZE[1], SIZE[0], 4) for i in range(3)]
+    finally:
+        fbo.release()
+        for obj in (*colour, depth):
+            obj.release()
+
+
+def compiled_texts(renderer) -> str:
+    """The GLSL of every stage of the last draw's programs, as the driver got it."""
+    specs = [key.spec for key in renderer.active_keys]
+    return "\n".join(src.text for spec in specs for src in renderer.programs.sources[spec].values())
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_an_image_program_declares_colour_alone(renderer, mode):
+    """GL leaves an attachment the program has no output for undefined, so the
+    program's text is what can be checked: no DIAGNOSTIC, so no position/normal output."""
+    renderer.render(mode, SIZE)
+    assert renderer.active_keys and not any(key.diagnostic for key in renderer.active_keys)
+    assert "#define DIAGNOSTIC" not in compiled_texts(renderer)
+    renderer.render_targets(mode, SIZE)
+    assert "#define DIAGNOSTIC 1" in compiled_texts(renderer)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_diagnostic_variant_writes_the_surface_it_lit(renderer, mode):
+    """Position on the unit sphere (within its tessellation), a unit normal facing the eye."""
+    colour, position, normal = draw_three_targets(renderer, mode, diagnostic=True)
+    covered = colour[..., 3] > 0
+    assert covered.mean() > 0.2 and all(key.diagnostic for key in renderer.active_keys)
+    assert (position[covered][:, 3] == 1.0).all() and (position[~covered] == -7.0).all()
+    p = position[covered][:, :3].astype(np.float64) + EYE  # eye space -> world (view is a shift)
+    assert np.abs(np.linalg.norm(p, axis=1) - 1.0).max() < 0.02
+    n = normal[covered][:, :3].astype(np.float64)
+    assert np.abs(np.linalg.norm(n, axis=1) - 1.0).max() < 0.01  # Gouraud: interpolated
+    assert np.mean(np.sum(n * -position[covered][:, :3], axis=1) > 0) > 0.99
+
+
+def test_render_counts_fragments_only_when_asked(renderer):
+    renderer.render("phong", SIZE)
+    assert renderer.stats.fragments == 0 and renderer.stats.evaluations == 0
+    renderer.render("phong", SIZE, count_fragments=True)
+    fragments = renderer.stats.fragments
+    # the sphere's disc (radius tan(asin(1/4)) / tan(20 deg) of half the height) passes the
+    # depth test once, and some back faces drawn before the front ones over them again
+    r = np.tan(np.arcsin(0.25)) / np.tan(np.radians(20.0)) * SIZE[1] / 2
+    assert 0.95 * np.pi * r * r < fragments < 2.0 * np.pi * r * r
+    assert renderer.stats.evaluations == fragments
