@@ -49,21 +49,32 @@ def test_nothing_is_re_uploaded_when_only_uniforms_change(renderer):
         renderer.camera = dataclasses.replace(renderer.camera, fov_y=30.0 + step)
         for mode in MODES:
             renderer.render(mode)
-    assert gpu.buffer_writes == 2
+    assert gpu.buffer_writes == 4  # the shared buffers and, on the first flat draw, the flat layout
     assert (gpu.vbo.glo, gpu.ibo.glo) == ids and gpu.nbytes == size
 
 
-def test_flat_mode_draws_from_the_same_indexed_buffers(renderer):
-    """No flat-shading copy exists: drawing flat first or after allocates nothing more."""
-    renderer.load(make_scene({"mesh": "sphere", "segments": 24, "rings": 12}))
+def test_flat_builds_its_layout_once_and_its_geometry_path_draws_the_shared_buffers(renderer, gl_ctx):
+    """The vertex path's flat layout is built on the first flat draw, once; Gouraud and
+    Phong (and the geometry-shader flat path) draw the shared indexed buffers."""
+    scene = make_scene({"mesh": "sphere", "segments": 24, "rings": 12})
+    renderer.load(scene)
     renderer.render("flat")
     gpu = renderer.gpu_meshes[0]
-    flat_bytes = gpu.nbytes
-    renderer.render("phong")
-    renderer.render("gouraud")
-    assert gpu.nbytes == flat_bytes and gpu.buffer_writes == 2
+    assert gpu.nbytes == 0 and gpu.flat_nbytes > 0 and gpu.buffer_writes == 2
+    layout = gpu.flat_nbytes
+    for mode in ("phong", "gouraud", "flat"):
+        renderer.render(mode)
+    assert gpu.flat_nbytes == layout and gpu.buffer_writes == 4
     # exactly the indexed layout: V vertices of position + normal, 3 u4 indices per face
-    assert flat_bytes == gpu.vertex_count * 24 + gpu.face_count * 12
+    assert gpu.nbytes == gpu.vertex_count * 24 + gpu.face_count * 12
+    geometry = Renderer(gl_ctx, flat_path="geometry")
+    try:
+        geometry.load(scene)
+        geometry.render("flat")
+        other = geometry.gpu_meshes[0]
+        assert other.flat_nbytes == 0 and other.nbytes == gpu.nbytes and other.buffer_writes == 2
+    finally:
+        geometry.release()
 
 
 @pytest.mark.parametrize("encoding", NORMAL_ENCODINGS)

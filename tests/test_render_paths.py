@@ -91,3 +91,48 @@ def test_render_counts_fragments_only_when_asked(renderer):
     r = np.tan(np.arcsin(0.25)) / np.tan(np.radians(20.0)) * SIZE[1] / 2
     assert 0.95 * np.pi * r * r < fragments < 2.0 * np.pi * r * r
     assert renderer.stats.evaluations == fragments
+
+
+def test_the_flat_layout_gives_each_face_its_own_last_vertex_and_keeps_the_winding(renderer):
+    from app.render.gpu_mesh import flat_layout
+
+    mesh = renderer.meshes[0]
+    vertices, indices = flat_layout(mesh.positions, mesh.faces)
+    n_faces = len(mesh.faces)
+    assert (indices[:, 2] == np.arange(n_faces)).all()  # face f's provoking vertex is f
+    assert len(vertices) <= n_faces + 0.05 * len(mesh.positions)  # ~F vertices, not F + V
+    drawn = vertices[indices.astype(np.int64), :3].astype(np.float64)
+    exact = mesh.positions[mesh.faces]
+    rotated = [np.abs(drawn - np.roll(exact, k, axis=1)).max(axis=(1, 2)) < 1e-6 for k in range(3)]
+    assert np.logical_or.reduce(rotated).all()  # a cyclic rotation: the same front face
+    centroid = vertices[:n_faces, 3:6]
+    np.testing.assert_allclose(centroid, exact.mean(axis=1), atol=1e-6)
+    cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
+    unit = cross / np.linalg.norm(cross, axis=1, keepdims=True)
+    np.testing.assert_allclose(vertices[:n_faces, 6:9], unit, atol=1e-6)
+
+
+def test_the_flat_layout_is_built_when_flat_first_draws_and_only_then(renderer):
+    gpu = renderer.gpu_meshes[0]
+    renderer.render("phong", SIZE)
+    renderer.render("gouraud", SIZE)
+    assert gpu.flat_nbytes == 0 and gpu.nbytes > 0
+    writes = gpu.buffer_writes
+    renderer.render("flat", SIZE)
+    built = gpu.flat_nbytes
+    assert built > 0 and gpu.buffer_writes == writes + 2
+    renderer.render("flat", SIZE)
+    assert gpu.flat_nbytes == built and gpu.buffer_writes == writes + 2  # once
+    # about F vertices of 36 B and F index triples of 12 B
+    assert abs(built - 48 * gpu.face_count) < 0.05 * 48 * gpu.face_count
+
+
+def test_a_degenerate_face_gets_a_zero_normal_not_nan():
+    from app.render.gpu_mesh import flat_layout
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], float)
+    vertices, _ = flat_layout(positions, np.array([[0, 1, 2], [0, 1, 3], [0, 0, 0]]))
+    assert np.isfinite(vertices).all()
+    np.testing.assert_array_equal(vertices[0, 6:9], [0, 0, 1])
+    np.testing.assert_array_equal(vertices[1, 6:9], [0, 0, 0])  # collinear corners
+    np.testing.assert_array_equal(vertices[2, 6:9], [0, 0, 0])  # one vertex thrice

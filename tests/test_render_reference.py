@@ -19,6 +19,7 @@ from numerics_support import rasterise_vertex_colours
 
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
+from app.render.variants import FLAT_PATHS
 from app.scene.parse import parse_scene
 
 SIZE = (160, 120)
@@ -141,10 +142,12 @@ def flat_reference(renderer, scene, two_sided=True) -> np.ndarray:
     return shade(centroid, n, frame.lights, scene.objects[0].material)
 
 
+@pytest.mark.parametrize("flat_path", FLAT_PATHS)
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("lights", LIGHTS)
-def test_flat_matches_reference_and_has_one_colour_per_face(renderer, lights, shape):
+def test_flat_matches_reference_and_has_one_colour_per_face(renderer, lights, shape, flat_path):
     scene = make_scene(LIGHTS[lights], shape)
+    renderer.flat_path = flat_path
     renderer.load(scene)
     t = renderer.render_targets("flat")
     mask = t.covered

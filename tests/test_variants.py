@@ -273,15 +273,18 @@ def test_dump_writes_each_program_with_its_key(renderer, tmp_path):
     renderer.load(make_scene([DIRECTIONAL, SPOT]))
     for mode in MODES:
         renderer.render(mode)
+    renderer.flat_path = "geometry"
+    renderer.render("flat")
     files = renderer.programs.dump(tmp_path / "dump")
     names = sorted(p.name for p in files)
-    assert "flat-1d-0p-1s-spec-2-sided.geom" in names
+    assert "flat-1d-0p-1s-spec-2-sided.vert" in names and "flat-1d-0p-1s-spec-2-sided.geom" not in names
+    assert "flat-geometry-1d-0p-1s-spec-2-sided.geom" in names
     assert "phong-1d-0p-1s-spec-2-sided-float32.frag" in names
     frag = (tmp_path / "dump" / "phong-1d-0p-1s-spec-2-sided-float32.frag").read_text()
     assert frag.startswith("// shadelab program key: ProgramKey(mode='phong'")
     assert "#define NUM_SPOT_LIGHTS 1" in frag and '#include' not in frag and "#line" in frag
     index = json.loads((tmp_path / "dump" / "index.json").read_text())
-    assert len(index) == 3 and {e["mode"] for e in index} == set(MODES)
+    assert len(index) == 4 and {e["mode"] for e in index} == set(MODES)
     with pytest.raises(Exception, match="already exists"):
         renderer.programs.dump(tmp_path / "dump")
 
@@ -313,18 +316,21 @@ def test_bench_variants_runs_and_prints_every_section(tmp_path):
         assert f"| uber | {cache} | 3 | 0 |" in r.stdout
 
 
-def test_bench_buffer_memory_counts_no_flat_copy_here_and_a_lazy_one_conventionally(gl_ctx):
+def test_bench_buffer_memory_counts_a_lazy_flat_layout_smaller_than_a_flat_copy(gl_ctx):
     from app.bench.variants import Options, buffer_memory
 
     rows = buffer_memory(gl_ctx, Options(size=(64, 64), faces=20_000, frames=1, warmup=0,
                                          modes=MODES))
     cells = {row.split(" | ")[0].strip("| "): row.strip(" |").split(" | ")[1:]
              for row in rows if row.startswith("| ") and "MiB" not in row}
-    here = [float(c) for c in cells["this renderer (measured: shared indexed, uploaded on first draw)"]]
+    here = [float(c) for c in cells["this renderer (measured: shared indexed, uploaded on first draw; "
+                                    "lazy flat layout)"]]
     lazy = [float(c) for c in cells["conventional, lazy flat copy (computed)"]]
     eager = [float(c) for c in cells["conventional, eager flat copy (computed)"]]
-    assert here[0] == 0 and here[1] == here[2] > 0 and here[3] == 0  # nothing at load, no flat extra
-    assert lazy[:2] == here[1:3] and lazy[3] > 1.0 and lazy[2] == eager[0]  # 20k x 3 x 24 B = 1.4 MB
+    assert here[0] == 0 and here[2] > here[1] > 0  # nothing at load; the flat layout once flat draws
+    assert lazy[:2] == [here[1], here[1]]  # the shared buffers, as a conventional renderer's
+    # 20k faces: the layout's ~20k x 48 B = 0.92 MiB against a copy's 20k x 3 x 24 B = 1.37 MiB
+    assert 0.8 < here[3] < 1.0 and lazy[3] > 1.3 and lazy[2] == eager[0]
 
 
 def test_program_key_is_hashable_and_frozen():

@@ -214,11 +214,10 @@ def compile_session(ctx: moderngl.Context, opt: Options) -> list[str]:
 def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
     """Measured bytes of the shared buffers against a conventional flat copy (computed).
 
-    Flat mode here derives the face normal in a geometry shader from the same
-    indexed buffers, so there is no flat layout to build, lazily or otherwise:
+    Flat mode here builds its flat layout (app/render/gpu_mesh.py: about one own
+    vertex per face, position + centroid + face normal) when flat is first drawn;
     the copy a conventional renderer would add (3 own vertices per face, each
-    position + face normal) is computed, eager (built at load) and lazy
-    (built when flat is first drawn).
+    position + face normal) is computed, eager (built at load) and lazy.
     """
     renderer = Renderer(ctx)
     renderer.load(bench_scene(1, opt.faces, (64, 64)))
@@ -229,7 +228,7 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
     smooth = gpu.nbytes
     timer.wall("gouraud", renderer)
     timer.wall("flat", renderer)
-    after_flat = gpu.nbytes
+    after_flat = gpu.nbytes + gpu.flat_nbytes
     flat_copy = gpu.face_count * 3 * FLOAT32_VERTEX  # non-indexed: 3 own vertices per face
     mib = 1 << 20
 
@@ -243,7 +242,7 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
             "| buffers | after load MiB | Gouraud/Phong drawn MiB | flat drawn too MiB | "
             "flat mode's extra MiB |",
             "|---|---:|---:|---:|---:|",
-            row("this renderer (measured: shared indexed, uploaded on first draw)",
+            row("this renderer (measured: shared indexed, uploaded on first draw; lazy flat layout)",
                 after_load, smooth, after_flat),
             row("conventional, eager flat copy (computed)", smooth + flat_copy, smooth + flat_copy,
                 smooth + flat_copy),

@@ -1,7 +1,13 @@
-"""A mesh on the GPU: one interleaved position+normal buffer and an index buffer.
+"""A mesh on the GPU: one interleaved position+normal buffer and an index buffer,
+and, built the first time flat shading draws it, the flat layout.
 
-All three shading modes draw from these same buffers (flat shading computes
-the face normal in its geometry shader), so no duplicated flat copy exists.
+Gouraud, Phong and the geometry-shader flat path draw from the shared buffers.
+The flat layout (`flat_layout`) gives each face a vertex of its own (its
+provoking vertex, the last: GL's default convention) carrying the face's
+centroid and unit normal, computed here once in float64, so the flat vertex
+shader evaluates the equation once per face. Faces own mesh vertices where a
+matching allows, so the layout has about F vertices, not F + V: it costs
+about F x (36 B + 12 B of indices), twice the shared buffers of a closed mesh.
 
 The buffers are uploaded on first use, not when the mesh is created, and only
 once: drawing again (whatever uniforms changed) reuses them. `buffer_writes`
@@ -31,6 +37,7 @@ class GpuMesh:
         self._vbo: moderngl.Buffer | None = None
         self._ibo: moderngl.Buffer | None = None
         self._vaos: dict[int, moderngl.VertexArray] = {}
+        self._flat: tuple[moderngl.Buffer, moderngl.Buffer] | None = None
 
     def _upload(self) -> None:
         """Create both buffers the first time they are needed."""
@@ -65,8 +72,21 @@ class GpuMesh:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of GPU buffer memory held by this mesh (0 until first drawn)."""
+        """Bytes of the shared buffers (0 until first drawn); the flat layout is `flat_nbytes`."""
         return self._vbo.size + self._ibo.size if self.uploaded else 0
+
+    @property
+    def flat_nbytes(self) -> int:
+        """Bytes of the flat layout (0 until flat's vertex path first draws this mesh)."""
+        return sum(b.size for b in self._flat) if self._flat is not None else 0
+
+    def _flat_buffers(self) -> tuple[moderngl.Buffer, moderngl.Buffer]:
+        """The flat layout's vertex and index buffers, built on first use."""
+        if self._flat is None:
+            vertices, indices = flat_layout(self.mesh.positions, self.mesh.faces)
+            self._flat = (self.ctx.buffer(vertices.tobytes()), self.ctx.buffer(indices.tobytes()))
+            self.buffer_writes += 2
+        return self._flat
 
     def buffer_format(self, program: moderngl.Program) -> tuple[str, list[str]]:
         """The vertex buffer's moderngl format and attribute names for `program`.
@@ -79,11 +99,17 @@ class GpuMesh:
         return fmt, [name for name, _, _ in fields if name in program]
 
     def vao(self, program: moderngl.Program) -> moderngl.VertexArray:
-        """The vertex array binding these buffers to `program` (built once)."""
+        """The vertex array binding these buffers to `program` (built once): the flat
+        layout for a program reading face normals, else the shared buffers."""
         if program.glo not in self._vaos:
-            fmt, names = self.buffer_format(program)
-            self._vaos[program.glo] = self.ctx.vertex_array(
-                program, [(self.vbo, fmt, *names)], index_buffer=self.ibo, index_element_size=4)
+            if FLAT_ATTRIBUTES[-1] in program:
+                vbo, ibo = self._flat_buffers()
+                content = [(vbo, FLAT_FORMAT, *FLAT_ATTRIBUTES)]
+            else:
+                fmt, names = self.buffer_format(program)
+                content, ibo = [(self.vbo, fmt, *names)], self.ibo
+            self._vaos[program.glo] = self.ctx.vertex_array(program, content, index_buffer=ibo,
+                                                            index_element_size=4)
         return self._vaos[program.glo]
 
     def forget(self, program: moderngl.Program) -> None:
@@ -100,3 +126,75 @@ class GpuMesh:
             self._vbo.release()
             self._ibo.release()
             self._vbo = self._ibo = None
+        if self._flat is not None:
+            for buffer in self._flat:
+                buffer.release()
+            self._flat = None
+
+
+FLAT_ATTRIBUTES = ("in_position", "in_center", "in_face_normal")
+FLAT_FORMAT = "3f 3f 3f"
+_MATCHING_PASSES = 3  # rounds of corner proposals; later rounds match only a few more faces
+
+
+def flat_layout(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 9) float32 vertices (position, face centroid, face unit normal) and (F, 3) u4
+    indices of the flat layout, N = F + the referenced vertices no face owns.
+
+    Vertex f is face f's provoking vertex and carries its centroid and normal (0 when
+    degenerate). Where a face could be given a mesh vertex of its own (a matching of
+    faces to corners), that vertex's index is f and neighbouring faces reach its
+    position through f too; faces left over copy a corner. So nearly every vertex
+    shades one face: F evaluations, not F + V. Each face is rotated to put its own
+    corner last (the same winding).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    n_faces = len(f)
+    own = _own_corners(f, len(p))                      # (F,) 0, 1 or 2
+    owner = np.full(len(p), -1, dtype=np.int64)        # face owning each vertex, or -1
+    matched = own >= 0
+    owner[f[matched, own[matched]]] = np.flatnonzero(matched)
+    own = np.where(matched, own, 0)                    # the rest copy their first corner
+    referenced = np.zeros(len(p), dtype=bool)
+    referenced[f.ravel()] = True
+    extra = np.flatnonzero(referenced & (owner < 0))   # shared positions no face owns
+    index_of = owner.copy()
+    index_of[extra] = n_faces + np.arange(len(extra))
+    rotation = (np.arange(3)[None, :] + own[:, None] + 1) % 3  # own corner last
+    rotated = np.take_along_axis(f, rotation, axis=1)
+    corners = p[f]
+    out = np.zeros((n_faces + len(extra), 9), dtype=np.float32)
+    out[:n_faces, 0:3] = p[rotated[:, 2]]
+    out[:n_faces, 3:6] = corners.mean(axis=1)
+    out[:n_faces, 6:9] = _unit_rows(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+    out[n_faces:, 0:3] = p[extra]
+    indices = np.column_stack([index_of[rotated[:, 0]], index_of[rotated[:, 1]], np.arange(n_faces)])
+    return out, np.ascontiguousarray(indices, dtype="u4")
+
+
+def _own_corners(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """For each face, a corner (0-2) that no other face gets, or -1: a greedy matching in
+    a few vectorised rounds (each unmatched face proposes its next corner; the first
+    proposer of a free vertex wins it)."""
+    own = np.full(len(faces), -1, dtype=np.int64)
+    taken = np.zeros(n_vertices, dtype=bool)
+    for _ in range(_MATCHING_PASSES):
+        for k in range(3):
+            free = np.flatnonzero(own < 0)
+            v = faces[free, k]
+            ok = ~taken[v]
+            vertices, first = np.unique(v[ok], return_index=True)
+            winners = free[ok][first]
+            own[winners] = k
+            taken[vertices] = True
+    return own
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    """Rows scaled to unit length, through their largest component (no under- or
+    overflow in the square); zero rows stay zero, non-finite ones stay non-finite."""
+    peak = np.abs(v).max(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(peak > 0, v / np.where(peak > 0, peak, 1.0), 0.0)
+        return u / np.where(peak > 0, np.linalg.norm(u, axis=1, keepdims=True), 1.0)

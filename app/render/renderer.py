@@ -65,11 +65,13 @@ class Renderer:
     program cache; a viewer compiles its overlay programs in it too.
     """
 
-    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised") -> None:
+    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised",
+                 flat_path: str = "vertex") -> None:
         if shaders not in SHADER_KINDS:
             raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
         self.ctx = ctx
         self.shaders = shaders
+        self.flat_path = flat_path  # FLAT_PATHS (app/render/variants.py): where flat lights a face
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
         self.programs = ProgramCache(ctx, shader_dir)
@@ -152,7 +154,7 @@ class Renderer:
     def _programs_for(self, mode: str, lights: list[EyeLight], diagnostic: bool
                       ) -> list[tuple[Structure, moderngl.Program]]:
         """Each object's structure and program (compiled the first time its key is seen)."""
-        pairs = object_keys(self.scene, lights, mode, self.shaders, diagnostic)
+        pairs = object_keys(self.scene, lights, mode, self.shaders, diagnostic, self.flat_path)
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, self.programs.get(key.spec)) for s, key in pairs]
 

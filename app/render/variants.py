@@ -33,13 +33,18 @@ from app.scene.frame import LIGHT_CODES, EyeLight
 SHADER_KINDS = ("specialised", "uber")
 # The stages of each shading mode: where the lighting equation runs differs.
 STAGES: dict[str, dict[str, str]] = {
-    "flat": {"vertex_shader": "flat.vert", "geometry_shader": "flat.geom",
-             "fragment_shader": "flat.frag"},
+    "flat": {"vertex_shader": "flat.vert", "fragment_shader": "flat.frag"},
+    "flat-geometry": {"vertex_shader": "flat.vert", "geometry_shader": "flat.geom",
+                      "fragment_shader": "flat.frag"},
     "gouraud": {"vertex_shader": "gouraud.vert", "fragment_shader": "gouraud.frag"},
     "phong": {"vertex_shader": "phong.vert", "fragment_shader": "phong.frag"},
 }
 # Modes whose programs read the vertex normal (flat derives the face normal).
 _READS_NORMALS = ("gouraud", "phong")
+# Where flat shading evaluates the equation once per face: the vertex shader on each
+# face's own vertex of the mesh's flat layout (app/render/gpu_mesh.py), or a geometry
+# shader over the shared buffers (no extra memory). See FLAT_PATH_DEFAULT.
+FLAT_PATHS = ("vertex", "geometry")
 
 
 @dataclass(frozen=True)
@@ -68,10 +73,13 @@ class ProgramKey:
     structure: Structure | None = None  # None for uber programs: it comes in uniforms
     normal_encoding: str | None = None  # None where the program reads no normals
     diagnostic: bool = False            # also writes the position and normal targets
+    flat_path: str | None = None        # flat mode only: one of FLAT_PATHS
 
     def defines(self) -> dict[str, object]:
         """The #defines written after #version (shader_source.format_defines)."""
         defines: dict[str, object] = {"DIAGNOSTIC": True} if self.diagnostic else {}
+        if self.flat_path == "geometry":
+            defines["FLAT_GEOMETRY"] = True
         if self.normal_encoding is not None:
             defines["NORMAL_ENCODING"] = encoding(self.normal_encoding).code
         if self.uber:
@@ -87,13 +95,16 @@ class ProgramKey:
     @property
     def spec(self) -> ProgramSpec:
         """The program cache's key: this mode's stage files and this key's defines."""
-        return program_spec(STAGES[self.mode], self.defines(), name=self.slug, about=repr(self),
+        stages = STAGES["flat-geometry" if self.flat_path == "geometry" else self.mode]
+        return program_spec(stages, self.defines(), name=self.slug, about=repr(self),
                             kind=self.mode)
 
     @property
     def label(self) -> str:
         """Short text for a HUD or a log: `phong 1d 2p 0s att spec 2-sided f32`."""
         parts = [self.mode]
+        if self.flat_path == "geometry":
+            parts.append("geometry")
         if self.uber:
             parts.append("uber")
         else:
@@ -146,15 +157,20 @@ def structure(lights: list[EyeLight], material: Material, two_sided: bool) -> St
 
 
 def program_key(mode: str, s: Structure, shaders: str = "specialised",
-                normal_encoding: str = "float32", diagnostic: bool = False) -> ProgramKey:
+                normal_encoding: str = "float32", diagnostic: bool = False,
+                flat_path: str = "vertex") -> ProgramKey:
     """The cache key of the program drawing structure `s` in `mode` with these shaders
-    (`diagnostic`: writing the position and normal targets too)."""
+    (`diagnostic`: writing the position and normal targets too; `flat_path`: FLAT_PATHS)."""
     if shaders not in SHADER_KINDS:
         raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
+    if flat_path not in FLAT_PATHS:
+        raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
     encoding = normal_encoding if mode in _READS_NORMALS else None
+    common = dict(normal_encoding=encoding, diagnostic=diagnostic,
+                  flat_path=flat_path if mode == "flat" else None)
     if shaders == "uber":
-        return ProgramKey(mode, uber=True, normal_encoding=encoding, diagnostic=diagnostic)
-    return ProgramKey(mode, structure=s, normal_encoding=encoding, diagnostic=diagnostic)
+        return ProgramKey(mode, uber=True, **common)
+    return ProgramKey(mode, structure=s, **common)
 
 
 def uber_uniforms(s: Structure) -> dict[str, object]:
@@ -165,7 +181,8 @@ def uber_uniforms(s: Structure) -> dict[str, object]:
 
 
 def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised",
-                diagnostic: bool = False) -> list[tuple[Structure, ProgramKey]]:
+                diagnostic: bool = False, flat_path: str = "vertex"
+                ) -> list[tuple[Structure, ProgramKey]]:
     """Each of `scene`'s objects' structure and program key in `mode`, in object order.
 
     `lights` are the frame's shining lights (app.frame.prepare_frame). The
@@ -175,7 +192,7 @@ def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specia
     out = []
     for obj in scene.objects:
         s = structure(lights, obj.material, render.two_sided)
-        out.append((s, program_key(mode, s, shaders, render.normal_encoding, diagnostic)))
+        out.append((s, program_key(mode, s, shaders, render.normal_encoding, diagnostic, flat_path)))
     return out
 
 
