@@ -453,13 +453,25 @@ def test_grid_cube_is_a_closed_cube_with_twelve_creased_edges(faces):
 
 
 def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
+    from app.bench.peers import PEERS
+
     rc = bench_main(["peers", "--faces", "80", "--sizes", "64x48", "--frames", "30", "--out", str(tmp_path)])
     assert rc == 0
     rows = {r["peer"]: r for r in json.loads((tmp_path / "peers.json").read_text())["rows"]}
-    assert set(rows) == {"shadelab", "shadelab-msaa4", "pyrender", "pyvista"}
-    for name in ("shadelab", "shadelab-msaa4"):
+    assert set(rows) == set(PEERS)
+    for name in PEERS[:-2]:
         assert rows[name]["frames"] == 30 and rows[name]["ms_median"] > 0, rows[name]
         assert rows[name]["image_mean"] > 0  # it drew something
+    # flat lights each face once; Gouraud each vertex twice (the bench scene is two-sided)
+    assert rows["shadelab-flat"]["evaluations"] == 80 == rows["shadelab-flat"]["faces"]
+    assert rows["shadelab-flat"]["per"] == "face"
+    assert rows["shadelab-gouraud"]["evaluations"] == 2 * rows["shadelab-gouraud"]["vertices"]
+    doc = json.loads((tmp_path / "peers.json").read_text())
+    ratio = doc["ratios"][0]["Phong / hand-written"]
+    assert ratio["p25"] <= ratio["median"] <= ratio["p75"]
+    expected = np.median(np.array(rows["shadelab"]["ms_rounds"]) / np.array(rows["handwritten"]["ms_rounds"]))
+    assert ratio["median"] == pytest.approx(expected)
+    assert "| Phong / hand-written |" in (tmp_path / "peers.md").read_text()
     for name in ("pyrender", "pyvista"):  # optional: timed where installed, else says why
         assert rows[name].get("frames") == 30 or "not installed" in rows[name]["error"], rows[name]
 

@@ -8,9 +8,14 @@ colour and depth). Each runs in its own process, so no two GL libraries share
 a process's current context; all processes stay alive and take turns, one
 frame each, so a burst of load on a shared machine hits every peer alike.
 Frames are timed by wall clock in the worker; median of `--frames` after warm-up.
+Ratios (Phong / hand-written, / floor, / PyVista; flat / Gouraud) are taken per
+round, between frames drawn back to back, then summarised: median [p25–p75].
 
 - shadelab: Phong, no multisampling, `Renderer.render()` (draw + readback);
-  and the same with 4x MSAA, pyrender's fixed setting;
+  and the same with 4x MSAA, pyrender's fixed setting; its Gouraud, and its
+  flat on both paths (the flat layout's vertex shader, the geometry shader);
+- a minimal hand-written moderngl Blinn-Phong shader of the same model, and
+  the constant-colour floor (app/bench/handwritten.py);
 - pyrender `OffscreenRenderer` (EGL; metallic-roughness shading; 4x MSAA is
   hard-coded in its framebuffer, it cannot be switched off);
 - PyVista (VTK, off screen; Phong with smooth shading; anti-aliasing off).
@@ -34,16 +39,28 @@ import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import common_options, csv_of, exit_status, prepare_out
+from app.bench.handwritten import KINDS, baseline
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.report import faces_label
 from app.bench.timing import FrameStats, round_robin
+from app.files import write_atomic
 
-PEERS = ("shadelab", "shadelab-msaa4", "pyrender", "pyvista")
+PEERS = ("shadelab", "shadelab-msaa4", "shadelab-gouraud", "shadelab-flat", "shadelab-flat-geometry",
+         "handwritten", "floor", "pyrender", "pyvista")
+# name -> (mode, multisampling, flat path) of the shadelab peers
+_SHADELAB = {"shadelab": ("phong", 0, "vertex"), "shadelab-msaa4": ("phong", 4, "vertex"),
+             "shadelab-gouraud": ("gouraud", 0, "vertex"), "shadelab-flat": ("flat", 0, "vertex"),
+             "shadelab-flat-geometry": ("flat", 0, "geometry")}
+# The ratios reported per cell: (label, numerator peer, denominator peer)
+RATIOS = (("Phong / hand-written", "shadelab", "handwritten"), ("Phong / floor", "shadelab", "floor"),
+          ("Phong / PyVista", "shadelab", "pyvista"), ("flat / Gouraud", "shadelab-flat", "shadelab-gouraud"),
+          ("flat (geometry shader) / Gouraud", "shadelab-flat-geometry", "shadelab-gouraud"))
 
 
 @contextmanager
-def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]:
+def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str
+              ) -> Iterator[tuple[Callable, dict]]:
     from app.platforms.headless import create_context
     from app.platforms.info import gl_info
     from app.render.renderer import Renderer
@@ -51,12 +68,17 @@ def _shadelab(rings: int, size, samples: int) -> Iterator[tuple[Callable, dict]]
     scene = bench_scene(rings, 64.0)
     scene.render.samples = samples
     with create_context("egl") as headless:
-        renderer = Renderer(headless.ctx)
+        renderer = Renderer(headless.ctx, flat_path=flat_path)
         try:
             renderer.load(scene)
-            info = {"renderer": f"shadelab ({gl_info(headless.ctx)['GL_RENDERER']})",
-                    "aa": f"{samples}x MSAA" if samples else "off"}
-            yield (lambda: renderer.render("phong", size)), info
+            renderer.render(mode, size, count_fragments=True)  # the evaluations, once
+            stats = renderer.stats
+            path = f", {flat_path} path" if mode == "flat" else ""
+            info = {"renderer": f"shadelab {mode}{path} ({gl_info(headless.ctx)['GL_RENDERER']})",
+                    "aa": f"{samples}x MSAA" if samples else "off", "evaluations": stats.evaluations,
+                    "per": stats.per, "vertices": stats.vertices,
+                    "flat_layout_bytes": sum(g.flat_nbytes for g in renderer.gpu_meshes)}
+            yield (lambda: renderer.render(mode, size)), info
         finally:
             renderer.release()
 
@@ -154,10 +176,10 @@ def _pyvista(rings: int, size) -> Iterator[tuple[Callable, dict]]:
 
 
 def _setup(peer: str, rings: int, size):
-    if peer == "shadelab":
-        return _shadelab(rings, size, 0)
-    if peer == "shadelab-msaa4":
-        return _shadelab(rings, size, 4)
+    if peer in _SHADELAB:
+        return _shadelab(rings, size, *_SHADELAB[peer])
+    if peer in KINDS:
+        return baseline(peer, rings, size)
     return {"pyrender": _pyrender, "pyvista": _pyvista}[peer](rings, size)
 
 
@@ -251,8 +273,27 @@ def time_peers(rings: int, size, frames: int, warmup: int) -> list[dict]:
     for peer, info in zip(peers, infos, strict=True):
         ms = [t for t in samples[peer.name] if t == t]  # NaN: the peer had failed
         stats = FrameStats.of(ms).columns("median", "p25", "p75") if ms else {}
-        rows.append({"peer": peer.name, **info, **stats})
+        rows.append({"peer": peer.name, **info, **stats, "ms_rounds": samples[peer.name]})
     return rows
+
+
+def cell_ratios(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Each of RATIOS whose two peers were timed: the per-round ratio's median and quartiles."""
+    rounds = {r["peer"]: np.asarray(r["ms_rounds"], float) for r in rows if r.get("ms_rounds")}
+    out = {}
+    for label, top, bottom in RATIOS:
+        if top in rounds and bottom in rounds and len(rounds[top]) == len(rounds[bottom]):
+            ratio = rounds[top] / rounds[bottom]
+            ratio = ratio[np.isfinite(ratio)]
+            if len(ratio):
+                p25, median, p75 = np.percentile(ratio, [25, 50, 75])
+                out[label] = {"median": float(median), "p25": float(p25), "p75": float(p75)}
+    return out
+
+
+def _evaluations(rows: list[dict], peer: str) -> str:
+    row = next((r for r in rows if r["peer"] == peer and "evaluations" in r), None)
+    return f"{row['evaluations']:,} per {row['per']}" if row else "–"
 
 
 def peers_markdown(rows: list[dict], machine: dict) -> str:
@@ -264,6 +305,19 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
         time_text = r.get("error") or f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
         lines.append(f"| {r['size']} | {faces_label(r['faces'])} | {r.get('renderer', r['peer'])} "
                      f"| {r.get('aa', '–')} | {time_text} |")
+    cells = list(dict.fromkeys((r["size"], r["faces"]) for r in rows))
+    lines += ["", "Ratios of frame times drawn in the same round (paired), median [p25–p75]; "
+              "flat's and Gouraud's lighting evaluations per frame.", "",
+              "| size | faces | " + " | ".join(label for label, _, _ in RATIOS)
+              + " | flat evaluations | Gouraud evaluations |",
+              "|---|---:|" + "---:|" * (len(RATIOS) + 2)]
+    for size, faces in cells:
+        cell = [r for r in rows if (r["size"], r["faces"]) == (size, faces)]
+        ratios = cell_ratios(cell)
+        texts = [f"{q['median']:.2f} [{q['p25']:.2f}–{q['p75']:.2f}]" if (q := ratios.get(label)) else "–"
+                 for label, _, _ in RATIOS]
+        evaluations = [_evaluations(cell, peer) for peer in ("shadelab-flat", "shadelab-gouraud")]
+        lines.append(f"| {size} | {faces_label(faces)} | " + " | ".join(texts + evaluations) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -271,28 +325,36 @@ def peers_command(argv: list[str]) -> int:
     """Time every peer at every size; write peers.json and peers.md."""
     p = ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
     common_options(p, "out/bench")
-    p.add_argument("--faces", type=int, default=100_000, help="sphere face count (default 100000)")
+    p.add_argument("--faces", type=csv_of(int), default=(20_000, 500_000),
+                   help="sphere face counts (default 20000,500000)")
     p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)))
     p.add_argument("--frames", type=int, default=30)
     p.add_argument("--warmup", type=int, default=3)
     args = p.parse_args(argv)
     paths = {ext: args.out / f"peers.{ext}" for ext in ("json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)
-    rings = rings_for_faces(args.faces)
     machine = machine_info(None, None, ["peers", *argv])
     rows = []
     try:
-        for size in args.sizes:
-            for row in time_peers(rings, size, args.frames, args.warmup):
-                rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
-                text = row.get("error") or f"{row['ms_median']:.1f} ms"
-                print(f"{size[0]}x{size[1]} {row['peer']}: {text}", flush=True)
-    except KeyboardInterrupt:  # keep the sizes done so far, as the matrix does
+        for faces in args.faces:
+            rings = rings_for_faces(faces)
+            for size in args.sizes:
+                for row in time_peers(rings, size, args.frames, args.warmup):
+                    rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
+                    text = row.get("error") or f"{row['ms_median']:.1f} ms"
+                    print(f"{size[0]}x{size[1]} {faces_label(sphere_faces(rings))} {row['peer']}: {text}",
+                          flush=True)
+    except KeyboardInterrupt:  # keep the cells done so far, as the matrix does
         machine["interrupted"] = True
     machine["load_average_end"] = load_average()
-    paths["json"].write_text(json.dumps({"meta": machine, "rows": rows}, indent=1) + "\n")
-    paths["md"].write_text(peers_markdown(rows, machine))
-    print(peers_markdown(rows, machine), end="")
+    cells = list(dict.fromkeys((r["size"], r["faces"]) for r in rows))
+    ratios = [{"size": size, "faces": faces, **cell_ratios([r for r in rows if (r["size"], r["faces"])
+                                                            == (size, faces)])} for size, faces in cells]
+    text = json.dumps({"meta": machine, "rows": rows, "ratios": ratios}, indent=1) + "\n"
+    write_atomic(paths["json"], lambda f: f.write(text.encode()), overwrite=True)
+    markdown = peers_markdown(rows, machine)
+    write_atomic(paths["md"], lambda f: f.write(markdown.encode()), overwrite=True)
+    print(markdown, end="")
     return exit_status("peers", rows, machine)
 
 
