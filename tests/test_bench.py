@@ -540,3 +540,22 @@ def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
     md = markdown(report, machine)
     assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 2.50 |" in md  # layer = window - FBO
     assert "commit abc1234" in md and "- command: `shadelab bench viewer`" in md
+
+
+def test_guards_bench_times_each_guard_plain_against_the_shipped_equation(capsys):
+    """A tiny run of `python -m app.bench.guards` (the figures come from the full-size run):
+    every variant compiles, and each really differs from the shipped lighting.glsl."""
+    import tempfile
+    from pathlib import Path
+
+    from app.bench import guards
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dirs = guards.variant_dirs(Path(tmp))
+        texts = {name: (d / "lighting.glsl").read_text() for name, d in dirs.items()}
+    assert len(set(texts.values())) == len(texts)  # no patch silently missed
+    assert "return normalize(v);" in texts["plain safe_normalize"]
+    assert guards.main(["--faces", "100", "--sizes", "32x24", "--frames", "1", "--warmup", "0"]) == 0
+    out = capsys.readouterr().out
+    for name in dirs:
+        assert f"| 32x24 | {name} |" in out
