@@ -24,7 +24,6 @@ struct Light {
     vec3 attenuation;   // c1, c2, c3
     float cutoff;       // spot cone half-angle, radians
     float beam_width;   // spot full-intensity half-angle, radians
-    vec4 cone;          // cos and sin of cutoff, then of beam_width (float64 on the CPU)
 };
 
 struct Material {
@@ -47,19 +46,10 @@ uniform Material u_material;
 // so the guards below treat magnitudes under it as zero, as app/reference/lighting.py does.
 const float FLOAT32_MIN_NORMAL = 1.17549435e-38;
 
-// Squares of |v| from which no component's square can have flushed to zero unnoticed:
-// a flushed square (< FLOAT32_MIN_NORMAL) is then below half an ulp of dot(v, v).
-const float SQUARE_MIN = 1.97215226e-31;  // 2^-102 = FLOAT32_MIN_NORMAL * 2^24
-const float FLOAT32_MAX = 3.40282347e38;
-
 // normalize() of the zero vector is undefined in GLSL: give zero instead.
 vec3 safe_normalize(vec3 v) {
-    // The common case (|v| between ~4e-16 and ~1.8e19): dot(v, v) is a normal float that
-    // lost no component, so the plain form is exact to rounding, at a third of the cost.
-    float d = dot(v, v);
-    if (d >= SQUARE_MIN && d <= FLOAT32_MAX) return v * inversesqrt(d);
-    // Otherwise divide by the largest |component| first: dot(u, u) then lies in [1, 3], so
-    // a vector of length 1e-20 (whose square flushes to 0) or 1e20 (whose square
+    // Divide by the largest |component| first: dot(v, v) then lies in [1, 3], so a
+    // vector of length 1e-20 (whose square flushes to 0) or 1e20 (whose square
     // overflows) still normalises. Zero (or below FLOAT32_MIN_NORMAL) gives zero;
     // infinite components give the direction of the infinite part.
     vec3 a = abs(v);
@@ -139,25 +129,18 @@ vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
         // its argument rounds near 1, so every alpha below ~3e-4 rad read as 0 (a cone of
         // 0.001 degrees lit a disc of 0.02). -L . axis <= 0 (alpha >= 90 degrees, or L = 0
         // for a light at the point) is outside every cone: atan(0, 0) is never formed.
-        // Inside the cone (alpha < cutoff) and the beam (alpha <= beam_width) are decided
-        // without alpha, as the sign of sin(cutoff - alpha) = (c sin cutoff - s cos cutoff) / |L|
-        // (valid for alpha < 90 degrees, which c > 0 says): atan runs only on the ramp.
         float c = dot(-L, light.direction);
-        float s = length(cross(-L, light.direction));
-        if (!(c > 0.0) || !(c * light.cone.y > s * light.cone.x)) {
-            factor = 0.0;
-        } else if (!(c * light.cone.w >= s * light.cone.z)) {
-            factor *= spot_factor(atan(s, c), light.cutoff, light.beam_width);
-        }
+        factor *= c > 0.0 ? spot_factor(atan(length(cross(-L, light.direction)), c),
+                                        light.cutoff, light.beam_width)
+                          : 0.0;
     }
     float n_dot_l = dot(N, L);
     // ambient
     vec3 colour = light.ambient * u_material.ambient;
     // diffuse
     colour += light.diffuse * u_material.diffuse * max(n_dot_l, 0.0);
-    // specular (ks * Is = 0 for every light makes it 0: skipped then; so is a light
-    // behind the surface, where specular_factor is 0: H is not formed there)
-    if (SPECULAR && n_dot_l > 0.0) {
+    // specular (ks * Is = 0 for every light makes it 0: skipped then)
+    if (SPECULAR) {
         vec3 H = safe_normalize(L + V);
         vec3 d = N - H;
         colour += light.specular * u_material.specular

@@ -20,8 +20,10 @@ from app.argparsing import size_arg
 from app.bench.machine import load_average
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.timing import FrameTimer, round_robin
+from app.files import read_input
 from app.resources import shader_dir
 
+_MAX_SHADER = 1 << 20  # bytes of an --against file
 # guard -> (function signature in lighting.glsl, its plain body)
 PLAIN = {
     "safe_normalize": ("vec3 safe_normalize(vec3 v)", "return normalize(v);"),
@@ -42,29 +44,19 @@ def replace_body(text: str, signature: str, body: str) -> str:
 
 # guard -> (text in lighting.glsl, its plain replacement)
 PLAIN_TEXT = {
-    # the spot cone as it was: atan for every fragment, not only on the ramp
-    "spot cone by atan everywhere": (
-        """        if (!(c > 0.0) || !(c * light.cone.y > s * light.cone.x)) {
-            factor = 0.0;
-        } else if (!(c * light.cone.w >= s * light.cone.z)) {
-            factor *= spot_factor(atan(s, c), light.cutoff, light.beam_width);
-        }""",
-        "        factor *= c > 0.0 ? spot_factor(atan(s, c), light.cutoff, light.beam_width) : 0.0;"),
-    # the lecture's spot angle, acos: cheaper, and wrong below ~3e-4 rad
-    "spot cone by acos": (
-        """        if (!(c > 0.0) || !(c * light.cone.y > s * light.cone.x)) {
-            factor = 0.0;
-        } else if (!(c * light.cone.w >= s * light.cone.z)) {
-            factor *= spot_factor(atan(s, c), light.cutoff, light.beam_width);
-        }""",
-        "        factor *= spot_factor(acos(c), light.cutoff, light.beam_width);"),
+    # the lecture's spot angle, acos: cheaper to write, and wrong below ~3e-4 rad
+    "spot cone by acos": ("spot_factor(atan(length(cross(-L, light.direction)), c),",
+                          "spot_factor(acos(c),"),
 }
 
 
-def variant_dirs(root: Path) -> dict[str, Path]:
-    """A copy of shaders/ per variant: as shipped, each guard plain, all plain."""
+def variant_dirs(root: Path, against: Path | None = None) -> dict[str, Path]:
+    """A copy of shaders/ per variant: as shipped, each guard plain, all plain, and
+    `against` (another lighting.glsl, e.g. an earlier commit's) where given."""
     source = (shader_dir() / "lighting.glsl").read_text()
     texts = {"as shipped": source}
+    if against is not None:
+        texts[f"{against.name} (--against)"] = read_input(against, _MAX_SHADER).decode()
     every = source
     for guard, (signature, body) in PLAIN.items():
         texts[f"plain {guard}"] = replace_body(source, signature, body)
@@ -84,7 +76,8 @@ def variant_dirs(root: Path) -> dict[str, Path]:
     return dirs
 
 
-def time_guards(faces: int, sizes, frames: int, warmup: int, mode: str) -> list[str]:
+def time_guards(faces: int, sizes, frames: int, warmup: int, mode: str,
+                against: Path | None = None) -> list[str]:
     from app.platforms.headless import create_context
     from app.render.renderer import Renderer
 
@@ -94,7 +87,7 @@ def time_guards(faces: int, sizes, frames: int, warmup: int, mode: str) -> list[
              "| size | variant | ms median [p25–p75] | / as shipped (paired) |", "|---|---|---:|---:|"]
     with tempfile.TemporaryDirectory() as tmp, create_context("egl") as headless:
         renderers = {}
-        for name, d in variant_dirs(Path(tmp)).items():
+        for name, d in variant_dirs(Path(tmp), against).items():
             renderers[name] = Renderer(headless.ctx, shader_dir=d)
             renderers[name].load(bench_scene(rings, 64.0))
         for size in sizes:
@@ -122,8 +115,9 @@ def main(argv: list[str]) -> int:
     p.add_argument("--frames", type=int, default=20)
     p.add_argument("--warmup", type=int, default=3)
     p.add_argument("--mode", default="phong")
+    p.add_argument("--against", type=Path, help="another lighting.glsl to time beside (before/after)")
     a = p.parse_args(argv)
-    print("\n".join(time_guards(a.faces, a.sizes, a.frames, a.warmup, a.mode)))
+    print("\n".join(time_guards(a.faces, a.sizes, a.frames, a.warmup, a.mode, a.against)))
     return 0
 
 

@@ -60,14 +60,6 @@ def set_lights(program: moderngl.Program, lights: Iterable[EyeLight]) -> None:
             set_uniform(program, prefix + name, _vector(getattr(light, name)))
         set_uniform(program, prefix + "cutoff", float(light.cutoff))
         set_uniform(program, prefix + "beam_width", float(light.beam_width))
-        set_uniform(program, prefix + "cone", spot_cone(light))
-
-
-def spot_cone(light: EyeLight) -> np.ndarray:
-    """cos and sin of the cutoff, then of the beam width, in float64: lighting.glsl tests
-    the spot's cone and beam with them, per light rather than per fragment."""
-    return np.array([np.cos(light.cutoff), np.sin(light.cutoff),
-                     np.cos(light.beam_width), np.sin(light.beam_width)])
 
 
 def _vector(value: object) -> np.ndarray:
