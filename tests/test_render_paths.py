@@ -4,6 +4,7 @@ The diagnostic variant's targets are compared with analytic geometry here (the
 sphere's eye-space surface), not with another output of the renderer.
 """
 
+import moderngl
 import numpy as np
 import pytest
 
@@ -136,3 +137,18 @@ def test_a_degenerate_face_gets_a_zero_normal_not_nan():
     np.testing.assert_array_equal(vertices[0, 6:9], [0, 0, 1])
     np.testing.assert_array_equal(vertices[1, 6:9], [0, 0, 0])  # collinear corners
     np.testing.assert_array_equal(vertices[2, 6:9], [0, 0, 0])  # one vertex thrice
+
+
+def test_flat_draws_its_own_vertex_colour_whatever_convention_was_left_set(renderer):
+    """The flat layout relies on the last vertex being the provoking one: draw sets it."""
+    reference = renderer.render("flat", SIZE)
+    renderer.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION
+    try:
+        assert (renderer.render("flat", SIZE) == reference).all()
+    finally:
+        renderer.ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION
+
+
+def test_an_unknown_flat_path_is_refused_at_construction(gl_ctx):
+    with pytest.raises(ValueError, match="unknown flat path 'compute'"):
+        Renderer(gl_ctx, flat_path="compute")

@@ -16,6 +16,7 @@ from app.render.programs import ProgramCache
 from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object, set_values
 from app.render.variants import (
+    FLAT_PATHS,
     SHADER_KINDS,
     ProgramKey,
     Structure,
@@ -71,6 +72,8 @@ class Renderer:
             raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
         self.ctx = ctx
         self.shaders = shaders
+        if flat_path not in FLAT_PATHS:
+            raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
         self.flat_path = flat_path  # FLAT_PATHS (app/render/variants.py): where flat lights a face
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
@@ -138,6 +141,7 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="  # equal depths (a tiny near rounds far ones to 1.0) draw in order
         ctx.disable(moderngl.CULL_FACE)
+        ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION  # the flat layout's own vertex
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
