@@ -18,6 +18,7 @@ import pytest
 
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
+from app.render.variants import FLAT_PATHS
 from app.scene.parse import parse_scene
 from tests.support.numerics import eye_positions, flat_faces, rasterise_vertex_colours
 
@@ -134,10 +135,19 @@ def flat_reference(renderer, scene) -> np.ndarray:
     return shade(centroid, n, frame.lights, scene.objects[0].material)
 
 
+@pytest.fixture
+def on_flat_path(renderer, flat_path):
+    """The module's renderer drawing flat by `flat_path`, set back to the default after."""
+    default, renderer.flat_path = renderer.flat_path, flat_path
+    yield renderer
+    renderer.flat_path = default
+
+
+@pytest.mark.parametrize("flat_path", FLAT_PATHS)
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("lights", LIGHTS)
-def test_flat_matches_reference_and_has_one_colour_per_face(renderer, lights, shape):
-    assert_flat_matches(renderer, make_scene(LIGHTS[lights], shape))
+def test_flat_matches_reference_and_has_one_colour_per_face(on_flat_path, lights, shape):
+    assert_flat_matches(on_flat_path, make_scene(LIGHTS[lights], shape))
 
 
 def _plane_from_behind(two_sided: bool):
@@ -157,9 +167,10 @@ FLAT_RULE_SCENES = {
 }
 
 
+@pytest.mark.parametrize("flat_path", FLAT_PATHS)
 @pytest.mark.parametrize("case", FLAT_RULE_SCENES)
-def test_flat_follows_the_mirror_and_two_sided_rules(renderer, case):
-    assert_flat_matches(renderer, FLAT_RULE_SCENES[case]())
+def test_flat_follows_the_mirror_and_two_sided_rules(on_flat_path, case):
+    assert_flat_matches(on_flat_path, FLAT_RULE_SCENES[case]())
 
 
 def assert_flat_matches(renderer, scene) -> None:

@@ -11,7 +11,7 @@ BY_PROJECTION = {"vertex_shader": "lecture/normals_by_projection.vert",
                  "fragment_shader": "phong.frag"}
 BY_MODEL_VIEW = {"vertex_shader": "lecture/normals_by_modelview.vert",
                  "fragment_shader": "phong.frag"}
-WHERE = {"flat": "geometry shader, once per face",
+WHERE = {"flat": "vertex shader, once per face (its own provoking vertex)",
          "gouraud": "vertex shader, once per vertex (per side)",
          "phong": "fragment shader, once per fragment"}
 
@@ -64,7 +64,7 @@ def normal_matrix(g: Gallery, scene: Scene) -> Result:
 def where_computed(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
     r = Result([], "Where is the lighting computed? The same equation and the same scene, run "
-               "in a different stage: flat in the geometry shader per face, Gouraud in the vertex "
+               "in a different stage: flat in the vertex shader once per face, Gouraud in the vertex "
                "shader per vertex, Phong in the fragment shader per fragment. Cost and error, "
                "measured in this run.")
     for mode in MODES:

@@ -71,9 +71,9 @@ class Gallery:
         self._target = OffscreenTarget(ctx, self.size, 0, floats=True)
 
     def render(self, scene: Scene, mode: str) -> np.ndarray:
-        """The normal renderer's image of `scene` in `mode`."""
+        """The normal renderer's image of `scene` in `mode` (its stats count the fragments)."""
         self.renderer.load(scene)
-        return self.renderer.render(mode, self.size)
+        return self.renderer.render(mode, self.size, count_fragments=True)
 
     def targets(self, scene: Scene, mode: str) -> RenderTargets:
         """Colour plus the eye-space position and normal the equation used."""
@@ -140,7 +140,8 @@ class Gallery:
         ctx.disable(moderngl.CULL_FACE)
         frame = r.frame(w / h)
         lights = group_lights(frame.lights)
-        keys = object_keys(scene, lights, "phong")
+        # diagnostic: the demonstration reads its position target back (the covered pixels)
+        keys = object_keys(scene, lights, "phong", diagnostic=True)
         for obj, of, gpu, (_, key) in zip(scene.objects, frame.objects, r.gpu_meshes, keys, strict=True):
             spec = program_spec(stages, key.defines(), name=f"lecture-{key.slug}",
                                 about=f"lecture demonstration {stages}", kind="lecture")

@@ -17,6 +17,7 @@ from app.render.programs import ProgramCache
 from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object, set_values
 from app.render.variants import (
+    FLAT_PATHS,
     SHADER_KINDS,
     ProgramKey,
     Structure,
@@ -72,11 +73,14 @@ class Renderer:
     """
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised",
-                 max_memory: int | None = None) -> None:
+                 max_memory: int | None = None, flat_path: str = "vertex") -> None:
         if shaders not in SHADER_KINDS:
             raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
         self.ctx = ctx
         self.shaders = shaders
+        if flat_path not in FLAT_PATHS:
+            raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
+        self.flat_path = flat_path  # FLAT_PATHS (app/render/variants.py): where flat lights a face
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
         self.programs = ProgramCache(ctx, shader_dir)
@@ -130,11 +134,15 @@ class Renderer:
     # ------------------------------------------------------------ drawing
 
     def draw(self, mode: Modes, width: int, height: int, count_fragments: bool = False,
-             origin: tuple[int, int] = (0, 0)) -> DrawStats:
+             origin: tuple[int, int] = (0, 0), diagnostic: bool = False) -> DrawStats:
         """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
 
         `mode` is one mode for all objects or a sequence of one per object. The
         caller binds and clears the framebuffer; the aspect ratio is width / height.
+        `count_fragments` runs an occlusion query per object (DrawStats.fragments);
+        `diagnostic` draws with the programs that also write the position and normal
+        targets (attachments 1 and 2, RenderTargets): both cost time, so only callers
+        that read them ask.
         """
         modes = self._object_modes(mode)
         if width < 1 or height < 1:
@@ -144,10 +152,11 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="  # equal depths (a tiny near rounds far ones to 1.0) draw in order
         ctx.disable(moderngl.CULL_FACE)
+        ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION  # the flat layout's own vertex
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
-        draws = self._programs_for(modes, lights)
+        draws = self._programs_for(modes, lights, diagnostic)
         fragments = self._draw_objects(draws, frame, lights, count_fragments)
         ctx.front_face = "ccw"
         self.stats = self._stats(modes, fragments)
@@ -164,10 +173,11 @@ class Renderer:
                 raise ValueError(f"unknown shading mode {m!r}; expected one of {', '.join(MODES)}")
         return modes
 
-    def _programs_for(self, modes: list[str], lights: list[EyeLight]
+    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool
                       ) -> list[tuple[Structure, moderngl.Program]]:
         """Each object's structure and program in its mode (compiled the first time its key is seen)."""
-        by_mode = {m: object_keys(self.scene, lights, m, self.shaders) for m in dict.fromkeys(modes)}
+        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic,
+                                    self.flat_path) for m in dict.fromkeys(modes)}
         pairs = [by_mode[m][i] for i, m in enumerate(modes)]
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, self.programs.get(key.spec)) for s, key in pairs]
@@ -235,21 +245,27 @@ class Renderer:
                 raise ShadelabError(f"{self.scene.source}: {exc}") from None
         return t
 
-    def render(self, mode: Modes | None = None, size: tuple[int, int] | None = None) -> np.ndarray:
-        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top (`mode`: as draw's)."""
+    def render(self, mode: Modes | None = None, size: tuple[int, int] | None = None,
+               count_fragments: bool = False) -> np.ndarray:
+        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top (`mode`: as draw's).
+
+        `count_fragments` fills `stats.fragments` (and Phong's evaluations) by occlusion
+        queries; without it they are 0 and no query runs.
+        """
         mode, size = self._defaults(mode, size)
         target = self._offscreen(size, self.scene.render.samples, floats=False)
         target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=True)
+        self.draw(mode, *size, count_fragments=count_fragments)
         return target.read_color()
 
     def render_targets(self, mode: Modes | None = None,
                        size: tuple[int, int] | None = None) -> RenderTargets:
-        """Render without multisampling and read back colour, position and normal."""
+        """Render without multisampling with the diagnostic programs and read back colour,
+        position and normal; counts fragments too (tests and benchmarks read both)."""
         mode, size = self._defaults(mode, size)
         target = self._offscreen(size, 0, floats=True)
         target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=True)
+        self.draw(mode, *size, count_fragments=True, diagnostic=True)
         return RenderTargets(color=target.read_color(), position=target.read_float(1),
                              normal=target.read_float(2))
 

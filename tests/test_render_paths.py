@@ -1,0 +1,154 @@
+"""What an image's draw carries: no diagnostic targets, no occlusion query, unless asked.
+
+The diagnostic variant's targets are compared with analytic geometry here (the
+sphere's eye-space surface), not with another output of the renderer.
+"""
+
+import moderngl
+import numpy as np
+import pytest
+
+from app.render.renderer import Renderer
+from app.scene.contract import MODES
+from app.scene.parse import parse_scene
+
+SIZE = (64, 48)
+EYE = np.array([0.0, 0.0, 4.0])
+
+
+def sphere_scene(two_sided: bool = True):
+    return parse_scene({
+        "camera": {"eye": EYE.tolist(), "target": [0, 0, 0], "fov_y": 40.0},
+        "render": {"size": list(SIZE), "two_sided": two_sided},
+        "light": [{"type": "directional", "direction": [0.3, -0.5, -1.0], "ambient": [0.1] * 3,
+                   "diffuse": [0.8] * 3, "specular": [0.5] * 3}],
+        "object": [{"mesh": "sphere", "segments": 48, "rings": 24}]})
+
+
+@pytest.fixture
+def renderer(gl_ctx):
+    r = Renderer(gl_ctx)
+    r.load(sphere_scene())
+    yield r
+    r.release()
+
+
+def draw_three_targets(renderer, mode: str, diagnostic: bool) -> list[np.ndarray]:
+    """Draw into colour + two float attachments cleared to -7; read all three back."""
+    ctx = renderer.ctx
+    colour = [ctx.renderbuffer(SIZE, 4, dtype="f4") for _ in range(3)]
+    depth = ctx.depth_renderbuffer(SIZE)
+    fbo = ctx.framebuffer(color_attachments=colour, depth_attachment=depth)
+    try:
+        fbo.use()
+        fbo.clear(-7.0, -7.0, -7.0, -7.0, depth=1.0)
+        renderer.draw(mode, *SIZE, diagnostic=diagnostic)
+        return [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4"), np.float32)
+                .reshape(SIZE[1], SIZE[0], 4) for i in range(3)]
+    finally:
+        fbo.release()
+        for obj in (*colour, depth):
+            obj.release()
+
+
+def compiled_texts(renderer) -> str:
+    """The GLSL of every stage of the last draw's programs, as the driver got it."""
+    specs = [key.spec for key in renderer.active_keys]
+    return "\n".join(src.text for spec in specs for src in renderer.programs.sources[spec].values())
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_an_image_program_declares_colour_alone(renderer, mode):
+    """GL leaves an attachment the program has no output for undefined, so the
+    program's text is what can be checked: no DIAGNOSTIC, so no position/normal output."""
+    renderer.render(mode, SIZE)
+    assert renderer.active_keys and not any(key.diagnostic for key in renderer.active_keys)
+    assert "#define DIAGNOSTIC" not in compiled_texts(renderer)
+    renderer.render_targets(mode, SIZE)
+    assert "#define DIAGNOSTIC 1" in compiled_texts(renderer)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_diagnostic_variant_writes_the_surface_it_lit(renderer, mode):
+    """Position on the unit sphere (within its tessellation), a unit normal facing the eye."""
+    colour, position, normal = draw_three_targets(renderer, mode, diagnostic=True)
+    covered = colour[..., 3] > 0
+    assert covered.mean() > 0.2 and all(key.diagnostic for key in renderer.active_keys)
+    assert (position[covered][:, 3] == 1.0).all() and (position[~covered] == -7.0).all()
+    p = position[covered][:, :3].astype(np.float64) + EYE  # eye space -> world (view is a shift)
+    assert np.abs(np.linalg.norm(p, axis=1) - 1.0).max() < 0.02
+    n = normal[covered][:, :3].astype(np.float64)
+    assert np.abs(np.linalg.norm(n, axis=1) - 1.0).max() < 0.01  # Gouraud: interpolated
+    assert np.mean(np.sum(n * -position[covered][:, :3], axis=1) > 0) > 0.99
+
+
+def test_render_counts_fragments_only_when_asked(renderer):
+    renderer.render("phong", SIZE)
+    assert renderer.stats.fragments == 0 and renderer.stats.evaluations == 0
+    renderer.render("phong", SIZE, count_fragments=True)
+    fragments = renderer.stats.fragments
+    # the sphere's disc (radius tan(asin(1/4)) / tan(20 deg) of half the height) passes the
+    # depth test once, and some back faces drawn before the front ones over them again
+    r = np.tan(np.arcsin(0.25)) / np.tan(np.radians(20.0)) * SIZE[1] / 2
+    assert 0.95 * np.pi * r * r < fragments < 2.0 * np.pi * r * r
+    assert renderer.stats.evaluations == fragments
+
+
+def test_the_flat_layout_gives_each_face_its_own_last_vertex_and_keeps_the_winding(renderer):
+    from app.render.gpu_mesh import flat_layout
+
+    mesh = renderer.meshes[0]
+    vertices, indices = flat_layout(mesh.positions, mesh.faces)
+    n_faces = len(mesh.faces)
+    assert (indices[:, 2] == np.arange(n_faces)).all()  # face f's provoking vertex is f
+    assert len(vertices) <= n_faces + 0.05 * len(mesh.positions)  # ~F vertices, not F + V
+    drawn = vertices[indices.astype(np.int64), :3].astype(np.float64)
+    exact = mesh.positions[mesh.faces]
+    rotated = [np.abs(drawn - np.roll(exact, k, axis=1)).max(axis=(1, 2)) < 1e-6 for k in range(3)]
+    assert np.logical_or.reduce(rotated).all()  # a cyclic rotation: the same front face
+    centroid = vertices[:n_faces, 3:6]
+    np.testing.assert_allclose(centroid, exact.mean(axis=1), atol=1e-6)
+    cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
+    unit = cross / np.linalg.norm(cross, axis=1, keepdims=True)
+    np.testing.assert_allclose(vertices[:n_faces, 6:9], unit, atol=1e-6)
+
+
+def test_the_flat_layout_is_built_when_flat_first_draws_and_only_then(renderer):
+    gpu = renderer.gpu_meshes[0]
+    renderer.render("phong", SIZE)
+    renderer.render("gouraud", SIZE)
+    assert gpu.flat_nbytes == 0 and gpu.nbytes > 0
+    writes = gpu.buffer_writes
+    renderer.render("flat", SIZE)
+    built = gpu.flat_nbytes
+    assert built > 0 and gpu.buffer_writes == writes + 2
+    renderer.render("flat", SIZE)
+    assert gpu.flat_nbytes == built and gpu.buffer_writes == writes + 2  # once
+    # about F vertices of 36 B and F index triples of 12 B
+    assert abs(built - 48 * gpu.face_count) < 0.05 * 48 * gpu.face_count
+
+
+def test_a_degenerate_face_gets_a_zero_normal_not_nan():
+    from app.render.gpu_mesh import flat_layout
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], float)
+    vertices, _ = flat_layout(positions, np.array([[0, 1, 2], [0, 1, 3], [0, 0, 0]]))
+    assert np.isfinite(vertices).all()
+    np.testing.assert_array_equal(vertices[0, 6:9], [0, 0, 1])
+    np.testing.assert_array_equal(vertices[1, 6:9], [0, 0, 0])  # collinear corners
+    np.testing.assert_array_equal(vertices[2, 6:9], [0, 0, 0])  # one vertex thrice
+
+
+def test_flat_draws_its_own_vertex_colour_whatever_convention_was_left_set(renderer):
+    """The flat layout relies on the last vertex being the provoking one: draw sets it."""
+    reference = renderer.render("flat", SIZE)
+    renderer.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION
+    try:
+        assert (renderer.render("flat", SIZE) == reference).all()
+    finally:
+        renderer.ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION
+
+
+def test_an_unknown_flat_path_is_refused_at_construction(gl_ctx):
+    with pytest.raises(ValueError, match="unknown flat path 'compute'"):
+        Renderer(gl_ctx, flat_path="compute")
