@@ -31,6 +31,7 @@ SCENE_LIMIT = 16 * MIB
 MESH_LIMIT = 2048 * MIB
 SHADER_LIMIT = 1 * MIB
 _MAX_FREE_NAME_TRIES = 10_000
+_EXIT_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 
 
 def describe_os_error(exc: OSError) -> str:
@@ -113,12 +114,20 @@ def _check_target(path: Path, overwrite: bool) -> None:
 
 @contextlib.contextmanager
 def _temporary_beside(path: Path) -> Iterator[tuple[BinaryIO, str]]:
-    """A temporary file in the target's folder, removed unless the caller renamed it away."""
+    """A temporary file in the target's folder, removed unless the caller renamed it away.
+
+    Signals are held while the file is created: a SIGTERM between mkstemp making the
+    file and the `try` below would otherwise leave it behind. A pending one is
+    delivered as the mask is restored, inside the `try`, so `finally` removes the file.
+    """
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _EXIT_SIGNALS)
     try:
         fd, tmp = tempfile.mkstemp(prefix=".shadelab-", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         raise ShadelabError(f"{path}: cannot write: {describe_os_error(exc)}") from None
     try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         with os.fdopen(fd, "wb") as f:
             yield f, tmp
     finally:
