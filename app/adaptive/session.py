@@ -8,12 +8,18 @@ is measured. `release()` frees them all: a new scene is a new Session.
 Frame times come from a `Timer` the caller gives (the benchmarks' interleaved
 loop from the command line, a viewer its own frames): given renderers and
 modes, the median milliseconds of a frame of each, at the session's size.
+
+`decide()` runs the decision at once; `steps()` is the same decision as a
+generator that does one unit of work per `next()` (one object's timing block,
+one reference, or one probe: a render and its ꟻLIP), so a viewer can spread it
+over frames. `set_view()` moves the camera (or resizes) and keeps the levels.
 """
 
 from __future__ import annotations
 
+import copy
 import time
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Generator, Hashable, Iterator
 from dataclasses import asdict, dataclass, field, replace
 
 import moderngl
@@ -26,6 +32,7 @@ from app.adaptive.choose import (
     cheapest_within,
     check_budget,
     check_frame_budget,
+    cost_order,
     most_accurate_within,
 )
 from app.adaptive.error import flip_map, object_errors, require_flip
@@ -33,7 +40,7 @@ from app.adaptive.ladder import Level, ladder
 from app.adaptive.reference import SUPERSAMPLING, RefImage, alone, reference, with_camera
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
-from app.scene.contract import MODES, Scene
+from app.scene.contract import MODES, Camera, Scene
 
 Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dict[str, float]]]
 
@@ -72,6 +79,15 @@ class Decision:
                 "decision_ms": self.cost_ms, "objects": [asdict(c) for c in self.choices]}
 
 
+@dataclass(frozen=True)
+class Step:
+    """One unit of a decision's work, done: "timing", "reference" or "probe" of an object."""
+
+    kind: str
+    object: int
+    ms: float  # wall milliseconds it took
+
+
 class Session:
     """One scene at one size: its ladders, the renderers and references built so far."""
 
@@ -96,6 +112,17 @@ class Session:
     def full_detail(self) -> Scene:
         """The scene with every object at its top level: what references are made of."""
         return replace(self.scene, objects=[lad[-1].object() for lad in self.ladders])
+
+    def set_view(self, camera: Camera, size: tuple[int, int]) -> None:
+        """Another camera or size for the same scene: the levels built so far stay (their
+        renderers follow the camera); references and probes, which depend on it, go."""
+        self.scene = replace(self.scene, camera=copy.deepcopy(camera))
+        self.size = tuple(size)
+        for r in self.renderers.values():
+            r.camera = self.scene.camera
+        self._references.clear()
+        self._errors.clear()
+        self._covered.clear()
 
     def renderer(self, i: int, level: int) -> Renderer:
         """Object `i` alone at `level`, loaded (and decimated) the first time it is asked for."""
@@ -154,20 +181,72 @@ class Session:
     def decide(self, budget: float | None = None, frame_budget: float | None = None) -> Decision:
         """Per object, the cheapest choice within the error `budget` (default 0.05), or with
         `frame_budget` (ms) the most accurate whose frame fits. Mesh levels' face counts are
-        the decimation's targets."""
-        start = time.perf_counter()
-        before = dict(self.spent)
-        models = [self.cost_model(i) for i in range(len(self.ladders))]
+        the decimation's targets. All of `steps()` at once."""
+        work = self.steps(budget, frame_budget)
+        while True:
+            try:
+                next(work)
+            except StopIteration as done:
+                return done.value
+
+    def steps(self, budget: float | None = None, frame_budget: float | None = None,
+              fallback: bool = False) -> Generator[Step, None, Decision]:
+        """`decide()` one unit of work per `next()`: yields each Step done, returns the
+        Decision. The last `next()` only chooses (no render). With `fallback`, a frame budget
+        no choice fits gives each object its cheapest candidate (`within_budget` false)
+        instead of an error. Budgets are checked on the first `next()`."""
+        before, busy = dict(self.spent), 0.0
+        work = self._work(budget, frame_budget, fallback)
+        while True:
+            start = time.perf_counter()
+            try:
+                kind, i = next(work)
+            except StopIteration as done:
+                decision = done.value
+                busy += (time.perf_counter() - start) * 1e3
+                decision.cost_ms = {k: self.spent[k] - before[k] for k in self.spent}
+                decision.cost_ms["total"] = busy
+                return decision
+            ms = (time.perf_counter() - start) * 1e3
+            busy += ms
+            yield Step(kind, i, ms)
+
+    def _work(self, budget: float | None, frame_budget: float | None, fallback: bool
+              ) -> Generator[tuple[str, int], None, Decision]:
+        """The decision's units of work, each followed by a yield of what it was."""
         if frame_budget is None:
             budget = check_budget(DEFAULT_BUDGET if budget is None else budget)
+        else:
+            frame_budget = check_frame_budget(frame_budget)
+        models = []
+        for i in range(len(self.ladders)):
+            models.append(self.cost_model(i))
+            yield "timing", i
+        if frame_budget is None:
+            for i, model in enumerate(models):
+                for c in cost_order(self.candidates(i), model.predict):  # cheapest_within's order
+                    yield from self._probe(i, c)
+                    if self.error(i, c) <= budget:
+                        break
+            # every error needed is measured: choosing renders nothing more
             choices = [self._within_error(i, models[i], budget) for i in range(len(models))]
             about = {"kind": "error", "flip": budget}
         else:
-            choices = self._within_frame(models, check_frame_budget(frame_budget))
+            for i, cands in enumerate(self._fitting(models, frame_budget, fallback)):
+                for c in cands:
+                    yield from self._probe(i, c)
+            choices = self._within_frame(models, frame_budget, fallback)
             about = {"kind": "frame", "ms": frame_budget}
-        cost = {k: self.spent[k] - before[k] for k in self.spent}
-        cost["total"] = (time.perf_counter() - start) * 1e3
-        return Decision(choices, about, sum(c.predicted_ms for c in choices), cost)
+        return Decision(choices, about, sum(c.predicted_ms for c in choices))
+
+    def _probe(self, i: int, c: Candidate) -> Iterator[tuple[str, int]]:
+        """Object `i`'s reference (the first time), then `c`'s error, each a unit of work."""
+        if i not in self._references:
+            self.reference(i)
+            yield "reference", i
+        if (i, c) not in self._errors:
+            self.errors(i, c)
+            yield "probe", i
 
     def _choice(self, i: int, c: Candidate, model: CostModel, within: bool) -> Choice:
         lv = self.ladders[i][c.level]
@@ -179,22 +258,35 @@ class Session:
                                     lambda c: self.error(i, c), budget)
         return self._choice(i, c, model, within)
 
-    def _within_frame(self, models: list[CostModel], frame_ms: float) -> list[Choice]:
-        options = []
+    def _fitting(self, models: list[CostModel], frame_ms: float, fallback: bool
+                 ) -> list[list[Candidate]]:
+        """Per object, the candidates whose frame fits `frame_ms` alone (with `fallback`,
+        the cheapest when none does)."""
+        fitting = []
         for i, model in enumerate(models):
             cands = self.candidates(i)
             fits = [c for c in cands if model.predict(c) <= frame_ms]
-            if not fits:
+            if not fits and not fallback:
                 cheapest = min(model.predict(c) for c in cands)
                 raise ShadelabError(f"--frame-budget {frame_ms:g}: object[{i}] alone is predicted "
                                     f"at {cheapest:.2f} ms at best")
-            options.append([(c, model.predict(c), self.error(i, c)) for c in fits])
+            fitting.append(fits or cost_order(cands, model.predict)[:1])
+        return fitting
+
+    def _within_frame(self, models: list[CostModel], frame_ms: float, fallback: bool = False
+                      ) -> list[Choice]:
+        fitting = self._fitting(models, frame_ms, fallback)
+        options = [[(c, models[i].predict(c), self.error(i, c)) for c in fits]
+                   for i, fits in enumerate(fitting)]
         picks = most_accurate_within(options, frame_ms)
-        if picks is None:
+        if picks is not None:
+            return [self._choice(i, c, models[i], True) for i, c in enumerate(picks)]
+        if not fallback:
             least = sum(min(cost for _, cost, _ in opts) for opts in options)
             raise ShadelabError(f"--frame-budget {frame_ms:g}: the cheapest choices together are "
                                 f"predicted at {least:.2f} ms")
-        return [self._choice(i, c, models[i], True) for i, c in enumerate(picks)]
+        cheapest = [cost_order(fits, models[i].predict)[0] for i, fits in enumerate(fitting)]
+        return [self._choice(i, c, models[i], False) for i, c in enumerate(cheapest)]
 
     # ------------------------------------------------------------ the result
 
