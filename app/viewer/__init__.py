@@ -28,6 +28,7 @@ def run_viewer(scene: str | None = None, options: ViewerOptions | None = None) -
     from app.viewer.scene_source import SceneSource
 
     options = options or ViewerOptions()
+    options.check()
     source = SceneSource(Path(scene) if scene else None, options.up)
     size = options.size or tuple(source.load().render.size)  # parse errors before a window
     window = Window("shadelab", size, vsync=options.vsync)

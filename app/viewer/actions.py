@@ -76,6 +76,9 @@ class Actions:
     def do_hud(self) -> None:
         self.state.hud = not self.state.hud
 
+    def do_auto(self) -> None:
+        self.state.auto = not self.state.auto
+
     # ------------------------------------------------------------ normals and material
 
     def do_crease(self) -> None:

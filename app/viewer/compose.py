@@ -11,7 +11,7 @@ import moderngl
 import numpy as np
 
 from app.render.programs import ProgramCache
-from app.render.renderer import DrawStats, Renderer
+from app.render.renderer import DrawStats, Modes, Renderer
 from app.scene.contract import MODES, Camera
 from app.viewer.glstate import GLRegistry
 from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs
@@ -68,8 +68,9 @@ class FrameComposer:
             target.release()
 
     def draw_view(self, renderer: Renderer, state: ViewState, screen: moderngl.Framebuffer,
-                  size: tuple[int, int]) -> list[DrawStats]:
-        """Clear `screen` to the scene's background and draw the 3D view; the draws' stats."""
+                  size: tuple[int, int], modes: Modes | None = None) -> list[DrawStats]:
+        """Clear `screen` to the scene's background and draw the 3D view; the draws' stats.
+        `modes` (one per object: auto) replaces the state's mode in the single view."""
         w, h = size
         screen.viewport = (0, 0, w, h)
         screen.use()
@@ -81,7 +82,7 @@ class FrameComposer:
         if state.view == "difference":
             return [self.difference.draw(renderer, state.mode, screen, (0, 0, w, h),
                                          background, count)]
-        return [self._draw_panel(renderer, state, state.mode, (0, 0, w, h), count)]
+        return [self._draw_panel(renderer, state, modes or state.mode, (0, 0, w, h), count)]
 
     def draw_hud(self, renderer: Renderer, state: ViewState, layout: HudLayout,
                  size: tuple[int, int]) -> None:
@@ -125,7 +126,7 @@ class FrameComposer:
             renderer.camera = camera  # the orbit camera, which the mouse moves
         return stats
 
-    def _draw_panel(self, renderer: Renderer, state: ViewState, mode: str, rect: Rect,
+    def _draw_panel(self, renderer: Renderer, state: ViewState, mode: Modes, rect: Rect,
                     count: bool) -> DrawStats:
         x, y, w, h = rect
         stats = renderer.draw(mode, w, h, count_fragments=count, origin=(x, y))

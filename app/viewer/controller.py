@@ -21,6 +21,7 @@ from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
 from app.viewer import edits, keymap
 from app.viewer.actions import Actions
+from app.viewer.auto import AutoQuality
 from app.viewer.camera import OrbitCamera
 from app.viewer.compose import FrameComposer
 from app.viewer.glstate import GLRegistry
@@ -54,6 +55,7 @@ class ViewerController:
         self.registry = GLRegistry()
         self.renderer = Renderer(ctx, self.shader_dir)
         self.shot = PendingShot()
+        self.auto = AutoQuality(ctx, self.shader_dir, self.options.budget, self.options.frame_budget)
         self._title = ""
         try:
             self.composer = FrameComposer(ctx, self.renderer.programs, self.registry)
@@ -87,6 +89,7 @@ class ViewerController:
         edits.apply_crease(scene, own, self.state.crease, self.state.crease_angle)
         camera = self.orbit.camera if keep_camera else None
         self.renderer.load(scene)
+        self.auto.release()  # the old scene's levels
         self.own_normals = own
         self._file_camera = copy.deepcopy(scene.camera)
         self.orbit = OrbitCamera(copy.deepcopy(self.renderer.camera))
@@ -176,6 +179,7 @@ class ViewerController:
         except ShadelabError as exc:
             self._error(f"normals: {exc}")
         self.renderer.camera = camera
+        self.auto.release()  # levels carry the old normals
 
     def request_screenshot(self, what: str) -> None:
         if not self.has_area:
@@ -230,6 +234,7 @@ class ViewerController:
     def reload_shaders(self) -> None:
         """Recompile every program; on an error keep drawing with the last good ones."""
         errors = recompile_shaders(self.renderer)
+        self.auto.release()  # auto's renderers and timings belong to the old programs
         self.status.shader_error = "; ".join(errors)
         if errors:
             self.hooks.announce(f"shader error: {self.status.shader_error}")
@@ -257,7 +262,7 @@ class ViewerController:
         if not self.has_area:
             return False
         self.timer.tick(now)
-        self.status.panels = self.composer.draw_view(self.renderer, self.state, screen, self.size)
+        self.status.panels = self._draw_view(screen, now)
         self._maybe_screenshot(screen, "view")
         if self.state.hud:
             self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size)
@@ -265,6 +270,21 @@ class ViewerController:
         self.status.frames += 1
         self._update_title()
         return True
+
+    def _draw_view(self, screen: moderngl.Framebuffer, now: float) -> list:
+        """The 3D view; with auto on (single view), one unit of deciding work first, and the
+        last complete choice drawn (the scene's own mode until there is one)."""
+        if not (self.state.auto and self.state.view == "single"):
+            if not self.state.auto:
+                self.auto.release()
+            return self.composer.draw_view(self.renderer, self.state, screen, self.size)
+        self.auto.update(self.renderer.scene, self.orbit.camera, self.size, now)
+        drawn = self.auto.drawing()
+        if drawn is None:
+            return self.composer.draw_view(self.renderer, self.state, screen, self.size)
+        renderer, modes = drawn
+        renderer.camera = self.orbit.camera
+        return self.composer.draw_view(renderer, self.state, screen, self.size, modes)
 
     def _maybe_screenshot(self, screen: moderngl.Framebuffer, stage: str) -> None:
         if self.shot.stage != stage:
@@ -295,6 +315,8 @@ class ViewerController:
 
     def release(self) -> None:
         """Release every GL object the controller and its renderer allocated."""
+        if hasattr(self, "auto"):
+            self.auto.release()
         if hasattr(self, "composer"):
             self.composer.release()
         self.registry.release_all()

@@ -27,6 +27,8 @@ KEYMAP: tuple[Binding, ...] = (
     Binding(("2", "KP_2", "G"), "mode gouraud", "2 / G", "Gouraud shading (once per vertex)"),
     Binding(("3", "KP_3", "P"), "mode phong", "3 / P", "Phong shading (once per fragment)"),
     Binding(("M", "TAB"), "cycle_mode", "M / Tab", "cycle flat -> Gouraud -> Phong"),
+    Binding(("A",), "auto", "A", "auto: per object mode and detail within the frame budget "
+            "while moving, the error budget when still"),
     Binding(("B",), "split", "B", "split view: the three modes side by side"),
     Binding(("D",), "difference", "D", "difference view: |mode - Phong| as a heat map"),
     Binding(("N",), "normals", "N", "normals: off / vertex / face / both"),

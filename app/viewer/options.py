@@ -9,10 +9,12 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.adaptive.choose import DEFAULT_BUDGET, check_budget, check_frame_budget
 from app.argparsing import ArgumentParser, size_arg
 from app.scene.contract import MODES, UP_AXES
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
+DEFAULT_FRAME_BUDGET = 33.0  # ms: auto's budget while the camera moves (30 fps)
 
 
 @dataclass
@@ -26,6 +28,13 @@ class ViewerOptions:
     script: Path | None = None            # debug: actions to play (see app/viewer/script.py)
     poll_interval: float = 0.25           # seconds between hot-reload checks
     up: str | None = None                 # a mesh file's up axis (default: y)
+    budget: float = DEFAULT_BUDGET        # A, camera still: mean ꟻLIP per object
+    frame_budget: float = DEFAULT_FRAME_BUDGET  # A, camera moving: milliseconds
+
+    def check(self) -> None:
+        """Refuse bad budgets (one-line ShadelabError) before any window opens."""
+        check_budget(self.budget)
+        check_frame_budget(self.frame_budget)
 
     def screenshots(self) -> Path:
         if self.screenshot_dir is not None:
@@ -48,6 +57,11 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--up", choices=UP_AXES,
                         help="a mesh file's up axis, turned to point up (default: y; e.g. z for "
                              "CAD and Blender exports)")
+    parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET,
+                        help=f"auto (A), camera still: mean ꟻLIP per object (default {DEFAULT_BUDGET:g})")
+    parser.add_argument("--frame-budget", type=float, default=DEFAULT_FRAME_BUDGET, metavar="MS",
+                        help="auto (A), camera moving: frame milliseconds "
+                             f"(default {DEFAULT_FRAME_BUDGET:g})")
     parser.add_argument("--script", type=Path, help=argparse.SUPPRESS)  # debug and soak tests
     parser.add_argument("--poll-interval", type=float, default=0.25, help=argparse.SUPPRESS)
 
@@ -56,7 +70,7 @@ def options_from_args(args: argparse.Namespace) -> ViewerOptions:
     return ViewerOptions(size=args.size, mode=args.mode, screenshot_dir=args.screenshot_dir,
                          vsync=args.vsync, hud=args.hud, shader_dir=args.shader_dir,
                          script=args.script, poll_interval=args.poll_interval,
-                         up=args.up)
+                         up=args.up, budget=args.budget, frame_budget=args.frame_budget)
 
 
 def build_parser() -> argparse.ArgumentParser:

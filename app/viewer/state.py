@@ -24,6 +24,7 @@ class ViewState:
     crease_angle: float = edits.DEFAULT_CREASE
     light: int = 0                # selected light
     vsync: bool = True
+    auto: bool = False            # A: each object's mode and level chosen by the budgets
 
 
 @dataclass

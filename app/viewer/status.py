@@ -24,14 +24,17 @@ class HudSource(Protocol):
     source: Any
     own_normals: list[ObjectNormals]
     size: tuple[int, int]
+    auto: Any
 
 MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
+AUTO_OBJECTS = 4  # per-object lines of auto's choice; more objects are counted, not listed
 
 
 def hud_layout(c: HudSource, now: float) -> HudLayout:
     """Everything the HUD shows this frame; app/viewer/layout.py places it."""
     status = status_lines(c, now)
-    layout = HudLayout(status=status, brief=[status[0], *message_lines(c.status)],
+    brief = [status[0], *auto_lines(c), *message_lines(c.status)]
+    layout = HudLayout(status=status, brief=brief,
                        help=keymap.help_lines() if c.state.help else None)
     if c.state.view == "split":
         layout.labels = [(_panel_label(s), r) for s, r in zip(c.status.panels, split_rects(*c.size),
@@ -48,9 +51,11 @@ def _panel_label(stats: DrawStats) -> str:
 def status_lines(c: HudSource, now: float) -> list[str]:
     state, status = c.state, c.status
     ms, fps = c.timer.snapshot(now)
+    mode = "AUTO" if state.auto and state.view == "single" else MODE_NAMES[state.mode].upper()
     lines = [
-        f"{MODE_NAMES[state.mode].upper()} ({state.view} view)   {ms:.1f} ms/frame (median 1 s)"
+        f"{mode} ({state.view} view)   {ms:.1f} ms/frame (median 1 s)"
         f"   {fps:.0f} fps   vsync {_on(state.vsync)}   H: keys",
+        *auto_lines(c),
         _geometry_line(c),
         _lighting_cost_line(status.panels),
         _light_line(c),
@@ -60,6 +65,38 @@ def status_lines(c: HudSource, now: float) -> list[str]:
         f"{c.renderer.programs.compile_count} compiled; mode switches compile nothing)",
     ]
     return lines + message_lines(status)
+
+
+def auto_lines(c: HudSource) -> list[str]:
+    """With A on: the budget in force, the work in progress, and per object the mode, level,
+    faces, predicted ꟻLIP and predicted ms of the choice drawn (app/viewer/auto.py)."""
+    if not c.state.auto:
+        return []
+    if c.state.view != "single":
+        return ["auto (A): paused (single view only)"]
+    a = c.auto
+    budget = (f"frame budget {a.frame_budget:g} ms (moving)" if a.moving
+              else f"FLIP budget {a.budget:g} (still)")
+    d = a.decision
+    drawn = f", {d.budget['kind']} choice {d.predicted_frame_ms:.1f} ms" if d else ", no choice yet"
+    work = ""
+    if a.deciding:
+        last = a.steps[-1] if a.steps else None
+        work = f", deciding: step {len(a.steps)}" + (f" {last.kind} {last.ms:.0f} ms" if last else "")
+    lines = [f"auto (A): {budget}{drawn}{work}"]
+    if d is not None:
+        lines += [_choice_line(ch) for ch in d.choices[:AUTO_OBJECTS]]
+        if len(d.choices) > AUTO_OBJECTS:
+            lines.append(f"  ... {len(d.choices) - AUTO_OBJECTS} more objects")
+    if a.message:
+        lines.append(ERROR_PREFIX + a.message)
+    return lines
+
+
+def _choice_line(ch: Any) -> str:
+    over = "" if ch.within_budget else " over budget"
+    return (f"  {ch.object} {ch.mesh.split('/')[-1]}: {MODE_NAMES[ch.mode]}, {ch.lod}, "
+            f"{count(ch.faces)} f, FLIP {ch.predicted_error:.3f}, {ch.predicted_ms:.1f} ms{over}")
 
 
 def message_lines(status: Any) -> list[str]:
@@ -82,7 +119,8 @@ def program_key_line(c: HudSource) -> str:
     names what the program models: `phong 1d 1p 0s att spec 2-sided float32`.
     """
     renderer = c.renderer
-    modes = [s.mode for s in c.status.panels] or [c.state.mode]
+    modes = list(dict.fromkeys(m for s in c.status.panels for m in s.mode.split(","))) \
+        or [c.state.mode]  # an auto draw's stats name its modes "flat,phong"
     if c.state.view == "difference" and "phong" not in modes:
         modes.append("phong")
     keys = [key for mode in modes for key in scene_keys(renderer.scene, renderer.lights, mode,
@@ -126,6 +164,8 @@ def _geometry_line(c: HudSource) -> str:
 
 def _lighting_cost_line(panels: list[DrawStats]) -> str:
     """Lighting evaluations per frame (per light loop): what each mode pays for."""
+    if len(panels) == 1 and panels[0].per == "mixed":  # auto: each object in its own mode
+        return f"lighting evaluations/frame: {count(panels[0].evaluations)} (per object's mode)"
     if len(panels) == 1:
         return f"lighting evaluations/frame: {count(panels[0].evaluations)} " \
                f"(one per {panels[0].per})"

@@ -1,0 +1,217 @@
+"""Auto quality in the viewer (key A): each object's mode and level of detail, chosen as it
+is drawn.
+
+While the camera moves (it changed within the last STILL_AFTER seconds) the
+choice answers the frame-time budget; once it is still, the error budget at the
+view it rests at (VTK's interactive and still update rates). Deciding is spread
+over frames: `update()` runs at most one unit of the session's decision per frame
+(one object's timing block, one reference, or one probe: a render and its ꟻLIP,
+app/adaptive/session.py `Session.steps`) and the last complete choice is drawn
+meanwhile. The levels live in one Session per scene; a new scene releases them.
+"""
+
+from __future__ import annotations
+
+import copy
+import statistics
+import time
+from collections.abc import Generator, Hashable
+from dataclasses import dataclass, replace
+
+import moderngl
+
+from app.adaptive.choose import DEFAULT_BUDGET
+from app.adaptive.session import Decision, Session, Step, Timer
+from app.errors import ShadelabError
+from app.render.renderer import Renderer
+from app.scene.contract import Camera, Scene
+from app.viewer.options import DEFAULT_FRAME_BUDGET
+
+STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
+TIMING_FRAMES = 3            # per (level, mode) in a timing block, after one warm-up draw
+
+
+class OwnFrames:
+    """A Timer on the viewer's context: each renderer in each mode drawn TIMING_FRAMES times
+    offscreen at `size` (clear, draw, finish); the median wall ms of each."""
+
+    def __init__(self, ctx: moderngl.Context, frames: int = TIMING_FRAMES) -> None:
+        self.ctx, self.frames = ctx, frames
+        self.size = (1, 1)
+
+    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple
+                 ) -> dict[Hashable, dict[str, float]]:
+        w, h = self.size
+        parts = [self.ctx.renderbuffer((w, h), 4), self.ctx.depth_renderbuffer((w, h))]
+        fbo = self.ctx.framebuffer([parts[0]], parts[1])
+        try:
+            fbo.use()
+            return {key: {m: self._median(fbo, r, m) for m in modes} for key, r in renderers.items()}
+        finally:
+            for obj in (fbo, *parts):
+                obj.release()
+
+    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str) -> float:
+        w, h = self.size
+        r.draw(mode, w, h)  # warm-up: the program is compiled outside the timed draws
+        times = []
+        for _ in range(self.frames):
+            start = time.perf_counter()
+            fbo.clear(depth=1.0)
+            r.draw(mode, w, h)
+            self.ctx.finish()
+            times.append((time.perf_counter() - start) * 1e3)
+        return statistics.median(times)
+
+
+@dataclass(frozen=True)
+class Target:
+    """What a decision answers: its budget kind, the scene's edits, and (error) the view."""
+
+    kind: str        # "frame" | "error"
+    edits: str
+    view: tuple      # the camera and size for "error"; the size only for "frame"
+
+
+def view_key(camera: Camera, size: tuple[int, int]) -> tuple:
+    return (tuple(camera.eye), tuple(camera.target), tuple(camera.up), camera.fov_y,
+            camera.near, camera.far, tuple(size))
+
+
+def edits_key(scene: Scene) -> str:
+    """The lights and materials the viewer edits in place (a probe depends on them)."""
+    return repr((scene.lights, [o.material for o in scene.objects]))
+
+
+class AutoQuality:
+    """The viewer's side of adaptive quality: the session, the decision in progress (one
+    unit of work per frame), and the renderer drawing the last complete decision."""
+
+    def __init__(self, ctx: moderngl.Context, shader_dir=None, budget: float = DEFAULT_BUDGET,
+                 frame_budget: float = DEFAULT_FRAME_BUDGET) -> None:
+        self.ctx, self.shader_dir = ctx, shader_dir
+        self.budget, self.frame_budget = budget, frame_budget
+        self.own_timer = OwnFrames(ctx)
+        self.timer: Timer = self.own_timer  # tests give a deterministic one
+        self.session: Session | None = None
+        self.decision: Decision | None = None  # the one drawn
+        self.renderer: Renderer | None = None  # draws `decision`
+        self.moving = False
+        self.message = ""
+        self.steps: list[Step] = []  # of the decision in progress (or the last one)
+        self.frame_steps = 0         # units of work the last update did: 0 or 1
+        self._scene: Scene | None = None
+        self._work: Generator[Step, None, Decision] | None = None
+        self._working_for: Target | None = None
+        self._done: dict[Target, Decision | None] = {}  # None: that decision failed
+        self._drawn_levels: tuple | None = None
+        self._view: tuple | None = None
+        self._moved_at = float("-inf")
+
+    @property
+    def deciding(self) -> str | None:
+        """The budget kind of the decision in progress, if any."""
+        return self._working_for.kind if self._work is not None else None
+
+    def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
+        """Before a frame: note camera motion, then do at most one unit of deciding work."""
+        self.frame_steps = 0
+        if scene is not self._scene:
+            self.release()
+            self._scene = scene
+        view = view_key(camera, size)
+        if self._view is not None and view != self._view:
+            self._moved_at = now
+        self._view = view
+        self.moving = now - self._moved_at < STILL_AFTER
+        target = self._target(scene, view)
+        if target in self._done:
+            self._stop_work()
+            if self._done[target] is not None and self._done[target] is not self.decision:
+                self._draw(self._done[target])
+            return
+        if self._working_for != target:
+            self._start(scene, camera, size, target)
+        else:
+            self._step(target)
+
+    def _target(self, scene: Scene, view: tuple) -> Target:
+        if self.moving:  # frame time barely depends on the view: one choice per size
+            return Target("frame", edits_key(scene), view[-1:])
+        return Target("error", edits_key(scene), view)
+
+    def _start(self, scene: Scene, camera: Camera, size: tuple[int, int], target: Target) -> None:
+        """A new decision at this view; the session is made first, in a frame of its own."""
+        self._stop_work()
+        self.frame_steps = 1
+        if self.session is None:
+            try:
+                self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
+                                       size, self.timer)
+            except ShadelabError as exc:
+                self._fail(target, exc)
+            return
+        self.session.set_view(camera, size)
+        self.own_timer.size = tuple(size)
+        kwargs = {"frame_budget": self.frame_budget} if target.kind == "frame" else \
+            {"budget": self.budget}
+        self._work, self._working_for, self.steps = self.session.steps(fallback=True, **kwargs), \
+            target, []
+        self._step(target)
+
+    def _step(self, target: Target) -> None:
+        self.frame_steps = 1
+        try:
+            self.steps.append(next(self._work))
+        except StopIteration as done:
+            self._stop_work()
+            for old in [t for t in self._done if t.kind == "error"]:  # one still view kept
+                del self._done[old]
+            self._done[target] = done.value
+            self.message = ""
+            self._draw(done.value)
+        except ShadelabError as exc:
+            self._fail(target, exc)
+
+    def _fail(self, target: Target, exc: ShadelabError) -> None:
+        self._stop_work()
+        self._done[target] = None
+        self.message = f"auto: {exc}"
+
+    def _stop_work(self) -> None:
+        if self._work is not None:
+            self._work.close()
+        self._work, self._working_for = None, None
+
+    def _draw(self, decision: Decision) -> None:
+        """Draw `decision` from now on; a renderer is loaded only when its levels change."""
+        levels = tuple(c.level for c in decision.choices)
+        if levels != self._drawn_levels:
+            r = Renderer(self.ctx, self.shader_dir)
+            try:
+                r.load(self.session.chosen_scene(decision))
+            except ShadelabError as exc:
+                r.release()
+                self.message = f"auto: {exc}"
+                return
+            if self.renderer is not None:
+                self.renderer.release()
+            self.renderer, self._drawn_levels = r, levels
+        self.decision = decision
+
+    def drawing(self) -> tuple[Renderer, tuple[str, ...]] | None:
+        """The renderer and per-object modes to draw, once a decision is complete."""
+        if self.renderer is None or self.decision is None:
+            return None
+        return self.renderer, self.decision.modes
+
+    def release(self) -> None:
+        """Free the levels, references and drawn renderer (the scene changed, or auto is off)."""
+        self._stop_work()
+        if self.renderer is not None:
+            self.renderer.release()
+        if self.session is not None:
+            self.session.release()
+        self.session, self.renderer, self.decision, self._scene = None, None, None, None
+        self._drawn_levels, self._done, self.steps = None, {}, []
+        self._view, self._moved_at, self.moving = None, float("-inf"), False

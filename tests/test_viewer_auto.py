@@ -1,0 +1,243 @@
+"""Auto quality in the viewer (key A, issue 14): headless window, real GL, real probes.
+
+Frame times come from a deterministic work-count timer (no timed tests): a
+frame costs its faces plus its weighted lighting evaluations, counted by a real
+draw, as in tests/test_adaptive.py. The oracle for a still camera is the
+non-interactive `Session.decide` at the same view and size, on a Session of its
+own; for the spreading, the counts of units of work each frame did.
+"""
+
+import copy
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from app.adaptive.session import Session
+from app.platforms.headless import HeadlessContext
+from app.viewer import main as viewer_main
+from app.viewer.auto import STILL_AFTER
+from app.viewer.layout import Box
+from app.viewer.options import ViewerOptions
+from app.viewer.status import status_lines
+from tests.support.viewer import LOW_POLY_SCENE, HeadlessViewer, write_scene
+
+SIZE = (64, 48)
+MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}
+FRAMES = 400  # enough for any decision here, one unit of work a frame
+
+
+class WorkTimer:
+    """Timer: ms = 1e-3 (faces + weight x evaluations) + 0.2 of a real draw; counts its calls."""
+
+    def __init__(self, size=SIZE) -> None:
+        self.size, self.calls = size, 0
+
+    def __call__(self, renderers, modes):
+        self.calls += 1
+        out = {}
+        for key, r in renderers.items():
+            out[key] = {}
+            for m in modes:
+                r.render(m, self.size)
+                s = r.stats
+                out[key][m] = 1e-3 * (s.faces + MODE_WEIGHT[m] * s.evaluations) + 0.2
+        return out
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHADELAB_CACHE", str(tmp_path / "cache"))
+
+
+def open_viewer(gl_headless, scene: Path, tmp_path: Path, size=SIZE, **options):
+    v = HeadlessViewer(gl_headless, scene, size, ViewerOptions(screenshot_dir=tmp_path, **options))
+    v.timer = WorkTimer(size)
+    v.controller.auto.timer = v.timer
+    return v
+
+
+@pytest.fixture
+def viewer(gl_headless: HeadlessContext, tmp_path: Path):
+    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path)
+    yield v
+    v.close()
+
+
+def settle(v: HeadlessViewer, kind: str, frames: int = FRAMES) -> list[int]:
+    """Frames until a complete `kind` decision is drawn and none is in progress; the units
+    of work each frame did."""
+    auto, work = v.controller.auto, []
+    for _ in range(frames):
+        v.frame()
+        work.append(auto.frame_steps)
+        if auto.decision is not None and auto.decision.budget["kind"] == kind and \
+                auto.deciding is None:
+            return work
+    raise AssertionError(f"no {kind} decision in {frames} frames")
+
+
+def oracle(v: HeadlessViewer, **budget):
+    """`decide` on a Session of its own, at the viewer's camera and size now."""
+    c = v.controller
+    scene = replace(c.renderer.scene, camera=copy.deepcopy(c.orbit.camera))
+    session = Session(c.ctx, scene, c.size, WorkTimer(c.size))
+    try:
+        return session.decide(**budget)
+    finally:
+        session.release()
+
+
+def picks(decision) -> list[tuple[str, int]]:
+    return [(ch.mode, ch.level) for ch in decision.choices]
+
+
+def test_a_toggles_auto_and_off_releases_its_levels(viewer):
+    c = viewer.controller
+    viewer.key("A")
+    assert c.state.auto and c.auto.session is not None
+    settle(viewer, "error")
+    session = c.auto.session
+    assert session.renderers and c.status.panels[0].mode == ",".join(c.auto.decision.modes)
+    viewer.key("A")
+    assert not c.state.auto and c.auto.session is None and not session.renderers
+    assert c.status.panels[0].mode == c.state.mode  # the user's mode again
+
+
+def test_a_still_camera_converges_to_the_error_budget_choice_of_decide(viewer):
+    viewer.window.drag("left", 30, 10)  # a view of its own, not the file's
+    viewer.frame()
+    viewer.key("A")
+    settle(viewer, "error")
+    drawn = viewer.controller.auto.decision
+    assert drawn.budget == {"kind": "error", "flip": 0.05}
+    assert picks(drawn) == picks(oracle(viewer, budget=0.05))
+    assert all(ch.predicted_error <= 0.05 for ch in drawn.choices if ch.within_budget)
+
+
+def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(
+        gl_headless, tmp_path):
+    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=200.0), tmp_path,
+                    frame_budget=8.0)
+    try:
+        c, auto = v.controller, v.controller.auto
+        v.key("A")
+        for _ in range(FRAMES):  # drag every frame: the camera never rests
+            v.window.drag("left", 2, 0)
+            v.frame()
+            assert auto.moving
+            if auto.decision is not None and auto.deciding is None:
+                break
+        frame = auto.decision
+        assert frame.budget == {"kind": "frame", "ms": 8.0}
+        assert frame.predicted_frame_ms <= 8.0
+        # the frozen view the decision was probed at is the session's camera
+        scene = replace(c.renderer.scene, camera=copy.deepcopy(auto.session.scene.camera))
+        alone = Session(c.ctx, scene, c.size, WorkTimer(c.size))
+        try:
+            assert picks(frame) == picks(alone.decide(frame_budget=8.0))
+        finally:
+            alone.release()
+        v.frame(count=int(STILL_AFTER * 60) + 2)  # still for a moment
+        assert not auto.moving
+        settle(v, "error")
+        assert picks(auto.decision) == picks(oracle(v, budget=0.05))
+        v.window.drag("left", 2, 0)  # moving again: the frame choice is kept, not redone
+        v.frame()
+        assert auto.moving and auto.decision is frame and auto.deciding is None
+    finally:
+        v.close()
+
+
+def test_no_frame_does_more_than_one_unit_of_deciding_work(viewer):
+    c, auto = viewer.controller, viewer.controller.auto
+    viewer.key("A")
+    session_frame = auto.frame_steps  # the frame that made the session did only that
+    probes_before, timer_calls = 0, viewer.timer.calls
+    refs_before = 0
+    per_frame = []
+    for _ in range(FRAMES):
+        viewer.frame()
+        s = auto.session
+        probes, refs = len(s._errors), len(s._references)
+        calls = viewer.timer.calls
+        per_frame.append((probes - probes_before) + (refs - refs_before) + (calls - timer_calls))
+        probes_before, refs_before, timer_calls = probes, refs, calls
+        if auto.decision is not None and auto.deciding is None:
+            break
+    assert session_frame == 1 and auto.decision is not None
+    assert max(per_frame) == 1  # one timing block, one reference or one probe
+    kinds = [step.kind for step in auto.steps]
+    assert kinds[0] == "timing" and "reference" in kinds and "probe" in kinds
+    assert sum(per_frame) == len(auto.steps)  # every unit of work was a step of its own frame
+    assert len(per_frame) == len(auto.steps) + 1  # and the last frame only chose
+    assert c.status.frames > len(auto.steps)
+
+
+TWO_OBJECTS = LOW_POLY_SCENE.format(shininess=30.0) + """
+[[object]]
+mesh = "torus"
+translate = [1.2, 0.0, -0.5]
+scale = [0.5, 0.5, 0.5]
+[object.material]
+diffuse = [0.2, 0.5, 0.8]
+specular = [0.8, 0.8, 0.8]
+shininess = 90.0
+"""
+
+
+def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_path):
+    scene = tmp_path / "two.toml"
+    scene.write_text(TWO_OBJECTS)
+    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480))
+    try:
+        v.key("A")
+        settle(v, "error")
+        c = v.controller
+        lines = status_lines(c, v.now)
+        assert lines[0].startswith("AUTO (single view)")
+        assert any(line.startswith("auto (A): FLIP budget 0.05 (still), error choice") for line in lines)
+        for ch in c.auto.decision.choices:
+            line = [x for x in lines if x.startswith(f"  {ch.object} {ch.mesh}: ")]
+            assert len(line) == 1, lines
+            assert ch.lod in line[0] and f"FLIP {ch.predicted_error:.3f}" in line[0]
+            assert f"{ch.predicted_ms:.1f} ms" in line[0]
+        boxes: list[Box] = c.hud.boxes
+        status = [b for b in boxes if b.name == "status"][0]
+        assert any(x.startswith("  1 torus: ") for x in status.lines)  # drawn, not the brief
+        assert c.hud.placement.fits and all(b.inside((640, 480)) for b in boxes)
+    finally:
+        v.close()
+
+
+def test_a_new_scene_releases_the_old_levels(viewer, tmp_path):
+    c = viewer.controller
+    viewer.key("A")
+    settle(viewer, "error")
+    old = c.auto.session
+    path = write_scene(tmp_path, shininess=10.0, name="other.toml")
+    c.on_drop([str(path)])
+    assert not old.renderers and c.auto.session is None
+    settle(viewer, "error")
+    assert c.auto.session is not old and c.auto.session.scene.objects[0].material.shininess == 10.0
+
+
+def test_a_material_edit_re_decides(viewer):
+    c = viewer.controller
+    viewer.key("A")
+    settle(viewer, "error")
+    first = c.auto.decision
+    c.perform("shininess 5")
+    viewer.frame()
+    assert c.auto.deciding == "error"
+    settle(viewer, "error")
+    assert c.auto.decision is not first
+    assert picks(c.auto.decision) == picks(oracle(viewer, budget=0.05))
+
+
+@pytest.mark.parametrize("args", [["--budget", "nan"], ["--budget", "1.5"],
+                                  ["--frame-budget", "0"], ["--frame-budget", "-3"]])
+def test_bad_budgets_are_one_line_errors_before_a_window(args, capsys):
+    assert viewer_main(["no-such-scene.toml", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and args[0] in err
