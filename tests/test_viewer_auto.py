@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from app.adaptive.error import object_errors
+from app.adaptive.reference import reference
 from app.adaptive.session import Session
 from app.platforms.headless import HeadlessContext
 from app.viewer import main as viewer_main
@@ -113,6 +115,21 @@ def test_a_still_camera_converges_to_the_error_budget_choice_of_decide(viewer):
     assert drawn.budget == {"kind": "error", "flip": 0.05}
     assert picks(drawn) == picks(oracle(viewer, budget=0.05))
     assert all(ch.predicted_error <= 0.05 for ch in drawn.choices if ch.within_budget)
+
+
+def test_the_still_choice_on_screen_is_within_the_budget_of_the_ray_cast(viewer):
+    """The oracle is the float64 ray-cast of the sphere at the viewer's camera and size."""
+    c = viewer.controller
+    viewer.key("A")
+    settle(viewer, "error")
+    path, shot = viewer.screenshot()
+    assert path.name.endswith("-auto.png")
+    scene = replace(c.renderer.scene, camera=copy.deepcopy(c.orbit.camera))
+    ref = reference(c.ctx, scene, c.size)
+    assert ref.kind == "raycast"
+    flip = object_errors(ref.color, ref.covered, shot, ref.covered)["flip"]
+    predicted = c.auto.decision.choices[0].predicted_error
+    assert flip <= 0.05 and abs(flip - predicted) < 0.01, (flip, predicted)
 
 
 def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(

@@ -11,8 +11,9 @@ from app.viewer.state import ViewState
 
 
 def screenshot_name(stem: str, state: ViewState, what: str) -> str:
-    """`shadelab-sphere-phong.png`, `...-split-hud.png`, `...-diff-gouraud.png`."""
-    view = {"split": "split", "difference": f"diff-{state.mode}"}.get(state.view, state.mode)
+    """`shadelab-sphere-phong.png`, `...-split-hud.png`, `...-diff-gouraud.png`, `...-auto.png`."""
+    single = "auto" if state.auto else state.mode
+    view = {"split": "split", "difference": f"diff-{state.mode}"}.get(state.view, single)
     suffix = "-hud" if what == "hud" else ""
     return f"shadelab-{stem}-{view}{suffix}.png"
 
