@@ -153,6 +153,7 @@ def _cases(mesh_dir: Path):
     return scenes + [auto_scene("suzanne.ply", 3.0, 64.0, mesh_dir)]
 
 
+@pytest.mark.slow
 def test_auto_meets_the_budget_and_the_exhaustive_cost_in_95_percent_of_cases(gl_ctx, mesh_dir):
     within = cheap = feasible = 0
     for scene in _cases(mesh_dir):
@@ -269,6 +270,7 @@ def shadelab(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           text=True, timeout=600, env=env)
 
 
+@pytest.mark.slow
 def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     import json
 
@@ -290,6 +292,7 @@ def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09: object[0] alone"),
     (["--mode", "phong", "--budget", "0.05"], "go with --mode auto"),
 ])
+@pytest.mark.slow
 def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
     done = shadelab("render", "ball.toml", *args, "--out", "x.png", cwd=_scene_file(tmp_path).parent)
     err = done.stderr.strip()
@@ -297,6 +300,7 @@ def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.slow
 def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, mesh_dir):
     import csv
     import json
@@ -323,6 +327,7 @@ def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, 
     assert all((out / f).is_file() for f in ("scene.md", "pareto-object0.png", "pareto-image.png"))
 
 
+@pytest.mark.slow
 def test_bench_takes_a_mesh_file_as_its_scene(tmp_path, mesh_dir):
     import csv
 

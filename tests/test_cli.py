@@ -128,6 +128,7 @@ def test_egl_and_osmesa_give_the_same_image(tmp_path):
         assert np.array_equal(a, b), f"{mode}: {np.abs(a.astype(int) - b).max()}"
 
 
+@pytest.mark.slow
 def test_render_takes_a_mesh_file_and_notes_what_it_ignores(tmp_path, mesh_dir):
     r = shadelab("render", str(mesh_dir / "Duck.glb"), "--size", "64x48", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -139,6 +140,7 @@ def test_render_takes_a_mesh_file_and_notes_what_it_ignores(tmp_path, mesh_dir):
                                 "faces of 16301 (each surface is drawn once)")
 
 
+@pytest.mark.slow
 def test_init_writes_a_scene_that_renders_like_the_mesh_and_never_overwrites(tmp_path, mesh_dir):
     teapot = str(mesh_dir / "teapot.stl")
     r = shadelab("init", teapot, "--up", "z", cwd=tmp_path)

@@ -17,6 +17,10 @@ from app.errors import ShadelabError
 from tests.test_hostile_io import _no_core_and_small_files, _without_dac_override, shadelab
 from tests.test_hostile_limits import assert_usage_error
 
+# Every test here runs the real command in a subprocess (about a second each): out of
+# the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 TINY = ["--quick", "--faces", "80", "--sizes", "64x48", "--shininess", "8,64"]
 
 

@@ -18,6 +18,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+# Every test here runs the real command in a subprocess (about a second each): out of
+# the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 SMALL = ["--size", "32x24"]
 
 

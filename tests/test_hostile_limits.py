@@ -25,6 +25,10 @@ from tests.test_hostile_io import (
     shadelab,
 )
 
+# Every test here runs the real command in a subprocess (about a second each): out of
+# the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 
 def assert_usage_error(r, *words: str) -> None:
     """An option error: argparse's one line (`shadelab CMD: error: ...`), exit code 2."""

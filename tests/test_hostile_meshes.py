@@ -19,6 +19,10 @@ from app.errors import one_line
 from app.geometry.mesh_io import load_mesh_file
 from tests.test_hostile_io import SMALL, assert_one_line_error, shadelab
 
+# Every test here runs the real command in a subprocess (about a second each): out of
+# the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 WARNINGS_ARE_ERRORS = {**os.environ, "PYTHONWARNINGS": "error::RuntimeWarning"}
 
 

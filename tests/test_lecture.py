@@ -8,6 +8,10 @@ from app.lecture.registry import FIGURES, figure, parse_only
 from app.scene.parse import load_scene
 from tests.support.lecture import REPO, SCENES, SIZE, gallery_run, shadelab
 
+# These read one gallery run (a subprocess of `shadelab lecture`) or drive a browser or a
+# window: out of the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="session")
 def run(tmp_path_factory):
@@ -54,6 +58,7 @@ def test_the_page_names_the_machine_and_holds_every_caption_and_number(run):
     assert "http://" not in html and "https://" not in html  # no network
 
 
+@pytest.mark.slow
 def test_an_existing_folder_is_never_overwritten_without_force(tmp_path):
     out = tmp_path / "g"
     out.mkdir()
@@ -82,6 +87,7 @@ def test_bad_arguments_are_one_line_errors(tmp_path, args, message):
     assert not (tmp_path / "g").exists()
 
 
+@pytest.mark.slow
 def test_view_lecture_resolves_to_the_figure_scene(tmp_path):
     r = shadelab("view", "--lecture", "99", cwd=tmp_path)
     assert r.returncode == 2 and "no lecture figure 99" in r.stderr

@@ -12,6 +12,10 @@ from PIL import Image
 
 from tests.support.lecture import gallery_run
 
+# These read one gallery run (a subprocess of `shadelab lecture`) or drive a browser or a
+# window: out of the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 CHROMIUM = shutil.which("chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]

@@ -12,6 +12,10 @@ from app.scene.frame import prepare_frame
 from app.scene.parse import load_scene
 from tests.support.lecture import SIZE, gallery_run
 
+# These read one gallery run (a subprocess of `shadelab lecture`) or drive a browser or a
+# window: out of the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="session")
 def run(tmp_path_factory):

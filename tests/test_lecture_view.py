@@ -1,11 +1,14 @@
 """`shadelab view --lecture N` opens figure N's scene in the real viewer (Xvfb)."""
 
 import numpy as np
+import pytest
 
 from app.lecture.registry import figure
 from app.render.renderer import Renderer
 from app.scene.parse import load_scene
 from tests.support.viewer import Viewer, XServer
+
+pytestmark = pytest.mark.window  # a real viewer window under Xvfb
 
 SIZE = (160, 120)
 

@@ -236,6 +236,7 @@ def test_normals_and_wireframe_overlays(viewer):
     assert yellow.sum() > 20  # the vertex-normal lines' colour
 
 
+@pytest.mark.slow
 def test_resize_and_tiny_sizes_keep_rendering(viewer):
     _, first = viewer.screenshot()
     viewer.window.resize(400, 300)

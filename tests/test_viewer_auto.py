@@ -203,6 +203,7 @@ shininess = 90.0
 """
 
 
+@pytest.mark.slow
 def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_path):
     scene = tmp_path / "two.toml"
     scene.write_text(TWO_OBJECTS)
