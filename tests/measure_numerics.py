@@ -1,4 +1,4 @@
-"""Measure the numerical limits the README's "Numerical behaviour" states (a script, not a test).
+"""Measure the numerical limits docs/numerics.md states (a script, not a test).
 
     .venv/bin/python tests/measure_numerics.py            # all, ~1 minute on llvmpipe
     .venv/bin/python tests/measure_numerics.py far scale  # some

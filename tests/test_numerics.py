@@ -6,14 +6,14 @@ Three levels, each against the float64 reference (app/reference/lighting.py):
 1. lighting.glsl's own functions evaluated on exact float32 inputs (GlslEquation):
    the cases no rasteriser hits on purpose (N·L exactly 0, L = -V, a light exactly
    at the point, N·H rounded just below 0, -L·axis rounded above 1), with the value
-   worked out by hand where the README documents one.
+   worked out by hand where docs/numerics.md documents one.
 2. Whole renders of each case in each mode into float targets, colour included
    (tests/support/numerics.py): no NaN/Inf in colour, position or normal, the
    pixels within the suite's tolerance of the reference, no black pixel where the
    reference is lit, and the documented value.
 3. Scene validation: the inputs with no defined image are rejected at load.
 
-The README's "Numerical behaviour" section lists the behaviours.
+docs/numerics.md lists the behaviours.
 """
 
 import math

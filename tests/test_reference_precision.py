@@ -5,7 +5,7 @@ extremes test_numerics.py renders, against values computed in higher precision:
 `fractions.Fraction` where the value is rational (attenuation, the spot ramp) and
 `decimal` at 60 significant digits where it is not (square roots, atan, pow). The
 float64 inputs are taken as exact (Fraction(x) and Decimal(x) convert a float
-exactly), and the exact value follows the README's documented rules, which are
+exactly), and the exact value follows the rules docs/numerics.md documents, which are
 part of the definition, not errors: magnitudes below FLOAT32_MIN_NORMAL count as
 0, N·H is clamped to 1, 0^0 = 1, a term with a 0 coefficient or distance is left
 out, −L·axis <= 0 is outside every cone.

@@ -139,7 +139,7 @@ def test_numpy_specular_is_exact_at_high_shininess(n):
 
 def test_float32_pow_would_miss_the_bound():
     """What the twins replaced: pow of the float32-rounded N·H, emulated in numpy at n = 1e6,
-    is off by far more than the bound in the highlight (the README's 0.045)."""
+    is off by far more than the bound in the highlight (the old figure, 0.045)."""
     n = 1e6
     p, nv, lt, mat, exact, n_dot_l = cases(n)
     v = -p / np.linalg.norm(p)

@@ -1,6 +1,6 @@
 """`shadelab bench variants`: what specialised programs and lean buffers buy.
 
-Four measurements, printed as Markdown tables (the README's "Shader variants" quotes them):
+Four measurements, printed as Markdown tables (docs/variants.md quotes them):
 
 1. frame time, specialised programs against the uber program, for 1, 4 and 16
    lights of mixed types and for 4 lights with specular off, in every mode;

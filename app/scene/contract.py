@@ -22,7 +22,7 @@ MAX_LIGHTS = 16
 UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
 MAX_SIZE = 16384
 # Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
-# products of three stay finite and eye-space values fit float32 (README "Numerical behaviour").
+# products of three stay finite and eye-space values fit float32 (docs/numerics.md).
 # Mesh files and built-ins are held to the same limit (defined with the mesh type).
 # Colours, intensities and attenuation constants: <= MAX_INTENSITY, so the shader's
 # products (Is·ks, Ia·ka, ...) summed over 16 lights stay below float32's 3.4e38.

@@ -127,7 +127,7 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
     return "\n".join([
         f"# A scene for {Path(mesh).name}, written by `shadelab init`: edit it, then",
         f"# `shadelab render {out.name}` or `shadelab view {out.name}`. Every key but",
-        "# [[object]] mesh is optional (README, \"Scene files\", lists them all).",
+        "# [[object]] mesh is optional (docs/scene-format.md lists them all).",
         "",
         "# Framed from the front (+z) and a little above, at the distance where the mesh's",
         "# bounding sphere just fits the image.",
