@@ -1,28 +1,18 @@
 """Error of an image against its reference: ꟻLIP and the 8-bit statistics.
 
 Used at run time by adaptive quality (a probe's error decides a choice) and by
-the benchmarks (app/bench/metrics.py re-exports these). flip-evaluator is an
-optional dependency (shadelab[bench]); `require_flip` says so in one line.
+the benchmarks (app/bench/metrics.py re-exports these). ꟻLIP is NVIDIA's
+flip-evaluator, a dependency of the package: `--mode auto`'s budget is stated in it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from app.errors import ShadelabError
-
 # ꟻLIP's widest filter at 67 ppd reaches about 14 pixels; cropping to the pixels
 # that differ plus this margin gives the full image's map exactly, in half the time.
 _FLIP_MARGIN = 32
 OFF_BY = 2
-
-
-def require_flip(what: str) -> None:
-    """A one-line error when flip-evaluator, which `what` needs, is not installed."""
-    try:
-        import flip_evaluator  # noqa: F401
-    except ImportError:
-        raise ShadelabError(f"{what} needs flip-evaluator: pip install 'shadelab[bench]'") from None
 
 
 def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None = None
@@ -43,7 +33,7 @@ def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None
 
 def flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     """The per-pixel ꟻLIP error (H, W) of two 8-bit sRGB images."""
-    import flip_evaluator  # an optional dependency: shadelab[bench]
+    import flip_evaluator  # imported when first needed: it loads its own native module
 
     out = np.zeros(reference.shape[:2], dtype=np.float32)
     ys, xs = np.nonzero(np.any(reference != test, axis=-1))

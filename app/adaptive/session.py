@@ -35,7 +35,7 @@ from app.adaptive.choose import (
     cost_order,
     most_accurate_within,
 )
-from app.adaptive.error import flip_map, object_errors, require_flip
+from app.adaptive.error import flip_map, object_errors
 from app.adaptive.ladder import Level, ladder
 from app.adaptive.reference import SUPERSAMPLING, RefImage, alone, reference, with_camera
 from app.errors import ShadelabError
@@ -94,7 +94,6 @@ class Session:
     def __init__(self, ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
                  timer: Timer | None, k: int = SUPERSAMPLING) -> None:
         """`timer` may be None where nothing is decided (errors and references only)."""
-        require_flip("adaptive quality")
         self.ctx, self.size, self.timer, self.k = ctx, tuple(size), timer, k
         self.scene = with_camera(ctx, scene)
         self.ladders: list[list[Level]] = [ladder(obj) for obj in self.scene.objects]

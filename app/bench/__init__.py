@@ -8,8 +8,8 @@
     shadelab bench SCENE.toml [--sizes ...] [--out DIR]  the trade on your scene, per object
     shadelab bench auto [--quick] [--out DIR]           --mode auto against the exhaustive optimum
 
-matplotlib and flip-evaluator (``pip install -e '.[bench]'``) are imported
-only here, never by the core package.
+matplotlib (``pip install -e '.[bench]'``, from a clone) is imported only here,
+never by the core package.
 """
 
 from __future__ import annotations

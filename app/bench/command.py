@@ -157,7 +157,7 @@ def check_memory(plan: Plan, limit: int | None) -> None:
 def require_optional() -> None:
     """Fail early, in one line, when the benchmark's extras are missing."""
     missing = []
-    for module, package in (("matplotlib", "matplotlib"), ("flip_evaluator", "flip-evaluator")):
+    for module, package in (("matplotlib", "matplotlib"),):
         try:
             __import__(module)
         except ImportError:
