@@ -166,29 +166,58 @@ def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(
         v.close()
 
 
-def test_no_frame_does_more_than_one_unit_of_deciding_work(viewer):
-    c, auto = viewer.controller, viewer.controller.auto
-    viewer.key("A")
-    session_frame = auto.frame_steps  # the frame that made the session did only that
-    probes_before, timer_calls = 0, viewer.timer.calls
-    refs_before = 0
-    per_frame = []
+def decide_frames(v: HeadlessViewer) -> list[tuple[int, int, int]]:
+    """Press A and run frames until the still decision is drawn; per frame: units of work
+    done, timer calls made and probes measured (the session's own counts)."""
+    auto = v.controller.auto
+    v.key("A")
+    assert auto.frame_steps == 1  # the frame that made the session did only that
+    per_frame, calls, probes = [], v.timer.calls, 0
     for _ in range(FRAMES):
-        viewer.frame()
-        s = auto.session
-        probes, refs = len(s._errors), len(s._references)
-        calls = viewer.timer.calls
-        per_frame.append((probes - probes_before) + (refs - refs_before) + (calls - timer_calls))
-        probes_before, refs_before, timer_calls = probes, refs, calls
+        v.frame()
+        now = len(auto.session._errors)
+        per_frame.append((auto.frame_steps, v.timer.calls - calls, now - probes))
+        calls, probes = v.timer.calls, now
         if auto.decision is not None and auto.deciding is None:
-            break
-    assert session_frame == 1 and auto.decision is not None
-    assert max(per_frame) == 1  # one timing block, one reference or one probe
-    kinds = [step.kind for step in auto.steps]
-    assert kinds[0] == "timing" and "reference" in kinds and "probe" in kinds
-    assert sum(per_frame) == len(auto.steps)  # every unit of work was a step of its own frame
-    assert len(per_frame) == len(auto.steps) + 1  # and the last frame only chose
-    assert c.status.frames > len(auto.steps)
+            return per_frame
+    raise AssertionError(f"no decision in {FRAMES} frames")
+
+
+def test_a_slice_too_small_for_any_unit_does_one_unit_a_frame(gl_headless, tmp_path):
+    """Frame budget 1e-6 ms: every unit overruns the slice, so each frame does exactly one
+    (at least one: the decision still completes), and it is decide()'s decision."""
+    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path,
+                    frame_budget=1e-6)
+    try:
+        per_frame = decide_frames(v)
+        auto = v.controller.auto
+        units = [u for u, _, _ in per_frame]
+        assert units[:-1] == [1] * (len(units) - 1) and units[-1] == 0  # the last only chose
+        assert max(t for _, t, _ in per_frame) == 1 and max(p for _, _, p in per_frame) == 1
+        assert sum(units) == len(auto.steps) == len(auto.frame_ms) - 1
+        kinds = {step.kind for step in auto.steps}
+        assert {"build", "timing", "reference", "probe", "flip"} <= kinds
+        timed = sum(step.kind == "timing" for step in auto.steps)
+        assert timed == v.timer.calls == 2 * 3 * 3  # 2 levels x 3 modes x TIMING_FRAMES, 1 each
+        assert picks(auto.decision) == picks(oracle(v, budget=0.05))
+    finally:
+        v.close()
+
+
+def test_a_wide_slice_packs_units_of_known_kinds_into_a_frame(gl_headless, tmp_path):
+    """A slice no unit fills: a frame goes on until a unit of a kind not yet seen (no
+    prediction: it may not fit) would start, so the frames are few; same decision."""
+    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path,
+                    frame_budget=1e9)
+    try:
+        per_frame = decide_frames(v)
+        auto = v.controller.auto
+        kinds = list(dict.fromkeys(step.kind for step in auto.steps))
+        assert len(per_frame) <= 2 * len(kinds) + 1 < len(auto.steps)
+        assert sum(u for u, _, _ in per_frame) == len(auto.steps)
+        assert picks(auto.decision) == picks(oracle(v, budget=0.05))
+    finally:
+        v.close()
 
 
 TWO_OBJECTS = LOW_POLY_SCENE.format(shininess=30.0) + """

@@ -12,6 +12,7 @@ import numpy as np
 # ꟻLIP's widest filter at 67 ppd reaches about 14 pixels; cropping to the pixels
 # that differ plus this margin gives the full image's map exactly, in half the time.
 _FLIP_MARGIN = 32
+FLIP_TILE = 96  # pixels a side of one ꟻLIP tile: a unit of a viewer's decision
 OFF_BY = 2
 
 
@@ -33,29 +34,71 @@ def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None
 
 def flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     """The per-pixel ꟻLIP error (H, W) of two 8-bit sRGB images."""
-    import flip_evaluator  # imported when first needed: it loads its own native module
-
     out = np.zeros(reference.shape[:2], dtype=np.float32)
-    ys, xs = np.nonzero(np.any(reference != test, axis=-1))
-    if len(ys) == 0:
-        return out
-    h, w = out.shape
-    rows = slice(max(ys.min() - _FLIP_MARGIN, 0), min(ys.max() + _FLIP_MARGIN + 1, h))
-    cols = slice(max(xs.min() - _FLIP_MARGIN, 0), min(xs.max() + _FLIP_MARGIN + 1, w))
-    ref = reference[rows, cols].astype(np.float32) / 255.0
-    tst = test[rows, cols].astype(np.float32) / 255.0
-    error, _, _ = flip_evaluator.evaluate(ref, tst, "LDR", applyMagma=False)
-    out[rows, cols] = error[..., 0]
+    region = flip_region(reference, test)
+    if region is not None:
+        out[region] = _evaluate(reference[region], test[region])
     return out
 
 
+def flip_region(reference: np.ndarray, test: np.ndarray) -> tuple[slice, slice] | None:
+    """The rows and columns ꟻLIP can be non-zero in: the pixels that differ plus the
+    margin (None where the images are equal)."""
+    ys, xs = np.nonzero(np.any(reference != test, axis=-1))
+    if len(ys) == 0:
+        return None
+    h, w = reference.shape[:2]
+    return (slice(max(ys.min() - _FLIP_MARGIN, 0), min(ys.max() + _FLIP_MARGIN + 1, h)),
+            slice(max(xs.min() - _FLIP_MARGIN, 0), min(xs.max() + _FLIP_MARGIN + 1, w)))
+
+
+def flip_tiles(reference: np.ndarray, test: np.ndarray, tile: int = FLIP_TILE
+               ) -> list[tuple[slice, slice]]:
+    """`flip_region` cut into tiles of at most `tile` x `tile` pixels, row by row."""
+    region = flip_region(reference, test)
+    if region is None:
+        return []
+    rows, cols = region
+    return [(slice(r, min(r + tile, rows.stop)), slice(c, min(c + tile, cols.stop)))
+            for r in range(rows.start, rows.stop, tile) for c in range(cols.start, cols.stop, tile)]
+
+
+def flip_tile(reference: np.ndarray, test: np.ndarray, tile: tuple[slice, slice]) -> np.ndarray:
+    """ꟻLIP of the pixels of `tile`, evaluated with _FLIP_MARGIN pixels of context on each
+    side: the filters reach no further, so it equals those pixels of `flip_map`."""
+    rows, cols = tile
+    h, w = reference.shape[:2]
+    crop = (slice(max(rows.start - _FLIP_MARGIN, 0), min(rows.stop + _FLIP_MARGIN, h)),
+            slice(max(cols.start - _FLIP_MARGIN, 0), min(cols.stop + _FLIP_MARGIN, w)))
+    error = _evaluate(reference[crop], test[crop])
+    return error[rows.start - crop[0].start:rows.stop - crop[0].start,
+                 cols.start - crop[1].start:cols.stop - crop[1].start]
+
+
+def flip_map_tiled(reference: np.ndarray, test: np.ndarray, tile: int = FLIP_TILE) -> np.ndarray:
+    """`flip_map`, one tile at a time (what a viewer spreads over frames)."""
+    out = np.zeros(reference.shape[:2], dtype=np.float32)
+    for t in flip_tiles(reference, test, tile):
+        out[t] = flip_tile(reference, test, t)
+    return out
+
+
+def _evaluate(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """ꟻLIP (LDR) of two 8-bit crops: (h, w) float32."""
+    import flip_evaluator  # imported when first needed: it loads its own native module
+
+    error, _, _ = flip_evaluator.evaluate(reference.astype(np.float32) / 255.0,
+                                          test.astype(np.float32) / 255.0, "LDR", applyMagma=False)
+    return error[..., 0]
 
 
 def object_errors(ref_color: np.ndarray, ref_covered: np.ndarray, color: np.ndarray,
-                  covered: np.ndarray) -> dict[str, float | int | None]:
-    """Mean ꟻLIP, mean/max abs, PSNR over the pixels either image covers (the object)."""
+                  covered: np.ndarray, flip: np.ndarray | None = None
+                  ) -> dict[str, float | int | None]:
+    """Mean ꟻLIP, mean/max abs, PSNR over the pixels either image covers (the object);
+    `flip` is the ꟻLIP map where it is already known (made by tiles)."""
     mask = ref_covered | covered
-    flip = flip_map(ref_color, color)[mask]
+    flip = (flip_map(ref_color, color) if flip is None else flip)[mask]
     stats = error_stats(ref_color, color, mask)
     return {"flip": float(flip.mean()) if flip.size else 0.0, "mean_abs": stats["mean_abs"],
             "max_abs": stats["max_abs"], "psnr": stats["psnr"]}

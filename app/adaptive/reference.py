@@ -5,10 +5,16 @@ float64 ray-cast. Any other scene gets per-fragment (Phong) shading of every
 object at full detail with k x k supersampling: rendered at k times the size
 and box-filtered (the mean of the k x k 8-bit samples, a pixel covered where
 half its samples are). `convergence` measures that reference against 2k.
+
+`reference_pieces` makes the same reference in pieces, so a viewer can spread it
+over frames: the ray-cast in bands of rows; the supersampled render in bands of
+rows too, each drawn at the full k-times viewport shifted down by whole pixels
+(the same pixel grid, so the same samples up to rasterisation ties).
 """
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import dataclass, replace
 
 import moderngl
@@ -17,9 +23,14 @@ import numpy as np
 from app.adaptive.error import object_errors
 from app.reference.raycast import ANALYTIC_SHAPES, raycast
 from app.render.renderer import Renderer
+from app.render.targets import OffscreenTarget
 from app.scene.contract import Scene, SceneObject
 
 SUPERSAMPLING = 2  # k: the mesh reference's samples per pixel are k x k
+# Pixels one piece renders (supersampled) or casts: a piece is a unit of a viewer's
+# decision, about a frame's fragment work or 10 ms of float64 ray casting on llvmpipe.
+RENDER_PIECE = 1 << 16
+RAY_PIECE = 1 << 13
 
 
 @dataclass
@@ -83,3 +94,53 @@ def convergence(ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
     coarse, fine = supersampled(ctx, scene, size, k), supersampled(ctx, scene, size, 2 * k)
     errors = object_errors(fine.color, fine.covered, coarse.color, coarse.covered)
     return {"k": k, "against": 2 * k, **errors}
+
+
+def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSAMPLING
+                     ) -> Generator[None, None, RefImage]:
+    """`reference` of the scene `renderer` has loaded (with its camera), one band of rows
+    per `next()` (it yields between bands); returns the RefImage. The renderer is the
+    caller's: it stays loaded."""
+    scene = replace(renderer.scene, camera=renderer.camera)
+    w, h = size
+    if all(is_analytic(obj) for obj in scene.objects):
+        color, covered = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), bool)
+        step = max(1, RAY_PIECE // w)
+        for r0 in range(0, h, step):
+            if r0:
+                yield
+            band = raycast(scene, size, slice(r0, r0 + step))
+            color[r0:r0 + step], covered[r0:r0 + step] = band.color, band.covered
+        return RefImage(color, covered, "raycast")
+    return (yield from _supersampled_bands(renderer, size, k))
+
+
+def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int
+                        ) -> Generator[None, None, RefImage]:
+    """`supersampled`, a band of output rows at a time (at most RENDER_PIECE samples)."""
+    w, h = size
+    full_w, full_h = k * w, k * h
+    color = np.zeros((h, w, 3), np.float64)
+    covered = np.zeros((h, w), bool)
+    step = max(1, RENDER_PIECE // (full_w * k))  # output rows per band
+    target = None
+    try:
+        for r0 in range(0, h, step):
+            if r0:
+                yield
+            r1 = min(r0 + step, h)
+            if target is None or target.size != (full_w, k * (r1 - r0)):
+                if target is not None:
+                    target.release()
+                target = OffscreenTarget(renderer.ctx, (full_w, k * (r1 - r0)), 0, floats=True)
+            target.clear(renderer.scene.render.background)
+            # top rows [k r0, k r1) of the full image are GL rows [full_h - k r1, full_h - k r0)
+            renderer.draw("phong", full_w, full_h, origin=(0, k * r1 - full_h), diagnostic=True)
+            band = target.read_color().reshape(r1 - r0, k, w, k, 3).astype(np.float64)
+            color[r0:r1] = band.mean(axis=(1, 3))
+            hit = target.read_float(1)[..., 3] > 0
+            covered[r0:r1] = hit.reshape(r1 - r0, k, w, k).mean(axis=(1, 3)) >= 0.5
+    finally:
+        if target is not None:
+            target.release()
+    return RefImage(np.round(color).astype(np.uint8), covered, f"supersampled {k}x{k}")

@@ -9,17 +9,22 @@ Frame times come from a `Timer` the caller gives (the benchmarks' interleaved
 loop from the command line, a viewer its own frames): given renderers and
 modes, the median milliseconds of a frame of each, at the session's size.
 
-`decide()` runs the decision at once; `steps()` is the same decision as a
-generator that does one unit of work per `next()` (one object's timing block,
-one reference, or one probe: a render and its ꟻLIP), so a viewer can spread it
-over frames. `set_view()` moves the camera (or resizes) and keeps the levels.
+`decide()` runs the decision at once; `steps()` is the same decision as an
+iterator that does one small unit of work per `next()`, so a viewer can spread
+it over frames: building a level, one timed frame (with `timing_frames`; else
+one timing block per object), one band of a reference, a probe's render, or
+one tile of its ꟻLIP. `Work.peek()` names the next unit before it runs, so a
+caller can leave it for the next frame. Both run the same plan (`_work`), so
+they make the same decision. `set_view()` moves the camera (or resizes) and
+keeps the levels.
 """
 
 from __future__ import annotations
 
 import copy
+import statistics
 import time
-from collections.abc import Callable, Generator, Hashable, Iterator
+from collections.abc import Callable, Generator, Hashable
 from dataclasses import asdict, dataclass, field, replace
 
 import moderngl
@@ -35,9 +40,16 @@ from app.adaptive.choose import (
     cost_order,
     most_accurate_within,
 )
-from app.adaptive.error import flip_map, object_errors
+from app.adaptive.error import flip_map, flip_tile, flip_tiles, object_errors
 from app.adaptive.ladder import Level, ladder
-from app.adaptive.reference import SUPERSAMPLING, RefImage, alone, reference, with_camera
+from app.adaptive.reference import (
+    SUPERSAMPLING,
+    RefImage,
+    alone,
+    reference,
+    reference_pieces,
+    with_camera,
+)
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Camera, Scene
@@ -81,20 +93,77 @@ class Decision:
 
 @dataclass(frozen=True)
 class Step:
-    """One unit of a decision's work, done: "timing", "reference" or "probe" of an object."""
+    """One unit of a decision's work, done (a Unit's kind: "build", "timing", "reference",
+    "probe" or "flip", of an object)."""
 
     kind: str
     object: int
     ms: float  # wall milliseconds it took
 
 
+@dataclass(frozen=True)
+class Unit:
+    """One unit of work the plan asks for: `run()` does it; `spent` is the cost it counts as."""
+
+    kind: str
+    object: int
+    run: Callable[[], object]
+    spent: str
+
+
+class Work:
+    """A decision in progress: `next()` does one unit and returns its Step; the last one
+    raises StopIteration with the Decision. `peek()` says what the next unit is."""
+
+    def __init__(self, session: Session, plan: Generator[Unit, None, Decision]) -> None:
+        self.session, self._plan = session, plan
+        self._before, self.busy = dict(session.spent), 0.0
+        self._next: Unit | None = None
+        self._decision: Decision | None = None
+
+    def __iter__(self) -> Work:
+        return self
+
+    def peek(self) -> str | None:
+        """The kind of the next unit, or None where the next `next()` only returns the
+        decision (the choosing is done by then)."""
+        if self._next is None and self._decision is None:
+            start = time.perf_counter()
+            try:
+                self._next = next(self._plan)
+            except StopIteration as done:
+                self._decision = done.value
+            finally:
+                self.busy += (time.perf_counter() - start) * 1e3
+        return None if self._next is None else self._next.kind
+
+    def __next__(self) -> Step:
+        if self.peek() is None:
+            decision = self._decision
+            decision.cost_ms = {k: self.session.spent[k] - self._before[k] for k in self.session.spent}
+            decision.cost_ms["total"] = self.busy
+            raise StopIteration(decision)
+        unit, self._next = self._next, None
+        ms = self.session._do(unit)
+        self.busy += ms
+        return Step(unit.kind, unit.object, ms)
+
+    def close(self) -> None:
+        self._plan.close()
+
+
 class Session:
     """One scene at one size: its ladders, the renderers and references built so far."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
-                 timer: Timer | None, k: int = SUPERSAMPLING) -> None:
-        """`timer` may be None where nothing is decided (errors and references only)."""
+                 timer: Timer | None, k: int = SUPERSAMPLING, timing_frames: int | None = None
+                 ) -> None:
+        """`timer` may be None where nothing is decided (errors and references only). With
+        `timing_frames`, each (level, mode) is timed that many times, one timer call of one
+        renderer and mode each (a unit of work: a viewer's timer draws one frame), and the
+        cost line goes through the medians; without, one timer call per object."""
         self.ctx, self.size, self.timer, self.k = ctx, tuple(size), timer, k
+        self.timing_frames = timing_frames
         self.scene = with_camera(ctx, scene)
         self.ladders: list[list[Level]] = [ladder(obj) for obj in self.scene.objects]
         self.renderers: dict[tuple[int, int], Renderer] = {}
@@ -134,26 +203,13 @@ class Session:
 
     def reference(self, i: int) -> RefImage:
         """Object `i` alone at full detail, as the reference sees it."""
-        if i not in self._references:
-            start = time.perf_counter()
-            solo = alone(self.scene, self.ladders[i][-1].object())
-            self._references[i] = reference(self.ctx, solo, self.size, self.k)
-            self.spent["reference"] += (time.perf_counter() - start) * 1e3
+        self._run(self._reference_units(i))
         return self._references[i]
 
     def errors(self, i: int, c: Candidate) -> dict:
         """Object `i` drawn alone as `c`, against its reference: ꟻLIP, mean/max abs, PSNR."""
-        key = (i, c)
-        if key not in self._errors:
-            ref = self.reference(i)
-            start = time.perf_counter()
-            r = self.renderer(i, c.level)
-            targets = r.render_targets(c.mode, self.size)
-            color = self._as_shown(r, c.mode, targets.color)
-            self._errors[key] = object_errors(ref.color, ref.covered, color, targets.covered)
-            self._covered[key] = targets.covered
-            self.spent["probes"] += (time.perf_counter() - start) * 1e3
-        return self._errors[key]
+        self._run(self._probe_units(i, c))
+        return self._errors[(i, c)]
 
     def _as_shown(self, r: Renderer, mode, single_sample: np.ndarray) -> np.ndarray:
         """The colour the final image would have: with the scene's multisampling, if any
@@ -168,12 +224,107 @@ class Session:
 
     def cost_model(self, i: int) -> CostModel:
         """Object `i`'s cost line per mode, through its coarsest and finest levels, timed."""
-        ends = sorted({0, len(self.ladders[i]) - 1})
+        return self._run(self._timing_units(i))
+
+    # ------------------------------------------------------------ units of work
+
+    def _run(self, units: Generator[Unit, None, object]) -> object:
+        """Every unit of `units` at once; what the generator returns."""
+        while True:
+            try:
+                unit = next(units)
+            except StopIteration as done:
+                return done.value
+            self._do(unit)
+
+    def _do(self, unit: Unit) -> float:
+        """Run `unit`; the wall milliseconds it took, counted in `spent`."""
         start = time.perf_counter()
-        times = self.timer({lv: self.renderer(i, lv) for lv in ends}, MODES)
-        self.spent["timing"] += (time.perf_counter() - start) * 1e3
+        unit.run()
+        ms = (time.perf_counter() - start) * 1e3
+        self.spent[unit.spent] += ms
+        return ms
+
+    def _build_unit(self, i: int, level: int, spent: str) -> Generator[Unit, None, None]:
+        """Building (decimating, loading) object `i`'s `level`, if it is not built yet."""
+        if (i, level) not in self.renderers:
+            yield Unit("build", i, lambda: self.renderer(i, level), spent)
+
+    def _timing_units(self, i: int) -> Generator[Unit, None, CostModel]:
+        """Object `i`'s coarsest and finest levels timed in every mode: one timer call per
+        object, or with `timing_frames` one per frame (levels and modes interleaved)."""
+        ends = sorted({0, len(self.ladders[i]) - 1})
+        for lv in ends:
+            yield from self._build_unit(i, lv, "timing")
+        samples: dict[int, dict[str, list[float]]] = {lv: {m: [] for m in MODES} for lv in ends}
+
+        def block() -> None:
+            times = self.timer({lv: self.renderers[(i, lv)] for lv in ends}, MODES)
+            for lv in ends:
+                for m in MODES:
+                    samples[lv][m].append(times[lv][m])
+
+        def one(lv: int, m: str) -> None:
+            samples[lv][m].append(self.timer({lv: self.renderers[(i, lv)]}, (m,))[lv][m])
+
+        if self.timing_frames is None:
+            yield Unit("timing", i, block, "timing")
+        else:
+            for _ in range(self.timing_frames):
+                for lv in ends:
+                    for m in MODES:
+                        yield Unit("timing", i, lambda lv=lv, m=m: one(lv, m), "timing")
         faces = {lv: self.ladders[i][lv].faces for lv in ends}
-        return CostModel.through({m: [(faces[lv], times[lv][m]) for lv in ends] for m in MODES})
+        return CostModel.through({m: [(faces[lv], statistics.median(samples[lv][m]))
+                                      for lv in ends] for m in MODES})
+
+    def _reference_units(self, i: int) -> Generator[Unit, None, None]:
+        """Object `i`'s reference (alone, at full detail), a band of rows per unit."""
+        if i in self._references:
+            return
+        top = len(self.ladders[i]) - 1
+        yield from self._build_unit(i, top, "reference")
+        pieces = reference_pieces(self.renderers[(i, top)], self.size, self.k)
+        made: list[RefImage] = []
+
+        def piece() -> None:
+            try:
+                next(pieces)
+            except StopIteration as done:
+                made.append(done.value)
+
+        while not made:
+            yield Unit("reference", i, piece, "reference")
+        self._references[i] = made[0]
+
+    def _probe_units(self, i: int, c: Candidate) -> Generator[Unit, None, None]:
+        """Object `i`'s reference (the first time), then `c` rendered (one unit) and its
+        ꟻLIP against the reference, a tile per unit (equal to the whole image's map)."""
+        yield from self._reference_units(i)
+        key = (i, c)
+        if key in self._errors:
+            return
+        yield from self._build_unit(i, c.level, "probes")
+        shot: dict[str, np.ndarray] = {}
+
+        def render() -> None:
+            r = self.renderers[(i, c.level)]
+            targets = r.render_targets(c.mode, self.size)
+            shot["color"] = self._as_shown(r, c.mode, targets.color)
+            shot["covered"] = targets.covered
+
+        yield Unit("probe", i, render, "probes")
+        ref = self._references[i]
+        flip = np.zeros(self.size[::-1], np.float32)
+
+        def tile(t: tuple[slice, slice]) -> None:
+            flip[t] = flip_tile(ref.color, shot["color"], t)
+
+        for t in flip_tiles(ref.color, shot["color"]):
+            yield Unit("flip", i, lambda t=t: tile(t), "probes")
+        self._errors[key] = object_errors(ref.color, ref.covered, shot["color"], shot["covered"],
+                                          flip)
+        self._covered[key] = shot["covered"]
 
     # ------------------------------------------------------------ deciding
 
@@ -189,42 +340,27 @@ class Session:
                 return done.value
 
     def steps(self, budget: float | None = None, frame_budget: float | None = None,
-              fallback: bool = False) -> Generator[Step, None, Decision]:
-        """`decide()` one unit of work per `next()`: yields each Step done, returns the
-        Decision. The last `next()` only chooses (no render). With `fallback`, a frame budget
-        no choice fits gives each object its cheapest candidate (`within_budget` false)
-        instead of an error. Budgets are checked on the first `next()`."""
-        before, busy = dict(self.spent), 0.0
-        work = self._work(budget, frame_budget, fallback)
-        while True:
-            start = time.perf_counter()
-            try:
-                kind, i = next(work)
-            except StopIteration as done:
-                decision = done.value
-                busy += (time.perf_counter() - start) * 1e3
-                decision.cost_ms = {k: self.spent[k] - before[k] for k in self.spent}
-                decision.cost_ms["total"] = busy
-                return decision
-            ms = (time.perf_counter() - start) * 1e3
-            busy += ms
-            yield Step(kind, i, ms)
+              fallback: bool = False) -> Work:
+        """`decide()` one unit of work per `next()`: each returns the Step done, and the last
+        raises StopIteration with the Decision. With `fallback`, a frame budget no choice
+        fits gives each object its cheapest candidate (`within_budget` false) instead of an
+        error. Budgets are checked on the first `next()` (or `peek()`)."""
+        return Work(self, self._work(budget, frame_budget, fallback))
 
     def _work(self, budget: float | None, frame_budget: float | None, fallback: bool
-              ) -> Generator[tuple[str, int], None, Decision]:
-        """The decision's units of work, each followed by a yield of what it was."""
+              ) -> Generator[Unit, None, Decision]:
+        """The decision's plan: the units of work it needs, in order, then the choice."""
         if frame_budget is None:
             budget = check_budget(DEFAULT_BUDGET if budget is None else budget)
         else:
             frame_budget = check_frame_budget(frame_budget)
         models = []
         for i in range(len(self.ladders)):
-            models.append(self.cost_model(i))
-            yield "timing", i
+            models.append((yield from self._timing_units(i)))
         if frame_budget is None:
             for i, model in enumerate(models):
                 for c in cost_order(self.candidates(i), model.predict):  # cheapest_within's order
-                    yield from self._probe(i, c)
+                    yield from self._probe_units(i, c)
                     if self.error(i, c) <= budget:
                         break
             # every error needed is measured: choosing renders nothing more
@@ -233,19 +369,10 @@ class Session:
         else:
             for i, cands in enumerate(self._fitting(models, frame_budget, fallback)):
                 for c in cands:
-                    yield from self._probe(i, c)
+                    yield from self._probe_units(i, c)
             choices = self._within_frame(models, frame_budget, fallback)
             about = {"kind": "frame", "ms": frame_budget}
         return Decision(choices, about, sum(c.predicted_ms for c in choices))
-
-    def _probe(self, i: int, c: Candidate) -> Iterator[tuple[str, int]]:
-        """Object `i`'s reference (the first time), then `c`'s error, each a unit of work."""
-        if i not in self._references:
-            self.reference(i)
-            yield "reference", i
-        if (i, c) not in self._errors:
-            self.errors(i, c)
-            yield "probe", i
 
     def _choice(self, i: int, c: Candidate, model: CostModel, within: bool) -> Choice:
         lv = self.ladders[i][c.level]

@@ -172,15 +172,18 @@ def _nearest_visible(t: np.ndarray, t_near: float, t_far: float) -> tuple[np.nda
     return np.take_along_axis(visible, rank[:, None], axis=1)[:, 0], rank % 2 == 1
 
 
-def raycast(scene: Scene, size: tuple[int, int]) -> Reference:
+def raycast(scene: Scene, size: tuple[int, int], rows: slice | None = None) -> Reference:
     """Ray-cast every object of `scene` (all must be analytic shapes, and the scene must
-    have a camera) at `size` = (W, H)."""
+    have a camera) at `size` = (W, H); with `rows` (a slice of image rows, from the top)
+    only that band, each pixel as in the whole image (so a viewer can cast in pieces)."""
     camera = scene.camera
     if camera is None:
         raise ValueError("the reference needs a camera: give the scene one")
-    width, height = size
-    frame = prepare_frame(scene, camera, width / height)
-    rays = pixel_rays(frame.projection, size).reshape(-1, 3)
+    width, _ = size
+    frame = prepare_frame(scene, camera, width / size[1])
+    rays = pixel_rays(frame.projection, size)[rows if rows is not None else slice(None)]
+    height = rays.shape[0]
+    rays = rays.reshape(-1, 3)
     t, index, leaving = _first_hits(scene, frame, rays)
     hit = index >= 0
     position = np.zeros_like(rays)

@@ -15,45 +15,60 @@ from __future__ import annotations
 import copy
 import statistics
 import time
-from collections.abc import Generator, Hashable
+import weakref
+from collections.abc import Hashable
 from dataclasses import dataclass, replace
 
 import moderngl
 
 from app.adaptive.choose import DEFAULT_BUDGET
-from app.adaptive.session import Decision, Session, Step, Timer
+from app.adaptive.session import Decision, Session, Step, Timer, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
 from app.scene.contract import Camera, Scene
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 
 STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
-TIMING_FRAMES = 3            # per (level, mode) in a timing block, after one warm-up draw
+TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
+SLICE_SHARE = 0.5            # of the frame budget, what a frame may spend deciding
 
 
 class OwnFrames:
-    """A Timer on the viewer's context: each renderer in each mode drawn TIMING_FRAMES times
-    offscreen at `size` (clear, draw, finish); the median wall ms of each."""
+    """A Timer on the viewer's context: each renderer in each mode drawn `frames` times
+    offscreen at `size` (clear, draw, finish); the median wall ms of each. A renderer's
+    first draw in a mode is a warm-up (its program is compiled outside the timed draws)."""
 
-    def __init__(self, ctx: moderngl.Context, frames: int = TIMING_FRAMES) -> None:
+    def __init__(self, ctx: moderngl.Context, frames: int = 1) -> None:
         self.ctx, self.frames = ctx, frames
         self.size = (1, 1)
+        self._fbo: tuple | None = None  # (size, framebuffer, its renderbuffers)
+        self._warm: weakref.WeakKeyDictionary[Renderer, set[str]] = weakref.WeakKeyDictionary()
 
     def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple
                  ) -> dict[Hashable, dict[str, float]]:
-        w, h = self.size
-        parts = [self.ctx.renderbuffer((w, h), 4), self.ctx.depth_renderbuffer((w, h))]
-        fbo = self.ctx.framebuffer([parts[0]], parts[1])
-        try:
-            fbo.use()
-            return {key: {m: self._median(fbo, r, m) for m in modes} for key, r in renderers.items()}
-        finally:
-            for obj in (fbo, *parts):
+        fbo = self._framebuffer()
+        fbo.use()
+        return {key: {m: self._median(fbo, r, m) for m in modes} for key, r in renderers.items()}
+
+    def _framebuffer(self) -> moderngl.Framebuffer:
+        """One offscreen framebuffer at `size`, kept while the size stays."""
+        if self._fbo is None or self._fbo[0] != self.size:
+            self.release()
+            parts = [self.ctx.renderbuffer(self.size, 4), self.ctx.depth_renderbuffer(self.size)]
+            self._fbo = (self.size, self.ctx.framebuffer([parts[0]], parts[1]), parts)
+        return self._fbo[1]
+
+    def release(self) -> None:
+        if self._fbo is not None:
+            for obj in (self._fbo[1], *self._fbo[2]):
                 obj.release()
+        self._fbo = None
 
     def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str) -> float:
         w, h = self.size
-        r.draw(mode, w, h)  # warm-up: the program is compiled outside the timed draws
+        if mode not in self._warm.setdefault(r, set()):
+            r.draw(mode, w, h)  # warm-up: the program is compiled outside the timed draws
+            self._warm[r].add(mode)
         times = []
         for _ in range(self.frames):
             start = time.perf_counter()
@@ -84,8 +99,8 @@ def edits_key(scene: Scene) -> str:
 
 
 class AutoQuality:
-    """The viewer's side of adaptive quality: the session, the decision in progress (one
-    unit of work per frame), and the renderer drawing the last complete decision."""
+    """The viewer's side of adaptive quality: the session, the decision in progress (a
+    slice of each frame), and the renderer drawing the last complete decision."""
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, budget: float = DEFAULT_BUDGET,
                  frame_budget: float = DEFAULT_FRAME_BUDGET) -> None:
@@ -99,9 +114,11 @@ class AutoQuality:
         self.moving = False
         self.message = ""
         self.steps: list[Step] = []  # of the decision in progress (or the last one)
-        self.frame_steps = 0         # units of work the last update did: 0 or 1
+        self.frame_steps = 0         # units of work the last update did
+        self.frame_ms: list[float] = []  # deciding ms of each frame of that decision
+        self._predict: dict[str, float] = {}  # a unit kind's last ms: what the next will take
         self._scene: Scene | None = None
-        self._work: Generator[Step, None, Decision] | None = None
+        self._work: Work | None = None
         self._working_for: Target | None = None
         self._done: dict[Target, Decision | None] = {}  # None: that decision failed
         self._drawn_levels: tuple | None = None
@@ -113,8 +130,13 @@ class AutoQuality:
         """The budget kind of the decision in progress, if any."""
         return self._working_for.kind if self._work is not None else None
 
+    @property
+    def slice_ms(self) -> float:
+        """What a frame may spend deciding."""
+        return SLICE_SHARE * self.frame_budget
+
     def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
-        """Before a frame: note camera motion, then do at most one unit of deciding work."""
+        """Before a frame: note camera motion, then do this frame's slice of deciding work."""
         self.frame_steps = 0
         if scene is not self._scene:
             self.release()
@@ -147,7 +169,7 @@ class AutoQuality:
         if self.session is None:
             try:
                 self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
-                                       size, self.timer)
+                                       size, self.timer, timing_frames=TIMING_FRAMES)
             except ShadelabError as exc:
                 self._fail(target, exc)
             return
@@ -155,14 +177,15 @@ class AutoQuality:
         self.own_timer.size = tuple(size)
         kwargs = {"frame_budget": self.frame_budget} if target.kind == "frame" else \
             {"budget": self.budget}
-        self._work, self._working_for, self.steps = self.session.steps(fallback=True, **kwargs), \
-            target, []
+        self._work, self._working_for = self.session.steps(fallback=True, **kwargs), target
+        self.steps, self.frame_ms, self.frame_steps = [], [], 0
         self._step(target)
 
     def _step(self, target: Target) -> None:
-        self.frame_steps = 1
+        """Units of work until the slice is spent (at least one); the decision once done."""
+        start = time.perf_counter()
         try:
-            self.steps.append(next(self._work))
+            self._slice(start)
         except StopIteration as done:
             self._stop_work()
             for old in [t for t in self._done if t.kind == "error"]:  # one still view kept
@@ -172,6 +195,22 @@ class AutoQuality:
             self._draw(done.value)
         except ShadelabError as exc:
             self._fail(target, exc)
+        finally:
+            self.frame_ms.append((time.perf_counter() - start) * 1e3)
+
+    def _slice(self, start: float) -> None:
+        """Run units while the next one is predicted to fit the slice; the first always runs
+        (StopIteration: the decision is complete, in a frame that did nothing else)."""
+        while True:
+            kind = self._work.peek()
+            if self.frame_steps:
+                left = self.slice_ms - (time.perf_counter() - start) * 1e3
+                if kind is None or self._predict.get(kind, float("inf")) > left:
+                    return
+            step = next(self._work)
+            self.frame_steps += 1
+            self.steps.append(step)
+            self._predict[step.kind] = step.ms
 
     def _fail(self, target: Target, exc: ShadelabError) -> None:
         self._stop_work()
@@ -212,6 +251,7 @@ class AutoQuality:
             self.renderer.release()
         if self.session is not None:
             self.session.release()
+        self.own_timer.release()
         self.session, self.renderer, self.decision, self._scene = None, None, None, None
-        self._drawn_levels, self._done, self.steps = None, {}, []
+        self._drawn_levels, self._done, self.steps, self.frame_ms = None, {}, [], []
         self._view, self._moved_at, self.moving = None, float("-inf"), False
