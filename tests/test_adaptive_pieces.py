@@ -1,0 +1,136 @@
+"""A decision in small pieces (issue 14: re-deciding never stalls a frame by more than the
+budget): each piece against an independent whole.
+
+Oracles: ꟻLIP of the whole, uncropped image (flip_evaluator itself); the one-shot
+ray cast and supersampled render; `decide()` with one timing block per object.
+"""
+
+from pathlib import Path
+
+import flip_evaluator
+import numpy as np
+import pytest
+
+from app.adaptive import reference as ref_module
+from app.adaptive.error import flip_map_tiled, flip_tiles
+from app.adaptive.reference import reference_pieces, supersampled, with_camera
+from app.adaptive.session import Session
+from app.bench.auto_bench import auto_scene
+from app.reference.raycast import raycast
+from app.render.renderer import Renderer
+
+SIZE = (200, 150)
+MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}
+
+
+def work_timer(renderers, modes):
+    """Deterministic: 1e-3 (faces + weight x evaluations) of a real draw (no timed tests)."""
+    out = {}
+    for key, r in renderers.items():
+        out[key] = {}
+        for m in modes:
+            r.render(m, (64, 48))
+            out[key][m] = 1e-3 * (r.stats.faces + MODE_WEIGHT[m] * r.stats.evaluations) + 0.2
+    return out
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHADELAB_CACHE", str(tmp_path / "cache"))
+
+
+def loaded(ctx, scene) -> Renderer:
+    r = Renderer(ctx)
+    r.load(with_camera(ctx, scene))
+    return r
+
+
+def drain(gen):
+    pieces = 0
+    while True:
+        try:
+            next(gen)
+            pieces += 1
+        except StopIteration as done:
+            return done.value, pieces + 1
+
+
+@pytest.mark.parametrize("mesh", ["sphere", "bunny.ply"])
+def test_tiled_flip_equals_the_whole_images_flip(gl_ctx, mesh_dir, mesh):
+    """Phong against Gouraud of the same object: tiles with a 32-px margin (> ꟻLIP's
+    ~14-px filter reach at 67 ppd) give the whole image's map to float rounding (1e-6)."""
+    r = loaded(gl_ctx, auto_scene(mesh, 3.0, 64.0, mesh_dir))
+    try:
+        phong, gouraud = r.render("phong", SIZE), r.render("gouraud", SIZE)
+    finally:
+        r.release()
+    whole, _, _ = flip_evaluator.evaluate(phong.astype(np.float32) / 255,
+                                          gouraud.astype(np.float32) / 255, "LDR",
+                                          applyMagma=False)
+    assert len(flip_tiles(phong, gouraud, 48)) >= 6  # many tiles, margins crossing them
+    tiled = flip_map_tiled(phong, gouraud, 48)
+    assert whole[..., 0].max() > 0.1  # the two modes differ visibly
+    assert np.abs(tiled - whole[..., 0]).max() <= 1e-6
+    assert abs(float(tiled.mean()) - float(whole[..., 0].mean())) <= 1e-7
+
+
+def test_the_banded_supersampled_reference_is_todays_up_to_rasterisation_ties(
+        gl_ctx, mesh_dir, monkeypatch):
+    """Bands of the 2x image drawn through a shifted viewport against the one 2x render:
+    at most 0.1 % of pixels differ, by at most 2/255 (a tie on an edge), same coverage
+    but for 0.1 % of pixels."""
+    monkeypatch.setattr(ref_module, "RENDER_PIECE", 2 * SIZE[0] * 2 * 8)  # 8 output rows
+    scene = with_camera(gl_ctx, auto_scene("bunny.ply", 0.0, 64.0, mesh_dir))
+    whole = supersampled(gl_ctx, scene, SIZE, 2)
+    r = loaded(gl_ctx, scene)
+    try:
+        banded, pieces = drain(reference_pieces(r, SIZE, 2))
+    finally:
+        r.release()
+    assert pieces == -(-SIZE[1] // 8) and banded.kind == whole.kind
+    diff = np.abs(banded.color.astype(int) - whole.color.astype(int)).max(axis=-1)
+    assert whole.covered.mean() > 0.1
+    assert (diff > 0).mean() <= 1e-3 and diff.max() <= 2
+    assert (banded.covered != whole.covered).mean() <= 1e-3
+
+
+@pytest.mark.parametrize("mesh", ["sphere", "torus"])
+def test_the_banded_ray_cast_is_the_whole_ray_cast(gl_ctx, mesh, monkeypatch):
+    monkeypatch.setattr(ref_module, "RAY_PIECE", SIZE[0] * 7)  # 7 rows a band, a short last
+    scene = with_camera(gl_ctx, auto_scene(mesh, 3.0, 64.0, Path.cwd()))
+    whole = raycast(scene, SIZE)
+    r = loaded(gl_ctx, scene)
+    try:
+        banded, pieces = drain(reference_pieces(r, SIZE))
+    finally:
+        r.release()
+    assert pieces == -(-SIZE[1] // 7) and banded.kind == "raycast"
+    assert whole.covered.any()
+    assert np.array_equal(banded.color, whole.color)
+    assert np.array_equal(banded.covered, whole.covered)
+
+
+def test_frame_by_frame_timing_decides_as_one_block_per_object(gl_ctx, mesh_dir):
+    """The viewer times one frame per unit (`timing_frames`); with a deterministic timer
+    its decision is decide()'s, and the units are 2 levels x 3 modes x frames per object."""
+    scene = auto_scene("suzanne.ply", 0.0, 64.0, mesh_dir)
+    block = Session(gl_ctx, scene, (64, 48), work_timer)
+    framed = Session(gl_ctx, scene, (64, 48), work_timer, timing_frames=3)
+    try:
+        expected = block.decide(0.2)
+        work, steps = framed.steps(0.2), []
+        assert work.peek() == "build" and not framed.renderers  # named before it runs
+        while True:
+            try:
+                steps.append(next(work))
+            except StopIteration as done:
+                got = done.value
+                break
+        assert [(c.mode, c.level) for c in got.choices] == \
+            [(c.mode, c.level) for c in expected.choices]
+        assert sum(s.kind == "timing" for s in steps) == 2 * 3 * 3
+        assert sum(s.kind == "probe" for s in steps) == got.choices[0].probes
+        assert got.cost_ms["total"] >= sum(s.ms for s in steps)
+    finally:
+        block.release()
+        framed.release()
