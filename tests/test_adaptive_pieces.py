@@ -57,7 +57,7 @@ def drain(gen):
 
 @pytest.mark.parametrize("mesh", ["sphere", "bunny.ply"])
 def test_tiled_flip_equals_the_whole_images_flip(gl_ctx, mesh_dir, mesh):
-    """Phong against Gouraud of the same object: tiles with a 32-px margin (> ꟻLIP's
+    """Phong against Gouraud of the same object: tiles with a 16-px margin (> ꟻLIP's
     ~14-px filter reach at 67 ppd) give the whole image's map to float rounding (1e-6)."""
     r = loaded(gl_ctx, auto_scene(mesh, 3.0, 64.0, mesh_dir))
     try:
@@ -134,3 +134,19 @@ def test_frame_by_frame_timing_decides_as_one_block_per_object(gl_ctx, mesh_dir)
     finally:
         block.release()
         framed.release()
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_bench_auto_reports_how_a_viewer_decision_is_spread(gl_ctx, moving):
+    """`bench auto`'s viewer section on a small scene: its counts add up (figures are the
+    bench's, not asserted)."""
+    from app.bench.auto_spread import spread, spread_lines
+
+    row = spread(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), (64, 48), moving)
+    assert row["camera"] == ("moving" if moving else "still") and row["message"] == ""
+    assert row["units"] == sum(k["units"] for k in row["kinds"].values()) > 0
+    assert {"timing", "reference", "probe"} <= set(row["kinds"])
+    assert 2 <= row["frames"] <= row["units"] + 2  # the session's frame, then >= 1 unit a frame
+    assert row["deciding_ms_max"] >= row["deciding_ms_median"] > 0
+    assert row["slice_ms"] == 0.5 * row["frame_budget_ms"]
+    assert len(spread_lines([row])) == 3

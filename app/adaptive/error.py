@@ -12,7 +12,12 @@ import numpy as np
 # ꟻLIP's widest filter at 67 ppd reaches about 14 pixels; cropping to the pixels
 # that differ plus this margin gives the full image's map exactly, in half the time.
 _FLIP_MARGIN = 32
-FLIP_TILE = 96  # pixels a side of one ꟻLIP tile: a unit of a viewer's decision
+# A tile (a unit of a viewer's decision) is evaluated with _TILE_MARGIN pixels of context:
+# 16 >= that 14-px reach, so its pixels equal the whole map's (tests/test_adaptive_pieces.py),
+# at (80 + 32)^2 / 80^2 = 2x the pixels of one whole evaluation, about 12 ms a tile on llvmpipe's
+# 2-core host when quiet.
+_TILE_MARGIN = 16
+FLIP_TILE = 80
 OFF_BY = 2
 
 
@@ -64,12 +69,12 @@ def flip_tiles(reference: np.ndarray, test: np.ndarray, tile: int = FLIP_TILE
 
 
 def flip_tile(reference: np.ndarray, test: np.ndarray, tile: tuple[slice, slice]) -> np.ndarray:
-    """ꟻLIP of the pixels of `tile`, evaluated with _FLIP_MARGIN pixels of context on each
+    """ꟻLIP of the pixels of `tile`, evaluated with _TILE_MARGIN pixels of context on each
     side: the filters reach no further, so it equals those pixels of `flip_map`."""
     rows, cols = tile
     h, w = reference.shape[:2]
-    crop = (slice(max(rows.start - _FLIP_MARGIN, 0), min(rows.stop + _FLIP_MARGIN, h)),
-            slice(max(cols.start - _FLIP_MARGIN, 0), min(cols.stop + _FLIP_MARGIN, w)))
+    crop = (slice(max(rows.start - _TILE_MARGIN, 0), min(rows.stop + _TILE_MARGIN, h)),
+            slice(max(cols.start - _TILE_MARGIN, 0), min(cols.stop + _TILE_MARGIN, w)))
     error = _evaluate(reference[crop], test[crop])
     return error[rows.start - crop[0].start:rows.stop - crop[0].start,
                  cols.start - crop[1].start:cols.stop - crop[1].start]

@@ -28,9 +28,9 @@ from app.scene.contract import Scene, SceneObject
 
 SUPERSAMPLING = 2  # k: the mesh reference's samples per pixel are k x k
 # Pixels one piece renders (supersampled) or casts: a piece is a unit of a viewer's
-# decision, about a frame's fragment work or 10 ms of float64 ray casting on llvmpipe.
-RENDER_PIECE = 1 << 16
-RAY_PIECE = 1 << 13
+# decision: a few ms of fragment work or of float64 ray casting on llvmpipe (quiet).
+RENDER_PIECE = 1 << 15
+RAY_PIECE = 1 << 12
 
 
 @dataclass

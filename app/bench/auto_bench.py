@@ -7,7 +7,9 @@ interleaved (FrameTimer), and measures every error; the optimum at a budget is
 its cheapest entry within it. Auto decides on its own (its two timed levels and
 its probes, a fresh session per scene, so its cost is counted cold), and its
 choice is priced in the same table. The rules: auto's error within the budget in
-at least 95 % of the cases, its frame within 1.1x the optimum's.
+at least 95 % of the cases, its frame within 1.1x the optimum's. Then the viewer's
+spreading of a decision over frames (app/bench/auto_spread.py): per-frame deciding
+ms against the frame budget, on the bundled scene and bunny, still and moving.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from app.adaptive.choose import Candidate
 from app.adaptive.session import Session
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.auto import frame_timer
+from app.bench.auto_spread import spread, spread_lines
 from app.bench.command import common_options, csv_of, prepare_out, require_optional
 from app.bench.machine import machine_info, machine_lines
 from app.bench.timing import FrameTimer
@@ -35,9 +38,9 @@ from app.scene.parse import parse_scene
 BUDGETS = (0.02, 0.05, 0.1)
 MESHES = ("bunny.ply", "fandisk.obj", "suzanne.ply", "teapot.stl")
 QUICK = {"distances": (3.0, 8.0), "shininess": (8.0, 256.0), "meshes": ("bunny.ply", "suzanne.ply"),
-         "sizes": ((128, 96),)}
+         "sizes": ((128, 96),), "spread_size": (320, 240)}
 DEFAULT = {"distances": (2.5, 5.0, 10.0), "shininess": (8.0, 64.0, 512.0), "meshes": MESHES,
-           "sizes": ((320, 240),)}
+           "sizes": ((320, 240),), "spread_size": (640, 480)}
 TABLE_FRAMES = 15
 ORBIT = 10.0  # degrees
 
@@ -87,6 +90,8 @@ def parser() -> ArgumentParser:
     common_options(p, "out/bench-auto")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240")
     p.add_argument("--budgets", type=csv_of(float), help=f"ꟻLIP budgets (default {BUDGETS})")
+    p.add_argument("--spread-size", type=size_arg, help="the viewer's window for the spreading of "
+                   "a decision over frames (default 640x480; --quick 320x240)")
     return p
 
 
@@ -108,9 +113,10 @@ def auto_command(argv: list[str]) -> int:
             for scene in auto_scenes(preset):
                 rows += compare(headless.ctx, scene, size, budgets)
                 print(f"{scene.source} {size[0]}x{size[1]}: done", flush=True)
+        spreads = viewer_spreads(headless.ctx, args.spread_size or preset["spread_size"])
     summary = rules(rows)
     meta = {"machine": machine, "seconds": time.perf_counter() - started, "budgets": list(budgets),
-            "summary": summary}
+            "summary": summary, "spread": spreads}
     doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False) + "\n"
     write_atomic(paths["json"], lambda f: f.write(doc.encode()), args.force)
     write_atomic(paths["md"], lambda f: f.write(markdown(rows, meta).encode()), args.force)
@@ -119,6 +125,27 @@ def auto_command(argv: list[str]) -> int:
     for path in paths.values():
         print(path)
     return 0
+
+
+def viewer_spreads(ctx, size: tuple[int, int]) -> list[dict]:
+    """The viewer's decision spread over frames: the bundled scene and bunny (if found),
+    still and moving, at `size`; a line printed for each."""
+    from app.resources import default_scene_path
+    from app.scene.parse import load_scene
+
+    scenes = [load_scene(default_scene_path())]
+    if (shared_meshes() / "bunny.ply").is_file():
+        scenes.append(auto_scene("bunny.ply", 0.0, 64.0, shared_meshes()))
+    rows = []
+    for scene in scenes:
+        for moving in (False, True):
+            r = spread(ctx, scene, size, moving)
+            rows.append(r)
+            print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: {r['units']} units over "
+                  f"{r['frames']} frames, deciding median {r['deciding_ms_median']:.1f} ms, max "
+                  f"{r['deciding_ms_max']:.1f} ms a frame (frame budget {r['frame_budget_ms']:g} "
+                  f"ms, {r['frames_over_budget']} frames over it)", flush=True)
+    return rows
 
 
 def orbited(scene: Scene, degrees: float) -> Scene:
@@ -211,6 +238,11 @@ def markdown(rows: list[dict], meta: dict) -> str:
                      f"{a['lod']} | {a['ms']:.2f} | {a['error']:.4f} | {opt} | {ratio} | {p['ms']:.2f} "
                      f"| {p['error']:.4f} | {r['orbit_error']:.4f} | {r['probes']} "
                      f"| {r['decision_ms']['total']:.0f} |")
+    if meta.get("spread"):
+        lines += ["", "## The viewer: one decision spread over frames", "",
+                  "What `update()` adds to each frame from `A` to the choice drawn (its units "
+                  "of work, at most the slice unless one unit alone overruns it).", "",
+                  *spread_lines(meta["spread"])]
     return "\n".join(lines) + "\n"
 
 
