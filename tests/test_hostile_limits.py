@@ -137,6 +137,7 @@ def test_a_shader_that_is_not_utf8_is_one_line_at_compile_and_at_reload(gl_ctx, 
         with pytest.raises(ShaderCompileError, match=r"lighting\.glsl: not UTF-8 text \(byte 6\)") as e:
             renderer.programs.reload()  # the viewer's hot reload: the old programs stay
         assert "\n" not in str(e.value) and renderer.programs.programs == before
+        renderer.release()  # the context's shared cache goes with its last renderer: compile anew
         with pytest.raises(ShaderCompileError, match="not UTF-8"):
             _rendered(gl_ctx, shaders_copy)
     finally:

@@ -157,3 +157,82 @@ def test_uploads_skip_what_a_program_does_not_have(gl_ctx):
         assert "u_texture" in text  # still a working program, untouched
     finally:
         cache.release()
+
+
+# ---------------------------------------------------------------- one cache per context
+
+def _cube(renderer: Renderer, mode: str = "phong") -> np.ndarray:
+    renderer.load(parse_scene({"object": [{"mesh": "cube", "rotate": [20.0, 30.0, 0.0]}]}))
+    return renderer.render(mode, (32, 32))
+
+
+def test_a_second_renderer_on_the_context_compiles_nothing_new(gl_ctx, shaders):
+    first, second = Renderer(gl_ctx), Renderer(gl_ctx)
+    other = Renderer(gl_ctx, shaders)  # another shader folder: a cache of its own
+    try:
+        assert second.programs is first.programs and other.programs is not first.programs
+        image = _cube(first)
+        compiles = first.programs.compile_count
+        assert compiles >= 1
+        assert np.array_equal(_cube(second), image)  # the same programs, drawing the same
+        assert second.programs.compile_count == compiles
+        _cube(other)
+        assert other.programs.compile_count >= 1 and first.programs.compile_count == compiles
+    finally:
+        for r in (first, second, other):
+            r.release()
+
+
+def test_the_last_renderer_to_let_go_releases_the_programs(gl_ctx):
+    first, second = Renderer(gl_ctx), Renderer(gl_ctx)
+    _cube(first)
+    cache = first.programs
+    first.release()
+    assert cache.programs and cache.holders == 1  # second still draws with them
+    _cube(second)
+    second.release()
+    second.release()  # twice is harmless: one hold each
+    assert not cache.programs and cache.holders == 0
+    fresh = Renderer(gl_ctx)
+    try:
+        assert fresh.programs is not cache and fresh.programs.compile_count == 0
+    finally:
+        fresh.release()
+
+
+def test_hot_reload_recompiles_for_every_renderer_sharing_the_cache(gl_ctx, shaders):
+    """One holder reloads (the viewer's hot reload); another drops its vertex arrays of the
+    released programs on its next draw and draws with the new ones."""
+    viewer, level = Renderer(gl_ctx, shaders), Renderer(gl_ctx, shaders)
+    try:
+        before = _cube(level, "gouraud")
+        _cube(viewer, "gouraud")
+        old = dict(viewer.programs.programs)
+        compiles, generation = viewer.programs.compile_count, viewer.programs.generation
+        frag = shaders / "gouraud.frag"
+        frag.write_text(frag.read_text() + "\n// edited\n")
+        viewer.programs.reload()
+        assert viewer.programs.compile_count == compiles + len(old)
+        assert level.programs.generation == generation + 1
+        assert all(viewer.programs.programs[s] is not p for s, p in old.items())
+        assert np.array_equal(level.render("gouraud", (32, 32)), before)
+        assert level.programs.compile_count == compiles + len(old)  # drawing compiled nothing
+        fresh = set(level.programs.programs.values())
+        assert all(vao.program in fresh for vao in level.gpu_meshes[0]._vaos.values())
+    finally:
+        viewer.release()
+        level.release()
+
+
+def test_an_adaptive_sessions_levels_share_the_programs(gl_ctx):
+    from app.adaptive.session import Session
+
+    scene = parse_scene({"object": [{"mesh": "sphere"}], "light": [{"type": "point"}]})
+    session = Session(gl_ctx, scene, (32, 24), timer=None)
+    try:
+        for lv in range(len(session.ladders[0])):
+            session.renderer(0, lv).render("phong", (32, 24))
+        cache = session.renderer(0, 0).programs
+        assert len(session.renderers) >= 3 and cache.compile_count == 1  # one structure
+    finally:
+        session.release()

@@ -236,7 +236,8 @@ shininess = 90.0
 def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_path):
     scene = tmp_path / "two.toml"
     scene.write_text(TWO_OBJECTS)
-    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480))
+    # a wide slice: the decision in few frames (at 640x480 a frame of units is a ꟻLIP tile)
+    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480), frame_budget=1e9)
     try:
         v.key("A")
         settle(v, "error")

@@ -156,13 +156,15 @@ class Session:
     """One scene at one size: its ladders, the renderers and references built so far."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
-                 timer: Timer | None, k: int = SUPERSAMPLING, timing_frames: int | None = None
-                 ) -> None:
+                 timer: Timer | None, k: int = SUPERSAMPLING, timing_frames: int | None = None,
+                 shader_dir=None) -> None:
         """`timer` may be None where nothing is decided (errors and references only). With
         `timing_frames`, each (level, mode) is timed that many times, one timer call of one
         renderer and mode each (a unit of work: a viewer's timer draws one frame), and the
-        cost line goes through the medians; without, one timer call per object."""
+        cost line goes through the medians; without, one timer call per object. Its
+        renderers draw with `shader_dir`'s programs (the viewer's, where it has its own)."""
         self.ctx, self.size, self.timer, self.k = ctx, tuple(size), timer, k
+        self.shader_dir = shader_dir
         self.timing_frames = timing_frames
         self.scene = with_camera(ctx, scene)
         self.ladders: list[list[Level]] = [ladder(obj) for obj in self.scene.objects]
@@ -196,7 +198,7 @@ class Session:
         """Object `i` alone at `level`, loaded (and decimated) the first time it is asked for."""
         key = (i, level)
         if key not in self.renderers:
-            r = Renderer(self.ctx)
+            r = Renderer(self.ctx, self.shader_dir)
             r.load(alone(self.scene, self.ladders[i][level].object()))
             self.renderers[key] = r
         return self.renderers[key]
@@ -425,7 +427,7 @@ class Session:
         """The chosen image (no multisampling) against the whole scene's reference: ꟻLIP
         over each object's pixels (its own or its reference's, drawn alone) and the image's."""
         ref = reference(self.ctx, self.full_detail(), self.size, self.k)
-        r = Renderer(self.ctx)
+        r = Renderer(self.ctx, self.shader_dir)
         try:
             r.load(self.chosen_scene(decision))
             targets = r.render_targets(decision.modes, self.size)

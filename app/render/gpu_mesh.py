@@ -118,10 +118,14 @@ class GpuMesh:
         if vao is not None:
             vao.release()
 
-    def release(self) -> None:
+    def forget_all(self) -> None:
+        """Drop every vertex array (their programs were replaced by a reload)."""
         for vao in self._vaos.values():
             vao.release()
         self._vaos.clear()
+
+    def release(self) -> None:
+        self.forget_all()
         if self._vbo is not None:
             self._vbo.release()
             self._ibo.release()

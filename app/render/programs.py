@@ -4,11 +4,19 @@ A program is named by its `ProgramSpec`: the shader file of each stage plus
 the #defines written after #version. Equal specs share one compiled program.
 The shading programs' specs come from the scene's structure
 (app/render/variants.py); the viewer's overlays name their own files.
+
+Every Renderer on a context shares that context's cache for its shader folder
+(`ProgramCache.shared`), so adaptive quality's many renderers (an object and
+level each) and the viewer's compile each program once. The cache lives as
+long as the context object and is held by its renderers: the last `let_go()`
+releases its programs, and a later renderer starts a fresh one. A hot reload
+(`reload`) swaps the programs for every holder at once.
 """
 
 import json
 import os
 import time
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,6 +61,29 @@ class ProgramCache:
     arrays built for the old programs know to rebuild them.
     """
 
+    @classmethod
+    def shared(cls, ctx: moderngl.Context, shader_dir: Path | None = None) -> "ProgramCache":
+        """The context's cache for `shader_dir`, held once more (give it back: `let_go`)."""
+        folder = Path(shader_dir) if shader_dir else default_shader_dir()
+        caches = _SHARED.setdefault(ctx, {})
+        key = folder.resolve()
+        if key not in caches:
+            caches[key] = cls(ctx, folder)
+        cache = caches[key]
+        cache.holders += 1
+        return cache
+
+    def let_go(self) -> None:
+        """One holder less; the last releases the programs and the context forgets the cache."""
+        self.holders -= 1
+        if self.holders > 0:
+            return
+        self.release()
+        caches = _SHARED.get(self.ctx, {})
+        key = self.shader_dir.resolve()
+        if caches.get(key) is self:
+            del caches[key]
+
     def __init__(self, ctx: moderngl.Context, shader_dir: Path | None = None) -> None:
         self.ctx = ctx
         self.shader_dir = Path(shader_dir) if shader_dir else default_shader_dir()
@@ -61,6 +92,7 @@ class ProgramCache:
         self.compile_count = 0
         self.compile_seconds = 0.0  # ctx.program() wall time (a driver may defer work to first draw)
         self.generation = 0
+        self.holders = 0  # renderers holding a shared cache (`shared`, `let_go`)
 
     def get(self, spec: ProgramSpec) -> moderngl.Program:
         """The program of `spec`, compiling it the first time."""
@@ -141,6 +173,11 @@ class ProgramCache:
         for path, text in files.items():  # each file atomic: complete or untouched
             write_text_atomic(path, text, overwrite)
         return list(files)
+
+
+# Each context's shared caches by resolved shader folder; an entry goes with its context.
+_SHARED: "weakref.WeakKeyDictionary[moderngl.Context, dict[Path, ProgramCache]]" = \
+    weakref.WeakKeyDictionary()
 
 
 def _stem(spec: ProgramSpec) -> str:

@@ -69,7 +69,8 @@ class Renderer:
     it may be changed between draws. `active_keys` are the program keys of the
     last draw, in object order without repeats, and `lights` its eye-space
     lights (for a HUD, which then needs no frame of its own). `programs` is the
-    program cache; a viewer compiles its overlay programs in it too.
+    context's shared program cache for `shader_dir` (app/render/programs.py), held
+    until `release()`; a viewer compiles its overlay programs in it too.
     """
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised",
@@ -83,7 +84,9 @@ class Renderer:
         self.flat_path = flat_path  # FLAT_PATHS (app/render/variants.py): where flat lights a face
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
-        self.programs = ProgramCache(ctx, shader_dir)
+        self.programs = ProgramCache.shared(ctx, shader_dir)
+        self._holding = True
+        self._generation = self.programs.generation  # the programs our vertex arrays are for
         self.scene: Scene | None = None
         self.camera: Camera | None = None
         self.meshes: list[Mesh] = []
@@ -176,6 +179,10 @@ class Renderer:
     def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool
                       ) -> list[tuple[Structure, moderngl.Program]]:
         """Each object's structure and program in its mode (compiled the first time its key is seen)."""
+        if self._generation != self.programs.generation:  # reloaded, maybe by another holder
+            for gpu in self.gpu_meshes:
+                gpu.forget_all()
+            self._generation = self.programs.generation
         by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic,
                                     self.flat_path) for m in dict.fromkeys(modes)}
         pairs = [by_mode[m][i] for i, m in enumerate(modes)]
@@ -287,6 +294,8 @@ class Renderer:
         if self._target is not None:
             self._target.release()
             self._target = None
-        self.programs.release()
+        if self._holding:  # shared: the last renderer to let go releases the programs
+            self._holding = False
+            self.programs.let_go()
         # moderngl 5.x Query objects have no release(); the context frees them
 
