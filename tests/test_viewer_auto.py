@@ -11,12 +11,16 @@ import copy
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.adaptive.error import object_errors
 from app.adaptive.reference import reference
 from app.adaptive.session import Session
+from app.geometry.shapes import make_shape
 from app.platforms.headless import HeadlessContext
+from app.render.renderer import Renderer
+from app.scene.parse import load_scene
 from app.viewer import main as viewer_main
 from app.viewer.auto import STILL_AFTER
 from app.viewer.layout import Box
@@ -289,3 +293,75 @@ def test_bad_budgets_are_one_line_errors_before_a_window(args, capsys):
     assert viewer_main(["no-such-scene.toml", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and args[0] in err
+
+
+def saved(v: HeadlessViewer) -> Path:
+    v.key("E")
+    return Path(v.lines[-1].removeprefix("saved scene: "))
+
+
+def test_e_with_auto_saves_the_choice_drawn_and_renders_it_headless(viewer, gl_ctx):
+    """Oracles: the saved tessellation's face count (geometry of the file's own params), and
+    the file rendered headless in its mode against the viewer's screenshot."""
+    c = viewer.controller
+    own = saved(viewer)  # auto off: the user's mode and the file's tessellation
+    viewer.key("A")
+    settle(viewer, "error")
+    choice = c.auto.decision.choices[0]
+    _, shown = viewer.screenshot()
+    path = saved(viewer)
+    written, before = load_scene(path), load_scene(own)
+    obj = written.objects[0]
+    assert len(make_shape(obj.mesh, obj.params).faces) == choice.faces
+    assert choice.faces != len(make_shape(obj.mesh, before.objects[0].params).faces)
+    assert written.render.mode == choice.mode
+    text = path.read_text()
+    assert f"# auto: {choice.mode}, level {choice.lod!r} ({choice.faces} faces)" in text
+    assert "error budget: mean FLIP 0.05" in text
+    renderer = Renderer(gl_ctx)
+    try:
+        renderer.load(written)
+        image = renderer.render()
+    finally:
+        renderer.release()
+    off = np.abs(image.astype(int) - shown.astype(int)).max(axis=-1) > 2
+    assert off.mean() < 0.002  # what `shadelab render` draws is what auto drew
+
+
+def test_e_with_auto_notes_a_decimated_mesh_and_a_mode_of_its_own(gl_headless, tmp_path,
+                                                                  mesh_dir):
+    """A loose budget: the cheapest candidates, a decimated suzanne in flat beside a torus.
+    The file keeps the mesh file (no decimation field) and says what was drawn."""
+    scene = tmp_path / "mixed.toml"
+    scene.write_text(f"""
+[camera]
+eye = [0.0, 0.5, 4.0]
+target = [0.0, 0.0, 0.0]
+[[light]]
+type = "point"
+position = [2.0, 3.0, 4.0]
+[[object]]
+mesh = "{(mesh_dir / 'suzanne.ply').as_posix()}"
+translate = [-1.0, 0.0, 0.0]
+[[object]]
+mesh = "torus"
+translate = [1.2, 0.0, 0.0]
+scale = [0.5, 0.5, 0.5]
+""")
+    v = open_viewer(gl_headless, scene, tmp_path, budget=0.9, frame_budget=1e9)
+    try:
+        v.key("A")
+        settle(v, "error")
+        suzanne, torus = v.controller.auto.decision.choices
+        assert suzanne.level < len(v.controller.auto.session.ladders[0]) - 1  # decimated
+        path = saved(v)
+        written, text = load_scene(path), path.read_text()
+    finally:
+        v.close()
+    assert written.objects[0].mesh_path() == (mesh_dir / "suzanne.ply").resolve()
+    assert f"level {suzanne.lod!r}" in text and "no decimation field" in text
+    assert len(make_shape("torus", written.objects[1].params).faces) == torus.faces
+    modes = [suzanne.mode, torus.mode]
+    assert written.render.mode in modes
+    for ch in (suzanne, torus):
+        assert (f"drawn in {ch.mode}" in text) == (ch.mode != written.render.mode)

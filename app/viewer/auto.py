@@ -25,8 +25,9 @@ from app.adaptive.choose import DEFAULT_BUDGET
 from app.adaptive.session import Decision, Session, Step, Timer, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
-from app.scene.contract import Camera, Scene
+from app.scene.contract import MODES, Camera, Scene
 from app.viewer.options import DEFAULT_FRAME_BUDGET
+from app.viewer.scene_file import Notes
 
 STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
 TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
@@ -86,6 +87,12 @@ class Target:
     kind: str        # "frame" | "error"
     edits: str
     view: tuple      # the camera and size for "error"; the size only for "frame"
+
+
+def _budget_text(budget: dict) -> str:
+    if budget["kind"] == "frame":
+        return f"frame budget {budget['ms']:g} ms, camera moving"
+    return f"error budget: mean FLIP {budget['flip']:g}, camera still"
 
 
 def view_key(camera: Camera, size: tuple[int, int]) -> tuple:
@@ -169,7 +176,8 @@ class AutoQuality:
         if self.session is None:
             try:
                 self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
-                                       size, self.timer, timing_frames=TIMING_FRAMES)
+                                       size, self.timer, timing_frames=TIMING_FRAMES,
+                                       shader_dir=self.shader_dir)
             except ShadelabError as exc:
                 self._fail(target, exc)
             return
@@ -237,6 +245,32 @@ class AutoQuality:
                 self.renderer.release()
             self.renderer, self._drawn_levels = r, levels
         self.decision = decision
+
+    def drawn_scene(self, scene: Scene) -> tuple[Scene, str, Notes] | None:
+        """What `E` saves while a decision is drawn: `scene` with each built-in at its chosen
+        tessellation (a mesh file stays the file: the format has no decimation field, so
+        its level is a comment), the scene's mode (the objects' own where they agree,
+        else the most common, ties to the most accurate) and a comment per object."""
+        if self.drawing() is None:
+            return None
+        modes = self.decision.modes
+        mode = max(MODES, key=lambda m: (modes.count(m), MODES.index(m)))
+        objects, notes = [], Notes(header=[
+            f"Auto quality (A) chose each object's mode and level of detail "
+            f"({_budget_text(self.decision.budget)}), as drawn; [render] mode is {mode}."])
+        for c, obj in zip(self.decision.choices, scene.objects, strict=True):
+            level = self.session.ladders[c.object][c.level]
+            keep = obj.mesh_path() is not None  # decimated copies live in a cache
+            objects.append(obj if keep else replace(obj, params=level.object().params))
+            line = f"auto: {c.mode}, level {c.lod!r} ({c.faces} faces), predicted FLIP " \
+                   f"{c.predicted_error:.3f}"
+            more = ([f"this object was drawn in {c.mode}: the format has one mode per scene"]
+                    if c.mode != mode else [])
+            if keep and c.level != len(self.session.ladders[c.object]) - 1:
+                more.append(f"drawn decimated ({c.lod} of its faces, fast-simplification); the "
+                            "format has no decimation field, so this file draws the full mesh")
+            notes.objects.append([line, *more])
+        return replace(scene, objects=objects), mode, notes
 
     def drawing(self) -> tuple[Renderer, tuple[str, ...]] | None:
         """The renderer and per-object modes to draw, once a decision is complete."""

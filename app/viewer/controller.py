@@ -188,11 +188,15 @@ class ViewerController:
         self.shot.request(what)  # taken by the next on_render, at the right point
 
     def save_scene(self) -> None:
-        """E: the scene as drawn now, to a new TOML file next to the screenshots."""
+        """E: the scene as drawn now (with auto on, each object's choice), to a new TOML file
+        next to the screenshots."""
         size = self.size if self.has_area else tuple(self.scene.render.size)
+        scene, mode, notes = self.scene, self.state.mode, None
+        if self.state.auto and self.state.view == "single":
+            scene, mode, notes = self.auto.drawn_scene(scene) or (scene, mode, None)
         try:
-            path = save_scene(self.options.screenshots(), self.source.path.stem, self.scene,
-                              self.orbit.camera, self.state.mode, size)
+            path = save_scene(self.options.screenshots(), self.source.path.stem, scene,
+                              self.orbit.camera, mode, size, notes)
         except ShadelabError as exc:
             self._error(f"save scene: {exc}")
             return

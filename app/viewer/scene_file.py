@@ -8,6 +8,7 @@ the file parses back to exactly the viewer's floats.
 
 import json
 from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,26 +27,38 @@ def scene_name(stem: str) -> str:
     return f"shadelab-{stem}-view.toml"
 
 
+@dataclass
+class Notes:
+    """Comments the file carries: after its header, and above each object (auto's choices)."""
+
+    header: list[str] = field(default_factory=list)
+    objects: list[list[str]] = field(default_factory=list)  # one list per object, in order
+
+
 def save_scene(folder: Path, stem: str, scene: Scene, camera: Camera, mode: str,
-               size: tuple[int, int]) -> Path:
+               size: tuple[int, int], notes: Notes | None = None) -> Path:
     """Write the scene as drawn to a new file in `folder`; its path (ShadelabError if not)."""
-    text = scene_toml(scene, camera, mode, size)
+    text = scene_toml(scene, camera, mode, size, notes)
     return write_new(Path(folder) / scene_name(stem), lambda f: f.write(text.encode("utf-8")))
 
 
-def scene_toml(scene: Scene, camera: Camera, mode: str, size: tuple[int, int]) -> str:
+def scene_toml(scene: Scene, camera: Camera, mode: str, size: tuple[int, int],
+               notes: Notes | None = None) -> str:
     """The TOML of `scene` seen through `camera`, rendered in `mode` at `size` pixels."""
     r = scene.render
+    notes = notes or Notes()
     lines = [f"# Written by shadelab view from {scene.source}.",
-             "# `shadelab render THIS_FILE` renders the view the viewer showed.", "",
+             "# `shadelab render THIS_FILE` renders the view the viewer showed.",
+             *[f"# {line}" for line in notes.header], "",
              "[camera]", *_pairs(camera, _CAMERA_KEYS), "",
              "[render]", f"mode = {_value(mode)}", f"size = {_value(list(size))}",
              f"background = {_value(r.background)}", f"two_sided = {_value(r.two_sided)}",
              f"samples = {_value(r.samples)}", f"normal_encoding = {_value(r.normal_encoding)}"]
     for light in scene.lights:
         lines += ["", "[[light]]", *_pairs(light, _LIGHT_KEYS)]
-    for obj in scene.objects:
-        lines += ["", *_object_lines(obj)]
+    for i, obj in enumerate(scene.objects):
+        above = notes.objects[i] if i < len(notes.objects) else []
+        lines += ["", *[f"# {line}" for line in above], *_object_lines(obj)]
     return "\n".join(lines) + "\n"
 
 
