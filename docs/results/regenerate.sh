@@ -10,7 +10,7 @@ cd "$(dirname "$0")/../.."
 S=${SHADELAB:-.venv/bin/shadelab}
 R=docs/results
 
-# The run a tee'd file comes from (the other benches record this in their own JSON).
+# The run numerics' tee'd file comes from (the benches record this themselves).
 run_header() {
   echo "Written by \`docs/results/regenerate.sh\` from the command's stdout."
   echo
@@ -40,19 +40,15 @@ matrix() { timed matrix $S bench --out $R/matrix --force; }
 normals() { timed normals $S bench normals --out $R/normals --force; }
 peers() { timed peers $S bench peers --out $R/peers --force; }  # needs pip install -e '.[peers]'
 
-variants() {  # bench variants has no --out yet: its stdout is the summary.
-  mkdir -p $R/variants
-  { run_header "shadelab bench variants"; timed variants $S bench variants; run_footer; } \
-    | tee $R/variants/summary.md
+variants() { timed variants $S bench variants --out $R/variants --force; }
+
+viewer() {  # needs a display: a virtual one, at the size the viewer bench draws
+  timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120 \
+    --out $R/viewer --force
 }
 
-viewer() {  # needs a display (Xvfb) and has no --out either; it prints plain text.
-  mkdir -p $R/viewer
-  local cmd='xvfb-run -a -s "-screen 0 1920x1080x24" shadelab bench viewer --frames 120'
-  { run_header "$cmd"; echo '```'
-    timed viewer xvfb-run -a -s "-screen 0 1920x1080x24" $S bench viewer --frames 120
-    echo '```'; run_footer; } | tee $R/viewer/summary.md
-}
+auto() { timed auto $S bench auto --out $R/auto --force; }
+auto_quick() { timed auto_quick $S bench auto --quick --out $R/auto --force; }
 
 numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few seconds)
   mkdir -p $R/numerics
@@ -61,5 +57,5 @@ numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few
 }
 
 steps=("$@")
-[ $# -gt 0 ] || steps=(matrix normals peers variants viewer numerics)
+[ $# -gt 0 ] || steps=(matrix normals peers variants viewer auto numerics)
 for name in "${steps[@]}"; do "$name"; done
