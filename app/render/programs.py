@@ -35,15 +35,17 @@ class ProgramSpec:
 
     stages: tuple[tuple[str, str], ...]          # (moderngl stage keyword, file name)
     defines: tuple[tuple[str, object], ...] = ()  # sorted (name, value)
+    varyings: tuple[str, ...] = ()                # outputs captured by transform feedback
     name: str = field(default="", compare=False)
     about: str = field(default="", compare=False)
     kind: str = field(default="", compare=False)
 
 
 def program_spec(stages: dict[str, str], defines: dict[str, object] | None = None,
-                 **labels: str) -> ProgramSpec:
+                 varyings: tuple[str, ...] = (), **labels: str) -> ProgramSpec:
     """A spec from a stage -> file mapping and a defines dict (sorted, so order never matters)."""
-    return ProgramSpec(tuple(stages.items()), tuple(sorted((defines or {}).items())), **labels)
+    return ProgramSpec(tuple(stages.items()), tuple(sorted((defines or {}).items())),
+                       tuple(varyings), **labels)
 
 
 class ProgramCache:
@@ -73,7 +75,8 @@ class ProgramCache:
                    for stage, file in spec.stages}
         start = time.perf_counter()
         try:
-            program = self.ctx.program(**{stage: s.text for stage, s in sources.items()})
+            program = self.ctx.program(**{stage: s.text for stage, s in sources.items()},
+                                       varyings=spec.varyings)
         except moderngl.Error as exc:
             raise ShaderCompileError(describe_error(str(exc), sources)) from None
         self.compile_seconds += time.perf_counter() - start

@@ -12,6 +12,7 @@ import numpy as np
 
 from app.errors import ShadelabError
 from app.geometry.mesh import Mesh
+from app.render.clip import EyeDraw
 from app.render.gpu_mesh import GpuMesh
 from app.render.programs import ProgramCache
 from app.render.targets import OffscreenTarget
@@ -26,8 +27,8 @@ from app.render.variants import (
     uber_uniforms,
 )
 from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
-from app.scene.contract import MODES, Camera, Scene
-from app.scene.frame import EyeLight, Frame, frame_camera, prepare_frame
+from app.scene.contract import MODES, Camera, Material, Scene
+from app.scene.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
 from app.scene.object_mesh import object_mesh
 
 
@@ -59,6 +60,13 @@ class DrawStats:
 
 # One shading mode for every object, or one per object in object order (adaptive quality).
 Modes = str | Sequence[str]
+
+
+def _set_object_uniforms(program: moderngl.Program, s: Structure, of: ObjectFrame,
+                         material: Material) -> None:
+    set_values(program, uber_uniforms(s))  # absent from specialised programs
+    set_object(program, of)
+    set_material(program, material)
 
 
 class Renderer:
@@ -94,6 +102,8 @@ class Renderer:
         self._mesh_bytes = 0
         self._target: OffscreenTarget | None = None
         self._query = ctx.query(samples=True)
+        # objects the float32 pipeline cannot carry this frame (narrow views): app/render/clip.py
+        self.eye_draw = EyeDraw(ctx, self.programs)
 
     # ------------------------------------------------------------ scene
 
@@ -174,36 +184,49 @@ class Renderer:
         return modes
 
     def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool
-                      ) -> list[tuple[Structure, moderngl.Program]]:
+                      ) -> list[tuple[Structure, ProgramKey, moderngl.Program]]:
         """Each object's structure and program in its mode (compiled the first time its key is seen)."""
         by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic,
                                     self.flat_path) for m in dict.fromkeys(modes)}
         pairs = [by_mode[m][i] for i, m in enumerate(modes)]
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
-        return [(s, self.programs.get(key.spec)) for s, key in pairs]
+        return [(s, key, self.programs.get(key.spec)) for s, key in pairs]
 
-    def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
-                      lights: list[EyeLight], count_fragments: bool) -> list[int]:
+    def _draw_objects(self, draws: list[tuple[Structure, ProgramKey, moderngl.Program]],
+                      frame: Frame, lights: list[EyeLight], count_fragments: bool) -> list[int]:
         """Draw every object; the samples each passed the depth test with (zeros unless counted)."""
         lit: set[int] = set()
         fragments = []
-        for obj, of, gpu, (s, program) in zip(self.scene.objects, frame.objects, self.gpu_meshes,
-                                              draws, strict=True):
+        for obj, of, gpu, (s, key, program) in zip(self.scene.objects, frame.objects,
+                                                   self.gpu_meshes, draws, strict=True):
             if program.glo not in lit:  # lights are per frame: once per program
                 set_lights(program, lights)
                 lit.add(program.glo)
-            set_values(program, uber_uniforms(s))  # absent from specialised programs
-            set_object(program, of)
-            set_material(program, obj.material)
+            _set_object_uniforms(program, s, of, obj.material)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             if count_fragments:  # per object: a Phong object's evaluations are its fragments
                 with self._query:
-                    gpu.vao(program).render(moderngl.TRIANGLES)
+                    self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights))
                 fragments.append(self._query.samples)
             else:
-                gpu.vao(program).render(moderngl.TRIANGLES)
+                self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights))
                 fragments.append(0)
         return fragments
+
+    def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame, key: ProgramKey,
+                     program: moderngl.Program, uniforms: tuple) -> None:
+        """The object's own buffers, or where float32 cannot carry this view (a narrow fov_y,
+        a huge triangle across a small near), float64 eye space clipped on the CPU."""
+        if not self.eye_draw.needed(gpu, of):
+            gpu.vao(program).render(moderngl.TRIANGLES)
+            return
+        s, material, lights = uniforms
+
+        def configure(p: moderngl.Program) -> None:
+            set_lights(p, lights)
+            _set_object_uniforms(p, s, of, material)
+
+        self.eye_draw.draw(gpu, of, frame.projection, key, configure)
 
     def _stats(self, modes: list[str], fragments: list[int]) -> DrawStats:
         faces = sum(g.face_count for g in self.gpu_meshes)
