@@ -97,7 +97,7 @@ def test_a_builtin_whose_radius_overflows_names_the_scene_key(tmp_path):
 
 def test_a_narrow_view_within_the_documented_ratio_has_no_holes(renderer):
     """The oracle: a cube face seen head-on through a 0.001° view (its triangles ~3e4 view
-    widths across, inside docs/robustness.md's 1e5) covers every pixel."""
+    widths across; narrower views: tests/test_narrow_views.py) covers every pixel."""
     from app.scene.parse import parse_scene
 
     renderer.load(parse_scene({"camera": {"eye": [0.3, 0.2, 4.0], "target": [0.3, 0.2, 0.0],
