@@ -60,20 +60,24 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
                  size: tuple[int, int] | None = None,
                  backend: str = "auto", shaders: str = "specialised",
                  after: Callable[[Renderer], None] | None = None,
-                 max_memory: int | None = None) -> dict[str, np.ndarray]:
+                 max_memory: int | None = None,
+                 notes: Callable[[list[str]], None] | None = None) -> dict[str, np.ndarray]:
     """Render a scene (a Scene, a TOML file or a mesh file; default: the bundled scene)
     headless in each mode.
 
     `shaders`: "specialised" (programs generated from the scene) or "uber".
     `after(renderer)` runs once the modes are rendered, before the context goes
     (the CLI dumps the programs' GLSL there). `max_memory`: the memory budget in
-    bytes (app/scene/budget.py; default half the available memory).
+    bytes (app/scene/budget.py; default half the available memory). `notes(lines)`
+    gets the load's notes (faces dropped, a texture ignored) once the scene is loaded.
     """
     scene = _as_scene(scene)
     headless = shared_context(backend)
     renderer = Renderer(headless.ctx, shaders=shaders, max_memory=max_memory)
     try:
         renderer.load(scene)
+        if notes is not None:
+            notes(renderer.notes)
         images = {mode: renderer.render(mode, size) for mode in modes}
         if after is not None:
             after(renderer)

@@ -5,14 +5,13 @@ User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 
 import argparse
 import contextlib
-import logging
 import os
 import sys
 from pathlib import Path
 
 from app import __version__
 from app.argparsing import ArgumentParser, memory_arg, size_arg
-from app.errors import SceneError, ShadelabError, one_line
+from app.errors import SceneError, ShadelabError, one_line, print_notes
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES, UP_AXES
 
@@ -101,11 +100,6 @@ def _up_option(p: argparse.ArgumentParser) -> None:
                         "e.g. z for CAD and Blender exports)")
 
 
-def _print_notes(scene) -> None:
-    for note in scene.notes:  # what the mesh file has that the picture will not show
-        print(f"shadelab: note: {note}", file=sys.stderr)
-
-
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
     from app.images import image_format, write_image, write_new_image
@@ -113,7 +107,6 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene_or_mesh(scene_path, args.up, args.size)
-    _print_notes(scene)
     mode = args.mode or scene.render.mode
     if mode == "auto" or args.budget is not None or args.frame_budget is not None or args.verify:
         return _render_auto(args, scene, scene_path)
@@ -126,7 +119,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         dumped.extend(renderer.programs.dump(args.dump_shaders, overwrite=args.force))
 
     images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
-                          after=dump if args.dump_shaders else None, max_memory=args.max_memory)
+                          after=dump if args.dump_shaders else None, max_memory=args.max_memory,
+                          notes=print_notes)
     names = _output_names(args, scene_path.stem, modes, images)
     for path, _ in names:  # check every target before writing any (and its image type)
         image_format(path)
@@ -149,6 +143,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     from app.bench.auto import render_auto
     from app.files import write_atomic
     from app.images import image_format, write_image
+    from app.scene.object_mesh import scene_notes
 
     if args.mode != "auto" or (args.budget is not None and args.frame_budget is not None):
         raise ShadelabError("--budget, --frame-budget and --verify go with --mode auto, "
@@ -163,6 +158,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     for target in (path, sidecar_path):
         if os.path.lexists(target) and not args.force:
             raise ShadelabError(f"{target}: already exists (use --force to overwrite)")
+    print_notes(scene_notes(scene))  # the meshes' too: the levels of detail read them anyway
     image, sidecar = render_auto(shared_context(args.backend).ctx, scene,
                                  tuple(args.size or scene.render.size), args.budget,
                                  args.frame_budget, args.verify)
@@ -278,7 +274,6 @@ def main(argv: list[str] | None = None) -> int:
             args = build_parser().parse_args(["render", "--mode", "all"])
     handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
                "bench": cmd_bench, "lecture": cmd_lecture}
-    logging.basicConfig(format="shadelab: note: %(message)s")  # e.g. duplicated faces dropped
     install_signal_exit()
     try:
         status = handler[args.command](args)

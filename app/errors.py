@@ -1,4 +1,8 @@
-"""User-facing errors: the CLI prints them as one line and exits with code 2."""
+"""User-facing errors: the CLI prints them as one line and exits with code 2. And notes:
+what a load did that the user should know (faces dropped, a texture ignored)."""
+
+import sys
+from collections.abc import Iterable
 
 MAX_MESSAGE = 400  # characters: a message quoting a 2-million-element array stays one line
 
@@ -11,6 +15,13 @@ def one_line(text: str, limit: int = MAX_MESSAGE) -> str:
         return safe
     tail = f"... ({len(safe)} chars)"
     return safe[:limit - len(tail)] + tail
+
+
+def print_notes(notes: Iterable[str], program: str = "shadelab") -> None:
+    """The one way load notes reach the terminal: `shadelab: note: ...` on stderr, one line each
+    (render, bench; the viewer says `shadelab view:` and shows them on its HUD too)."""
+    for note in notes:
+        print(f"{program}: note: {one_line(note)}", file=sys.stderr, flush=True)
 
 
 class ShadelabError(Exception):

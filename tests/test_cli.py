@@ -140,6 +140,31 @@ def test_render_takes_a_mesh_file_and_notes_what_it_ignores(tmp_path, mesh_dir):
                                 "faces of 16301 (each surface is drawn once)")
 
 
+BUNNY_NOTE = "dropped 87 duplicated faces of 16301 (each surface is drawn once)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["all", "auto"])
+def test_a_scene_with_a_mesh_prints_its_notes_once(tmp_path, mesh_dir, mode):
+    """The bunny in two objects of a scene file: one note, in the words of the mesh-as-scene's."""
+    bunny = mesh_dir / "bunny.ply"
+    (tmp_path / "s.toml").write_text(f'[[object]]\nmesh = "{bunny}"\n[[object]]\nmesh = "{bunny}"\n'
+                                     'translate = [0.3, 0, 0]\n')
+    r = shadelab("render", "s.toml", "--size", "48x32", "--mode", mode, "--out", "s.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    notes = [ln for ln in r.stderr.splitlines() if ln.startswith("shadelab: note:")]
+    assert notes == [f"shadelab: note: {bunny}: {BUNNY_NOTE}"]
+
+
+@pytest.mark.slow
+def test_bench_scene_prints_a_meshs_notes_once_for_all_sizes(tmp_path, mesh_dir):
+    r = shadelab("bench", "scene", str(mesh_dir / "bunny.ply"), "--sizes", "32x24,48x32",
+                 "--frames", "30", "--warmup", "0", "--rounds", "1", "--k", "1",
+                 "--out", str(tmp_path / "b"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count(BUNNY_NOTE) == 1, r.stderr
+
+
 @pytest.mark.slow
 def test_init_writes_a_scene_that_renders_like_the_mesh_and_never_overwrites(tmp_path, mesh_dir):
     teapot = str(mesh_dir / "teapot.stl")

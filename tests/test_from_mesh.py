@@ -78,7 +78,9 @@ def test_notes_name_what_the_file_has_and_the_picture_does_not(mesh_dir):
         "Duck.glb: texture ignored; material from the scene"]
     (stl,) = mesh_scene(mesh_dir / "teapot.stl").notes
     assert stl.startswith("teapot.stl: per-face normals only") and "30°" in stl
-    assert mesh_scene(mesh_dir / "bunny.ply").notes == []
+    # the file's own notes (faces dropped on load) come first, in the same channel
+    assert mesh_scene(mesh_dir / "bunny.ply").notes == [
+        f"{mesh_dir / 'bunny.ply'}: dropped 87 duplicated faces of 16301 (each surface is drawn once)"]
 
 
 def test_normals_from_the_file_else_computed_with_a_30_degree_crease(mesh_dir):
@@ -134,3 +136,37 @@ def test_the_viewer_says_what_a_mesh_file_has_that_it_does_not_draw(gl_headless,
     finally:
         v.close()
     assert "shadelab view: note: Duck.glb: texture ignored" in capsys.readouterr().err
+
+
+def test_the_viewer_says_a_meshs_dropped_faces_once_per_load_on_the_hud_and_terminal(
+        gl_headless, mesh_dir, capsys):
+    from app.viewer.options import ViewerOptions
+    from tests.support.viewer import HeadlessViewer
+
+    note = f"{mesh_dir / 'bunny.ply'}: dropped 87 duplicated faces of 16301 (each surface is drawn once)"
+    v = HeadlessViewer(gl_headless, mesh_dir / "bunny.ply", (64, 48), ViewerOptions())
+    try:
+        assert v.frame()
+        assert v.controller.status.message == f"note: {note}"
+        assert capsys.readouterr().err.count(note) == 1
+        v.controller.reload_scene()  # the file is parsed from the cache: the note is said again
+        assert capsys.readouterr().err.count(note) == 1
+    finally:
+        v.close()
+
+
+def test_a_renderer_gathers_a_loads_notes_once_and_loading_prints_nothing(gl_ctx, mesh_dir, capfd):
+    from app.render.renderer import Renderer
+    from app.scene.parse import parse_scene
+
+    bunny = str(mesh_dir / "bunny.ply")
+    scene = parse_scene({"object": [{"mesh": bunny}, {"mesh": bunny, "translate": [1, 0, 0]}]})
+    r = Renderer(gl_ctx)
+    try:
+        r.load(scene)
+        assert r.notes == [f"{bunny}: dropped 87 duplicated faces of 16301 (each surface is drawn once)"]
+        r.load(parse_scene({"object": [{"mesh": "sphere"}]}))
+        assert r.notes == []
+    finally:
+        r.release()
+    assert capfd.readouterr().err == ""  # a library load says nothing by itself

@@ -26,9 +26,11 @@ from app.bench.metrics import accuracy
 from app.bench.plot import pareto_plot
 from app.bench.report import faces_label
 from app.bench.timing import FrameTimer
+from app.errors import print_notes
 from app.files import write_atomic
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Scene
+from app.scene.object_mesh import scene_notes
 from app.scene.parse import load_scene_or_mesh
 
 FIELDS = ("scope", "mesh", "mode", "level", "lod", "faces", "vertices", "width", "height",
@@ -69,6 +71,7 @@ def scene_command(argv: list[str]) -> int:
     paths = {n: args.out / f for n, f in (("csv", "scene.csv"), ("json", "scene.json"),
                                            ("markdown", "scene.md"))}
     prepare_out(args.out, list(paths.values()), args.force)
+    print_notes(scene_notes(scene))  # once, not per size: the load's notes
     start = time.perf_counter()
     with create_context(args.backend) as headless:
         machine = machine_info(headless.ctx, headless.backend, [str(a) for a in argv])

@@ -33,6 +33,8 @@ class Mesh:
     name: str = ""
     # what the file held that shadelab does not draw ("texture", "material", ...): for notes
     unused: tuple[str, ...] = ()
+    # one line each, for the user on every load (app.errors.print_notes): e.g. faces dropped
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.positions = _rows(self.positions, np.float64, "positions")
@@ -115,7 +117,7 @@ def _drop_unusable(mesh: Mesh, source: str) -> Mesh:
                                 f"corners have zero area)")
     used, new_faces = np.unique(faces, return_inverse=True)
     new_normals = None if mesh.normals is None else mesh.normals[used]
-    return Mesh(positions[used], new_faces.reshape(-1, 3), new_normals, mesh.name)
+    return Mesh(positions[used], new_faces.reshape(-1, 3), new_normals, mesh.name, notes=mesh.notes)
 
 
 def duplicate_and_degenerate(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
@@ -146,7 +148,7 @@ def _position_ids(positions: np.ndarray) -> np.ndarray:
 def _computed(mesh: Mesh, weighting: str, crease_angle: float) -> Mesh:
     positions, faces = nrm.weld(mesh.positions, mesh.faces)
     positions, faces, normals = nrm.split_creases(positions, faces, crease_angle, weighting)
-    return Mesh(positions, faces, normals, mesh.name)
+    return Mesh(positions, faces, normals, mesh.name, notes=mesh.notes)
 
 
 def _repaired(mesh: Mesh, weighting: str) -> Mesh:
@@ -160,4 +162,4 @@ def _repaired(mesh: Mesh, weighting: str) -> Mesh:
     if not good.all():
         computed = nrm.vertex_normals(mesh.positions, mesh.faces, weighting)
         fixed[~good] = computed[~good]
-    return Mesh(mesh.positions, mesh.faces, fixed, mesh.name)
+    return Mesh(mesh.positions, mesh.faces, fixed, mesh.name, notes=mesh.notes)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import io
-import logging
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -25,14 +24,14 @@ from app.errors import MeshError, ShadelabError
 from app.files import MESH_LIMIT, read_input
 from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
 
-log = logging.getLogger("shadelab")  # notes, one line each (the CLI prefixes "shadelab: note:")
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")
 
 
 def load_mesh_file(path: Path) -> Mesh:
     """The file's Mesh, parsed once per file version: framing a mesh-as-scene, rendering it
-    and building its levels of detail each ask for it, and its notes are said once.
+    and building its levels of detail each ask for it. Its `notes` travel with it, so
+    whoever loads it says them (once per load: app.errors.print_notes).
 
     The cache holds a few recent files, keyed by path and (inode, size, mtime), so an
     edited file is read again; each caller gets its own copy of the arrays.
@@ -82,8 +81,8 @@ def _read_mesh_file(path: Path) -> Mesh:
     except Exception as exc:  # trimesh raises many types (ValueError, IndexError, KeyError...)
         raise MeshError(source, f"cannot read {suffix[1:].upper()} file: {_describe(exc)}") from exc
     _check(source, positions, faces)
-    faces = _drop_repeats(source, positions, faces)
-    return Mesh(positions, faces, normals, path.stem, unused)
+    faces, notes = _drop_repeats(source, positions, faces)
+    return Mesh(positions, faces, normals, path.stem, unused, notes)
 
 
 def unused_content(scene: trimesh.Scene, suffix: str) -> tuple[str, ...]:
@@ -104,15 +103,16 @@ def unused_content(scene: trimesh.Scene, suffix: str) -> tuple[str, ...]:
     return tuple(k for k in ("texture", "material", "colours", "per-face normals") if k in found)
 
 
-def _drop_repeats(source: str, positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """The faces less duplicates and degenerate ones, with a one-line note saying how many."""
+def _drop_repeats(source: str, positions: np.ndarray, faces: np.ndarray
+                  ) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The faces less duplicates and degenerate ones, and a one-line note saying how many."""
     keep, duplicates, degenerate = duplicate_and_degenerate(positions, faces)
-    if duplicates or degenerate:
-        counts = [f"{n} {what}" for n, what in ((duplicates, "duplicated"),
-                                                (degenerate, "degenerate")) if n]
-        log.warning("%s: dropped %s faces of %d (each surface is drawn once)",
-                    source, " and ".join(counts), len(faces))
-    return faces[keep] if not keep.all() else faces
+    if not (duplicates or degenerate):
+        return faces, ()
+    counts = [f"{n} {what}" for n, what in ((duplicates, "duplicated"),
+                                            (degenerate, "degenerate")) if n]
+    return faces[keep], (f"{source}: dropped {' and '.join(counts)} faces of {len(faces)} "
+                         "(each surface is drawn once)",)
 
 
 def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:

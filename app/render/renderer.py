@@ -29,7 +29,7 @@ from app.render.variants import (
 from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
 from app.scene.contract import MODES, Camera, Material, Scene
 from app.scene.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
-from app.scene.object_mesh import object_mesh
+from app.scene.object_mesh import object_mesh, scene_notes
 
 
 @dataclass
@@ -95,6 +95,7 @@ class Renderer:
         self.scene: Scene | None = None
         self.camera: Camera | None = None
         self.meshes: list[Mesh] = []
+        self.notes: list[str] = []  # the last load's (app.scene.object_mesh.scene_notes), for the user
         self.gpu_meshes: list[GpuMesh] = []
         self.stats = DrawStats()
         # bytes a scene and its image may need (app/scene/budget.py); None: half of what is free
@@ -115,6 +116,7 @@ class Renderer:
                   for i, obj in enumerate(scene.objects)]
         self._release_meshes()
         self.scene, self.meshes, self._mesh_bytes = scene, meshes, need.meshes
+        self.notes = scene_notes(scene, meshes)
         # GpuMesh uploads on first draw, so loading costs no GPU memory until then.
         self.gpu_meshes = [GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
         self.camera = scene.camera or self.framing_camera()

@@ -97,7 +97,8 @@ def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = N
     mesh = reoriented(load_mesh_file(path), up)
     camera = framing_camera(mesh.positions, render.size)
     return Scene(objects=[obj], lights=mesh_lights(), camera=camera, render=render,
-                 source=str(path), notes=_notes(path.name, mesh.unused, mesh.normals is None))
+                 source=str(path),
+                 notes=[*mesh.notes, *_notes(path.name, mesh.unused, mesh.normals is None)])
 
 
 def _notes(name: str, unused: tuple[str, ...], computed: bool) -> list[str]:

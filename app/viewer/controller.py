@@ -15,7 +15,7 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
-from app.errors import ShadelabError
+from app.errors import ShadelabError, print_notes
 from app.render.renderer import Renderer
 from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
@@ -101,9 +101,9 @@ class ViewerController:
         self.composer.scene_bounds = (lo, hi)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
-        for note in scene.notes:  # what the mesh file has that the picture will not show
+        for note in self.renderer.notes:  # what the load dropped or the picture will not show
             self.status.message = f"note: {note}"
-            print(f"shadelab view: note: {note}", file=sys.stderr, flush=True)
+        print_notes(self.renderer.notes, "shadelab view")
 
     # ------------------------------------------------------------ window callbacks
 
