@@ -174,3 +174,34 @@ def _barycentric(tri: np.ndarray, xy: np.ndarray) -> np.ndarray:
     uv = np.linalg.solve(m, (np.asarray(xy) - a)[..., None].reshape(-1, 2).T).T
     uv = uv.reshape(*np.shape(xy)[:-1], 2)
     return np.concatenate([1 - uv.sum(axis=-1, keepdims=True), uv], axis=-1)
+
+
+def test_a_mirrored_object_in_a_narrow_view_is_covered_in_every_mode(renderer):
+    scene = cube_scene(1e-8)
+    scene.objects[0].scale = np.array([-1.0, 1.0, 1.0])  # the face z = 1 stays where it was
+    renderer.load(scene)
+    for mode in ("flat", "gouraud", "phong"):
+        assert renderer.render_targets(mode, SIZE).covered.all(), mode
+
+
+def test_clipping_cuts_a_shared_edge_at_the_same_point_for_both_its_triangles():
+    """Oracle: the two triangles' new vertices on their shared edge, compared bit for bit."""
+    from app.geometry.transforms import perspective
+    from app.render.clip import GUARD, clip_mesh
+
+    projection = perspective(1e-6, 1.0, 1.0, 10.0)
+    half = np.tan(np.radians(1e-6) / 2) * 3.0  # half the view at depth 3
+    a, b = [-1e5 * half, -0.3 * half, -3.0], [1e5 * half, 0.7 * half, -3.0]  # far past the band
+    rows = np.array([a, b, [0.0, 5 * half, -3.0], [0.0, -5 * half, -3.0]])
+    rows, tris, cut = clip_mesh(rows, np.array([[0, 1, 2], [1, 0, 3]]), projection, False)
+    assert cut == 2
+
+    def on_edge(points):  # points of the line ab, keyed by their exact bytes
+        u, v = points[:, :2] - np.array(a[:2]), np.array(b[:2]) - np.array(a[:2])
+        d = u[:, 0] * v[1] - u[:, 1] * v[0]
+        return {p.tobytes() for p in points[np.abs(d) < 1e-12 * half * half * 1e5]}
+    first, second = rows[np.unique(tris[:len(tris) // 2])], rows[np.unique(tris[len(tris) // 2:])]
+    shared = on_edge(first) & on_edge(second)
+    assert len(shared) == 2  # the edge's two cuts at the guard band, bit-identical
+    x_over_w = [np.frombuffer(p)[0] / 3.0 / (np.tan(np.radians(1e-6) / 2)) for p in shared]
+    assert np.allclose(np.abs(x_over_w), GUARD)

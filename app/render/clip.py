@@ -163,6 +163,7 @@ class EyeDraw:
         self.clipped_faces = 0
         self._bounds: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._flat: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._normals: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def needed(self, gpu: GpuMesh, of: ObjectFrame) -> bool:
         """Whether this object, this frame, needs the eye-space draw (microseconds)."""
@@ -207,8 +208,9 @@ class EyeDraw:
             return np.hstack([_points(v[:, 0:3], mv), _points(v[:, 3:6], mv),
                               v[:, 6:9] @ nm.T]), faces.astype(np.int64)
         eye = _points(np.asarray(mesh.positions, dtype=np.float32).astype(np.float64), mv)
-        stored = encode(mesh.normals, gpu.encoding.name)
-        normals = decode(stored, gpu.encoding.name) @ nm.T  # what the vertex stage computes
+        if gpu not in self._normals:  # what the vertex stage decodes, in float64
+            self._normals[gpu] = decode(encode(mesh.normals, gpu.encoding.name), gpu.encoding.name)
+        normals = self._normals[gpu] @ nm.T
         faces = np.asarray(mesh.faces, dtype=np.int64)
         if key.mode == "phong":
             return np.hstack([eye, normals]), faces
