@@ -84,24 +84,29 @@ def test_a_cube_corner_in_a_narrow_view_is_covered_exactly_up_to_its_edges(rende
         assert 0 < inside.sum() < inside.size
 
 
-def test_a_ground_plane_across_a_small_near_plane_covers_what_the_rays_hit(renderer):
-    """A 2e4-unit plane of two triangles under an eye 1 unit up, near = 1e-4: after the
-    near plane cuts them their far corners are ~1e8 view widths out."""
+@pytest.mark.parametrize("subdivisions, height", [(1, 1.0), (64, 0.02)])
+def test_a_ground_plane_across_a_small_near_plane_covers_what_the_rays_hit(renderer, subdivisions,
+                                                                           height):
+    """A 2e4-unit plane under the eye, near = 1e-4: two triangles whose far corners are ~1e8
+    view widths out once the near plane cuts them; or a 64x64 grid seen from 0.02 up, whose
+    cells at the eye's feet cross the near plane in view, beside cells drawn as usual
+    (no crack where the two meet)."""
+    size = (160, 120)
     renderer.load(parse_scene({
-        "camera": {"eye": [0.0, 1.0, 0.0], "target": [0.0, 0.6, -10.0], "fov_y": 50.0,
-                   "near": 1e-4, "far": 1e3},
-        "object": [{"mesh": "plane", "scale": [1e4, 1.0, 1e4]}]}))
-    frame = renderer.frame(SIZE[0] / SIZE[1])
-    d = rays(50.0) @ np.linalg.inv(frame.view[:3, :3]).T  # world-space directions
-    t_hit = np.where(d[..., 1] < 0, -1.0 / np.where(d[..., 1] < 0, d[..., 1], -1.0), np.inf)
-    depth = t_hit  # eye-space depth along -z: rays have z = -1 in eye space
+        "camera": {"eye": [0.1, height, 0.2], "target": [0.1, height * 0.6, -10.0],
+                   "fov_y": 50.0, "near": 1e-4, "far": 1e3},
+        "object": [{"mesh": "plane", "subdivisions": subdivisions, "scale": [1e4, 1.0, 1e4]}]}))
+    frame = renderer.frame(size[0] / size[1])
+    d = rays(50.0, size) @ frame.view[:3, :3]  # world-space directions (rows times R = R^T d)
+    down = d[..., 1] < 0
+    depth = np.where(down, height / -np.where(down, d[..., 1], -1.0), np.inf)  # eye z = -1 rays
     expect = depth < 1e3
     steady = np.abs(depth - 1e3) > 50.0  # the far plane's row is left out
     for mode in ("flat", "gouraud", "phong"):
-        covered = renderer.render_targets(mode, SIZE).covered
-        assert np.array_equal(covered[steady], expect[steady]), mode
+        covered = renderer.render_targets(mode, size).covered
+        assert np.array_equal(covered[steady], expect[steady]), (mode, (covered != expect).sum())
     assert 0 < expect.sum() < expect.size
-    assert renderer.eye_draw.draws > 0
+    assert renderer.eye_draw.eye_faces > 0
 
 
 def _face_hits(fov_y: float) -> tuple[np.ndarray, np.ndarray]:

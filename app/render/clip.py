@@ -13,12 +13,15 @@ small `near` meets the same limit through x/w.
 Per object and frame, `precise_enough` bounds those terms at the mesh's bounding-box
 corners in float64 (the bound is convex, so it holds inside the box): every corner in
 front of the near plane with terms under GUARD x w is the common case, and nothing
-else runs. Otherwise `EyeDraw` draws the object from eye-space vertices computed in
-float64 (the GPU then multiplies by the projection alone: no cancellation), drops the
-triangles wholly outside a frustum plane, and clips those reaching behind the near
-plane or past the guard band |x|, |y| <= GUARD w in float64. Each new vertex is cut
-from its edge's two ends taken in one canonical order, so triangles sharing an edge
-get bit-identical vertices: no cracks.
+else runs. Otherwise `EyeDraw` sorts the faces in float64: those wholly outside a
+frustum plane are dropped, those whose corners all pass the same test are drawn from
+the object's own buffers (an index buffer of just them), and the rest from eye-space
+vertices computed in float64 (the GPU then multiplies by the projection alone: no
+cancellation), clipped in float64 against the near plane and the guard band |x|, |y|
+<= GUARD w. Each new vertex is cut from its edge's two ends in one canonical order,
+so triangles sharing an edge get bit-identical vertices; where an eye-space face meets
+an ordinary one, their shared corners pass the test, so the two ways of placing them
+agree to ~GUARD x 2^-24 of the view.
 
 Attributes stay exact: clipping is linear in clip space, so a new vertex carries its
 edge's attributes interpolated at the same parameter, which is what the rasteriser
@@ -36,7 +39,7 @@ import moderngl
 import numpy as np
 
 from app.geometry.normal_encoding import decode, encode
-from app.render.gpu_mesh import GpuMesh, flat_layout
+from app.render.gpu_mesh import FLAT_ATTRIBUTES, GpuMesh, flat_layout
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.uniforms import set_object
 from app.render.variants import ProgramKey
@@ -54,16 +57,27 @@ _COLUMNS = {"phong": ("in_position", "in_normal"),
 _VARYINGS = ("v_front", "v_back")
 
 
+def imprecise(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
+    """(n,) model-space points float32 cannot carry through `mvp`: behind the near plane, or
+    with clip x or y terms (|m_i0 x| + |m_i1 y| + |m_i2 z| + |m_i3|) over GUARD x w."""
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    m = mvp
+    with np.errstate(all="ignore"):  # an inf or nan fails the test below, as it should
+        w = m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3]
+        depth = m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3]
+        ok = depth + w >= 0
+        for i in (0, 1):
+            terms = np.abs(m[i, 0] * x) + np.abs(m[i, 1] * y) + np.abs(m[i, 2] * z) + abs(m[i, 3])
+            ok &= terms <= GUARD * w
+    return ~ok
+
+
 def precise_enough(mvp: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-    """Whether every point of the box [lo, hi] is in front of the near plane and its
-    float32 clip x and y terms stay under GUARD x w (the ordinary draw is exact enough)."""
-    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
-    with np.errstate(all="ignore"):  # an inf or nan bound fails the test below, as it should
-        clip = corners @ mvp.T
-        terms = np.abs(corners[:, None, :] * mvp[None, :2, :]).sum(axis=2)
-        w = clip[:, 3]
-        return bool(np.all(clip[:, 2] + w >= 0) and np.all(terms <= GUARD * w[:, None]))
+    """Whether every point of the box [lo, hi] passes `imprecise`'s test (the bound is
+    convex, so its corners decide): then the ordinary draw is exact enough."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])], dtype=np.float64)
+    return not imprecise(corners, mvp).any()
 
 
 def clip_of(eye: np.ndarray, projection: np.ndarray) -> np.ndarray:
@@ -81,11 +95,19 @@ def distances(clip: np.ndarray) -> np.ndarray:
     return np.stack([z + w, g - x, g + x, g - y, g + y], axis=1)
 
 
+def outcodes(clip: np.ndarray) -> np.ndarray:
+    """(n,) uint8: one bit per view-frustum plane the point is outside of."""
+    x, y, z, w = clip.T
+    code = np.zeros(len(clip), dtype=np.uint8)
+    for bit, outside in enumerate((x > w, x < -w, y > w, y < -w, z < -w, z > w)):
+        code |= outside.astype(np.uint8) << bit
+    return code
+
+
 def culled(clip: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F,) faces wholly outside one plane of the view frustum (never visible)."""
-    x, y, z, w = clip.T
-    outside = np.stack([x > w, x < -w, y > w, y < -w, z < -w, z > w], axis=1)
-    return outside[faces].all(axis=1).any(axis=1)
+    code = outcodes(clip)
+    return (code[faces[:, 0]] & code[faces[:, 1]] & code[faces[:, 2]]) != 0
 
 
 def clip_polygon(rows: np.ndarray, projection: np.ndarray) -> list[np.ndarray]:
@@ -150,16 +172,19 @@ def eye_frame(of: ObjectFrame, projection: np.ndarray) -> ObjectFrame:
 
 
 class EyeDraw:
-    """Draws an object the float32 pipeline cannot carry (`needed`) from float64 eye space.
+    """Draws the faces of an object the float32 pipeline cannot carry (`needed`) from
+    float64 eye space; the object's other faces keep its own buffers.
 
-    `draws` counts the objects drawn this way and `clipped_faces` the triangles cut on
-    the CPU, so tests can hold the common case (neither moves) to account.
+    `draws` counts the objects drawn this way, `eye_faces` the faces that took the eye
+    path and `clipped_faces` those cut on the CPU, so tests can hold the common case
+    (none moves) to account.
     """
 
     def __init__(self, ctx: moderngl.Context, programs: ProgramCache) -> None:
         self.ctx = ctx
         self.programs = programs
         self.draws = 0
+        self.eye_faces = 0
         self.clipped_faces = 0
         self._bounds: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._flat: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -168,18 +193,46 @@ class EyeDraw:
     def needed(self, gpu: GpuMesh, of: ObjectFrame) -> bool:
         """Whether this object, this frame, needs the eye-space draw (microseconds)."""
         if gpu not in self._bounds:  # the float32 positions the GPU draws
-            p = np.asarray(gpu.mesh.positions, dtype=np.float32).astype(np.float64)
+            p = _positions(gpu)
             self._bounds[gpu] = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3),) * 2
         return not precise_enough(of.mvp, *self._bounds[gpu])
 
     def draw(self, gpu: GpuMesh, of: ObjectFrame, projection: np.ndarray, key: ProgramKey,
-             configure: Callable[[moderngl.Program], None]) -> None:
-        """Draw `gpu` as `key` would, `configure` setting a program's lights, material and
-        object uniforms as for the ordinary draw."""
-        mode = key.mode
-        rows, faces = self._rows(gpu, of, key, configure)
-        rows, tris, cut = clip_mesh(rows, faces, projection, per_face=mode == "flat")
+             program: moderngl.Program, configure: Callable[[moderngl.Program], None]) -> None:
+        """Draw `gpu` as `program` (of `key`, uniforms set) would: the faces whose corners
+        float32 carries from the object's buffers, the rest from eye space, clipped.
+        `configure` sets another program's lights, material and object uniforms alike."""
+        points, faces = _positions(gpu), np.asarray(gpu.mesh.faces, dtype=np.int64)
+        hidden = culled(_clip_of_model(points, of.mvp), faces)  # float32 might not see it so
+        flagged = imprecise(points, of.mvp)[faces].any(axis=1) & ~hidden
         self.draws += 1
+        kept = ~(hidden | flagged)
+        if kept.any():
+            vao, ibo = gpu.subset_vao(program, self._layout_faces(gpu, program)[kept])
+            vao.render(moderngl.TRIANGLES)
+            vao.release()
+            ibo.release()
+        if flagged.any():
+            self._draw_eye(gpu, of, projection, key, np.flatnonzero(flagged), configure)
+
+    def _layout_faces(self, gpu: GpuMesh, program: moderngl.Program) -> np.ndarray:
+        """The index rows `program` draws the mesh with (the flat layout's, or the faces)."""
+        if FLAT_ATTRIBUTES[-1] in program:
+            return self._flat_layout(gpu)[1]
+        return gpu.mesh.faces
+
+    def _flat_layout(self, gpu: GpuMesh) -> tuple[np.ndarray, np.ndarray]:
+        if gpu not in self._flat:  # the same function, so the same layout, as gpu_mesh uploads
+            self._flat[gpu] = flat_layout(gpu.mesh.positions, gpu.mesh.faces)
+        return self._flat[gpu]
+
+    def _draw_eye(self, gpu: GpuMesh, of: ObjectFrame, projection: np.ndarray, key: ProgramKey,
+                  which: np.ndarray, configure: Callable[[moderngl.Program], None]) -> None:
+        """Faces `which` from float64 eye-space vertices, clipped on the CPU."""
+        mode = key.mode
+        rows, faces = self._rows(gpu, of, key, which, configure)
+        rows, tris, cut = clip_mesh(rows, faces, projection, per_face=mode == "flat")
+        self.eye_faces += len(which)
         self.clipped_faces += cut
         if not len(tris):
             return
@@ -196,40 +249,43 @@ class EyeDraw:
         for obj in (vao, vbo, ibo):
             obj.release()
 
-    def _rows(self, gpu: GpuMesh, of: ObjectFrame, key: ProgramKey,
+    def _rows(self, gpu: GpuMesh, of: ObjectFrame, key: ProgramKey, which: np.ndarray,
               configure: Callable[[moderngl.Program], None]) -> tuple[np.ndarray, np.ndarray]:
-        """The mesh's vertices in eye space with the mode's attributes, and its faces."""
-        mesh, mv, nm = gpu.mesh, of.model_view, of.normal_matrix
+        """Faces `which`'s vertices in eye space with the mode's attributes, and the faces
+        as rows of them."""
+        mv, nm = of.model_view, of.normal_matrix
         if key.mode == "flat":
-            if gpu not in self._flat:
-                self._flat[gpu] = flat_layout(mesh.positions, mesh.faces)
-            layout, faces = self._flat[gpu]
-            v = layout.astype(np.float64)
+            layout, layout_faces = self._flat_layout(gpu)
+            used, faces = np.unique(layout_faces[which], return_inverse=True)
+            v = layout[used].astype(np.float64)
             return np.hstack([_points(v[:, 0:3], mv), _points(v[:, 3:6], mv),
-                              v[:, 6:9] @ nm.T]), faces.astype(np.int64)
-        eye = _points(np.asarray(mesh.positions, dtype=np.float32).astype(np.float64), mv)
+                              v[:, 6:9] @ nm.T]), faces.reshape(-1, 3)
+        used, faces = np.unique(gpu.mesh.faces[which], return_inverse=True)
+        eye = _points(_positions(gpu)[used], mv)
         if gpu not in self._normals:  # what the vertex stage decodes, in float64
-            self._normals[gpu] = decode(encode(mesh.normals, gpu.encoding.name), gpu.encoding.name)
-        normals = self._normals[gpu] @ nm.T
-        faces = np.asarray(mesh.faces, dtype=np.int64)
+            name = gpu.encoding.name
+            self._normals[gpu] = decode(encode(gpu.mesh.normals, name), name)
+        normals = self._normals[gpu][used] @ nm.T
         if key.mode == "phong":
-            return np.hstack([eye, normals]), faces
-        colours = self._lit_colours(gpu, key, configure)
+            return np.hstack([eye, normals]), faces.reshape(-1, 3)
+        colours = self._lit_colours(gpu, key, used, configure)
         columns = [eye, colours] + ([_unit(normals)] if key.diagnostic else [])
-        return np.hstack(columns), faces
+        return np.hstack(columns), faces.reshape(-1, 3)
 
-    def _lit_colours(self, gpu: GpuMesh, key: ProgramKey,
+    def _lit_colours(self, gpu: GpuMesh, key: ProgramKey, used: np.ndarray,
                      configure: Callable[[moderngl.Program], None]) -> np.ndarray:
-        """(V, 6) front and back colours gouraud.vert lights each mesh vertex with."""
+        """(len(used), 6) front and back colours gouraud.vert lights those mesh vertices with."""
         program = self.programs.get(feedback_spec(key))
         configure(program)
         fmt, names = gpu.buffer_format(program)
-        vao = self.ctx.vertex_array(program, [(gpu.vbo, fmt, *names)])
-        out = self.ctx.buffer(reserve=gpu.vertex_count * 24)
-        vao.transform(out, moderngl.POINTS, vertices=gpu.vertex_count)
+        ibo = self.ctx.buffer(np.ascontiguousarray(used, dtype="u4").tobytes())
+        vao = self.ctx.vertex_array(program, [(gpu.vbo, fmt, *names)], index_buffer=ibo,
+                                    index_element_size=4)
+        out = self.ctx.buffer(reserve=len(used) * 24)
+        vao.transform(out, moderngl.POINTS, vertices=len(used))
         colours = np.frombuffer(out.read(), dtype="f4").reshape(-1, 6).astype(np.float64)
-        vao.release()
-        out.release()
+        for obj in (vao, ibo, out):
+            obj.release()
         return colours
 
 
@@ -252,6 +308,16 @@ def feedback_spec(key: ProgramKey) -> ProgramSpec:
     return program_spec({"vertex_shader": "gouraud.vert"}, plain.defines(), varyings=_VARYINGS,
                         name=plain.slug + "-feedback", about=repr(plain) + " feedback",
                         kind="gouraud")
+
+
+def _clip_of_model(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
+    with np.errstate(all="ignore"):  # inf or nan: outside no plane, so never dropped
+        return clip_of(points, mvp)
+
+
+def _positions(gpu: GpuMesh) -> np.ndarray:
+    """The float32 positions the GPU draws, in float64."""
+    return np.asarray(gpu.mesh.positions, dtype=np.float32).astype(np.float64)
 
 
 def _points(p: np.ndarray, m: np.ndarray) -> np.ndarray:

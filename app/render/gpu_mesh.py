@@ -102,15 +102,26 @@ class GpuMesh:
         """The vertex array binding these buffers to `program` (built once): the flat
         layout for a program reading face normals, else the shared buffers."""
         if program.glo not in self._vaos:
-            if FLAT_ATTRIBUTES[-1] in program:
-                vbo, ibo = self._flat_buffers()
-                content = [(vbo, FLAT_FORMAT, *FLAT_ATTRIBUTES)]
-            else:
-                fmt, names = self.buffer_format(program)
-                content, ibo = [(self.vbo, fmt, *names)], self.ibo
+            content, ibo = self._content(program)
             self._vaos[program.glo] = self.ctx.vertex_array(program, content, index_buffer=ibo,
                                                             index_element_size=4)
         return self._vaos[program.glo]
+
+    def subset_vao(self, program: moderngl.Program, indices: np.ndarray
+                   ) -> tuple[moderngl.VertexArray, moderngl.Buffer]:
+        """A vertex array over the same vertex buffer as `vao(program)` drawing only `indices`
+        (rows of that layout's index buffer), and its index buffer: the caller releases both."""
+        content, _ = self._content(program)
+        ibo = self.ctx.buffer(np.ascontiguousarray(indices, dtype="u4").tobytes())
+        return self.ctx.vertex_array(program, content, index_buffer=ibo, index_element_size=4), ibo
+
+    def _content(self, program: moderngl.Program) -> tuple[list, moderngl.Buffer]:
+        """The vertex buffer binding for `program` and its layout's index buffer."""
+        if FLAT_ATTRIBUTES[-1] in program:
+            vbo, ibo = self._flat_buffers()
+            return [(vbo, FLAT_FORMAT, *FLAT_ATTRIBUTES)], ibo
+        fmt, names = self.buffer_format(program)
+        return [(self.vbo, fmt, *names)], self.ibo
 
     def forget(self, program: moderngl.Program) -> None:
         """Drop the vertex array of a program that is being released."""

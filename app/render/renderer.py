@@ -228,7 +228,7 @@ class Renderer:
             set_lights(p, lights)
             _set_object_uniforms(p, s, of, material)
 
-        self.eye_draw.draw(gpu, of, frame.projection, key, configure)
+        self.eye_draw.draw(gpu, of, frame.projection, key, program, configure)
 
     def _stats(self, modes: list[str], fragments: list[int]) -> DrawStats:
         faces = sum(g.face_count for g in self.gpu_meshes)
