@@ -46,8 +46,8 @@ from app.render.variants import ProgramKey
 from app.scene.frame import ObjectFrame
 
 # Guard band, in half view widths (NDC units): float32 carries a vertex whose x and y
-# terms stay under GUARD x w to ~GUARD x 2^-24 of the view (0.03 px at 4096 px); the
-# rasteriser cracks only near 1e6.
+# terms stay under GUARD x w to within ~GUARD x 2^-24 NDC at worst (0.1 px at 4096 px);
+# llvmpipe cracked only near 1e6.
 GUARD = 1e3
 
 # Attribute names of each mode's eye-space vertices, three floats each, in column order.
