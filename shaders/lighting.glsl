@@ -18,29 +18,29 @@ struct Light {
     int type;           // 0 directional, 1 point, 2 spot (read by the uber program only)
     vec3 position;      // eye space (point, spot)
     vec3 direction;     // eye space, unit: where a directional light travels, or a spot's axis
-    vec3 ambient;       // Ia
-    vec3 diffuse;       // Id
-    vec3 specular;      // Is
     vec3 attenuation;   // c1, c2, c3
     float cutoff;       // spot cone half-angle, radians
     float beam_width;   // spot full-intensity half-angle, radians
 };
 
-struct Material {
-    vec3 ambient;       // ka
-    vec3 diffuse;       // kd
-    vec3 specular;      // ks
-    vec3 emission;      // ke
-    float shininess;    // n
+// One light's colours times the material's, multiplied per frame in float64 on the CPU
+// (app/scene/frame.py light_products): they depend on no point.
+struct Products {
+    vec3 ambient;       // Ia·ka (0 for directional lights: in u_base)
+    vec3 diffuse;       // Id·kd
+    vec3 specular;      // Is·ks
 };
 
 // Directional lights first, then point, then spot (app/render/variants.py group_lights).
 #ifdef UBER
 uniform Light u_lights[MAX_LIGHTS];
+uniform Products u_products[MAX_LIGHTS];
 #elif NUM_LIGHTS > 0
 uniform Light u_lights[NUM_LIGHTS];
+uniform Products u_products[NUM_LIGHTS];
 #endif
-uniform Material u_material;
+uniform vec3 u_base;       // ke + the directional lights' Ia·ka (their f_att·f_spot is 1)
+uniform float u_shininess; // n
 
 // Smallest normal float32. GPUs may flush anything smaller to zero (llvmpipe does),
 // so the guards below treat magnitudes under it as zero, as app/reference/lighting.py does.
@@ -112,7 +112,7 @@ float specular_factor(float n_dot_h, float n_dot_l, float n, float x) {
 
 // One light's contribution. `type` is a constant in specialised programs (the
 // compiler keeps only that type's code) and light.type in the uber program.
-vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
+vec3 light_term(Light light, Products k, int type, vec3 P, vec3 N, vec3 V) {
     vec3 L;
     float factor = 1.0;
     if (type == DIRECTIONAL) {
@@ -135,16 +135,14 @@ vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
                           : 0.0;
     }
     float n_dot_l = dot(N, L);
-    // ambient
-    vec3 colour = light.ambient * u_material.ambient;
-    // diffuse
-    colour += light.diffuse * u_material.diffuse * max(n_dot_l, 0.0);
+    // ambient (a directional light's is in u_base), diffuse
+    vec3 colour = type == DIRECTIONAL ? vec3(0.0) : k.ambient;
+    colour += k.diffuse * max(n_dot_l, 0.0);
     // specular (ks * Is = 0 for every light makes it 0: skipped then)
     if (SPECULAR) {
         vec3 H = safe_normalize(L + V);
         vec3 d = N - H;
-        colour += light.specular * u_material.specular
-                * specular_factor(dot(N, H), n_dot_l, u_material.shininess, 0.5 * dot(d, d));
+        colour += k.specular * specular_factor(dot(N, H), n_dot_l, u_shininess, 0.5 * dot(d, d));
     }
     return factor * colour;
 }
@@ -152,26 +150,26 @@ vec3 light_term(Light light, int type, vec3 P, vec3 N, vec3 V) {
 // Colour at eye-space point P with unit normal N; the eye is at the origin.
 vec3 shade(vec3 P, vec3 N) {
     vec3 V = safe_normalize(-P);
-    vec3 colour = EMISSIVE ? u_material.emission : vec3(0.0);
+    vec3 colour = u_base;
 #ifdef UBER
     for (int i = 0; i < u_num_lights; ++i) {
-        colour += light_term(u_lights[i], u_lights[i].type, P, N, V);
+        colour += light_term(u_lights[i], u_products[i], u_lights[i].type, P, N, V);
     }
 #else
     // Constant bounds: the compiler unrolls each loop over its own type.
 #if NUM_DIR_LIGHTS > 0
     for (int i = 0; i < NUM_DIR_LIGHTS; ++i) {
-        colour += light_term(u_lights[i], DIRECTIONAL, P, N, V);
+        colour += light_term(u_lights[i], u_products[i], DIRECTIONAL, P, N, V);
     }
 #endif
 #if NUM_POINT_LIGHTS > 0
     for (int i = NUM_DIR_LIGHTS; i < NUM_DIR_LIGHTS + NUM_POINT_LIGHTS; ++i) {
-        colour += light_term(u_lights[i], POINT, P, N, V);
+        colour += light_term(u_lights[i], u_products[i], POINT, P, N, V);
     }
 #endif
 #if NUM_SPOT_LIGHTS > 0
     for (int i = NUM_DIR_LIGHTS + NUM_POINT_LIGHTS; i < NUM_LIGHTS; ++i) {
-        colour += light_term(u_lights[i], SPOT, P, N, V);
+        colour += light_term(u_lights[i], u_products[i], SPOT, P, N, V);
     }
 #endif
 #endif

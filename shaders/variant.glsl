@@ -10,7 +10,8 @@
 //                     lights of each type; uploaded into u_lights grouped in that order
 //   USE_ATTENUATION   1: some point or spot light is attenuated (0: f_att = 1 for all)
 //   USE_SPECULAR      1: some ks * Is is non-zero (0: the specular term is 0 everywhere)
-//   USE_EMISSION      1: the material's ke is non-zero
+//   USE_EMISSION      1: the material's ke is non-zero (names the program only: ke reaches
+//                     the shader in u_base, lighting.glsl, whatever its value)
 //   TWO_SIDED         1: back faces are lit with -N
 //
 // A file compiled with none of them (a GLSL linter, an old caller) gets UBER.
@@ -27,16 +28,13 @@
 uniform int u_num_lights;
 uniform bool u_use_attenuation;
 uniform bool u_use_specular;
-uniform bool u_use_emission;
 uniform bool u_two_sided;
 #define ATTENUATED u_use_attenuation
 #define SPECULAR u_use_specular
-#define EMISSIVE u_use_emission
 #define BACK_FACES_LIT u_two_sided
 #else
 #define NUM_LIGHTS (NUM_DIR_LIGHTS + NUM_POINT_LIGHTS + NUM_SPOT_LIGHTS)
 #define ATTENUATED (USE_ATTENUATION != 0)
 #define SPECULAR (USE_SPECULAR != 0)
-#define EMISSIVE (USE_EMISSION != 0)
 #define BACK_FACES_LIT (TWO_SIDED != 0)
 #endif

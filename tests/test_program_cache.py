@@ -124,7 +124,7 @@ def test_uploads_land_in_the_uniforms_as_float32_and_column_major(gl_ctx):
         frame = _frame()
         material = Material(diffuse=np.array([0.1, 0.2, 0.3]), shininess=7.5)
         set_lights(program, frame.lights)
-        set_material(program, material)
+        set_material(program, material, frame.lights)
         of = frame.objects[0]
         set_object(program, of)
         f32 = np.float32
@@ -133,9 +133,13 @@ def test_uploads_land_in_the_uniforms_as_float32_and_column_major(gl_ctx):
             np.testing.assert_array_equal(np.array(got, f32), light.position.astype(f32))
             assert program[f"u_lights[{i}].type"].value == light.code
             assert program[f"u_lights[{i}].cutoff"].value == pytest.approx(light.cutoff, rel=1e-6)
-        np.testing.assert_array_equal(np.array(program["u_material.diffuse"].value, f32),
-                                      material.diffuse.astype(f32))
-        assert program["u_material.shininess"].value == 7.5
+            # the light's colour times the material's, multiplied in float64 and rounded once
+            np.testing.assert_array_equal(np.array(program[f"u_products[{i}].diffuse"].value, f32),
+                                          (light.diffuse * material.diffuse).astype(f32))
+        # no directional light here: the base colour is the emission
+        np.testing.assert_array_equal(np.array(program["u_base"].value, f32),
+                                      material.emission.astype(f32))
+        assert program["u_shininess"].value == 7.5
         # moderngl reads a mat4 back column by column
         np.testing.assert_array_equal(np.array(program["u_mvp"].value, f32),
                                       of.mvp.T.astype(f32).ravel())
@@ -152,7 +156,7 @@ def test_uploads_skip_what_a_program_does_not_have(gl_ctx):
         assert "u_lights[0].position" not in text and "u_mvp" not in text
         frame = _frame()
         set_lights(text, frame.lights)
-        set_material(text, Material())
+        set_material(text, Material(), frame.lights)
         set_object(text, frame.objects[0])
         assert "u_texture" in text  # still a working program, untouched
     finally:

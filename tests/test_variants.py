@@ -227,8 +227,9 @@ def _force(monkeypatch, **fields) -> None:
                         lambda *a, **k: dataclasses.replace(real(*a, **k), **fields))
 
 
-@pytest.mark.parametrize(("flag", "value_off"), [
-    ("specular", {"specular": np.zeros(3)}), ("emission", {"emission": np.zeros(3)})])
+# (ke has no code to remove: it reaches the shader folded into u_base with the directional
+# lights' ambient, multiplied on the CPU; tests/test_fast_paths.py checks that constant.)
+@pytest.mark.parametrize(("flag", "value_off"), [("specular", {"specular": np.zeros(3)})])
 def test_a_switched_off_term_is_really_gone_from_the_program(renderer, monkeypatch, flag, value_off):
     """With the flag forced off, non-zero ks / ke uniforms change nothing: the code is not there."""
     scene = make_scene([DIRECTIONAL, POINT], emission=(0.2, 0.1, 0.0))

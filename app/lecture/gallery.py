@@ -148,7 +148,7 @@ class Gallery:
             program = r.programs.get(spec)
             set_lights(program, lights)
             set_object(program, of)
-            set_material(program, obj.material)
+            set_material(program, obj.material, lights)
             ctx.front_face = "cw" if of.mirrored else "ccw"
             gpu.vao(program).render(moderngl.TRIANGLES)
         ctx.front_face = "ccw"

@@ -194,7 +194,7 @@ class Renderer:
                 lit.add(program.glo)
             set_values(program, uber_uniforms(s))  # absent from specialised programs
             set_object(program, of)
-            set_material(program, obj.material)
+            set_material(program, obj.material, lights)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             if count_fragments:  # per object: a Phong object's evaluations are its fragments
                 with self._query:

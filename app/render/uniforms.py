@@ -13,10 +13,10 @@ import moderngl
 import numpy as np
 
 from app.scene.contract import Material
-from app.scene.frame import EyeLight, ObjectFrame
+from app.scene.frame import EyeLight, ObjectFrame, light_products
 
-LIGHT_VECTORS = ("position", "direction", "ambient", "diffuse", "specular", "attenuation")
-MATERIAL_COLOURS = ("ambient", "diffuse", "specular", "emission")
+LIGHT_VECTORS = ("position", "direction", "attenuation")
+PRODUCTS = ("ambient", "diffuse", "specular")
 
 
 def set_uniform(program: moderngl.Program, name: str, value: object) -> None:
@@ -44,15 +44,21 @@ def set_object(program: moderngl.Program, of: ObjectFrame) -> None:
     set_uniform(program, "u_winding", -1.0 if of.mirrored else 1.0)
 
 
-def set_material(program: moderngl.Program, m: Material) -> None:
-    """u_material's colours and shininess."""
-    for name in MATERIAL_COLOURS:
-        set_uniform(program, f"u_material.{name}", _vector(getattr(m, name)))
-    set_uniform(program, "u_material.shininess", float(m.shininess))
+def set_material(program: moderngl.Program, m: Material, lights: Iterable[EyeLight]) -> None:
+    """The material as lit by `lights` (in upload order): u_base (ke plus the directional
+    lights' ambient), u_products[i] (light i's colours times the material's, in float64
+    before the float32 upload) and u_shininess."""
+    base, products = light_products(list(lights), m)
+    set_uniform(program, "u_base", base)
+    for i, product in enumerate(products):
+        for name in PRODUCTS:
+            set_uniform(program, f"u_products[{i}].{name}", getattr(product, name))
+    set_uniform(program, "u_shininess", float(m.shininess))
 
 
 def set_lights(program: moderngl.Program, lights: Iterable[EyeLight]) -> None:
-    """Upload `lights` in the given order (grouped by type) as u_lights[i]."""
+    """Upload `lights` in the given order (grouped by type) as u_lights[i]: where they
+    are; their colours reach the shader through set_material's products."""
     for i, light in enumerate(lights):
         prefix = f"u_lights[{i}]."
         set_uniform(program, prefix + "type", light.code)

@@ -176,8 +176,7 @@ def program_key(mode: str, s: Structure, shaders: str = "specialised",
 def uber_uniforms(s: Structure) -> dict[str, object]:
     """The uniforms that stand in for the structure's defines in the uber program."""
     return {"u_num_lights": s.num_lights, "u_use_attenuation": s.attenuation,
-            "u_use_specular": s.specular, "u_use_emission": s.emission,
-            "u_two_sided": s.two_sided}
+            "u_use_specular": s.specular, "u_two_sided": s.two_sided}
 
 
 def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.geometry.transforms import look_at, model_matrix, normal_matrix, perspective
-from app.scene.contract import Camera, Light, Scene, headlight
+from app.scene.contract import Camera, Light, Material, Scene, headlight
 
 LIGHT_CODES = {"directional": 0, "point": 1, "spot": 2}
 
@@ -47,6 +47,34 @@ class EyeLight:
     @property
     def code(self) -> int:
         return LIGHT_CODES[self.type]
+
+
+@dataclass
+class LightProducts:
+    """What one light contributes through one material, multiplied once per frame in float64
+    (the shaders read these; the numpy reference multiplies per point, as the lecture writes it)."""
+
+    ambient: np.ndarray   # Ia·ka; 0 for a directional light (in `base_colour`)
+    diffuse: np.ndarray   # Id·kd
+    specular: np.ndarray  # Is·ks
+
+
+def light_products(lights: list[EyeLight], material: Material
+                   ) -> tuple[np.ndarray, list[LightProducts]]:
+    """The colour every point starts from, ke + Σ Ia·ka over the directional lights (whose
+    f_att·f_spot is 1), and each light's products, in the order of `lights`."""
+    base = np.asarray(material.emission, dtype=np.float64).copy()
+    ka, kd, ks = (np.asarray(c, dtype=np.float64) for c in
+                  (material.ambient, material.diffuse, material.specular))
+    products = []
+    for light in lights:
+        ambient = np.asarray(light.ambient, dtype=np.float64) * ka
+        if light.type == "directional":
+            base, ambient = base + ambient, np.zeros(3)
+        products.append(LightProducts(ambient=ambient,
+                                      diffuse=np.asarray(light.diffuse, dtype=np.float64) * kd,
+                                      specular=np.asarray(light.specular, dtype=np.float64) * ks))
+    return base, products
 
 
 @dataclass

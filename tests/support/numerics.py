@@ -94,9 +94,9 @@ class GlslEquation:
     def _upload_scene(self, lights: list[EyeLight], material) -> None:
         p = self.program
         set_values(p, {"u_num_lights": len(lights), "u_use_attenuation": True,
-                       "u_use_specular": True, "u_use_emission": True, "u_two_sided": True})
+                       "u_use_specular": True, "u_two_sided": True})
         set_lights(p, lights)
-        set_material(p, material)
+        set_material(p, material, lights)
 
     def run(self, fn: str, a, b=None, lights=(), material=None) -> np.ndarray:
         """Evaluate `fn` once per row of a (and b): (K, 4) float32 outputs."""
