@@ -33,7 +33,7 @@ void main() {
     vec3 center = (u_model_view * vec4(in_center, 1.0)).xyz;
     // The cofactor normal matrix maps a face normal as the eye-space cross product of
     // its edges would be, times u_winding: no winding sign is needed here.
-    vec3 N = safe_normalize(u_normal_matrix * in_face_normal);
+    vec3 N = normalize_normal(u_normal_matrix * in_face_normal);
     // Seen from its back (the eye is at the origin): two-sided lighting uses -N.
     if (BACK_FACES_LIT && dot(N, -center) < 0.0) N = -N;
     g_color = shade(center, N);

@@ -12,7 +12,7 @@ out vec3 v_normal;
 
 void main() {
     vec3 P = (u_model_view * vec4(in_position, 1.0)).xyz;
-    vec3 N = safe_normalize(u_normal_matrix * object_normal());
+    vec3 N = normalize_normal(u_normal_matrix * object_normal());
     v_front = shade(P, N);
     v_back = BACK_FACES_LIT ? shade(P, -N) : v_front;  // one evaluation when one-sided
 #ifdef DIAGNOSTIC

@@ -61,6 +61,26 @@ vec3 safe_normalize(vec3 v) {
     return u * inversesqrt(dot(u, u));
 }
 
+// safe_normalize for a v the CPU proved 0 or of a length in [1e-14, 1e18] this frame
+// (app/render/variants.py fast_normalizations): there dot(v, v) neither flushes nor
+// overflows, so this equals safe_normalize to float32 rounding, without its branches.
+vec3 fast_normalize(vec3 v) {
+    return v * inversesqrt(max(dot(v, v), FLOAT32_MIN_NORMAL));
+}
+
+// The view vector's and the normal's normalisation: the fast form where the program key
+// says it was proved in range (FAST_VIEW, FAST_NORMAL), else the safe one.
+#ifdef FAST_VIEW
+#define normalize_view fast_normalize
+#else
+#define normalize_view safe_normalize
+#endif
+#ifdef FAST_NORMAL
+#define normalize_normal fast_normalize
+#else
+#define normalize_normal safe_normalize
+#endif
+
 // f_att = 1 / max(c1 + c2 d + c3 d^2, 1): the lecture's min(1/(...), 1), finite at c = 0.
 float attenuation(vec3 c, float d) {
     // A term whose coefficient or distance is 0 is skipped, not multiplied out:
@@ -149,7 +169,7 @@ vec3 light_term(Light light, Products k, int type, vec3 P, vec3 N, vec3 V) {
 
 // Colour at eye-space point P with unit normal N; the eye is at the origin.
 vec3 shade(vec3 P, vec3 N) {
-    vec3 V = safe_normalize(-P);
+    vec3 V = normalize_view(-P);
     vec3 colour = u_base;
 #ifdef UBER
     for (int i = 0; i < u_num_lights; ++i) {

@@ -7,7 +7,7 @@ in vec3 v_normal;
 #include "outputs.glsl"
 
 void main() {
-    vec3 N = safe_normalize(v_normal);
+    vec3 N = normalize_normal(v_normal);
     if (BACK_FACES_LIT && !gl_FrontFacing) N = -N;
     f_color = vec4(shade(v_position, N), 1.0);
 #ifdef DIAGNOSTIC

@@ -277,12 +277,16 @@ def test_dump_writes_each_program_with_its_key(renderer, tmp_path):
     renderer.render("flat")
     files = renderer.programs.dump(tmp_path / "dump")
     names = sorted(p.name for p in files)
-    assert "flat-1d-0p-1s-spec-2-sided.vert" in names and "flat-1d-0p-1s-spec-2-sided.geom" not in names
-    assert "flat-geometry-1d-0p-1s-spec-2-sided.geom" in names
-    assert "phong-1d-0p-1s-spec-2-sided-float32.frag" in names
-    frag = (tmp_path / "dump" / "phong-1d-0p-1s-spec-2-sided-float32.frag").read_text()
+    # the file names end in the normalisations this frame proved fast (ProgramKey.slug)
+    assert "flat-1d-0p-1s-spec-2-sided-fast-normal.vert" in names
+    assert "flat-1d-0p-1s-spec-2-sided-fast-normal.geom" not in names
+    assert "flat-geometry-1d-0p-1s-spec-2-sided.geom" in names  # no fast normal there
+    phong = "phong-1d-0p-1s-spec-2-sided-float32-fast-normal-fast-view.frag"
+    assert phong in names
+    frag = (tmp_path / "dump" / phong).read_text()
     assert frag.startswith("// shadelab program key: ProgramKey(mode='phong'")
     assert "#define NUM_SPOT_LIGHTS 1" in frag and '#include' not in frag and "#line" in frag
+    assert "#define FAST_VIEW" in frag and "#define FAST_NORMAL" in frag
     index = json.loads((tmp_path / "dump" / "index.json").read_text())
     assert len(index) == 4 and {e["mode"] for e in index} == set(MODES)
     with pytest.raises(Exception, match="already exists"):

@@ -323,3 +323,18 @@ def _degenerate_corner_links(
     head = order[np.flatnonzero(is_start)[np.cumsum(is_start) - 1]]
     links = ~corner_usable[order]
     return head[links], order[links]
+
+
+def interpolation_floor(normals: np.ndarray, faces: np.ndarray) -> float:
+    """A lower bound, over every face, on |Σ b_i n_i| for barycentric b (any interpolated
+    normal of the face): min_i u·n_i with u the unit mean of its corners' normals (0 when
+    some face's normals do not lie in one open half-space around u). In float64."""
+    if len(faces) == 0:
+        return 1.0
+    n = np.asarray(normals, dtype=np.float64)[np.asarray(faces)]
+    mean = n.sum(axis=1)
+    length = np.linalg.norm(mean, axis=1, keepdims=True)
+    if not (length > 0).all():
+        return 0.0
+    bound = float(np.einsum("fk,fik->fi", mean / length, n).min())
+    return max(bound, 0.0)

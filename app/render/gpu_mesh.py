@@ -20,6 +20,7 @@ import numpy as np
 
 from app.geometry.mesh import Mesh
 from app.geometry.normal_encoding import POSITION_BYTES, encoding, interleave
+from app.geometry.normals import interpolation_floor
 
 
 class GpuMesh:
@@ -38,6 +39,14 @@ class GpuMesh:
         self._ibo: moderngl.Buffer | None = None
         self._vaos: dict[int, moderngl.VertexArray] = {}
         self._flat: tuple[moderngl.Buffer, moderngl.Buffer] | None = None
+        self._interpolation_floor: float | None = None
+
+    @property
+    def interpolation_floor(self) -> float:
+        """Least |interpolated normal| over the faces (app.geometry.normals), once per mesh."""
+        if self._interpolation_floor is None:
+            self._interpolation_floor = interpolation_floor(self.mesh.normals, self.mesh.faces)
+        return self._interpolation_floor
 
     def _upload(self) -> None:
         """Create both buffers the first time they are needed."""

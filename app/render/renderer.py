@@ -21,6 +21,7 @@ from app.render.variants import (
     SHADER_KINDS,
     ProgramKey,
     Structure,
+    fast_normalizations,
     group_lights,
     object_keys,
     uber_uniforms,
@@ -156,7 +157,7 @@ class Renderer:
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
-        draws = self._programs_for(modes, lights, diagnostic)
+        draws = self._programs_for(modes, lights, diagnostic, frame)
         fragments = self._draw_objects(draws, frame, lights, count_fragments)
         ctx.front_face = "ccw"
         self.stats = self._stats(modes, fragments)
@@ -173,14 +174,21 @@ class Renderer:
                 raise ValueError(f"unknown shading mode {m!r}; expected one of {', '.join(MODES)}")
         return modes
 
-    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool
-                      ) -> list[tuple[Structure, moderngl.Program]]:
-        """Each object's structure and program in its mode (compiled the first time its key is seen)."""
-        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic,
-                                    self.flat_path) for m in dict.fromkeys(modes)}
+    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool,
+                      frame: Frame) -> list[tuple[Structure, moderngl.Program]]:
+        """Each object's structure and program in its mode (compiled the first time its key is
+        seen), normalising branch-free what this frame proves in range (fast_normalizations)."""
+        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic, self.flat_path,
+                                  self._fast(m, frame)) for m in dict.fromkeys(modes)}
         pairs = [by_mode[m][i] for i, m in enumerate(modes)]
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, self.programs.get(key.spec)) for s, key in pairs]
+
+    def _fast(self, mode: str, frame: Frame) -> list[frozenset[str]]:
+        """Per object, the vectors its `mode` program may normalise branch-free this frame."""
+        return [fast_normalizations(mode, self.flat_path, frame.view_range, of.normal_floor,
+                                    gpu.interpolation_floor if mode == "phong" else 1.0)
+                for of, gpu in zip(frame.objects, self.gpu_meshes, strict=True)]
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
                       lights: list[EyeLight], count_fragments: bool) -> list[int]:

@@ -28,7 +28,7 @@ import numpy as np
 from app.geometry.normal_encoding import encoding
 from app.render.programs import ProgramSpec, program_spec
 from app.scene.contract import MAX_LIGHTS, Material
-from app.scene.frame import LIGHT_CODES, EyeLight
+from app.scene.frame import FAST_NORMALIZE_RANGE, LIGHT_CODES, EyeLight
 
 SHADER_KINDS = ("specialised", "uber")
 # The stages of each shading mode: where the lighting equation runs differs.
@@ -45,6 +45,15 @@ _READS_NORMALS = ("gouraud", "phong")
 # face's own vertex of the mesh's flat layout (app/render/gpu_mesh.py), or a geometry
 # shader over the shared buffers (no extra memory). See FLAT_PATH_DEFAULT.
 FLAT_PATHS = ("vertex", "geometry")
+# Vectors the CPU can prove, per frame, to be 0 or of a length in FAST_NORMALIZE_RANGE, so
+# the shader may normalise them branch-free (lighting.glsl fast_normalize): the view
+# vector V = -P of a Phong fragment, and the normal N of a Gouraud vertex, a flat face
+# (its vertex path) or a Phong fragment. Everything else keeps safe_normalize.
+FAST = {"view": "FAST_VIEW", "normal": "FAST_NORMAL"}
+# The normal matrix maps unit normals to lengths >= its smallest singular value; margins
+# against float32 rounding (~1e-6 of |N| <= 3) and the normal encodings (~5e-3): far inside.
+FAST_NORMAL_FLOOR = 1e-3
+FAST_INTERPOLATION_FLOOR = 0.02
 
 
 @dataclass(frozen=True)
@@ -74,10 +83,12 @@ class ProgramKey:
     normal_encoding: str | None = None  # None where the program reads no normals
     diagnostic: bool = False            # also writes the position and normal targets
     flat_path: str | None = None        # flat mode only: one of FLAT_PATHS
+    fast: frozenset[str] = frozenset()  # of FAST: vectors normalised branch-free
 
     def defines(self) -> dict[str, object]:
         """The #defines written after #version (shader_source.format_defines)."""
         defines: dict[str, object] = {"DIAGNOSTIC": True} if self.diagnostic else {}
+        defines.update({FAST[name]: True for name in sorted(self.fast)})
         if self.flat_path == "geometry":
             defines["FLAT_GEOMETRY"] = True
         if self.normal_encoding is not None:
@@ -121,8 +132,10 @@ class ProgramKey:
 
     @property
     def slug(self) -> str:
-        """The label as a file-name stem: `phong-1d-2p-0s-att-spec-2-sided-float32`."""
-        return self.label.replace(" ", "-")
+        """The label as a file-name stem, `phong-1d-2p-0s-att-spec-2-sided-float32`, and the
+        fast normalisations (not in the label: they follow the frame, not the scene's
+        structure, and the viewer's HUD names programs by scene_keys, which has no frame)."""
+        return "-".join([self.label.replace(" ", "-")] + [f"fast-{n}" for n in sorted(self.fast)])
 
 
 def group_lights(lights: Iterable[EyeLight]) -> list[EyeLight]:
@@ -158,19 +171,44 @@ def structure(lights: list[EyeLight], material: Material, two_sided: bool) -> St
 
 def program_key(mode: str, s: Structure, shaders: str = "specialised",
                 normal_encoding: str = "float32", diagnostic: bool = False,
-                flat_path: str = "vertex") -> ProgramKey:
+                flat_path: str = "vertex", fast: frozenset[str] = frozenset()) -> ProgramKey:
     """The cache key of the program drawing structure `s` in `mode` with these shaders
-    (`diagnostic`: writing the position and normal targets too; `flat_path`: FLAT_PATHS)."""
+    (`diagnostic`: writing the position and normal targets too; `flat_path`: FLAT_PATHS;
+    `fast`: what `fast_normalizations` proved)."""
     if shaders not in SHADER_KINDS:
         raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
     if flat_path not in FLAT_PATHS:
         raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
     encoding = normal_encoding if mode in _READS_NORMALS else None
     common = dict(normal_encoding=encoding, diagnostic=diagnostic,
-                  flat_path=flat_path if mode == "flat" else None)
+                  flat_path=flat_path if mode == "flat" else None, fast=frozenset(fast))
     if shaders == "uber":
         return ProgramKey(mode, uber=True, **common)
     return ProgramKey(mode, structure=s, **common)
+
+
+def fast_normalizations(mode: str, flat_path: str, view_range: tuple[float, float],
+                        normal_floor: float, interpolation_floor: float) -> frozenset[str]:
+    """Which of FAST one object's program may use this frame, proved in float64 on the CPU.
+
+    V = -P only in Phong, where P is a fragment's, inside the frustum: |P| lies in
+    `view_range` (Frame.view_range, halved and doubled against clipping's rounding);
+    vertices and face centroids may lie anywhere, the eye included. N = the normal
+    matrix times a unit normal (or 0, a degenerate face's) has |N| >= `normal_floor`
+    (ObjectFrame.normal_floor); a Phong fragment's is an interpolation of its face's,
+    longer than `interpolation_floor` (app.geometry.normals.interpolation_floor) times
+    that. H = L + V and L are never proved: L = -V or a light on the surface makes
+    them any length, 0 excluded (e.g. 1e-37 where L and V differ by an ulp).
+    """
+    low, high = FAST_NORMALIZE_RANGE
+    fast = set()
+    if mode == "phong" and view_range[0] / 2 >= low and view_range[1] * 2 <= high:
+        fast.add("view")
+    lifts = {"gouraud": 1.0, "phong": interpolation_floor,
+             "flat": 1.0 if flat_path == "vertex" else 0.0}.get(mode, 0.0)
+    if normal_floor >= FAST_NORMAL_FLOOR and lifts >= FAST_INTERPOLATION_FLOOR:
+        fast.add("normal")
+    return frozenset(fast)
 
 
 def uber_uniforms(s: Structure) -> dict[str, object]:
@@ -180,18 +218,21 @@ def uber_uniforms(s: Structure) -> dict[str, object]:
 
 
 def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specialised",
-                diagnostic: bool = False, flat_path: str = "vertex"
-                ) -> list[tuple[Structure, ProgramKey]]:
+                diagnostic: bool = False, flat_path: str = "vertex",
+                fast: list[frozenset[str]] | None = None) -> list[tuple[Structure, ProgramKey]]:
     """Each of `scene`'s objects' structure and program key in `mode`, in object order.
 
-    `lights` are the frame's shining lights (app.frame.prepare_frame). The
+    `lights` are the frame's shining lights (app.frame.prepare_frame); `fast`, one
+    per object, what fast_normalizations proved (none where not given). The
     renderer draws with these; a HUD uses them to name other modes' programs.
     """
     render = scene.render
+    fast = fast or [frozenset()] * len(scene.objects)
     out = []
-    for obj in scene.objects:
+    for obj, f in zip(scene.objects, fast, strict=True):
         s = structure(lights, obj.material, render.two_sided)
-        out.append((s, program_key(mode, s, shaders, render.normal_encoding, diagnostic, flat_path)))
+        out.append((s, program_key(mode, s, shaders, render.normal_encoding, diagnostic,
+                                   flat_path, f)))
     return out
 
 

@@ -28,6 +28,11 @@ EYE_SCALE_RANGE = 20
 # direction from the eye, with c2 and c3 scaled so that f_att stays the same: the
 # shaders' length(light - P) overflows float32 beyond ~1.8e19, and c2·d with it.
 FAR_LIGHT = 1e18
+# Lengths |v| (besides 0) at which the shaders' branch-free fast_normalize,
+# v * inversesqrt(max(dot(v, v), FLOAT32_MIN_NORMAL)), is safe_normalize to float32
+# rounding: dot(v, v) does not overflow (|v| < 1.8e19), and the squares of components that
+# flush to 0 (each < 1.2e-38) lose less than 2^-24 of it (|v| > 6e-16); a factor 10 spare.
+FAST_NORMALIZE_RANGE = (1e-14, 1e18)
 
 
 @dataclass
@@ -84,6 +89,9 @@ class ObjectFrame:
     mvp: np.ndarray
     normal_matrix: np.ndarray
     mirrored: bool         # det < 0: window-space winding flips, so front face is CW
+    # the normal matrix's smallest singular value (its largest entry is 1): it maps a unit
+    # normal to a length in [normal_floor, 3], and to 0 only where normal_floor is 0
+    normal_floor: float = 0.0
 
 
 @dataclass
@@ -93,6 +101,9 @@ class Frame:
     lights: list[EyeLight]
     objects: list[ObjectFrame]
     eye_scale: float = 1.0  # eye-space units per world unit (a power of two; see the module doc)
+    # |P| of every eye-space point inside the view frustum lies in this range (near, and the
+    # far plane's corners); a fragment's P is such a point
+    view_range: tuple[float, float] = (0.0, float("inf"))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -191,7 +202,24 @@ def prepare_frame(scene: Scene, camera: Camera, aspect: float) -> Frame:
         # view and rotation keep handedness, so the scale alone decides mirroring; an axis
         # scaled by 0 counts as positive, which keeps the sign defined for singular scales
         sign = -1 if np.count_nonzero(np.asarray(obj.scale) < 0) % 2 else 1
-        objects.append(ObjectFrame(model=model, model_view=mv, mvp=proj @ mv,
-                                   normal_matrix=normal_matrix(mv, sign), mirrored=sign < 0))
+        nm = normal_matrix(mv, sign)
+        objects.append(ObjectFrame(model=model, model_view=mv, mvp=proj @ mv, normal_matrix=nm,
+                                   mirrored=sign < 0, normal_floor=_smallest_singular_value(nm)))
     lights = [light_to_eye(light, view, k) for light in scene_lights(scene)]
-    return Frame(view=view, projection=proj, lights=lights, objects=objects, eye_scale=k)
+    return Frame(view=view, projection=proj, lights=lights, objects=objects, eye_scale=k,
+                 view_range=_view_range(camera, aspect, k))
+
+
+def _smallest_singular_value(m: np.ndarray) -> float:
+    """σ_min of a 3x3 float64 matrix (0 for a singular or non-finite one)."""
+    if not np.isfinite(m).all():
+        return 0.0
+    return float(np.linalg.svd(m, compute_uv=False)[-1])
+
+
+def _view_range(camera: Camera, aspect: float, k: float) -> tuple[float, float]:
+    """The least and greatest |P| over the eye-space view frustum: near, and the distance of
+    the far plane's corners (both in eye units, k per world unit)."""
+    t = np.tan(np.radians(camera.fov_y) / 2)
+    corner = np.sqrt(1.0 + t * t * (1.0 + aspect * aspect))
+    return float(camera.near * k), float(camera.far * k * corner)

@@ -50,11 +50,12 @@ void main() {
     else if (u_fn == 1) f_out = vec4(safe_normalize(a.xyz), 1.0);
     else if (u_fn == 2) f_out = vec4(attenuation(a.xyz, b.x), 0.0, 0.0, 1.0);
     else if (u_fn == 3) f_out = vec4(spot_factor(a.x, a.y, a.z), 0.0, 0.0, 1.0);
+    else if (u_fn == 5) f_out = vec4(fast_normalize(a.xyz), 1.0);
     else f_out = vec4(specular_factor(a.x, a.y, a.z, a.w), 0.0, 0.0, 1.0);
 }
 """
 FUNCTIONS = {"shade": 0, "safe_normalize": 1, "attenuation": 2, "spot_factor": 3,
-             "specular_factor": 4}
+             "specular_factor": 4, "fast_normalize": 5}
 
 
 def f32(x) -> np.ndarray:
