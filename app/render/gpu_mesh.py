@@ -172,38 +172,50 @@ def flat_layout(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     index_of[extra] = n_faces + np.arange(len(extra))
     rotation = (np.arange(3)[None, :] + own[:, None] + 1) % 3  # own corner last
     rotated = np.take_along_axis(f, rotation, axis=1)
-    corners = p[f]
-    out = np.zeros((n_faces + len(extra), 9), dtype=np.float32)
+    v0, v1, v2 = (p[f[:, k]] for k in range(3))  # contiguous (F, 3) rows: fast arithmetic
+    out = np.empty((n_faces + len(extra), 9), dtype=np.float32)
     out[:n_faces, 0:3] = p[rotated[:, 2]]
-    out[:n_faces, 3:6] = corners.mean(axis=1)
-    out[:n_faces, 6:9] = _unit_rows(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+    out[:n_faces, 3:6] = (v0 + v1 + v2) / 3.0
+    out[:n_faces, 6:9] = _unit_rows(_cross(v1 - v0, v2 - v0))
     out[n_faces:, 0:3] = p[extra]
+    out[n_faces:, 3:] = 0.0
     indices = np.column_stack([index_of[rotated[:, 0]], index_of[rotated[:, 1]], np.arange(n_faces)])
     return out, np.ascontiguousarray(indices, dtype="u4")
 
 
 def _own_corners(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """For each face, a corner (0-2) that no other face gets, or -1: a greedy matching in
-    a few vectorised rounds (each unmatched face proposes its next corner; the first
-    proposer of a free vertex wins it)."""
+    a few vectorised rounds (each unmatched face proposes its next corner; of a free
+    vertex's proposers, the one whose claim a scatter kept wins it: no sort)."""
     own = np.full(len(faces), -1, dtype=np.int64)
-    taken = np.zeros(n_vertices, dtype=bool)
+    claim = np.full(n_vertices, -1, dtype=np.int64)  # the face owning each vertex, or -1
     for _ in range(_MATCHING_PASSES):
         for k in range(3):
             free = np.flatnonzero(own < 0)
             v = faces[free, k]
-            ok = ~taken[v]
-            vertices, first = np.unique(v[ok], return_index=True)
-            winners = free[ok][first]
-            own[winners] = k
-            taken[vertices] = True
+            ok = claim[v] < 0
+            free, v = free[ok], v[ok]
+            claim[v] = free                       # duplicates: one write survives per vertex
+            won = claim[v] == free
+            own[free[won]] = k
     return own
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (F, 3) arrays (np.cross's result, without its generic machinery)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _unit_rows(v: np.ndarray) -> np.ndarray:
     """Rows scaled to unit length, through their largest component (no under- or
     overflow in the square); zero rows stay zero, non-finite ones stay non-finite."""
     peak = np.abs(v).max(axis=1, keepdims=True)
+    ok = peak > 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = np.where(peak > 0, v / np.where(peak > 0, peak, 1.0), 0.0)
-        return u / np.where(peak > 0, np.linalg.norm(u, axis=1, keepdims=True), 1.0)
+        u = np.divide(v, peak, out=np.zeros_like(v), where=ok)
+        length = np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
+        return np.divide(u, length, out=u, where=ok)
