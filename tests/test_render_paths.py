@@ -152,3 +152,29 @@ def test_flat_draws_its_own_vertex_colour_whatever_convention_was_left_set(rende
 def test_an_unknown_flat_path_is_refused_at_construction(gl_ctx):
     with pytest.raises(ValueError, match="unknown flat path 'compute'"):
         Renderer(gl_ctx, flat_path="compute")
+
+
+@pytest.mark.parametrize(("shape", "params"), [
+    ("torus", {}), ("cube", {}), ("icosphere", {"subdivisions": 4}),
+    ("sphere", {"segments": 200, "rings": 100})])
+def test_the_flat_layout_is_valid_on_other_meshes(shape, params):
+    """Against the mesh itself (float64 corners): the provoking vertex is the face's own and
+    carries its centroid and unit normal, the corners are a rotation of the face's (the same
+    winding), and nearly every vertex is some face's own."""
+    from app.geometry.shapes import make_shape
+    from app.render.gpu_mesh import flat_layout
+
+    mesh = make_shape(shape, params)
+    vertices, indices = flat_layout(mesh.positions, mesh.faces)
+    n_faces = len(mesh.faces)
+    assert (indices[:, 2] == np.arange(n_faces)).all()
+    # each vertex is a face's own or a shared position: ~max(F, V), not F + V
+    assert len(vertices) <= max(n_faces, len(mesh.positions)) + 0.05 * len(mesh.positions)
+    drawn = vertices[indices.astype(np.int64), :3].astype(np.float64)
+    exact = mesh.positions[mesh.faces]
+    rotated = [np.abs(drawn - np.roll(exact, k, axis=1)).max(axis=(1, 2)) < 1e-6 for k in range(3)]
+    assert np.logical_or.reduce(rotated).all()
+    np.testing.assert_allclose(vertices[:n_faces, 3:6], exact.mean(axis=1), atol=1e-6)
+    cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
+    np.testing.assert_allclose(vertices[:n_faces, 6:9], cross / np.linalg.norm(cross, axis=1, keepdims=True),
+                               atol=1e-6)
