@@ -474,6 +474,8 @@ def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
     expected = np.median(np.array(rows["shadelab"]["ms_rounds"]) / np.array(rows["handwritten"]["ms_rounds"]))
     assert ratio["median"] == pytest.approx(expected)
     assert "| Phong / hand-written |" in (tmp_path / "peers.md").read_text()
+    assert set(doc["flat_crossover"]) == {"64x48"}  # 80 faces or None: whichever was faster
+    assert "Flat path crossover" in (tmp_path / "peers.md").read_text()
     for name in ("pyrender", "pyvista"):  # optional: timed where installed, else says why
         assert rows[name].get("frames") == 30 or "not installed" in rows[name]["error"], rows[name]
 
@@ -612,3 +614,15 @@ def test_guards_bench_times_each_guard_plain_against_the_shipped_equation(capsys
     out = capsys.readouterr().out
     for name in dirs:
         assert f"| 32x24 | {name} |" in out
+
+
+def test_the_flat_crossover_is_the_fewest_faces_from_which_the_vertex_path_keeps_winning():
+    from app.bench.peers import FLAT_PATHS_RATIO, flat_crossover
+
+    def cell(size, faces, median):
+        return {"size": size, "faces": faces, FLAT_PATHS_RATIO: {"median": median}}
+
+    ratios = [cell("512x512", 20_000, 1.2), cell("512x512", 100_000, 0.9), cell("512x512", 500_000, 0.8),
+              cell("1920x1080", 20_000, 0.9), cell("1920x1080", 500_000, 1.1),
+              cell("64x64", 20_000, 0.95), cell("64x64", 500_000, 0.7)]
+    assert flat_crossover(ratios) == {"512x512": 100_000, "1920x1080": None, "64x64": 20_000}

@@ -8,8 +8,10 @@ colour and depth). Each runs in its own process, so no two GL libraries share
 a process's current context; all processes stay alive and take turns, one
 frame each, so a burst of load on a shared machine hits every peer alike.
 Frames are timed by wall clock in the worker; median of `--frames` after warm-up.
-Ratios (Phong / hand-written, / floor, / PyVista; flat / Gouraud) are taken per
-round, between frames drawn back to back, then summarised: median [p25–p75].
+Ratios (Phong / hand-written, / floor, / PyVista; flat / Gouraud; flat's vertex path /
+its geometry shader) are taken per round, between frames drawn back to back, then
+summarised: median [p25–p75]; per size, the face count from which the vertex path wins
+(`flat_crossover`) is reported beside them.
 
 - shadelab: Phong, no multisampling, `Renderer.render()` (draw + readback);
   and the same with 4x MSAA, pyrender's fixed setting; its Gouraud, and its
@@ -52,10 +54,12 @@ PEERS = ("shadelab", "shadelab-msaa4", "shadelab-gouraud", "shadelab-flat", "sha
 _SHADELAB = {"shadelab": ("phong", 0, "vertex"), "shadelab-msaa4": ("phong", 4, "vertex"),
              "shadelab-gouraud": ("gouraud", 0, "vertex"), "shadelab-flat": ("flat", 0, "vertex"),
              "shadelab-flat-geometry": ("flat", 0, "geometry")}
+FLAT_PATHS_RATIO = "flat vertex path / geometry path"
 # The ratios reported per cell: (label, numerator peer, denominator peer)
 RATIOS = (("Phong / hand-written", "shadelab", "handwritten"), ("Phong / floor", "shadelab", "floor"),
           ("Phong / PyVista", "shadelab", "pyvista"), ("flat / Gouraud", "shadelab-flat", "shadelab-gouraud"),
-          ("flat (geometry shader) / Gouraud", "shadelab-flat-geometry", "shadelab-gouraud"))
+          ("flat (geometry shader) / Gouraud", "shadelab-flat-geometry", "shadelab-gouraud"),
+          (FLAT_PATHS_RATIO, "shadelab-flat", "shadelab-flat-geometry"))
 
 
 @contextmanager
@@ -291,6 +295,34 @@ def cell_ratios(rows: list[dict]) -> dict[str, dict[str, float]]:
     return out
 
 
+def flat_crossover(ratios: list[dict]) -> dict[str, int | None]:
+    """Per size, the fewest faces from which the flat layout's vertex path beat the geometry
+    shader (paired median < 1) at that and every larger face count measured; None where it
+    did not at the largest. The renderer's fixed default (`flat_path="vertex"`) is checked
+    against this; it times nothing at run time."""
+    out: dict[str, int | None] = {}
+    for size in dict.fromkeys(r["size"] for r in ratios):
+        cells = sorted((r["faces"], r[FLAT_PATHS_RATIO]["median"]) for r in ratios
+                       if r["size"] == size and FLAT_PATHS_RATIO in r)
+        start = None
+        for faces, median in reversed(cells):
+            if not median < 1:
+                break
+            start = faces
+        if cells:
+            out[size] = start
+    return out
+
+
+def _crossover_lines(crossover: dict[str, int | None]) -> list[str]:
+    if not crossover:
+        return []
+    texts = [f"{size}: from {faces_label(faces)} faces" if faces is not None
+             else f"{size}: not at the largest face count measured" for size, faces in crossover.items()]
+    return ["", "Flat path crossover (the vertex path's paired median below the geometry "
+            "shader's at that face count and every larger one measured): " + "; ".join(texts) + "."]
+
+
 def _evaluations(rows: list[dict], peer: str) -> str:
     row = next((r for r in rows if r["peer"] == peer and "evaluations" in r), None)
     return f"{row['evaluations']:,} per {row['per']}" if row else "–"
@@ -318,6 +350,9 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
                  for label, _, _ in RATIOS]
         evaluations = [_evaluations(cell, peer) for peer in ("shadelab-flat", "shadelab-gouraud")]
         lines.append(f"| {size} | {faces_label(faces)} | " + " | ".join(texts + evaluations) + " |")
+    lines += _crossover_lines(flat_crossover(
+        [{"size": size, "faces": faces, **cell_ratios([r for r in rows if (r["size"], r["faces"])
+                                                        == (size, faces)])} for size, faces in cells]))
     return "\n".join(lines) + "\n"
 
 
@@ -351,7 +386,8 @@ def peers_command(argv: list[str]) -> int:
     cells = list(dict.fromkeys((r["size"], r["faces"]) for r in rows))
     ratios = [{"size": size, "faces": faces, **cell_ratios([r for r in rows if (r["size"], r["faces"])
                                                             == (size, faces)])} for size, faces in cells]
-    text = json.dumps({"meta": machine, "rows": rows, "ratios": ratios}, indent=1) + "\n"
+    text = json.dumps({"meta": machine, "rows": rows, "ratios": ratios,
+                       "flat_crossover": flat_crossover(ratios)}, indent=1) + "\n"
     write_atomic(paths["json"], lambda f: f.write(text.encode()), overwrite=True)
     markdown = peers_markdown(rows, machine)
     write_atomic(paths["md"], lambda f: f.write(markdown.encode()), overwrite=True)
