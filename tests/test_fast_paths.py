@@ -94,6 +94,13 @@ def test_a_plain_scene_is_proved_in_range_and_drawn_with_the_fast_forms(renderer
     assert "fast" not in key.label and key.slug.endswith("fast-normal-fast-view")
 
 
+def test_multisampling_keeps_phong_safe_its_fragments_may_lie_off_the_triangle(renderer):
+    scene = make_scene([POINT])
+    scene.render.samples = 4
+    assert _keys(renderer, scene, "phong").fast == frozenset()
+    assert _keys(renderer, scene, "gouraud").fast == {"normal"}  # per vertex: no interpolation
+
+
 def test_a_tiny_near_plane_keeps_the_safe_view_vector(renderer):
     scene = make_scene([POINT])
     scene.camera = Camera(eye=np.array([0.0, 0.0, 3.0]), target=np.zeros(3), near=1e-30, far=10.0)

@@ -186,9 +186,18 @@ class Renderer:
 
     def _fast(self, mode: str, frame: Frame) -> list[frozenset[str]]:
         """Per object, the vectors its `mode` program may normalise branch-free this frame."""
+        multisampled = self.scene.render.samples > 0 or self._bound_multisampled()
         return [fast_normalizations(mode, self.flat_path, frame.view_range, of.normal_floor,
-                                    gpu.interpolation_floor if mode == "phong" else 1.0)
+                                    gpu.interpolation_floor if mode == "phong" else 1.0,
+                                    multisampled)
                 for of, gpu in zip(frame.objects, self.gpu_meshes, strict=True)]
+
+    def _bound_multisampled(self) -> bool:
+        """Whether the bound framebuffer has a multisampled attachment (a window's default
+        framebuffer lists none: the viewer's windows are single-sampled)."""
+        fbo = self.ctx.fbo
+        attachments = [*fbo.color_attachments, fbo.depth_attachment] if fbo is not None else []
+        return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
                       lights: list[EyeLight], count_fragments: bool) -> list[int]:

@@ -188,12 +188,16 @@ def program_key(mode: str, s: Structure, shaders: str = "specialised",
 
 
 def fast_normalizations(mode: str, flat_path: str, view_range: tuple[float, float],
-                        normal_floor: float, interpolation_floor: float) -> frozenset[str]:
+                        normal_floor: float, interpolation_floor: float,
+                        multisampled: bool = False) -> frozenset[str]:
     """Which of FAST one object's program may use this frame, proved in float64 on the CPU.
 
     V = -P only in Phong, where P is a fragment's, inside the frustum: |P| lies in
     `view_range` (Frame.view_range, halved and doubled against clipping's rounding);
-    vertices and face centroids may lie anywhere, the eye included. N = the normal
+    vertices and face centroids may lie anywhere, the eye included. Not when
+    `multisampled`: a partly covered pixel interpolates its fragment's inputs at the
+    pixel centre, which may lie outside the triangle, so P and N are extrapolated
+    (by any amount near a plane's vanishing line) and neither is proved. N = the normal
     matrix times a unit normal (or 0, a degenerate face's) has |N| >= `normal_floor`
     (ObjectFrame.normal_floor); a Phong fragment's is an interpolation of its face's,
     longer than `interpolation_floor` (app.geometry.normals.interpolation_floor) times
@@ -202,6 +206,8 @@ def fast_normalizations(mode: str, flat_path: str, view_range: tuple[float, floa
     """
     low, high = FAST_NORMALIZE_RANGE
     fast = set()
+    if mode == "phong" and multisampled:
+        return frozenset()
     if mode == "phong" and view_range[0] / 2 >= low and view_range[1] * 2 <= high:
         fast.add("view")
     lifts = {"gouraud": 1.0, "phong": interpolation_floor,
