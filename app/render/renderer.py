@@ -194,9 +194,10 @@ class Renderer:
 
     def _bound_multisampled(self) -> bool:
         """Whether the bound framebuffer has a multisampled attachment (a window's default
-        framebuffer lists none: the viewer's windows are single-sampled)."""
+        framebuffer lists none, not even an empty tuple: the viewer's windows are single-sampled)."""
         fbo = self.ctx.fbo
-        attachments = [*fbo.color_attachments, fbo.depth_attachment] if fbo is not None else []
+        attachments = [*(getattr(fbo, "color_attachments", None) or ()),
+                       getattr(fbo, "depth_attachment", None)]
         return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
     def _draw_objects(self, draws: list[tuple[Structure, moderngl.Program]], frame: Frame,
