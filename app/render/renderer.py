@@ -22,6 +22,7 @@ from app.render.variants import (
     SHADER_KINDS,
     ProgramKey,
     Structure,
+    fast_normalizations,
     group_lights,
     object_keys,
     uber_uniforms,
@@ -63,10 +64,10 @@ Modes = str | Sequence[str]
 
 
 def _set_object_uniforms(program: moderngl.Program, s: Structure, of: ObjectFrame,
-                         material: Material) -> None:
+                         material: Material, lights: list[EyeLight]) -> None:
     set_values(program, uber_uniforms(s))  # absent from specialised programs
     set_object(program, of)
-    set_material(program, material)
+    set_material(program, material, lights)  # with the light x material products
 
 
 class Renderer:
@@ -171,7 +172,7 @@ class Renderer:
         frame = self.frame(width / height)
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
-        draws = self._programs_for(modes, lights, diagnostic)
+        draws = self._programs_for(modes, lights, diagnostic, frame)
         fragments = self._draw_objects(draws, frame, lights, count_fragments)
         ctx.front_face = "ccw"
         self.stats = self._stats(modes, fragments)
@@ -188,18 +189,35 @@ class Renderer:
                 raise ValueError(f"unknown shading mode {m!r}; expected one of {', '.join(MODES)}")
         return modes
 
-    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool
-                      ) -> list[tuple[Structure, ProgramKey, moderngl.Program]]:
-        """Each object's structure and program in its mode (compiled the first time its key is seen)."""
+    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool,
+                      frame: Frame) -> list[tuple[Structure, ProgramKey, moderngl.Program]]:
+        """Each object's structure and program in its mode (compiled the first time its key is
+        seen), normalising branch-free what this frame proves in range (fast_normalizations)."""
         if self._generation != self.programs.generation:  # reloaded, maybe by another holder
             for gpu in self.gpu_meshes:
                 gpu.forget_all()
             self._generation = self.programs.generation
-        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic,
-                                    self.flat_path) for m in dict.fromkeys(modes)}
+        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic, self.flat_path,
+                                  self._fast(m, frame)) for m in dict.fromkeys(modes)}
         pairs = [by_mode[m][i] for i, m in enumerate(modes)]
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, key, self.programs.get(key.spec)) for s, key in pairs]
+
+    def _fast(self, mode: str, frame: Frame) -> list[frozenset[str]]:
+        """Per object, the vectors its `mode` program may normalise branch-free this frame."""
+        multisampled = self.scene.render.samples > 0 or self._bound_multisampled()
+        return [fast_normalizations(mode, self.flat_path, frame.view_range, of.normal_floor,
+                                    gpu.interpolation_floor if mode == "phong" else 1.0,
+                                    multisampled)
+                for of, gpu in zip(frame.objects, self.gpu_meshes, strict=True)]
+
+    def _bound_multisampled(self) -> bool:
+        """Whether the bound framebuffer has a multisampled attachment (a window's default
+        framebuffer lists none, not even an empty tuple: the viewer's windows are single-sampled)."""
+        fbo = self.ctx.fbo
+        attachments = [*(getattr(fbo, "color_attachments", None) or ()),
+                       getattr(fbo, "depth_attachment", None)]
+        return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
     def _draw_objects(self, draws: list[tuple[Structure, ProgramKey, moderngl.Program]],
                       frame: Frame, lights: list[EyeLight], count_fragments: bool) -> list[int]:
@@ -211,7 +229,7 @@ class Renderer:
             if program.glo not in lit:  # lights are per frame: once per program
                 set_lights(program, lights)
                 lit.add(program.glo)
-            _set_object_uniforms(program, s, of, obj.material)
+            _set_object_uniforms(program, s, of, obj.material, lights)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             if count_fragments:  # per object: a Phong object's evaluations are its fragments
                 with self._query:
@@ -233,7 +251,7 @@ class Renderer:
 
         def configure(p: moderngl.Program) -> None:
             set_lights(p, lights)
-            _set_object_uniforms(p, s, of, material)
+            _set_object_uniforms(p, s, of, material, lights)
 
         self.eye_draw.draw(gpu, of, frame.projection, key, program, configure)
 
