@@ -148,5 +148,5 @@ def test_bench_auto_reports_how_a_viewer_decision_is_spread(gl_ctx, moving):
     assert {"timing", "reference", "probe"} <= set(row["kinds"])
     assert 2 <= row["frames"] <= row["units"] + 2  # the session's frame, then >= 1 unit a frame
     assert row["deciding_ms_max"] >= row["deciding_ms_median"] > 0
-    assert row["slice_ms"] == 0.5 * row["frame_budget_ms"]
+    assert row["slice_ms"] == (0.5 if moving else 0.75) * row["frame_budget_ms"]
     assert len(spread_lines([row])) == 3

@@ -97,6 +97,13 @@ def _evaluate(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     return error[..., 0]
 
 
+def warm_up_flip() -> None:
+    """Pay ꟻLIP's first-call cost (~30 ms on llvmpipe's machine, whatever the size) now, on
+    an 8 x 8 image: a viewer does it in the frame that starts a session, so no ꟻLIP tile,
+    a unit of work sized to fit a frame's slice, carries it."""
+    _evaluate(np.zeros((8, 8, 3), np.uint8), np.full((8, 8, 3), 255, np.uint8))
+
+
 def object_errors(ref_color: np.ndarray, ref_covered: np.ndarray, color: np.ndarray,
                   covered: np.ndarray, flip: np.ndarray | None = None
                   ) -> dict[str, float | int | None]:

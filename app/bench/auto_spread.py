@@ -43,7 +43,7 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
             frame_ms.append((time.perf_counter() - start) * 1e3)
             if auto.decision is not None and auto.deciding is None:
                 break
-        steps, message = list(auto.steps), auto.message
+        steps, message, slice_ms = list(auto.steps), auto.message, auto.slice_ms
     finally:
         auto.release()
     kinds = {}
@@ -51,7 +51,7 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
         ms = [s.ms for s in steps if s.kind == kind]
         kinds[kind] = {"units": len(ms), "median_ms": statistics.median(ms), "max_ms": max(ms)}
     return {"scene": scene.source, "size": list(size), "camera": "moving" if moving else "still",
-            "frame_budget_ms": frame_budget, "slice_ms": auto.slice_ms, "frames": len(frame_ms),
+            "frame_budget_ms": frame_budget, "slice_ms": slice_ms, "frames": len(frame_ms),
             "units": len(steps), "deciding_ms_median": statistics.median(frame_ms),
             "deciding_ms_max": max(frame_ms),
             "frames_over_budget": sum(ms > frame_budget for ms in frame_ms),

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 import moderngl
 
 from app.adaptive.choose import DEFAULT_BUDGET
+from app.adaptive.error import warm_up_flip
 from app.adaptive.session import Decision, Session, Step, Timer, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
@@ -31,7 +32,10 @@ from app.viewer.scene_file import Notes
 
 STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
 TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
-SLICE_SHARE = 0.5            # of the frame budget, what a frame may spend deciding
+# Of the frame budget, what a frame may spend deciding: half while the camera moves (the
+# frame itself needs the rest), three quarters once it is still (nobody is steering; the
+# quarter left absorbs a unit that runs past its kind's last cost).
+SLICE_SHARE = {"moving": 0.5, "still": 0.75}
 
 
 class OwnFrames:
@@ -140,7 +144,7 @@ class AutoQuality:
     @property
     def slice_ms(self) -> float:
         """What a frame may spend deciding."""
-        return SLICE_SHARE * self.frame_budget
+        return SLICE_SHARE["moving" if self.moving else "still"] * self.frame_budget
 
     def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
         """Before a frame: note camera motion, then do this frame's slice of deciding work."""
@@ -178,6 +182,7 @@ class AutoQuality:
                 self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
                                        size, self.timer, timing_frames=TIMING_FRAMES,
                                        shader_dir=self.shader_dir)
+                warm_up_flip()  # in this frame, not in the first ꟻLIP tile's
             except ShadelabError as exc:
                 self._fail(target, exc)
             return
