@@ -10,8 +10,6 @@
 //                     lights of each type; uploaded into u_lights grouped in that order
 //   USE_ATTENUATION   1: some point or spot light is attenuated (0: f_att = 1 for all)
 //   USE_SPECULAR      1: some ks * Is is non-zero (0: the specular term is 0 everywhere)
-//   USE_EMISSION      1: the material's ke is non-zero (names the program only: ke reaches
-//                     the shader in u_base, lighting.glsl, whatever its value)
 //   TWO_SIDED         1: back faces are lit with -N
 //
 // A file compiled with none of them (a GLSL linter, an old caller) gets UBER.

@@ -86,7 +86,7 @@ def test_structure_counts_lights_by_type_and_skips_disabled_ones():
     lights = [DIRECTIONAL, POINT, dict(SPOT, enabled=False), SPOT, POINT]
     s = structure_of(make_scene(lights))
     assert (s.dir_lights, s.point_lights, s.spot_lights) == (1, 2, 1)
-    assert s.attenuation and s.specular and s.two_sided and not s.emission
+    assert s.attenuation and s.specular and s.two_sided
 
 
 def test_no_lights_means_the_headlight_and_all_disabled_means_none():
@@ -117,12 +117,12 @@ def test_specular_is_used_only_where_some_ks_times_is_is_non_zero():
 
 
 def test_defines_name_the_structure_and_the_uber_key_ignores_it():
-    s = Structure(dir_lights=1, spot_lights=2, attenuation=True, specular=False, emission=True)
+    s = Structure(dir_lights=1, spot_lights=2, attenuation=True, specular=False)
     key = program_key("phong", s, "specialised", "packed")
     assert key.defines() == {"NORMAL_ENCODING": 2, "NUM_DIR_LIGHTS": 1, "NUM_POINT_LIGHTS": 0,
                              "NUM_SPOT_LIGHTS": 2, "USE_ATTENUATION": 1, "USE_SPECULAR": 0,
-                             "USE_EMISSION": 1, "TWO_SIDED": 0}
-    assert key.label == "phong 1d 0p 2s att emis packed"
+                             "TWO_SIDED": 0}
+    assert key.label == "phong 1d 0p 2s att packed"
     assert program_key("phong", s, "uber") == program_key("phong", Structure(), "uber")
     assert "NUM_DIR_LIGHTS" not in program_key("phong", s, "uber").defines()
     assert program_key("flat", s).normal_encoding is None  # flat reads no vertex normals

@@ -65,7 +65,6 @@ class Structure:
     spot_lights: int = 0
     attenuation: bool = False
     specular: bool = False
-    emission: bool = False
     two_sided: bool = False
 
     @property
@@ -99,8 +98,7 @@ class ProgramKey:
         s = self.structure
         defines.update(NUM_DIR_LIGHTS=s.dir_lights, NUM_POINT_LIGHTS=s.point_lights,
                        NUM_SPOT_LIGHTS=s.spot_lights, USE_ATTENUATION=int(s.attenuation),
-                       USE_SPECULAR=int(s.specular), USE_EMISSION=int(s.emission),
-                       TWO_SIDED=int(s.two_sided))
+                       USE_SPECULAR=int(s.specular), TWO_SIDED=int(s.two_sided))
         return defines
 
     @property
@@ -121,8 +119,7 @@ class ProgramKey:
         else:
             s = self.structure
             parts += [f"{s.dir_lights}d", f"{s.point_lights}p", f"{s.spot_lights}s"]
-            flags = {"att": s.attenuation, "spec": s.specular, "emis": s.emission,
-                     "2-sided": s.two_sided}
+            flags = {"att": s.attenuation, "spec": s.specular, "2-sided": s.two_sided}
             parts += [name for name, on in flags.items() if on]
         if self.normal_encoding is not None:
             parts.append(self.normal_encoding)
@@ -164,7 +161,6 @@ def structure(lights: list[EyeLight], material: Material, two_sided: bool) -> St
         dir_lights=counts["directional"], point_lights=counts["point"], spot_lights=counts["spot"],
         attenuation=any(is_attenuated(light) for light in lights),
         specular=uses_specular(lights, material),
-        emission=bool(np.any(np.asarray(material.emission) != 0.0)),
         two_sided=bool(two_sided),
     )
 
