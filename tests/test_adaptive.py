@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from app.adaptive import decimate
+from app.adaptive import session as session_module
 from app.adaptive.choose import (
     Candidate,
     CostModel,
@@ -174,6 +175,34 @@ def test_auto_meets_the_budget_and_the_exhaustive_cost_in_95_percent_of_cases(gl
     assert feasible >= 15
     assert within >= 0.95 * feasible
     assert cheap >= 0.95 * feasible
+
+
+@pytest.mark.parametrize("refine", [1.0, session_module.REFINE])
+def test_candidates_the_cost_line_misorders_are_timed_directly(gl_ctx, monkeypatch, refine):
+    """Gouraud's ladder ends are slow, so its two-point line over-predicts the middle: at
+    level 2 it is predicted above Phong (within REFINE) but is cheaper. Without refinement
+    (REFINE 1) auto takes Phong; with it, the truly cheaper Gouraud. Errors are given:
+    this is the choosing, not the probing."""
+    monkeypatch.setattr(session_module, "REFINE", refine)
+    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE, None)
+    faces = [lv.faces for lv in session.ladders[0]]
+    ends = (0, len(faces) - 1)
+
+    def true_ms(lv: int, mode: str) -> float:
+        if mode == "gouraud":
+            return 1.0 + 2e-4 * faces[lv] + (1.5 if lv in ends else 0.0)
+        return {"flat": 3.0, "phong": 2.0}[mode] + 3e-4 * faces[lv]
+
+    session.timer = lambda rs, modes: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
+    monkeypatch.setattr(session, "error", lambda i, c: 0.01 if c.level >= 2 else 0.5)
+    monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
+    try:
+        choice = session.decide(budget=0.05).choices[0]
+    finally:
+        session.release()
+    assert (choice.mode, choice.level) == (("phong", 2) if refine == 1.0 else ("gouraud", 2))
+    if refine > 1.0:  # the choice carries its measured ms, not the line's prediction (2.69)
+        assert choice.predicted_ms == pytest.approx(true_ms(2, "gouraud"))
 
 
 def test_the_same_inputs_give_the_same_choice(gl_ctx):

@@ -56,6 +56,11 @@ from app.scene.contract import MODES, Camera, Scene
 
 Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dict[str, float]]]
 
+# The two-point cost line can order two candidates wrongly (two modes at one level, where
+# fragment work dominates): those predicted within this factor of the first candidate
+# inside the error budget are probed too, and the ones inside it timed directly.
+REFINE = 1.3
+
 
 @dataclass
 class Choice:
@@ -280,6 +285,58 @@ class Session:
         return CostModel.through({m: [(faces[lv], statistics.median(samples[lv][m]))
                                       for lv in ends] for m in MODES})
 
+    def _measure_units(self, i: int, cands: list[Candidate]
+                       ) -> Generator[Unit, None, dict[Candidate, float]]:
+        """Object `i` drawn as each of `cands`, timed directly as `_timing_units` times the
+        ends of its ladder: the median ms of each."""
+        levels = sorted({c.level for c in cands})
+        for lv in levels:
+            yield from self._build_unit(i, lv, "timing")
+        samples: dict[Candidate, list[float]] = {c: [] for c in cands}
+
+        def block() -> None:
+            modes = tuple(m for m in MODES if any(c.mode == m for c in cands))
+            times = self.timer({lv: self.renderers[(i, lv)] for lv in levels}, modes)
+            for c in cands:
+                samples[c].append(times[c.level][c.mode])
+
+        def one(c: Candidate) -> None:
+            r = self.renderers[(i, c.level)]
+            samples[c].append(self.timer({c.level: r}, (c.mode,))[c.level][c.mode])
+
+        if self.timing_frames is None:
+            yield Unit("timing", i, block, "timing")
+        else:
+            for _ in range(self.timing_frames):
+                for c in cands:
+                    yield Unit("timing", i, lambda c=c: one(c), "timing")
+        return {c: statistics.median(ms) for c, ms in samples.items()}
+
+    def _refine_units(self, i: int, model: CostModel, budget: float
+                      ) -> Generator[Unit, None, tuple[Candidate, float] | None]:
+        """The first candidate inside `budget` in predicted-cost order (probing up to it),
+        then the ones predicted within REFINE of it, probed; where more than one is inside
+        the budget, the cheapest of them by direct timing and its ms (else None)."""
+        order = cost_order(self.candidates(i), model.predict)  # cheapest_within's order
+        first = None
+        for c in order:
+            yield from self._probe_units(i, c)
+            if self.error(i, c) <= budget:
+                first = c
+                break
+        if first is None:
+            return None
+        rest = order[order.index(first) + 1:]
+        near = [c for c in rest if model.predict(c) <= REFINE * model.predict(first)]
+        for c in near:
+            yield from self._probe_units(i, c)
+        inside = [first] + [c for c in near if self.error(i, c) <= budget]
+        if len(inside) == 1:
+            return None
+        measured = yield from self._measure_units(i, inside)
+        best = min(inside, key=lambda c: (measured[c], MODES.index(c.mode), c.level))
+        return best, measured[best]
+
     def _reference_units(self, i: int) -> Generator[Unit, None, None]:
         """Object `i`'s reference (alone, at full detail), a band of rows per unit."""
         if i in self._references:
@@ -360,13 +417,13 @@ class Session:
         for i in range(len(self.ladders)):
             models.append((yield from self._timing_units(i)))
         if frame_budget is None:
+            refined = []
             for i, model in enumerate(models):
-                for c in cost_order(self.candidates(i), model.predict):  # cheapest_within's order
-                    yield from self._probe_units(i, c)
-                    if self.error(i, c) <= budget:
-                        break
+                refined.append((yield from self._refine_units(i, model, budget)))
             # every error needed is measured: choosing renders nothing more
-            choices = [self._within_error(i, models[i], budget) for i in range(len(models))]
+            choices = [self._choice(i, r[0], models[i], True, r[1]) if r is not None
+                       else self._within_error(i, models[i], budget)
+                       for i, r in enumerate(refined)]
             about = {"kind": "error", "flip": budget}
         else:
             for i, cands in enumerate(self._fitting(models, frame_budget, fallback)):
@@ -376,10 +433,13 @@ class Session:
             about = {"kind": "frame", "ms": frame_budget}
         return Decision(choices, about, sum(c.predicted_ms for c in choices))
 
-    def _choice(self, i: int, c: Candidate, model: CostModel, within: bool) -> Choice:
+    def _choice(self, i: int, c: Candidate, model: CostModel, within: bool,
+                ms: float | None = None) -> Choice:
+        """`c` as object `i`'s choice; its predicted ms from `model` unless timed directly."""
         lv = self.ladders[i][c.level]
         return Choice(i, self.scene.objects[i].mesh, c.mode, c.level, lv.label, c.faces,
-                      self.error(i, c), model.predict(c), within, self.probes(i))
+                      self.error(i, c), model.predict(c) if ms is None else ms, within,
+                      self.probes(i))
 
     def _within_error(self, i: int, model: CostModel, budget: float) -> Choice:
         c, within = cheapest_within(self.candidates(i), model.predict,
