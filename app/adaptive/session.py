@@ -277,6 +277,9 @@ class Session:
         if self.timing_frames is None:
             yield Unit("timing", i, block, "timing")
         else:
+            for lv in ends:
+                for m in MODES:
+                    yield Unit("warm-up", i, lambda lv=lv, m=m: self._warm_up(i, lv, m), "timing")
             for _ in range(self.timing_frames):
                 for lv in ends:
                     for m in MODES:
@@ -336,6 +339,12 @@ class Session:
         measured = yield from self._measure_units(i, inside)
         best = min(inside, key=lambda c: (measured[c], MODES.index(c.mode), c.level))
         return best, measured[best]
+
+    def _warm_up(self, i: int, level: int, mode: str) -> None:
+        """One 1 x 1 draw of object `i`'s `level` in `mode`: llvmpipe JIT-compiles a shader
+        variant at its first draw (20-30 ms), a unit of its own rather than part of a timed
+        frame's (the timer's own warm-up then finds it compiled)."""
+        self.renderers[(i, level)].render(mode, (1, 1))
 
     def _reference_units(self, i: int) -> Generator[Unit, None, None]:
         """Object `i`'s reference (alone, at full detail), a band of rows per unit."""

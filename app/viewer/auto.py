@@ -41,7 +41,8 @@ SLICE_SHARE = {"moving": 0.5, "still": 0.75}
 class OwnFrames:
     """A Timer on the viewer's context: each renderer in each mode drawn `frames` times
     offscreen at `size` (clear, draw, finish); the median wall ms of each. A renderer's
-    first draw in a mode is a warm-up (its program is compiled outside the timed draws)."""
+    first draw in a mode is a warm-up at 1 x 1 (its program is compiled outside the timed
+    draws)."""
 
     def __init__(self, ctx: moderngl.Context, frames: int = 1) -> None:
         self.ctx, self.frames = ctx, frames
@@ -72,7 +73,9 @@ class OwnFrames:
     def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str) -> float:
         w, h = self.size
         if mode not in self._warm.setdefault(r, set()):
-            r.draw(mode, w, h)  # warm-up: the program is compiled outside the timed draws
+            # warm-up, at 1 x 1: the program (and a flat layout) is built outside the timed
+            # draws, and without the fragments a second full frame in this unit would cost
+            r.draw(mode, 1, 1)
             self._warm[r].add(mode)
         times = []
         for _ in range(self.frames):
