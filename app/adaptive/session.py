@@ -258,40 +258,19 @@ class Session:
             yield Unit("build", i, lambda: self.renderer(i, level), spent)
 
     def _timing_units(self, i: int) -> Generator[Unit, None, CostModel]:
-        """Object `i`'s coarsest and finest levels timed in every mode: one timer call per
-        object, or with `timing_frames` one per frame (levels and modes interleaved)."""
+        """Object `i`'s cost line per mode, through its coarsest and finest levels timed in
+        every mode (`_measure_units`)."""
         ends = sorted({0, len(self.ladders[i]) - 1})
-        for lv in ends:
-            yield from self._build_unit(i, lv, "timing")
-        samples: dict[int, dict[str, list[float]]] = {lv: {m: [] for m in MODES} for lv in ends}
-
-        def block() -> None:
-            times = self.timer({lv: self.renderers[(i, lv)] for lv in ends}, MODES)
-            for lv in ends:
-                for m in MODES:
-                    samples[lv][m].append(times[lv][m])
-
-        def one(lv: int, m: str) -> None:
-            samples[lv][m].append(self.timer({lv: self.renderers[(i, lv)]}, (m,))[lv][m])
-
-        if self.timing_frames is None:
-            yield Unit("timing", i, block, "timing")
-        else:
-            for lv in ends:
-                for m in MODES:
-                    yield Unit("warm-up", i, lambda lv=lv, m=m: self._warm_up(i, lv, m), "timing")
-            for _ in range(self.timing_frames):
-                for lv in ends:
-                    for m in MODES:
-                        yield Unit("timing", i, lambda lv=lv, m=m: one(lv, m), "timing")
-        faces = {lv: self.ladders[i][lv].faces for lv in ends}
-        return CostModel.through({m: [(faces[lv], statistics.median(samples[lv][m]))
-                                      for lv in ends] for m in MODES})
+        ms = yield from self._measure_units(
+            i, [Candidate(m, lv, self.ladders[i][lv].faces) for lv in ends for m in MODES])
+        return CostModel.through({m: [(c.faces, t) for c, t in ms.items() if c.mode == m]
+                                  for m in MODES})
 
     def _measure_units(self, i: int, cands: list[Candidate]
                        ) -> Generator[Unit, None, dict[Candidate, float]]:
-        """Object `i` drawn as each of `cands`, timed directly as `_timing_units` times the
-        ends of its ladder: the median ms of each."""
+        """Object `i` drawn as each of `cands`, timed: the median ms of each. One timer call
+        for all, or with `timing_frames` a warm-up unit per candidate (llvmpipe compiles a
+        shader variant at its first draw) then one unit per frame, candidates interleaved."""
         levels = sorted({c.level for c in cands})
         for lv in levels:
             yield from self._build_unit(i, lv, "timing")
@@ -310,6 +289,8 @@ class Session:
         if self.timing_frames is None:
             yield Unit("timing", i, block, "timing")
         else:
+            for c in cands:
+                yield Unit("warm-up", i, lambda c=c: self._warm_up(i, c.level, c.mode), "timing")
             for _ in range(self.timing_frames):
                 for c in cands:
                     yield Unit("timing", i, lambda c=c: one(c), "timing")
