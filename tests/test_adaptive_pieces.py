@@ -119,6 +119,8 @@ def test_frame_by_frame_timing_decides_as_one_block_per_object(gl_ctx, mesh_dir)
     try:
         expected = block.decide(0.2)
         work, steps = framed.steps(0.2), []
+        while work.peek() == "warm-up":  # numpy's and FLIP's first calls, once a session
+            steps.append(next(work))
         assert work.peek() == "build" and not framed.renderers  # named before it runs
         while True:
             try:
@@ -150,3 +152,29 @@ def test_bench_auto_reports_how_a_viewer_decision_is_spread(gl_ctx, moving):
     assert row["deciding_ms_max"] >= row["deciding_ms_median"] > 0
     assert row["slice_ms"] == (0.5 if moving else 0.75) * row["frame_budget_ms"]
     assert len(spread_lines([row])) == 3
+
+
+def test_a_heavy_probe_drawn_in_parts_measures_what_one_draw_does(gl_ctx):
+    """The viewer draws a probe of a heavy level in parts (one unit each); its errors are a
+    single draw's (the block session's)."""
+    from app.adaptive.choose import Candidate
+    from app.adaptive.session import FACES_PER_PART
+
+    scene = auto_scene("sphere", 3.0, 64.0, Path.cwd())  # its top level: 65k faces
+    block = Session(gl_ctx, scene, (96, 72), work_timer)
+    framed = Session(gl_ctx, scene, (96, 72), work_timer, timing_frames=1)
+    try:
+        top = framed.ladders[0][-1]
+        assert top.faces > 2 * FACES_PER_PART
+        c = Candidate("phong", top.index, top.faces)
+        n = framed._parts(0, c)
+        assert n >= 3 and block._parts(0, c) == 1
+        kinds = []
+        for unit in framed._probe_units(0, c):  # each run before the plan goes on
+            unit.run()
+            kinds.append(unit.kind)
+        assert kinds.count("probe") == n
+        assert framed.errors(0, c) == block.errors(0, c)
+    finally:
+        block.release()
+        framed.release()

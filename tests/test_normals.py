@@ -357,3 +357,21 @@ def _assert_closed(faces: np.ndarray) -> None:
     keys = {tuple(e) for e in directed.tolist()}
     assert len(keys) == len(directed)
     assert all((b, a) in keys for a, b in keys)
+
+
+def test_preparing_drops_unused_vertices_and_renumbers_in_order():
+    """Vertices no face uses are dropped and the rest keep their order (a face's corners
+    are renumbered by rank, as np.unique's inverse would), the positions unchanged."""
+    from app.geometry.mesh import Mesh, prepare_mesh
+
+    rng = np.random.default_rng(5)
+    positions = rng.normal(size=(40, 3))
+    faces = rng.choice(np.arange(0, 40, 3), size=(25, 3))
+    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
+                  & (faces[:, 0] != faces[:, 2])]
+    normals = positions / np.linalg.norm(positions, axis=1, keepdims=True)
+    out = prepare_mesh(Mesh(positions, faces, normals), "file", "uniform", 30.0, "test")
+    used, inverse = np.unique(faces, return_inverse=True)
+    assert np.array_equal(out.positions, positions[used])
+    assert np.array_equal(out.faces, inverse.reshape(-1, 3))
+    assert np.allclose(out.normals, normals[used])

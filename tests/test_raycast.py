@@ -184,3 +184,16 @@ def test_phong_error_falls_with_tessellation(renderer):
     assert all(a > b for a, b in zip(means, means[1:], strict=False)), means
     mismatches = [e["mismatch"] for e in errors]
     assert mismatches[0] > mismatches[-1], mismatches
+
+
+def test_a_band_of_pixel_rays_is_those_rows_of_the_whole_bit_for_bit():
+    """The viewer casts a reference in bands of rows: each band's rays (only its rows are
+    made) must be the whole image's, so the banded reference is the whole one."""
+    from app.reference.raycast import pixel_rays
+
+    projection = np.array([[1.31, 0, 0.02, 0], [0, 1.74, -0.01, 0], [0, 0, -1.0004, -0.02],
+                           [0, 0, -1.0, 0]])
+    size = (97, 61)
+    whole = pixel_rays(projection, size)
+    for rows in (slice(0, 1), slice(5, 12), slice(55, 61), slice(60, 70)):
+        assert np.array_equal(pixel_rays(projection, size, rows), whole[rows])

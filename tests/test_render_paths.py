@@ -178,3 +178,79 @@ def test_the_flat_layout_is_valid_on_other_meshes(shape, params):
     cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
     np.testing.assert_allclose(vertices[:n_faces, 6:9], cross / np.linalg.norm(cross, axis=1, keepdims=True),
                                atol=1e-6)
+
+
+# ------------------------------------------------------------ work spread over units
+
+
+def two_objects_scene():
+    """A sphere in front of a torus: parts of each object's faces overlap in depth."""
+    return parse_scene({
+        "camera": {"eye": EYE.tolist(), "target": [0, 0, 0], "fov_y": 40.0},
+        "render": {"size": list(SIZE)},
+        "light": [{"type": "point", "position": [2.0, 2.0, 3.0], "diffuse": [0.8] * 3,
+                   "specular": [0.6] * 3}],
+        "object": [{"mesh": "sphere", "segments": 40, "rings": 20, "translate": [0.3, 0, 0.5],
+                    "material": {"shininess": 80.0}},
+                   {"mesh": "torus", "scale": [1.4] * 3, "rotate": [60.0, 0, 0]}]})
+
+
+@pytest.mark.parametrize("flat_path", ["vertex", "geometry"])
+@pytest.mark.parametrize("n", [2, 7])
+def test_a_frame_drawn_in_parts_is_the_whole_frame(gl_ctx, flat_path, n):
+    """n draws of `part` (k, n) into one framebuffer, cleared once, give the pixels of one
+    whole draw exactly, in every mode (the viewer times and probes heavy frames so)."""
+    r = Renderer(gl_ctx, flat_path=flat_path)
+    try:
+        r.load(two_objects_scene())
+        for mode in MODES:
+            whole = r.render_covered(mode, SIZE)
+            done = [r.render_covered(mode, SIZE, (k, n)) for k in range(n)]
+            assert done[:-1] == [None] * (n - 1)
+            assert whole[1].sum() > SIZE[0] * SIZE[1] // 4
+            assert np.array_equal(done[-1][0], whole[0]) and np.array_equal(done[-1][1], whole[1])
+            first = r.render_covered(mode, SIZE, (0, n))  # then only the first part: less
+            assert first is None
+            partial = r._target.read_rgba()[..., 3] > 0
+            assert partial.sum() < whole[1].sum()
+    finally:
+        r.release()
+
+
+def test_a_part_must_be_one_of_n(renderer):
+    for part in [(1, 1), (-1, 2), (0, 0)]:
+        with pytest.raises(ValueError, match="part"):
+            renderer.draw("phong", *SIZE, part=part)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_render_covered_is_render_targets_colour_and_coverage(renderer, mode):
+    """One 8-bit readback (coverage from alpha) gives what the float targets give: the
+    coverage the sphere's analytic silhouette bounds, and the same colour."""
+    color, covered = renderer.render_covered(mode, SIZE)
+    targets = renderer.render_targets(mode, SIZE)
+    assert np.array_equal(covered, targets.covered)
+    assert np.abs(color.astype(int) - targets.color.astype(int)).max() <= 1
+    # the unit sphere at distance 4, fov_y 40: its silhouette radius in pixels
+    radius = SIZE[1] / 2 / np.tan(np.radians(20.0)) * np.tan(np.arcsin(1 / 4))
+    ys, xs = np.nonzero(covered)
+    r = np.hypot(xs + 0.5 - SIZE[0] / 2, ys + 0.5 - SIZE[1] / 2)
+    assert r.max() <= radius + 1.0 and covered.sum() >= 0.9 * np.pi * (radius - 1) ** 2
+
+
+def test_compile_and_upload_prepare_a_draw_without_drawing(gl_ctx):
+    """A viewer pays a first draw's costs in units of their own: `compile` (the programs),
+    `upload` (the buffers, the flat layout built), `warm_up` (one face, 1 x 1)."""
+    r = Renderer(gl_ctx, flat_path="vertex")
+    try:
+        r.load(two_objects_scene())
+        size = (640, 480)
+        assert not r.compiled("flat", size)
+        r.compile("flat", size)
+        assert r.compiled("flat", size) and all(g.flat_nbytes == 0 for g in r.gpu_meshes)
+        r.upload("flat", size)
+        assert all(g.flat_nbytes > 0 for g in r.gpu_meshes)
+        r.warm_up("flat", size)
+        assert r._target.size == (1, 1)  # it drew no frame-sized target
+    finally:
+        r.release()

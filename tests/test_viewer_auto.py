@@ -39,15 +39,16 @@ class WorkTimer:
     def __init__(self, size=SIZE) -> None:
         self.size, self.calls = size, 0
 
-    def __call__(self, renderers, modes):
-        self.calls += 1
+    def __call__(self, renderers, modes, part=(0, 1)):
+        """A part (k, n) of a frame (a heavy one is timed in parts) counts 1/n of its work."""
+        self.calls += part[0] == 0
         out = {}
         for key, r in renderers.items():
             out[key] = {}
             for m in modes:
                 r.render(m, self.size)
                 s = r.stats
-                out[key][m] = 1e-3 * (s.faces + MODE_WEIGHT[m] * s.evaluations) + 0.2
+                out[key][m] = (1e-3 * (s.faces + MODE_WEIGHT[m] * s.evaluations) + 0.2) / part[1]
         return out
 
 
@@ -201,23 +202,34 @@ def test_a_slice_too_small_for_any_unit_does_one_unit_a_frame(gl_headless, tmp_p
         assert sum(units) == len(auto.steps) == len(auto.frame_ms) - 1
         kinds = {step.kind for step in auto.steps}
         assert {"build", "timing", "reference", "probe", "flip"} <= kinds
-        timed = sum(step.kind == "timing" for step in auto.steps)
-        assert timed == v.timer.calls == 2 * 3 * 3  # 2 levels x 3 modes x TIMING_FRAMES, 1 each
+        # a timed frame is one unit, or n for a heavy one drawn in parts (its like: ..., n)
+        timed = sum(1 / step.like[-1] for step in auto.steps if step.kind == "timing")
+        assert round(timed, 9) == v.timer.calls == 2 * 3 * 3  # 2 levels x 3 modes x TIMING_FRAMES
         assert picks(auto.decision) == picks(oracle(v, budget=0.05))
     finally:
         v.close()
 
 
 def test_a_wide_slice_packs_units_of_known_kinds_into_a_frame(gl_headless, tmp_path):
-    """A slice no unit fills: a frame goes on until a unit of a kind not yet seen (no
-    prediction: it may not fit) would start, so the frames are few; same decision."""
+    """A slice no unit fills: a frame goes on until a unit with no prediction (it may not fit)
+    would start: the first of its kind, or where units of a kind differ (`like`: a level's
+    build, a timed frame, a ꟻLIP tile's size), the first like it. So the frames are few;
+    same decision."""
     v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path,
                     frame_budget=1e9)
     try:
         per_frame = decide_frames(v)
         auto = v.controller.auto
-        kinds = list(dict.fromkeys(step.kind for step in auto.steps))
-        assert len(per_frame) <= 2 * len(kinds) + 1 < len(auto.steps)
+        group = [step.kind if step.like is None else (step.kind, step.like)
+                 for step in auto.steps]
+        assert len(per_frame) <= len(set(group)) + 1 < len(auto.steps)
+        # a unit with no prediction starts its frame: a first build, upload, compile, warm-up
+        start, seen = 0, set()
+        for units, _, _ in per_frame:
+            for j in range(start + 1, start + units):
+                assert group[j] in seen or group[j] in group[start:j], auto.steps[j]
+            seen.update(group[start:start + units])
+            start += units
         assert sum(u for u, _, _ in per_frame) == len(auto.steps)
         assert picks(auto.decision) == picks(oracle(v, budget=0.05))
     finally:

@@ -80,11 +80,11 @@ def supersampled(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], k: 
     renderer = Renderer(ctx)
     try:
         renderer.load(scene)
-        targets = renderer.render_targets("phong", (k * w, k * h))
+        samples, hit = renderer.render_covered("phong", (k * w, k * h))
     finally:
         renderer.release()
-    color = targets.color.reshape(h, k, w, k, 3).astype(np.float64).mean(axis=(1, 3))
-    covered = targets.covered.reshape(h, k, w, k).mean(axis=(1, 3)) >= 0.5
+    color = samples.reshape(h, k, w, k, 3).astype(np.float64).mean(axis=(1, 3))
+    covered = hit.reshape(h, k, w, k).mean(axis=(1, 3)) >= 0.5
     return RefImage(np.round(color).astype(np.uint8), covered, f"supersampled {k}x{k}")
 
 
@@ -132,14 +132,13 @@ def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int
             if target is None or target.size != (full_w, k * (r1 - r0)):
                 if target is not None:
                     target.release()
-                target = OffscreenTarget(renderer.ctx, (full_w, k * (r1 - r0)), 0, floats=True)
+                target = OffscreenTarget(renderer.ctx, (full_w, k * (r1 - r0)))
             target.clear(renderer.scene.render.background)
             # top rows [k r0, k r1) of the full image are GL rows [full_h - k r1, full_h - k r0)
-            renderer.draw("phong", full_w, full_h, origin=(0, k * r1 - full_h), diagnostic=True)
-            band = target.read_color().reshape(r1 - r0, k, w, k, 3).astype(np.float64)
-            color[r0:r1] = band.mean(axis=(1, 3))
-            hit = target.read_float(1)[..., 3] > 0
-            covered[r0:r1] = hit.reshape(r1 - r0, k, w, k).mean(axis=(1, 3)) >= 0.5
+            renderer.draw("phong", full_w, full_h, origin=(0, k * r1 - full_h))
+            rgba = target.read_rgba().reshape(r1 - r0, k, w, k, 4)
+            color[r0:r1] = rgba[..., :3].astype(np.float64).mean(axis=(1, 3))
+            covered[r0:r1] = (rgba[..., 3] > 0).mean(axis=(1, 3)) >= 0.5
     finally:
         if target is not None:
             target.release()

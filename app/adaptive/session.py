@@ -11,10 +11,12 @@ modes, the median milliseconds of a frame of each, at the session's size.
 
 `decide()` runs the decision at once; `steps()` is the same decision as an
 iterator that does one small unit of work per `next()`, so a viewer can spread
-it over frames: building a level, one timed frame (with `timing_frames`; else
-one timing block per object), one band of a reference, a probe's render, or
-one tile of its ꟻLIP. `Work.peek()` names the next unit before it runs, so a
-caller can leave it for the next frame. Both run the same plan (`_work`), so
+it over frames: building a level, compiling, uploading or first drawing it in a
+mode, one timed frame or part of one (with `timing_frames`; else one timing
+block per object), one band of a reference, a part of a probe's render, one
+tile of its ꟻLIP, or its error statistics. `Work.peek()` names the next unit
+before it runs, so a caller can leave it for the next frame; a Unit's `like`
+groups the units that cost alike, for a caller that predicts them. Both run the same plan (`_work`), so
 they make the same decision. `set_view()` moves the camera (or resizes) and
 keeps the levels.
 """
@@ -22,6 +24,7 @@ keeps the levels.
 from __future__ import annotations
 
 import copy
+import math
 import statistics
 import time
 from collections.abc import Callable, Generator, Hashable
@@ -40,17 +43,19 @@ from app.adaptive.choose import (
     cost_order,
     most_accurate_within,
 )
-from app.adaptive.error import flip_map, flip_tile, flip_tiles, object_errors
+from app.adaptive.error import flip_map, flip_tile, flip_tiles, object_errors, warm_up_flip
 from app.adaptive.ladder import Level, ladder
 from app.adaptive.reference import (
     SUPERSAMPLING,
     RefImage,
     alone,
+    is_analytic,
     reference,
     reference_pieces,
     with_camera,
 )
 from app.errors import ShadelabError
+from app.reference.raycast import warm_up as raycast_warm_up
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Camera, Scene
 
@@ -60,6 +65,10 @@ Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dic
 # fragment work dominates): those predicted within this factor of the first candidate
 # inside the error budget are probed too, and the ones inside it timed directly.
 REFINE = 1.3
+# A viewer's timed frames and probes are drawn in parts (Renderer.draw's `part`) of about
+# PART_MS each, once a frame of that candidate is timed; before, FACES_PER_PART faces each.
+PART_MS = 8.0
+FACES_PER_PART = 16384
 
 
 @dataclass
@@ -98,12 +107,14 @@ class Decision:
 
 @dataclass(frozen=True)
 class Step:
-    """One unit of a decision's work, done (a Unit's kind: "build", "timing", "reference",
-    "probe" or "flip", of an object)."""
+    """One unit of a decision's work, done (a Unit's kind: "build", "compile", "upload",
+    "warm-up", "timing", "reference", "probe", "flip" or "errors", of an object; -1 for
+    the session's first calls)."""
 
     kind: str
     object: int
     ms: float  # wall milliseconds it took
+    like: Hashable = None  # the Unit's
 
 
 @dataclass(frozen=True)
@@ -114,6 +125,9 @@ class Unit:
     object: int
     run: Callable[[], object]
     spent: str
+    # units that cost alike: a timed frame's (object, level, mode); None for no finer
+    # grouping than the kind (a caller predicting a unit's cost groups by this)
+    like: Hashable = None
 
 
 class Work:
@@ -142,6 +156,11 @@ class Work:
                 self.busy += (time.perf_counter() - start) * 1e3
         return None if self._next is None else self._next.kind
 
+    def peek_like(self) -> Hashable:
+        """The next unit's `like` (None where it has none, or no unit is next)."""
+        self.peek()
+        return None if self._next is None else self._next.like
+
     def __next__(self) -> Step:
         if self.peek() is None:
             decision = self._decision
@@ -151,7 +170,7 @@ class Work:
         unit, self._next = self._next, None
         ms = self.session._do(unit)
         self.busy += ms
-        return Step(unit.kind, unit.object, ms)
+        return Step(unit.kind, unit.object, ms, unit.like)
 
     def close(self) -> None:
         self._plan.close()
@@ -178,6 +197,9 @@ class Session:
         self._errors: dict[tuple[int, Candidate], dict] = {}
         self._covered: dict[tuple[int, Candidate], np.ndarray] = {}
         self.spent = {"reference": 0.0, "timing": 0.0, "probes": 0.0}
+        self._warm = False  # the first-call costs paid (_first_calls)
+        self._warmed: dict[tuple[int, int], set[str]] = {}  # (object, level): modes drawn once
+        self._frame_ms: dict[tuple[int, int, str], float] = {}  # (object, level, mode): last
 
     # ------------------------------------------------------------ building blocks
 
@@ -254,8 +276,17 @@ class Session:
 
     def _build_unit(self, i: int, level: int, spent: str) -> Generator[Unit, None, None]:
         """Building (decimating, loading) object `i`'s `level`, if it is not built yet."""
-        if (i, level) not in self.renderers:
-            yield Unit("build", i, lambda: self.renderer(i, level), spent)
+        if (i, level) in self.renderers:
+            return
+        # costs first seen: units like no other. Then what choosing a Phong program reads
+        # (GpuMesh.interpolation_floor, 5-10 ms at 65k faces), apart and once.
+        yield Unit("build", i, lambda: self.renderer(i, level), spent, ("build", i, level))
+
+        def floor() -> None:
+            for gpu in self.renderers[(i, level)].gpu_meshes:
+                gpu.interpolation_floor  # noqa: B018
+
+        yield Unit("build", i, floor, spent, ("floor", i, level))
 
     def _timing_units(self, i: int) -> Generator[Unit, None, CostModel]:
         """Object `i`'s cost line per mode, through its coarsest and finest levels timed in
@@ -269,32 +300,66 @@ class Session:
     def _measure_units(self, i: int, cands: list[Candidate]
                        ) -> Generator[Unit, None, dict[Candidate, float]]:
         """Object `i` drawn as each of `cands`, timed: the median ms of each. One timer call
-        for all, or with `timing_frames` a warm-up unit per candidate (llvmpipe compiles a
-        shader variant at its first draw) then one unit per frame, candidates interleaved."""
+        for all, or with `timing_frames` per candidate a compile unit (where its programs are
+        new) and a warm-up (its first draw: llvmpipe compiles a program's variants then, and
+        the flat layout is built), each apart from a timed frame's, then the frames,
+        candidates interleaved, each in `_parts` (a unit a part)."""
         levels = sorted({c.level for c in cands})
         for lv in levels:
             yield from self._build_unit(i, lv, "timing")
         samples: dict[Candidate, list[float]] = {c: [] for c in cands}
-
-        def block() -> None:
-            modes = tuple(m for m in MODES if any(c.mode == m for c in cands))
-            times = self.timer({lv: self.renderers[(i, lv)] for lv in levels}, modes)
-            for c in cands:
-                samples[c].append(times[c.level][c.mode])
-
-        def one(c: Candidate) -> None:
-            r = self.renderers[(i, c.level)]
-            samples[c].append(self.timer({c.level: r}, (c.mode,))[c.level][c.mode])
-
         if self.timing_frames is None:
-            yield Unit("timing", i, block, "timing")
-        else:
-            for c in cands:
-                yield Unit("warm-up", i, lambda c=c: self._warm_up(i, c.level, c.mode), "timing")
-            for _ in range(self.timing_frames):
+            def block() -> None:
+                modes = tuple(m for m in MODES if any(c.mode == m for c in cands))
+                times = self.timer({lv: self.renderers[(i, lv)] for lv in levels}, modes)
                 for c in cands:
-                    yield Unit("timing", i, lambda c=c: one(c), "timing")
+                    samples[c].append(times[c.level][c.mode])
+
+            yield Unit("timing", i, block, "timing")
+            return {c: statistics.median(ms) for c, ms in samples.items()}
+        for c in cands:
+            yield from self._warm_up_units(i, c)
+        for _ in range(self.timing_frames):
+            for c in cands:
+                n, parts = self._parts(i, c), []
+                for k in range(n):
+                    yield Unit("timing", i, lambda c=c, k=k, n=n, parts=parts: parts.append(
+                        self._time_part(i, c, (k, n))), "timing", (i, c.level, c.mode, n))
+                samples[c].append(sum(parts))
+                self._frame_ms[(i, c.level, c.mode)] = samples[c][-1]
         return {c: statistics.median(ms) for c, ms in samples.items()}
+
+    def _time_part(self, i: int, c: Candidate, part: tuple[int, int]) -> float:
+        """The ms of `part` of a frame of object `i` drawn as `c` (the timer's)."""
+        r = self.renderers[(i, c.level)]
+        extra = {} if part == (0, 1) else {"part": part}
+        return self.timer({c.level: r}, (c.mode,), **extra)[c.level][c.mode]
+
+    def _parts(self, i: int, c: Candidate) -> int:
+        """How many parts a frame (or probe) of object `i` drawn as `c` is drawn in: from its
+        last timed frame, PART_MS a part; never timed, FACES_PER_PART faces a part. One
+        without `timing_frames`: nothing is spread over frames."""
+        if self.timing_frames is None:
+            return 1
+        ms = self._frame_ms.get((i, c.level, c.mode))
+        if ms is not None:
+            return max(1, math.ceil(ms / PART_MS))
+        return max(1, math.ceil(self.ladders[i][c.level].faces / FACES_PER_PART))
+
+    def _warm_up_units(self, i: int, c: Candidate) -> Generator[Unit, None, None]:
+        """`c`'s programs compiled (a unit, where they are new), its buffers uploaded (a unit:
+        the flat layout is built then), then its first draw (a unit: one face, where llvmpipe
+        compiles the programs' variants)."""
+        r = self.renderers[(i, c.level)]
+        if not r.compiled(c.mode, self.size):
+            yield Unit("compile", i, lambda: r.compile(c.mode, self.size), "timing",
+                       (i, c.level, c.mode))
+        if c.mode not in self._warmed.setdefault((i, c.level), set()):
+            self._warmed[(i, c.level)].add(c.mode)
+            yield Unit("upload", i, lambda: r.upload(c.mode, self.size), "timing",
+                       (i, c.level, c.mode))
+            yield Unit("warm-up", i, lambda: r.warm_up(c.mode, self.size), "timing",
+                       (i, c.level, c.mode))
 
     def _refine_units(self, i: int, model: CostModel, budget: float
                       ) -> Generator[Unit, None, tuple[Candidate, float] | None]:
@@ -321,11 +386,16 @@ class Session:
         best = min(inside, key=lambda c: (measured[c], MODES.index(c.mode), c.level))
         return best, measured[best]
 
-    def _warm_up(self, i: int, level: int, mode: str) -> None:
-        """One 1 x 1 draw of object `i`'s `level` in `mode`: llvmpipe JIT-compiles a shader
-        variant at its first draw (20-30 ms), a unit of its own rather than part of a timed
-        frame's (the timer's own warm-up then finds it compiled)."""
-        self.renderers[(i, level)].render(mode, (1, 1))
+    def _first_calls(self) -> Generator[Unit, None, None]:
+        """numpy's and ꟻLIP's first-call costs (25-35 ms each on llvmpipe's host), once per
+        session and each a unit of its own, so that no band or tile (sized to fit a frame's
+        slice) carries them."""
+        if self._warm:
+            return
+        self._warm = True
+        if any(is_analytic(obj) for obj in self.scene.objects):
+            yield Unit("warm-up", -1, raycast_warm_up, "reference")
+        yield Unit("warm-up", -1, warm_up_flip, "probes")
 
     def _reference_units(self, i: int) -> Generator[Unit, None, None]:
         """Object `i`'s reference (alone, at full detail), a band of rows per unit."""
@@ -342,6 +412,8 @@ class Session:
             except StopIteration as done:
                 made.append(done.value)
 
+        # the first band pays the reference's set-up (a target, a first draw there)
+        yield Unit("reference", i, piece, "reference", ("first band", i))
         while not made:
             yield Unit("reference", i, piece, "reference")
         self._references[i] = made[0]
@@ -354,26 +426,35 @@ class Session:
         if key in self._errors:
             return
         yield from self._build_unit(i, c.level, "probes")
-        shot: dict[str, np.ndarray] = {}
 
-        def render() -> None:
-            r = self.renderers[(i, c.level)]
-            targets = r.render_targets(c.mode, self.size)
-            shot["color"] = self._as_shown(r, c.mode, targets.color)
-            shot["covered"] = targets.covered
-
-        yield Unit("probe", i, render, "probes")
         ref = self._references[i]
+        shot: dict[str, object] = {}
+
+        def render(part: tuple[int, int]) -> None:  # the last part finds where ꟻLIP is > 0
+            r = self.renderers[(i, c.level)]
+            done = r.render_covered(c.mode, self.size, part)
+            if done is not None:
+                color, shot["covered"] = done
+                shot["color"] = self._as_shown(r, c.mode, color)
+                shot["tiles"] = flip_tiles(ref.color, shot["color"])
+
+        n = self._parts(i, c)
+        for k in range(n):
+            yield Unit("probe", i, lambda k=k: render((k, n)), "probes")
         flip = np.zeros(self.size[::-1], np.float32)
 
         def tile(t: tuple[slice, slice]) -> None:
             flip[t] = flip_tile(ref.color, shot["color"], t)
 
-        for t in flip_tiles(ref.color, shot["color"]):
-            yield Unit("flip", i, lambda t=t: tile(t), "probes")
-        self._errors[key] = object_errors(ref.color, ref.covered, shot["color"], shot["covered"],
-                                          flip)
-        self._covered[key] = shot["covered"]
+        def errors() -> None:
+            self._errors[key] = object_errors(ref.color, ref.covered, shot["color"],
+                                              shot["covered"], flip)
+            self._covered[key] = shot["covered"]
+
+        for t in shot["tiles"]:  # a tile costs as its size: the region's edges are narrower
+            size = (t[0].stop - t[0].start, t[1].stop - t[1].start)
+            yield Unit("flip", i, lambda t=t: tile(t), "probes", size)
+        yield Unit("errors", i, errors, "probes")
 
     # ------------------------------------------------------------ deciding
 
@@ -403,6 +484,7 @@ class Session:
             budget = check_budget(DEFAULT_BUDGET if budget is None else budget)
         else:
             frame_budget = check_frame_budget(frame_budget)
+        yield from self._first_calls()
         models = []
         for i in range(len(self.ladders)):
             models.append((yield from self._timing_units(i)))
@@ -480,8 +562,8 @@ class Session:
         r = Renderer(self.ctx, self.shader_dir)
         try:
             r.load(self.chosen_scene(decision))
-            targets = r.render_targets(decision.modes, self.size)
-            color = self._as_shown(r, decision.modes, targets.color)
+            color, covered = r.render_covered(decision.modes, self.size)
+            color = self._as_shown(r, decision.modes, color)
         finally:
             r.release()
         flip = flip_map(ref.color, color)
@@ -491,7 +573,7 @@ class Session:
             mask = self.reference(c.object).covered | self._covered[(c.object, cand)]
             per_object.append(float(flip[mask].mean()) if mask.any() else 0.0)
         return {"objects": per_object, "reference": ref.kind,
-                "image": object_errors(ref.color, ref.covered, color, targets.covered)}
+                "image": object_errors(ref.color, ref.covered, color, covered)}
 
     def release(self) -> None:
         """Free every renderer (meshes, targets, programs) this session built."""

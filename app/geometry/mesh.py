@@ -111,13 +111,22 @@ def _drop_unusable(mesh: Mesh, source: str) -> Mesh:
         raise MeshError(source, "a face refers to a vertex that does not exist")
     check_coordinates(source, positions)
     faces = faces[usable_faces(positions, faces)]
-    _, double_area = nrm.face_normals(positions, faces)
-    if not np.any(double_area > 0):
+    if not _any_area(positions, faces):
         raise MeshError(source, f"has no non-degenerate triangles (all {len(faces)} with finite "
                                 f"corners have zero area)")
-    used, new_faces = np.unique(faces, return_inverse=True)
+    # a vertex's new index is its rank among the used ones (np.unique's inverse, in O(n))
+    used = np.zeros(len(positions), dtype=bool)
+    used[faces.ravel()] = True
+    new_faces = (np.cumsum(used) - 1)[faces] if not used.all() else faces
     new_normals = None if mesh.normals is None else mesh.normals[used]
     return Mesh(positions[used], new_faces.reshape(-1, 3), new_normals, mesh.name, notes=mesh.notes)
+
+
+def _any_area(positions: np.ndarray, faces: np.ndarray, block: int = 4096) -> bool:
+    """Whether some face has a non-zero area, a block at a time: the first block nearly always
+    answers, where all faces' normals would cost 10 ms at 65k faces."""
+    return any(np.any(nrm.face_normals(positions, faces[k:k + block])[1] > 0)
+               for k in range(0, len(faces), block))
 
 
 def duplicate_and_degenerate(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:

@@ -331,10 +331,12 @@ def interpolation_floor(normals: np.ndarray, faces: np.ndarray) -> float:
     some face's normals do not lie in one open half-space around u). In float64."""
     if len(faces) == 0:
         return 1.0
-    n = np.asarray(normals, dtype=np.float64)[np.asarray(faces)]
-    mean = n.sum(axis=1)
-    length = np.linalg.norm(mean, axis=1, keepdims=True)
+    n = np.take(np.asarray(normals, dtype=np.float64), np.asarray(faces), axis=0)
+    mean = n[:, 0] + n[:, 1] + n[:, 2]
+    length = np.sqrt(np.sum(mean * mean, axis=1))
     if not (length > 0).all():
         return 0.0
-    bound = float(np.einsum("fk,fik->fi", mean / length, n).min())
+    # written out, not einsum: a third of the time (it is paid when a mesh is built)
+    dots = n[:, :, 0] * mean[:, None, 0] + n[:, :, 1] * mean[:, None, 1] + n[:, :, 2] * mean[:, None, 2]
+    bound = float((dots.min(axis=1) / length).min())
     return max(bound, 0.0)

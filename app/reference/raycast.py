@@ -46,18 +46,30 @@ class Reference:
     covered: np.ndarray    # (H, W) bool
 
 
-def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Eye-space ray directions (H, W, 3) through pixel centres, scaled to end on the near plane.
+def pixel_rays(projection: np.ndarray, size: tuple[int, int],
+               rows: slice | None = None) -> np.ndarray:
+    """Eye-space ray directions (H, W, 3) through pixel centres, scaled to end on the near plane;
+    with `rows` (image rows from the top) only those, each as in the whole image.
 
     A point on the ray is t * q; t = 1 is the near plane and t = far/near the far
-    plane, for any perspective projection (inverted, not re-derived).
+    plane, for any perspective projection (inverted, not re-derived). The product
+    with the inverse is written out term by term: a matmul's summation order may
+    change with the array's shape, and a band must equal those rows of the image.
     """
     width, height = size
     x = (np.arange(width) + 0.5) / width * 2.0 - 1.0
-    y = 1.0 - (np.arange(height) + 0.5) / height * 2.0  # row 0 is the top
-    ndc = np.stack(np.broadcast_arrays(x[None, :], y[:, None], -1.0, 1.0), axis=-1)
-    eye = ndc @ np.linalg.inv(projection).T
+    y = 1.0 - (np.arange(height)[rows if rows is not None else slice(None)] + 0.5) / height * 2.0
+    inv = np.linalg.inv(projection)
+    terms = (x[None, :, None] * inv[:, 0], y[:, None, None] * inv[:, 1], -inv[:, 2], inv[:, 3])
+    eye = ((terms[0] + terms[1]) + terms[2]) + terms[3]  # row 0 is the top
     return eye[..., :3] / eye[..., 3:]
+
+
+def warm_up() -> None:
+    """Pay numpy's first-call cost of the linear algebra the caster uses (~25 ms on llvmpipe's
+    2-core host) now: a viewer does it in a unit of its own, not in the first band's."""
+    np.linalg.inv(np.eye(4))
+    np.linalg.eigvals(np.eye(4)[None])
 
 
 def clip_range(projection: np.ndarray) -> tuple[float, float]:
@@ -181,7 +193,7 @@ def raycast(scene: Scene, size: tuple[int, int], rows: slice | None = None) -> R
         raise ValueError("the reference needs a camera: give the scene one")
     width, _ = size
     frame = prepare_frame(scene, camera, width / size[1])
-    rays = pixel_rays(frame.projection, size)[rows if rows is not None else slice(None)]
+    rays = pixel_rays(frame.projection, size, rows)
     height = rays.shape[0]
     rays = rays.reshape(-1, 3)
     t, index, leaving = _first_hits(scene, frame, rays)

@@ -132,6 +132,11 @@ class GpuMesh:
         fmt, names = self.buffer_format(program)
         return [(self.vbo, fmt, *names)], self.ibo
 
+    def upload_for(self, program: moderngl.Program) -> None:
+        """Create the buffers `program` draws from, if not yet (the flat layout built for a
+        program reading face normals), drawing nothing."""
+        self._content(program)
+
     def forget(self, program: moderngl.Program) -> None:
         """Drop the vertex array of a program that is being released."""
         vao = self._vaos.pop(program.glo, None)

@@ -96,6 +96,10 @@ class ProgramCache:
         self.generation = 0
         self.holders = 0  # renderers holding a shared cache (`shared`, `let_go`)
 
+    def has(self, spec: ProgramSpec) -> bool:
+        """Whether `spec` is compiled (`get` returns it at once)."""
+        return spec in self.programs
+
     def get(self, spec: ProgramSpec) -> moderngl.Program:
         """The program of `spec`, compiling it the first time."""
         if spec not in self.programs:

@@ -150,7 +150,8 @@ class Renderer:
     # ------------------------------------------------------------ drawing
 
     def draw(self, mode: Modes, width: int, height: int, count_fragments: bool = False,
-             origin: tuple[int, int] = (0, 0), diagnostic: bool = False) -> DrawStats:
+             origin: tuple[int, int] = (0, 0), diagnostic: bool = False,
+             part: tuple[int, int] = (0, 1)) -> DrawStats:
         """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
 
         `mode` is one mode for all objects or a sequence of one per object. The
@@ -158,9 +159,13 @@ class Renderer:
         `count_fragments` runs an occlusion query per object (DrawStats.fragments);
         `diagnostic` draws with the programs that also write the position and normal
         targets (attachments 1 and 2, RenderTargets): both cost time, so only callers
-        that read them ask.
+        that read them ask. `part` = (k, n) draws the k-th of n equal runs of each object's
+        faces (in index order): n such draws into one framebuffer, cleared once, give one
+        whole draw's pixels and work, so a caller can spread a heavy frame over units.
         """
         modes = self._object_modes(mode)
+        if not 0 <= part[0] < part[1]:
+            raise ValueError(f"part must be (k, n) with 0 <= k < n, got {part}")
         if width < 1 or height < 1:
             raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
         ctx = self.ctx
@@ -173,10 +178,23 @@ class Renderer:
         lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.lights = lights
         draws = self._programs_for(modes, lights, diagnostic, frame)
-        fragments = self._draw_objects(draws, frame, lights, count_fragments)
+        fragments = self._draw_objects(draws, frame, lights, count_fragments, part)
         ctx.front_face = "ccw"
         self.stats = self._stats(modes, fragments)
         return self.stats
+
+    def compiled(self, mode: Modes, size: tuple[int, int]) -> bool:
+        """Whether every program a draw in `mode` at `size` uses is compiled already."""
+        frame = self.frame(size[0] / size[1])
+        keys = self._keys_for(self._object_modes(mode), group_lights(frame.lights), False, frame)
+        return all(self.programs.has(key.spec) for _, key in keys)
+
+    def compile(self, mode: Modes, size: tuple[int, int]) -> None:
+        """Compile (the first time their keys are seen) the programs a draw in `mode` at `size`
+        would use, drawing nothing: a caller spreading work over frames pays the GLSL compile
+        apart from the driver's first draw of them (`warm_up`)."""
+        frame = self.frame(size[0] / size[1])
+        self._programs_for(self._object_modes(mode), group_lights(frame.lights), False, frame)
 
     def _object_modes(self, mode: Modes) -> list[str]:
         """One mode per object, each checked."""
@@ -197,11 +215,16 @@ class Renderer:
             for gpu in self.gpu_meshes:
                 gpu.forget_all()
             self._generation = self.programs.generation
-        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic, self.flat_path,
-                                  self._fast(m, frame)) for m in dict.fromkeys(modes)}
-        pairs = [by_mode[m][i] for i, m in enumerate(modes)]
+        pairs = self._keys_for(modes, lights, diagnostic, frame)
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, key, self.programs.get(key.spec)) for s, key in pairs]
+
+    def _keys_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool,
+                  frame: Frame) -> list[tuple[Structure, ProgramKey]]:
+        """Each object's structure and program key in its mode, this frame."""
+        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic, self.flat_path,
+                                  self._fast(m, frame)) for m in dict.fromkeys(modes)}
+        return [by_mode[m][i] for i, m in enumerate(modes)]
 
     def _fast(self, mode: str, frame: Frame) -> list[frozenset[str]]:
         """Per object, the vectors its `mode` program may normalise branch-free this frame."""
@@ -220,7 +243,8 @@ class Renderer:
         return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
     def _draw_objects(self, draws: list[tuple[Structure, ProgramKey, moderngl.Program]],
-                      frame: Frame, lights: list[EyeLight], count_fragments: bool) -> list[int]:
+                      frame: Frame, lights: list[EyeLight], count_fragments: bool,
+                      part: tuple[int, int]) -> list[int]:
         """Draw every object; the samples each passed the depth test with (zeros unless counted)."""
         lit: set[int] = set()
         fragments = []
@@ -233,19 +257,27 @@ class Renderer:
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             if count_fragments:  # per object: a Phong object's evaluations are its fragments
                 with self._query:
-                    self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights))
+                    self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights),
+                                      part)
                 fragments.append(self._query.samples)
             else:
-                self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights))
+                self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights), part)
                 fragments.append(0)
         return fragments
 
     def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame, key: ProgramKey,
-                     program: moderngl.Program, uniforms: tuple) -> None:
-        """The object's own buffers, or where float32 cannot carry this view (a narrow fov_y,
-        a huge triangle across a small near), float64 eye space clipped on the CPU."""
+                     program: moderngl.Program, uniforms: tuple, part: tuple[int, int]) -> None:
+        """The object's own buffers (`part`'s run of its faces), or where float32 cannot carry
+        this view (a narrow fov_y, a huge triangle across a small near), float64 eye space
+        clipped on the CPU (all of it, in part 0)."""
         if not self.eye_draw.needed(gpu, of):
-            gpu.vao(program).render(moderngl.TRIANGLES)
+            k, n = part
+            first, last = k * gpu.face_count // n, (k + 1) * gpu.face_count // n
+            if last > first:  # every layout's index buffer holds three indices per face
+                gpu.vao(program).render(moderngl.TRIANGLES, vertices=3 * (last - first),
+                                        first=3 * first)
+            return
+        if part[0] != 0:
             return
         s, material, lights = uniforms
 
@@ -307,6 +339,45 @@ class Renderer:
         target.clear(self.scene.render.background)
         self.draw(mode, *size, count_fragments=count_fragments)
         return target.read_color()
+
+    def render_covered(self, mode: Modes | None = None, size: tuple[int, int] | None = None,
+                       part: tuple[int, int] = (0, 1)) -> tuple[np.ndarray, np.ndarray] | None:
+        """Render without multisampling with the drawing programs: the (H, W, 3) uint8 image
+        and the (H, W) pixels some triangle covers (every program writes alpha 1, the clear
+        0). One 8-bit readback, where `render_targets` reads two float targets too. With
+        `part` (draw's), part 0 clears, each draws its run and the last reads (the others
+        return None): n calls in a row give the whole render."""
+        mode, size = self._defaults(mode, size)
+        target = self._offscreen(size, 0, floats=False)
+        if part[0] == 0:
+            target.clear(self.scene.render.background)
+        else:
+            target.fbo.use()
+        self.draw(mode, *size, part=part)
+        if part[0] != part[1] - 1:
+            return None
+        rgba = target.read_rgba()
+        return rgba[..., :3].copy(), rgba[..., 3] > 0
+
+    def upload(self, mode: Modes, size: tuple[int, int]) -> None:
+        """Create every buffer a draw in `mode` at `size` reads (compiling its programs if
+        new), drawing nothing: the flat layout costs about 25 ms at 65k faces on llvmpipe's
+        host, apart from the first draw's compile (`warm_up`)."""
+        frame = self.frame(size[0] / size[1])
+        draws = self._programs_for(self._object_modes(mode), group_lights(frame.lights), False,
+                                   frame)
+        for gpu, (_, _, program) in zip(self.gpu_meshes, draws, strict=True):
+            gpu.upload_for(program)
+
+    def warm_up(self, mode: Modes, size: tuple[int, int]) -> None:
+        """Draw one face of each object, at `size`'s aspect into a 1 x 1 target: llvmpipe
+        compiles a program's variants at its first draw (10-40 ms), and this pays that
+        apart from a heavy frame, at the cost of one face."""
+        target = self._offscreen((1, 1), 0, floats=False)
+        target.clear(self.scene.render.background)
+        faces = max(1, max(g.face_count for g in self.gpu_meshes))
+        self.draw(mode, *size, part=(0, faces))
+        self.ctx.finish()
 
     def render_targets(self, mode: Modes | None = None,
                        size: tuple[int, int] | None = None) -> RenderTargets:

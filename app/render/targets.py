@@ -52,13 +52,20 @@ class OffscreenTarget:
 
     def read_color(self) -> np.ndarray:
         """(H, W, 3) uint8, row 0 at the top."""
+        return self._read_8bit(3)
+
+    def read_rgba(self) -> np.ndarray:
+        """(H, W, 4) uint8 of the colour target, alpha included (coverage), row 0 at the top."""
+        return self._read_8bit(4)
+
+    def _read_8bit(self, components: int) -> np.ndarray:
         fbo = self.fbo
         if self._resolved is not None:
             self.ctx.copy_framebuffer(self._resolved, self.fbo)
             fbo = self._resolved
         w, h = self.size
-        data = fbo.read(components=3, attachment=0, alignment=1)
-        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+        data = fbo.read(components=components, attachment=0, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, components)[::-1].copy()
 
     def read_float(self, attachment: int) -> np.ndarray:
         """(H, W, 4) float32 of a float target, row 0 at the top."""

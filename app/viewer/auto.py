@@ -4,25 +4,25 @@ is drawn.
 While the camera moves (it changed within the last STILL_AFTER seconds) the
 choice answers the frame-time budget; once it is still, the error budget at the
 view it rests at (VTK's interactive and still update rates). Deciding is spread
-over frames: `update()` runs at most one unit of the session's decision per frame
-(one object's timing block, one reference, or one probe: a render and its ꟻLIP,
-app/adaptive/session.py `Session.steps`) and the last complete choice is drawn
-meanwhile. The levels live in one Session per scene; a new scene releases them.
+over frames: `update()` runs units of the session's decision (a build, a timed
+frame or part of one, a band of a reference, a part of a probe, a ꟻLIP tile:
+app/adaptive/session.py `Session.steps`) while the next is predicted to fit the
+frame's slice, at least one, and the last complete choice is drawn meanwhile.
+The levels live in one Session per scene; a new scene releases them.
 """
 
 from __future__ import annotations
 
+import collections
 import copy
 import statistics
 import time
-import weakref
 from collections.abc import Hashable
 from dataclasses import dataclass, replace
 
 import moderngl
 
 from app.adaptive.choose import DEFAULT_BUDGET
-from app.adaptive.error import warm_up_flip
 from app.adaptive.session import Decision, Session, Step, Timer, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
@@ -36,25 +36,29 @@ TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of wo
 # frame itself needs the rest), three quarters once it is still (nobody is steering; the
 # quarter left absorbs a unit that runs past its kind's last cost).
 SLICE_SHARE = {"moving": 0.5, "still": 0.75}
+PREDICT_FROM = 4             # a unit is predicted from the last this many of its kind
 
 
 class OwnFrames:
     """A Timer on the viewer's context: each renderer in each mode drawn `frames` times
-    offscreen at `size` (clear, draw, finish); the median wall ms of each. A renderer's
-    first draw in a mode is a warm-up at 1 x 1 (its program is compiled outside the timed
-    draws)."""
+    offscreen at `size` (clear, draw, finish); the median wall ms of each. With `part`
+    (Renderer.draw's), one part of one frame: part 0 clears, and the parts of a frame,
+    timed in a row, sum to it. The session warms each renderer up (its first draw in a
+    mode) before timing it."""
 
     def __init__(self, ctx: moderngl.Context, frames: int = 1) -> None:
         self.ctx, self.frames = ctx, frames
         self.size = (1, 1)
         self._fbo: tuple | None = None  # (size, framebuffer, its renderbuffers)
-        self._warm: weakref.WeakKeyDictionary[Renderer, set[str]] = weakref.WeakKeyDictionary()
 
-    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple
-                 ) -> dict[Hashable, dict[str, float]]:
+    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple,
+                 part: tuple[int, int] = (0, 1)) -> dict[Hashable, dict[str, float]]:
+        if part != (0, 1) and self.frames != 1:
+            raise ValueError("a part of a frame is timed once: frames must be 1")
         fbo = self._framebuffer()
         fbo.use()
-        return {key: {m: self._median(fbo, r, m) for m in modes} for key, r in renderers.items()}
+        return {key: {m: self._median(fbo, r, m, part) for m in modes}
+                for key, r in renderers.items()}
 
     def _framebuffer(self) -> moderngl.Framebuffer:
         """One offscreen framebuffer at `size`, kept while the size stays."""
@@ -70,18 +74,15 @@ class OwnFrames:
                 obj.release()
         self._fbo = None
 
-    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str) -> float:
+    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str,
+                part: tuple[int, int]) -> float:
         w, h = self.size
-        if mode not in self._warm.setdefault(r, set()):
-            # warm-up, at 1 x 1: the program (and a flat layout) is built outside the timed
-            # draws, and without the fragments a second full frame in this unit would cost
-            r.draw(mode, 1, 1)
-            self._warm[r].add(mode)
         times = []
         for _ in range(self.frames):
             start = time.perf_counter()
-            fbo.clear(depth=1.0)
-            r.draw(mode, w, h)
+            if part[0] == 0:
+                fbo.clear(depth=1.0)
+            r.draw(mode, w, h, part=part)
             self.ctx.finish()
             times.append((time.perf_counter() - start) * 1e3)
         return statistics.median(times)
@@ -130,7 +131,8 @@ class AutoQuality:
         self.steps: list[Step] = []  # of the decision in progress (or the last one)
         self.frame_steps = 0         # units of work the last update did
         self.frame_ms: list[float] = []  # deciding ms of each frame of that decision
-        self._predict: dict[str, float] = {}  # a unit kind's last ms: what the next will take
+        # a unit kind's last PREDICT_FROM costs: the next is predicted at their maximum
+        self._recent: dict[Hashable, collections.deque[float]] = {}  # by kind, (kind, like)
         self._scene: Scene | None = None
         self._work: Work | None = None
         self._working_for: Target | None = None
@@ -185,7 +187,6 @@ class AutoQuality:
                 self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
                                        size, self.timer, timing_frames=TIMING_FRAMES,
                                        shader_dir=self.shader_dir)
-                warm_up_flip()  # in this frame, not in the first ꟻLIP tile's
             except ShadelabError as exc:
                 self._fail(target, exc)
             return
@@ -221,12 +222,24 @@ class AutoQuality:
             kind = self._work.peek()
             if self.frame_steps:
                 left = self.slice_ms - (time.perf_counter() - start) * 1e3
-                if kind is None or self._predict.get(kind, float("inf")) > left:
+                if kind is None or self._prediction(kind, self._work.peek_like()) > left:
                     return
             step = next(self._work)
             self.frame_steps += 1
             self.steps.append(step)
-            self._predict[step.kind] = step.ms
+            for group in {step.kind, (step.kind, step.like)}:
+                self._recent.setdefault(group, collections.deque(maxlen=PREDICT_FROM)
+                                        ).append(step.ms)
+
+    def _prediction(self, kind: str, like) -> float:
+        """What the next unit is predicted to take: the most the last few units alike took
+        (a timed frame: the same object, level and mode's; else its kind's: a band across
+        the object's middle costs more than one above it); unknown before the first."""
+        if like is not None:
+            recent = self._recent.get((kind, like))  # a frame never timed: unknown
+        else:
+            recent = self._recent.get(kind)
+        return max(recent) if recent else float("inf")
 
     def _fail(self, target: Target, exc: ShadelabError) -> None:
         self._stop_work()
