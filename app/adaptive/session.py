@@ -65,6 +65,9 @@ Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dic
 # fragment work dominates): those predicted within this factor of the first candidate
 # inside the error budget are probed too, and the ones inside it timed directly.
 REFINE = 1.3
+# Those are timed this many times over (the cost line's ends once): two candidates within
+# 10 % of each other are a coin toss in one timing of 7 frames on a shared llvmpipe host.
+REFINE_REPEATS = 3
 # A viewer's timed frames and probes are drawn in parts (Renderer.draw's `part`) of about
 # PART_MS each, once a frame of that candidate is timed; before, FACES_PER_PART faces each.
 PART_MS = 8.0
@@ -297,13 +300,12 @@ class Session:
         return CostModel.through({m: [(c.faces, t) for c, t in ms.items() if c.mode == m]
                                   for m in MODES})
 
-    def _measure_units(self, i: int, cands: list[Candidate]
+    def _measure_units(self, i: int, cands: list[Candidate], repeats: int = 1
                        ) -> Generator[Unit, None, dict[Candidate, float]]:
-        """Object `i` drawn as each of `cands`, timed: the median ms of each. One timer call
-        for all, or with `timing_frames` per candidate a compile unit (where its programs are
-        new) and a warm-up (its first draw: llvmpipe compiles a program's variants then, and
-        the flat layout is built), each apart from a timed frame's, then the frames,
-        candidates interleaved, each in `_parts` (a unit a part)."""
+        """Object `i` drawn as each of `cands`, timed: the median ms of each. `repeats` timer
+        calls for all; or with `timing_frames` (times `repeats`), per candidate its warm-up
+        units (`_warm_up_units`: its first draw's costs, apart from a timed frame's), then
+        the frames, candidates interleaved, each in `_parts` (a unit a part)."""
         levels = sorted({c.level for c in cands})
         for lv in levels:
             yield from self._build_unit(i, lv, "timing")
@@ -315,11 +317,12 @@ class Session:
                 for c in cands:
                     samples[c].append(times[c.level][c.mode])
 
-            yield Unit("timing", i, block, "timing")
+            for _ in range(repeats):
+                yield Unit("timing", i, block, "timing")
             return {c: statistics.median(ms) for c, ms in samples.items()}
         for c in cands:
             yield from self._warm_up_units(i, c)
-        for _ in range(self.timing_frames):
+        for _ in range(self.timing_frames * repeats):
             for c in cands:
                 n, parts = self._parts(i, c), []
                 for k in range(n):
@@ -382,7 +385,7 @@ class Session:
         inside = [first] + [c for c in near if self.error(i, c) <= budget]
         if len(inside) == 1:
             return None
-        measured = yield from self._measure_units(i, inside)
+        measured = yield from self._measure_units(i, inside, REFINE_REPEATS)
         best = min(inside, key=lambda c: (measured[c], MODES.index(c.mode), c.level))
         return best, measured[best]
 
