@@ -221,6 +221,8 @@ def test_a_part_must_be_one_of_n(renderer):
     for part in [(1, 1), (-1, 2), (0, 0)]:
         with pytest.raises(ValueError, match="part"):
             renderer.draw("phong", *SIZE, part=part)
+    with pytest.raises(ValueError, match="diagnostic"):
+        renderer.draw("flat", *SIZE, diagnostic=True, part=(0, 2))
 
 
 @pytest.mark.parametrize("mode", MODES)

@@ -166,6 +166,8 @@ class Renderer:
         modes = self._object_modes(mode)
         if not 0 <= part[0] < part[1]:
             raise ValueError(f"part must be (k, n) with 0 <= k < n, got {part}")
+        if diagnostic and part != (0, 1):  # gl_PrimitiveID restarts in each draw: face indices
+            raise ValueError("a diagnostic draw is drawn whole (its face indices count per draw)")
         if width < 1 or height < 1:
             raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
         ctx = self.ctx
