@@ -317,7 +317,8 @@ def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     (["--mode", "auto", "--budget", "nan"], "--budget nan"),
     (["--mode", "auto", "--budget", "-0.1"], "--budget -0.1"),
     (["--mode", "auto", "--budget", "1.5"], "--budget 1.5"),
-    (["--mode", "auto", "--frame-budget", "0"], "--frame-budget 0.0"),
+    (["--mode", "auto", "--frame-budget", "0"], "--frame-budget 0: must be finite"),
+    (["--mode", "auto", "--frame-budget", "inf"], "--frame-budget inf: must be finite"),
     (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09: object[0] alone"),
     (["--mode", "phong", "--budget", "0.05"], "go with --mode auto"),
 ])
@@ -354,6 +355,16 @@ def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, 
     assert notes["object[1]"]["convergence"]["against"] == 4
     assert 0 <= notes["object[1]"]["convergence"]["flip"] < 0.5
     assert all((out / f).is_file() for f in ("scene.md", "pareto-object0.png", "pareto-image.png"))
+    # the summary picks, per scope, the cheapest measured row within the budget (0.05)
+    md = (out / "scene.md").read_text()
+    for scope in ("object[0]", "object[1]", "image"):
+        within = [r for r in rows if r["scope"] == scope and float(r["object_flip"]) <= 0.05]
+        line = next(x for x in md.splitlines() if x.startswith(f"- 48x36 {scope}: "))
+        if within:
+            best = min(within, key=lambda r: float(r["ms_median"]))
+            assert line.startswith(f"- 48x36 {scope}: {best['mode']}, {best['lod']}: "), line
+        else:
+            assert line.endswith("no mode or level meets it"), line
 
 
 @pytest.mark.slow

@@ -46,6 +46,14 @@ def test_options_are_checked_before_the_run_naming_what_was_typed(tmp_path, opti
     assert "segments" not in r.stderr and not (tmp_path / "b").exists()
 
 
+@pytest.mark.parametrize("budget", ["nan", "-3", "inf", "1.5"])
+def test_bench_scene_checks_its_budget_before_the_run(tmp_path, mesh_dir, budget):
+    r = shadelab("bench", "scene", str(mesh_dir / "soup.stl"), "--budget", budget, "--out", "b",
+                 cwd=tmp_path, timeout=30)
+    assert_error_line(r, f"--budget {budget}", "(0, 1]")
+    assert not (tmp_path / "b").exists()
+
+
 def test_a_read_only_out_folder_fails_before_the_run(tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()

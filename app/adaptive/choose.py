@@ -60,7 +60,7 @@ class CostModel:
 def check_budget(budget: float) -> float:
     """An error budget must be a mean ꟻLIP: finite, above 0, at most 1."""
     if not (isinstance(budget, int | float) and math.isfinite(budget) and 0.0 < budget <= 1.0):
-        raise ShadelabError(f"--budget {budget}: must be a mean ꟻLIP in (0, 1] "
+        raise ShadelabError(f"--budget {_typed(budget)}: must be a finite mean ꟻLIP in (0, 1] "
                             f"(default {DEFAULT_BUDGET:g})")
     return float(budget)
 
@@ -68,8 +68,13 @@ def check_budget(budget: float) -> float:
 def check_frame_budget(ms: float) -> float:
     """A frame budget must be finite milliseconds above 0."""
     if not (isinstance(ms, int | float) and math.isfinite(ms) and ms > 0.0):
-        raise ShadelabError(f"--frame-budget {ms}: must be milliseconds above 0")
+        raise ShadelabError(f"--frame-budget {_typed(ms)}: must be finite milliseconds above 0")
     return float(ms)
+
+
+def _typed(value: object) -> str:
+    """A number as a user types it (-5, not -5.0)."""
+    return f"{value:g}" if isinstance(value, int | float) else repr(value)
 
 
 def cost_order(candidates: list[Candidate], cost: Callable[[Candidate], float]) -> list[Candidate]:

@@ -17,6 +17,7 @@ import json
 import time
 from pathlib import Path
 
+from app.adaptive.choose import check_budget
 from app.adaptive.reference import alone, convergence, is_analytic, reference
 from app.adaptive.session import Session
 from app.argparsing import ArgumentParser, size_arg
@@ -56,7 +57,9 @@ def parser() -> ArgumentParser:
     p.add_argument("--warmup", type=int, default=3, help="untimed frames first")
     p.add_argument("--rounds", type=int, default=3, help="visits to each level its frames are spread over")
     p.add_argument("--k", type=int, default=2, help="supersampling of the mesh reference (k x k)")
-    p.add_argument("--budget", type=float, default=0.05, help="ꟻLIP budget of the summary's picks")
+    p.add_argument("--budget", type=float, default=0.05,
+                   help="mean ꟻLIP budget: per size and scope, the cheapest measured (mode, level) "
+                        "within it is picked in the summary, and the plots draw it (default 0.05)")
     return p
 
 
@@ -66,6 +69,7 @@ def scene_command(argv: list[str]) -> int:
     args = parser().parse_args(argv)
     if args.frames < MIN_FRAMES or args.k < 1:
         raise_usage(f"--frames must be at least {MIN_FRAMES} and --k at least 1")
+    check_budget(args.budget)  # before any work: a NaN would otherwise end as a traceback
     require_optional()
     scene = load_bench_scene(args.scene)
     paths = {n: args.out / f for n, f in (("csv", "scene.csv"), ("json", "scene.json"),
@@ -84,7 +88,29 @@ def scene_command(argv: list[str]) -> int:
             "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes}
     for path in write_outputs(rows, meta, args.out, paths, args.force):
         print(path)
+    print("\n".join(pick_lines(rows, args.budget)))
     return 0
+
+
+def picks(rows: list[dict], budget: float) -> list[tuple[str, str, dict | None]]:
+    """Per size and scope, the cheapest row (median ms) whose ꟻLIP is within `budget`, or
+    None: the exhaustive optimum adaptive quality is measured against."""
+    out = []
+    for size in dict.fromkeys(f"{r['width']}x{r['height']}" for r in rows):
+        here = [r for r in rows if f"{r['width']}x{r['height']}" == size]
+        for scope in dict.fromkeys(r["scope"] for r in here):
+            within = [r for r in here if r["scope"] == scope and r["object_flip"] <= budget]
+            out.append((size, scope, min(within, key=lambda r: r["ms_median"]) if within else None))
+    return out
+
+
+def pick_lines(rows: list[dict], budget: float) -> list[str]:
+    lines = [f"Cheapest within mean ꟻLIP {budget:g} (measured here):"]
+    for size, scope, r in picks(rows, budget):
+        lines.append(f"- {size} {scope}: " + (
+            f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms, ꟻLIP {r['object_flip']:.4f}" if r
+            else "no mode or level meets it"))
+    return lines
 
 
 def raise_usage(message: str) -> None:
@@ -197,6 +223,8 @@ def markdown(rows: list[dict], meta: dict) -> str:
                                       f"{n['convergence']['against']}: ꟻLIP "
                                       f"{n['convergence']['flip']:.4f})" if "convergence" in n else "")
             for scope, n in notes.items()))
+    lines += ["", "## Cheapest within the budget", "", *pick_lines(rows, meta["budget"])[1:], "",
+              "## Every mode and level"]
     lines += ["", "| size | scope | mode | level | faces | ms median [p25–p75] | evaluations "
               "| ꟻLIP | mean abs | max abs | PSNR |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
