@@ -378,3 +378,27 @@ def test_bench_takes_a_mesh_file_as_its_scene(tmp_path, mesh_dir):
     rows = list(csv.DictReader((out / "scene.csv").open()))
     assert {r["scope"] for r in rows} == {"object[0]", "image"}
     assert {r["mode"] for r in rows} == {"flat", "gouraud", "phong"}
+
+
+@pytest.mark.parametrize("phong_extra, chosen", [(0.03, "phong"), (0.2, "gouraud")])
+def test_of_candidates_timed_within_tie_the_most_accurate_is_chosen(gl_ctx, monkeypatch,
+                                                                   phong_extra, chosen):
+    """Gouraud and Phong at level 2 are both inside the budget and timed directly: Phong
+    3 % dearer is a tie (TIE 5 %), and its lower error wins; 20 % dearer, Gouraud does."""
+    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE, None)
+    faces = [lv.faces for lv in session.ladders[0]]
+
+    def true_ms(lv: int, mode: str) -> float:
+        base = {"flat": 5.0, "gouraud": 1.0, "phong": 1.0 + phong_extra}[mode]
+        return base * (1.0 + faces[lv] / faces[2]) / 2
+
+    session.timer = lambda rs, modes: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
+    errors = {"gouraud": 0.03, "phong": 0.01, "flat": 0.5}
+    monkeypatch.setattr(session, "error", lambda i, c: errors[c.mode] if c.level >= 2 else 0.5)
+    monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
+    try:
+        choice = session.decide(budget=0.05).choices[0]
+    finally:
+        session.release()
+    assert session_module.TIE == 0.05
+    assert (choice.mode, choice.level) == (chosen, 2)

@@ -68,6 +68,9 @@ REFINE = 1.3
 # Those are timed this many times over (the cost line's ends once): two candidates within
 # 10 % of each other are a coin toss in one timing of 7 frames on a shared llvmpipe host.
 REFINE_REPEATS = 3
+# Of those timed within this share of the cheapest, the most accurate is chosen: frames that
+# close are a tie the next run's timing may break the other way, and the error is not noisy.
+TIE = 0.05
 # A viewer's timed frames and probes are drawn in parts (Renderer.draw's `part`) of about
 # PART_MS each, once a frame of that candidate is timed; before, FACES_PER_PART faces each.
 PART_MS = 8.0
@@ -368,7 +371,8 @@ class Session:
                       ) -> Generator[Unit, None, tuple[Candidate, float] | None]:
         """The first candidate inside `budget` in predicted-cost order (probing up to it),
         then the ones predicted within REFINE of it, probed; where more than one is inside
-        the budget, the cheapest of them by direct timing and its ms (else None)."""
+        the budget, the cheapest of them by direct timing (of those within TIE of it, the
+        most accurate) and its ms (else None)."""
         order = cost_order(self.candidates(i), model.predict)  # cheapest_within's order
         first = None
         for c in order:
@@ -386,7 +390,9 @@ class Session:
         if len(inside) == 1:
             return None
         measured = yield from self._measure_units(i, inside, REFINE_REPEATS)
-        best = min(inside, key=lambda c: (measured[c], MODES.index(c.mode), c.level))
+        cheapest = min(measured[c] for c in inside)
+        tied = [c for c in inside if measured[c] <= (1 + TIE) * cheapest]
+        best = min(tied, key=lambda c: (self.error(i, c), measured[c]))
         return best, measured[best]
 
     def _first_calls(self) -> Generator[Unit, None, None]:
