@@ -150,7 +150,11 @@ def test_bench_auto_reports_how_a_viewer_decision_is_spread(gl_ctx, moving):
     assert {"timing", "reference", "probe"} <= set(row["kinds"])
     assert 2 <= row["frames"] <= row["units"] + 2  # the session's frame, then >= 1 unit a frame
     assert row["deciding_ms_max"] >= row["deciding_ms_median"] > 0
-    assert row["slice_ms"] == (0.5 if moving else 0.75) * row["frame_budget_ms"]
+    # the slice: its share of what drawing the view leaves of the budget, floored
+    budget = row["frame_budget_ms"]
+    assert 0.25 * budget <= row["slice_ms"] < (0.5 if moving else 0.75) * budget
+    assert row["frame_ms_median"] > row["deciding_ms_median"]  # the view is drawn too
+    assert row["frame_ms_max"] >= row["deciding_ms_max"]
     assert len(spread_lines([row])) == 3
 
 

@@ -4,6 +4,8 @@ The diagnostic variant's targets are compared with analytic geometry here (the
 sphere's eye-space surface), not with another output of the renderer.
 """
 
+from dataclasses import replace
+
 import moderngl
 import numpy as np
 import pytest
@@ -256,3 +258,30 @@ def test_compile_and_upload_prepare_a_draw_without_drawing(gl_ctx):
         assert r._target.size == (1, 1)  # it drew no frame-sized target
     finally:
         r.release()
+
+
+def test_a_renderer_that_borrows_meshes_draws_them_and_leaves_them(gl_ctx):
+    """The viewer's auto draws its choice with the session's built levels (`borrow`):
+    the same image as building them, nothing built, and releasing it frees nothing."""
+    scene = two_objects_scene()
+    lender, borrower, own = Renderer(gl_ctx), Renderer(gl_ctx), Renderer(gl_ctx)
+    try:
+        lender.load(scene)
+        own.load(scene)
+        lender.render_covered("flat", SIZE)  # buffers and the flat layout built
+        borrower.load(scene, borrow=lender.gpu_meshes)
+        assert borrower.gpu_meshes[0] is lender.gpu_meshes[0]
+        writes = [g.buffer_writes for g in lender.gpu_meshes]
+        got = borrower.render_covered("flat", SIZE)
+        assert [g.buffer_writes for g in lender.gpu_meshes] == writes
+        want = own.render_covered("flat", SIZE)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        borrower.release()
+        again = lender.render_covered("flat", SIZE)
+        assert np.array_equal(again[0], want[0])
+        with pytest.raises(ValueError, match="borrow 2 meshes for 1"):
+            Renderer(gl_ctx).load(replace(scene, objects=scene.objects[:1]),
+                                  borrow=lender.gpu_meshes)
+    finally:
+        for r in (lender, own):
+            r.release()

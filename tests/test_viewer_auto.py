@@ -270,6 +270,13 @@ def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_pat
         status = [b for b in boxes if b.name == "status"][0]
         assert any(x.startswith("  1 torus: ") for x in status.lines)  # drawn, not the brief
         assert c.hud.placement.fits and all(b.inside((640, 480)) for b in boxes)
+        v.window.drag("left", 30, 0)  # a new view: while it is decided, the lines say whose
+        for _ in range(FRAMES):
+            v.frame()
+            if c.auto.deciding == "error" and c.auto.decision.budget["kind"] == "error":
+                break
+        header = [x for x in status_lines(c, v.now) if x.startswith("auto (A): ")][0]
+        assert ", drawing the last error choice (" in header and "deciding: step" in header
     finally:
         v.close()
 
@@ -377,3 +384,21 @@ scale = [0.5, 0.5, 0.5]
     assert written.render.mode in modes
     for ch in (suzanne, torus):
         assert (f"drawn in {ch.mode}" in text) == (ch.mode != written.render.mode)
+
+
+def test_the_slice_is_a_share_of_what_the_rest_of_the_frame_leaves(gl_headless):
+    """Deciding takes three quarters (still) or half (moving) of what drawing the frame
+    leaves of the budget, never under a quarter of the budget."""
+    from app.viewer.auto import AutoQuality
+
+    auto = AutoQuality(gl_headless.ctx, frame_budget=40.0)
+    try:
+        assert auto.slice_ms == 30.0  # nothing measured yet: the frame costs nothing else
+        auto._rest_ms.extend([8.0, 8.0, 9.0])
+        assert auto.slice_ms == 0.75 * 32.0
+        auto.moving = True
+        assert auto.slice_ms == 0.5 * 32.0
+        auto._rest_ms.extend([39.0] * 5)
+        assert auto.slice_ms == 0.25 * 40.0
+    finally:
+        auto.release()

@@ -144,7 +144,9 @@ def viewer_spreads(ctx, size: tuple[int, int]) -> list[dict]:
             print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: {r['units']} units over "
                   f"{r['frames']} frames, deciding median {r['deciding_ms_median']:.1f} ms, max "
                   f"{r['deciding_ms_max']:.1f} ms a frame (frame budget {r['frame_budget_ms']:g} "
-                  f"ms, {r['frames_over_budget']} frames over it)", flush=True)
+                  f"ms, {r['frames_over_budget']} frames over it); whole frames median "
+                  f"{r['frame_ms_median']:.1f} ms, max {r['frame_ms_max']:.1f}, "
+                  f"{r['whole_frames_over_budget']} over", flush=True)
     return rows
 
 

@@ -101,6 +101,7 @@ class Renderer:
         self.meshes: list[Mesh] = []
         self.notes: list[str] = []  # the last load's (app.scene.object_mesh.scene_notes), for the user
         self.gpu_meshes: list[GpuMesh] = []
+        self._borrowed = False  # gpu_meshes are another renderer's (load's `borrow`)
         self.stats = DrawStats()
         # bytes a scene and its image may need (app/scene/budget.py); None: half of what is free
         self.max_memory = default_limit() if max_memory is None else max_memory
@@ -112,17 +113,23 @@ class Renderer:
 
     # ------------------------------------------------------------ scene
 
-    def load(self, scene: Scene) -> None:
-        """Build the meshes of `scene` (CPU then GPU) and choose its camera."""
+    def load(self, scene: Scene, borrow: list[GpuMesh] | None = None) -> None:
+        """Build the meshes of `scene` (CPU then GPU) and choose its camera. With `borrow`,
+        draw those, already built for the scene's objects (another renderer's, which keeps
+        them: releasing this one leaves them), and build nothing."""
         need = estimate(scene)  # before building anything: refuse what cannot fit
         check_budget(need, self.max_memory, scene.source)
-        meshes = [object_mesh(obj, scene.source, f"object[{i}].mesh")
-                  for i, obj in enumerate(scene.objects)]
+        if borrow is not None and len(borrow) != len(scene.objects):
+            raise ValueError(f"borrow {len(borrow)} meshes for {len(scene.objects)} objects")
+        meshes = [g.mesh for g in borrow] if borrow is not None else [
+            object_mesh(obj, scene.source, f"object[{i}].mesh") for i, obj in enumerate(scene.objects)]
         self._release_meshes()
         self.scene, self.meshes, self._mesh_bytes = scene, meshes, need.meshes
         self.notes = scene_notes(scene, meshes)
         # GpuMesh uploads on first draw, so loading costs no GPU memory until then.
-        self.gpu_meshes = [GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
+        self.gpu_meshes = list(borrow) if borrow is not None else [
+            GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
+        self._borrowed = borrow is not None
         self.camera = scene.camera or self.framing_camera()
 
     def framing_camera(self) -> Camera:
@@ -400,9 +407,10 @@ class Renderer:
     # ------------------------------------------------------------ lifetime
 
     def _release_meshes(self) -> None:
-        for gpu in self.gpu_meshes:
-            gpu.release()
-        self.gpu_meshes = []
+        if not self._borrowed:
+            for gpu in self.gpu_meshes:
+                gpu.release()
+        self.gpu_meshes, self._borrowed = [], False
 
     def release(self) -> None:
         """Release every GL object this renderer allocated."""

@@ -32,10 +32,14 @@ from app.viewer.scene_file import Notes
 
 STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
 TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
-# Of the frame budget, what a frame may spend deciding: half while the camera moves (the
-# frame itself needs the rest), three quarters once it is still (nobody is steering; the
-# quarter left absorbs a unit that runs past its kind's last cost).
+# Of what the rest of a frame (drawing, the HUD, swapping: measured between updates) leaves
+# of the frame budget, what a frame may spend deciding: half while the camera moves, three
+# quarters once it is still (nobody is steering; the quarter left absorbs a unit that runs
+# past its prediction); never under SLICE_FLOOR of the budget, so deciding goes on when the
+# frame alone fills it.
 SLICE_SHARE = {"moving": 0.5, "still": 0.75}
+SLICE_FLOOR = 0.25
+REST_FRAMES = 5              # the rest of a frame is the median of the last this many
 PREDICT_FROM = 4             # a unit is predicted from the last this many of its kind
 
 
@@ -140,6 +144,8 @@ class AutoQuality:
         self._drawn_levels: tuple | None = None
         self._view: tuple | None = None
         self._moved_at = float("-inf")
+        self._last_update: tuple[float, float] | None = None  # (perf_counter, its ms)
+        self._rest_ms: collections.deque[float] = collections.deque(maxlen=REST_FRAMES)
 
     @property
     def deciding(self) -> str | None:
@@ -148,11 +154,27 @@ class AutoQuality:
 
     @property
     def slice_ms(self) -> float:
-        """What a frame may spend deciding."""
-        return SLICE_SHARE["moving" if self.moving else "still"] * self.frame_budget
+        """What a frame may spend deciding: its share of what the rest of the frame leaves of
+        the budget (the share left over absorbs a unit that runs past its prediction), at
+        least SLICE_FLOOR of the budget."""
+        share = SLICE_SHARE["moving" if self.moving else "still"]
+        rest = statistics.median(self._rest_ms) if self._rest_ms else 0.0
+        return max(SLICE_FLOOR * self.frame_budget, share * (self.frame_budget - rest))
 
     def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
-        """Before a frame: note camera motion, then do this frame's slice of deciding work."""
+        """Before a frame: note camera motion, then do this frame's slice of deciding work
+        (the wall time since the last update, less that update's own, is the rest of a
+        frame: what the slice leaves room for)."""
+        start = time.perf_counter()
+        if self._last_update is not None:
+            self._rest_ms.append(max(0.0, (start - self._last_update[0]) * 1e3
+                                     - self._last_update[1]))
+        try:
+            self._update(scene, camera, size, now)
+        finally:
+            self._last_update = (start, (time.perf_counter() - start) * 1e3)
+
+    def _update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
         self.frame_steps = 0
         if scene is not self._scene:
             self.release()
@@ -252,12 +274,15 @@ class AutoQuality:
         self._work, self._working_for = None, None
 
     def _draw(self, decision: Decision) -> None:
-        """Draw `decision` from now on; a renderer is loaded only when its levels change."""
+        """Draw `decision` from now on; a renderer is loaded only when its levels change, and
+        draws the session's own meshes of them (the session outlives it: `release`)."""
         levels = tuple(c.level for c in decision.choices)
         if levels != self._drawn_levels:
             r = Renderer(self.ctx, self.shader_dir)
-            try:
-                r.load(self.session.chosen_scene(decision))
+            try:  # the session's levels, built, uploaded and drawn already: nothing to build
+                built = [self.session.renderer(c.object, c.level).gpu_meshes[0]
+                         for c in decision.choices]
+                r.load(self.session.chosen_scene(decision), borrow=built)
             except ShadelabError as exc:
                 r.release()
                 self.message = f"auto: {exc}"
@@ -310,3 +335,5 @@ class AutoQuality:
         self.session, self.renderer, self.decision, self._scene = None, None, None, None
         self._drawn_levels, self._done, self.steps, self.frame_ms = None, {}, [], []
         self._view, self._moved_at, self.moving = None, float("-inf"), False
+        self._last_update = None
+        self._rest_ms.clear()

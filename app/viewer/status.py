@@ -80,6 +80,8 @@ def auto_lines(c: HudSource) -> list[str]:
               else f"FLIP budget {a.budget:g} (still)")
     d = a.decision
     drawn = f", {d.budget['kind']} choice {d.predicted_frame_ms:.1f} ms" if d else ", no choice yet"
+    if d is not None and a.deciding:  # the lines below are the last choice, not this view's
+        drawn = f", drawing the last {d.budget['kind']} choice ({d.predicted_frame_ms:.1f} ms)"
     work = ""
     if a.deciding:
         last = a.steps[-1] if a.steps else None
