@@ -145,9 +145,11 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     from app.images import image_format, write_image
     from app.scene.object_mesh import scene_notes
 
-    if args.mode != "auto" or (args.budget is not None and args.frame_budget is not None):
-        raise ShadelabError("--budget, --frame-budget and --verify go with --mode auto, "
-                            "and only one budget at a time")
+    if args.mode != "auto":
+        raise ShadelabError(f"--budget, --frame-budget and --verify go with --mode auto "
+                            f"(not --mode {args.mode})")
+    if args.budget is not None and args.frame_budget is not None:
+        raise ShadelabError("give one budget: --budget (error) or --frame-budget (ms), not both")
     if args.budget is not None:  # refused before any GL work
         check_budget(args.budget)
     if args.frame_budget is not None:
@@ -165,9 +167,18 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
     print(write_image(image, path, args.force))
     print(write_atomic(sidecar_path, lambda f: f.write(text.encode()), args.force))
-    if not all(o["within_budget"] for o in sidecar["objects"]):
-        print("shadelab: warning: no choice meets the budget for some objects; they are drawn with "
-              "their most accurate choice (see the sidecar)", file=sys.stderr)
+    for o in sidecar["objects"]:
+        measured = f", measured {o['measured_error']:.4f}" if "measured_error" in o else ""
+        print(f"object[{o['object']}] {Path(o['mesh']).name}: {o['mode']}, {o['lod']} "
+              f"({o['faces']} faces), predicted ꟻLIP {o['predicted_error']:.4f}{measured}, "
+              f"{o['predicted_ms']:.2f} ms alone")
+    print(f"frame: {sidecar['measured_frame_ms']:.2f} ms measured, decision "
+          f"{sidecar['decision_ms']['total']:.0f} ms")
+    missed = [f"object[{o['object']}] ({Path(o['mesh']).name})" for o in sidecar["objects"]
+              if not o["within_budget"]]
+    if missed:
+        print(f"shadelab: warning: no choice meets the budget for {', '.join(missed)}; drawn with "
+              "the most accurate choice (see the sidecar)", file=sys.stderr)
     return 0
 
 

@@ -311,6 +311,9 @@ def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     obj = side["objects"][0]
     assert obj["mode"] in ("flat", "gouraud", "phong") and obj["measured_error"] <= 0.08
     assert side["measured_frame_ms"] > 0 and side["decision_ms"]["total"] > 0
+    said = [x for x in done.stdout.splitlines() if x.startswith("object[0] sphere: ")]
+    assert len(said) == 1 and said[0].startswith(f"object[0] sphere: {obj['mode']}, {obj['lod']} ")
+    assert f"measured {obj['measured_error']:.4f}" in said[0] and "frame: " in done.stdout
 
 
 @pytest.mark.parametrize("args, message", [
@@ -320,7 +323,8 @@ def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
     (["--mode", "auto", "--frame-budget", "0"], "--frame-budget 0: must be finite"),
     (["--mode", "auto", "--frame-budget", "inf"], "--frame-budget inf: must be finite"),
     (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09: object[0] alone"),
-    (["--mode", "phong", "--budget", "0.05"], "go with --mode auto"),
+    (["--mode", "phong", "--budget", "0.05"], "go with --mode auto (not --mode phong)"),
+    (["--mode", "auto", "--budget", "0.05", "--frame-budget", "9"], "give one budget"),
 ])
 @pytest.mark.slow
 def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
