@@ -174,6 +174,11 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
               f"{o['predicted_ms']:.2f} ms alone")
     print(f"frame: {sidecar['measured_frame_ms']:.2f} ms measured, decision "
           f"{sidecar['decision_ms']['total']:.0f} ms")
+    budget = sidecar["budget"]
+    if budget["kind"] == "frame" and sidecar["measured_frame_ms"] > budget["ms"]:
+        print(f"shadelab: warning: the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "
+              f"--frame-budget {budget['ms']:g} (predicted {sidecar['predicted_frame_ms']:.2f} ms "
+              f"from each object's cost line)", file=sys.stderr)
     missed = [f"object[{o['object']}] ({Path(o['mesh']).name})" for o in sidecar["objects"]
               if not o["within_budget"]]
     if missed:

@@ -406,3 +406,36 @@ def test_of_candidates_timed_within_tie_the_most_accurate_is_chosen(gl_ctx, monk
         session.release()
     assert session_module.TIE == 0.05
     assert (choice.mode, choice.level) == (chosen, 2)
+
+
+def test_a_frame_budget_counts_the_frame_overhead_once_not_per_object(gl_ctx):
+    """Each object's frame alone counts what any frame costs (the timer's `overhead`): the
+    whole frame counts it once, so with 3 objects a frame budget fits 2 overheads more than
+    the sum of the objects' frames alone."""
+    scene = parse_scene({
+        "camera": {"eye": [0.0, 0.0, 6.0], "target": [0.0, 0.0, 0.0]},
+        "object": [{"mesh": "icosphere", "translate": [x, 0.0, 0.0]} for x in (-1.5, 0.0, 1.5)]})
+
+    class Timer:
+        def __call__(self, renderers, modes):
+            return work_timer(renderers, modes)
+
+        def overhead(self, renderer):
+            assert renderer is session.renderers[(0, 0)]
+            return 0.2  # work_timer's own constant per frame
+
+    plain = Session(gl_ctx, scene, SIZE, work_timer)
+    session = Session(gl_ctx, scene, SIZE, Timer())
+    try:
+        loose = plain.decide(frame_budget=1e6)
+        got = session.decide(frame_budget=1e6)
+        assert got.predicted_frame_ms == pytest.approx(loose.predicted_frame_ms - 2 * 0.2)
+        cheapest = sum(min(plain.cost_model(i).predict(c) for c in plain.candidates(i))
+                       for i in range(3))
+        with pytest.raises(ShadelabError):  # the sum alone does not fit ...
+            plain.decide(frame_budget=cheapest - 0.3)
+        fits = session.decide(frame_budget=cheapest - 0.3)  # ... less the 2 shared overheads
+        assert fits.predicted_frame_ms <= cheapest - 0.3
+    finally:
+        plain.release()
+        session.release()

@@ -99,7 +99,7 @@ class Decision:
 
     choices: list[Choice]
     budget: dict
-    predicted_frame_ms: float  # the objects' frames alone, summed (each counts a clear)
+    predicted_frame_ms: float  # the objects' frames alone summed, less the shared overhead
     cost_ms: dict[str, float] = field(default_factory=dict)  # reference, timing, probes, total
 
     @property
@@ -206,6 +206,7 @@ class Session:
         self._warm = False  # the first-call costs paid (_first_calls)
         self._warmed: dict[tuple[int, int], set[str]] = {}  # (object, level): modes drawn once
         self._frame_ms: dict[tuple[int, int, str], float] = {}  # (object, level, mode): last
+        self._overhead = 0.0  # ms of an empty frame (_time_overhead), 0 where not timed
 
     # ------------------------------------------------------------ building blocks
 
@@ -497,6 +498,8 @@ class Session:
         models = []
         for i in range(len(self.ladders)):
             models.append((yield from self._timing_units(i)))
+        if len(models) > 1 and hasattr(self.timer, "overhead"):
+            yield Unit("timing", -1, self._time_overhead, "timing", "overhead")
         if frame_budget is None:
             refined = []
             for i, model in enumerate(models):
@@ -512,7 +515,7 @@ class Session:
                     yield from self._probe_units(i, c)
             choices = self._within_frame(models, frame_budget, fallback)
             about = {"kind": "frame", "ms": frame_budget}
-        return Decision(choices, about, sum(c.predicted_ms for c in choices))
+        return Decision(choices, about, self._frame_ms_of(choices))
 
     def _choice(self, i: int, c: Candidate, model: CostModel, within: bool,
                 ms: float | None = None) -> Choice:
@@ -542,16 +545,28 @@ class Session:
             fitting.append(fits or cost_order(cands, model.predict)[:1])
         return fitting
 
+    def _time_overhead(self) -> None:
+        """The ms every frame costs however little it draws (one face of object 0's coarsest
+        level: the draw's set-up, the tiles' flush), which each object's frame alone counts
+        once and the whole frame once in all: the timer's, where it has one."""
+        self._overhead = max(0.0, float(self.timer.overhead(self.renderers[(0, 0)])))
+
+    def _frame_ms_of(self, choices: list[Choice]) -> float:
+        """The frame of `choices`, predicted: their frames alone summed, less the overhead
+        all but one of them count twice."""
+        return sum(c.predicted_ms for c in choices) - max(len(choices) - 1, 0) * self._overhead
+
     def _within_frame(self, models: list[CostModel], frame_ms: float, fallback: bool = False
                       ) -> list[Choice]:
         fitting = self._fitting(models, frame_ms, fallback)
         options = [[(c, models[i].predict(c), self.error(i, c)) for c in fits]
                    for i, fits in enumerate(fitting)]
-        picks = most_accurate_within(options, frame_ms)
+        shared = max(len(options) - 1, 0) * self._overhead  # counted twice in the sum
+        picks = most_accurate_within(options, frame_ms + shared)
         if picks is not None:
             return [self._choice(i, c, models[i], True) for i, c in enumerate(picks)]
         if not fallback:
-            least = sum(min(cost for _, cost, _ in opts) for opts in options)
+            least = sum(min(cost for _, cost, _ in opts) for opts in options) - shared
             raise ShadelabError(f"--frame-budget {frame_ms:g}: the cheapest choices together are "
                                 f"predicted at {least:.2f} ms")
         cheapest = [cost_order(fits, models[i].predict)[0] for i, fits in enumerate(fitting)]

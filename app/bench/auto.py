@@ -32,6 +32,16 @@ def frame_timer(ctx: moderngl.Context, size: tuple[int, int], frames: int = DECI
             ft.release()
         return {key: {m: float(np.median(t.wall_ms)) for m, t in per.items()}
                 for key, per in got.items()}
+
+    def overhead(renderer: Renderer) -> float:
+        """The median ms of a frame of one face of `renderer`, as FrameTimer times it."""
+        ft = FrameTimer(ctx, size)
+        try:
+            return float(np.median([ft.one_face(renderer) for _ in range(frames + warmup)][warmup:]))
+        finally:
+            ft.release()
+
+    timer.overhead = overhead  # Session reads it: a frame's share every object counts
     return timer
 
 

@@ -26,6 +26,7 @@ import moderngl
 import numpy as np
 
 from app.render.renderer import Renderer
+from app.scene.contract import MODES
 
 # Drivers whose timer queries do not cover rasterisation (all CPU rasterisers).
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer")
@@ -126,6 +127,17 @@ class FrameTimer:
         self.ctx.finish()
         wall = time.perf_counter() - start
         return wall * 1e3, self._query.elapsed / 1e6
+
+    def one_face(self, renderer: Renderer) -> float:
+        """The wall ms of a frame as `frame` times it, drawing one face of each object: what
+        every frame costs however little it draws (the draw's set-up, the tiles' flush)."""
+        faces = min(g.face_count for g in renderer.gpu_meshes)
+        start = time.perf_counter()
+        self.fbo.use()
+        self.fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        renderer.draw(MODES[0], *self.size, part=(0, max(faces, 1)))
+        self.ctx.finish()
+        return (time.perf_counter() - start) * 1e3
 
     def wall(self, mode: str, renderer: Renderer) -> float:
         """One frame's wall milliseconds."""

@@ -64,6 +64,12 @@ class OwnFrames:
         return {key: {m: self._median(fbo, r, m, part) for m in modes}
                 for key, r in renderers.items()}
 
+    def overhead(self, renderer: Renderer) -> float:
+        """The median ms of a frame drawing one face of each of `renderer`'s objects at
+        `size`: what every frame costs however little it draws."""
+        faces = max(1, min(g.face_count for g in renderer.gpu_meshes))
+        return self._median(self._framebuffer(), renderer, MODES[0], (0, faces), frames=5)
+
     def _framebuffer(self) -> moderngl.Framebuffer:
         """One offscreen framebuffer at `size`, kept while the size stays."""
         if self._fbo is None or self._fbo[0] != self.size:
@@ -79,10 +85,11 @@ class OwnFrames:
         self._fbo = None
 
     def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str,
-                part: tuple[int, int]) -> float:
+                part: tuple[int, int], frames: int | None = None) -> float:
         w, h = self.size
+        fbo.use()
         times = []
-        for _ in range(self.frames):
+        for _ in range(frames or self.frames):
             start = time.perf_counter()
             if part[0] == 0:
                 fbo.clear(depth=1.0)
