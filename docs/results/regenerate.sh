@@ -48,7 +48,7 @@ viewer() {  # needs a display: a virtual one, at the size the viewer bench draws
 }
 
 auto() { timed auto $S bench auto --out $R/auto --force; }
-auto_quick() { timed auto_quick $S bench auto --quick --out $R/auto --force; }
+auto_quick() { timed auto_quick $S bench auto --quick --out $R/auto-quick --force; }  # a smoke run, not quoted
 
 numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few seconds)
   mkdir -p $R/numerics
