@@ -139,7 +139,9 @@ def test_a_session_builds_only_the_levels_it_times_or_probes(gl_ctx, mesh_dir):
         decision = session.decide(budget=1.0)  # the cheapest candidate already meets it
         last = len(session.ladders[0]) - 1
         assert set(session.renderers) == {(0, 0), (0, last)}
-        assert decision.choices[0].probes == 1
+        # the cheapest, and (refinement) each other mode's level 0: nothing above is probed
+        assert 1 <= decision.choices[0].probes <= 3
+        assert {c.level for _, c in session._errors} == {0}
         assert sum(lv.built for lv in session.ladders[0]) == 2
     finally:
         session.release()

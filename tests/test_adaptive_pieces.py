@@ -130,7 +130,10 @@ def test_frame_by_frame_timing_decides_as_one_block_per_object(gl_ctx, mesh_dir)
                 break
         assert [(c.mode, c.level) for c in got.choices] == \
             [(c.mode, c.level) for c in expected.choices]
-        assert sum(s.kind == "timing" for s in steps) == 2 * 3 * 3
+        # the cost line's 2 levels x 3 modes x 3 frames, then the refinement's 3 x 3 frames
+        # (REFINE_REPEATS) of each candidate it times directly, if any
+        timed = sum(s.kind == "timing" for s in steps)
+        assert timed >= 2 * 3 * 3 and (timed - 2 * 3 * 3) % (3 * 3) == 0 and timed != 27
         assert sum(s.kind == "probe" for s in steps) == got.choices[0].probes
         assert got.cost_ms["total"] >= sum(s.ms for s in steps)
     finally:

@@ -62,9 +62,10 @@ from app.scene.contract import MODES, Camera, Scene
 Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dict[str, float]]]
 
 # The two-point cost line can order two candidates wrongly (two modes at one level, where
-# fragment work dominates): those predicted within this factor of the first candidate
-# inside the error budget are probed too, and the ones inside it timed directly.
-REFINE = 1.3
+# fragment work dominates; a small object's Phong at a low level, by up to 1.2x in bench
+# auto): of those predicted within this factor of the first candidate inside the error
+# budget, each mode's lowest level inside it is found by probing and timed directly.
+REFINE = 2.0
 # Those are timed this many times over (the cost line's ends once): two candidates within
 # 10 % of each other are a coin toss in one timing of 7 frames on a shared llvmpipe host.
 REFINE_REPEATS = 3
@@ -371,9 +372,11 @@ class Session:
     def _refine_units(self, i: int, model: CostModel, budget: float
                       ) -> Generator[Unit, None, tuple[Candidate, float] | None]:
         """The first candidate inside `budget` in predicted-cost order (probing up to it),
-        then the ones predicted within REFINE of it, probed; where more than one is inside
-        the budget, the cheapest of them by direct timing (of those within TIE of it, the
-        most accurate) and its ms (else None)."""
+        then per mode the lowest level inside the budget among those predicted within REFINE
+        of it (probed level by level, up to the first inside: a level above it in the same
+        mode only costs more); where more than one is inside the budget, the cheapest of them
+        by direct timing (of those within TIE of it, the most accurate) and its ms (else
+        None)."""
         order = cost_order(self.candidates(i), model.predict)  # cheapest_within's order
         first = None
         for c in order:
@@ -385,9 +388,15 @@ class Session:
             return None
         rest = order[order.index(first) + 1:]
         near = [c for c in rest if model.predict(c) <= REFINE * model.predict(first)]
-        for c in near:
-            yield from self._probe_units(i, c)
-        inside = [first] + [c for c in near if self.error(i, c) <= budget]
+        inside = [first]
+        for mode in MODES:
+            for c in sorted((c for c in near if c.mode == mode), key=lambda c: c.level):
+                if any(o.mode == mode and o.level < c.level for o in inside):
+                    break  # this mode's lowest level inside is already in
+                yield from self._probe_units(i, c)
+                if self.error(i, c) <= budget:
+                    inside.append(c)
+                    break
         if len(inside) == 1:
             return None
         measured = yield from self._measure_units(i, inside, REFINE_REPEATS)

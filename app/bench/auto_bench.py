@@ -42,6 +42,11 @@ QUICK = {"distances": (3.0, 8.0), "shininess": (8.0, 256.0), "meshes": ("bunny.p
 DEFAULT = {"distances": (2.5, 5.0, 10.0), "shininess": (8.0, 64.0, 512.0), "meshes": MESHES,
            "sizes": ((320, 240),), "spread_size": (640, 480)}
 TABLE_FRAMES = 15
+# Where auto's choice is not the table's optimum, the two are timed again against each other
+# (interleaved, in HEAD_ROUNDS rounds): the table's medians are of separate cells, and two
+# candidates within 10 % of each other swap places between runs on a shared llvmpipe host.
+HEAD_FRAMES = 45
+HEAD_ROUNDS = 5
 ORBIT = 10.0  # degrees
 
 
@@ -180,11 +185,31 @@ def compare(ctx, scene: Scene, size: tuple[int, int], budgets) -> list[dict]:
                          "decision_ms": d.cost_ms, "probes": c.probes,
                          "within_budget": auto["error"] <= b,
                          "orbit_error": moved.error(0, Candidate(c.mode, c.level, c.faces)),
-                         "cost_ratio": auto["ms"] / best["ms"] if best else None})
+                         "cost_ratio": head_to_head(ctx, session, size, auto, best)})
     finally:
         session.release()
         moved.release()
     return rows
+
+
+def head_to_head(ctx, session: Session, size, auto: dict, best: dict | None) -> float | None:
+    """Auto's frame over the optimum's, timed against each other (1 where they are the same
+    candidate; None where no candidate meets the budget)."""
+    if best is None:
+        return None
+    if (auto["level"], auto["mode"]) == (best["level"], best["mode"]):
+        return 1.0
+    pair = {"auto": (session.renderer(0, auto["level"]), auto["mode"]),
+            "optimum": (session.renderer(0, best["level"]), best["mode"])}
+    timer = FrameTimer(ctx, size)
+    try:  # both renderers interleaved, each in both modes (round-robin)
+        got = timer.time_interleaved({k: r for k, (r, _) in pair.items()},
+                                     tuple(dict.fromkeys(m for _, m in pair.values())),
+                                     HEAD_FRAMES, 2, HEAD_ROUNDS)
+        return (got["auto"][auto["mode"]].summary()["ms_median"]
+                / got["optimum"][best["mode"]].summary()["ms_median"])
+    finally:
+        timer.release()
 
 
 def exhaustive(ctx, session: Session, size) -> dict:
@@ -228,9 +253,12 @@ def rules(rows: list[dict]) -> dict:
 def markdown(rows: list[dict], meta: dict) -> str:
     lines = ["# shadelab bench auto", "", *machine_lines(meta["machine"]), "",
              *meta["summary"]["lines"], "",
+             f"Frame times: the exhaustive table's medians ({TABLE_FRAMES} frames a candidate). "
+             f"The ratio: where auto's choice is not the optimum, the two timed against each other "
+             f"({HEAD_FRAMES} frames each, interleaved in {HEAD_ROUNDS} rounds).", "",
              "| scene | size | budget | auto (mode, level) | auto ms | auto ꟻLIP | optimum (mode, level) "
-             "| optimum ms | ratio | Phong full ms | Phong full ꟻLIP | ꟻLIP after orbit | probes "
-             "| decision ms |",
+             "| optimum ms | ratio, head to head | Phong full ms | Phong full ꟻLIP | ꟻLIP after orbit "
+             "| probes | decision ms |",
              "|---|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         a, o, p = r["auto"], r["optimum"], r["phong_full"]
