@@ -279,9 +279,12 @@ def test_a_renderer_that_borrows_meshes_draws_them_and_leaves_them(gl_ctx):
         borrower.release()
         again = lender.render_covered("flat", SIZE)
         assert np.array_equal(again[0], want[0])
-        with pytest.raises(ValueError, match="borrow 2 meshes for 1"):
-            Renderer(gl_ctx).load(replace(scene, objects=scene.objects[:1]),
-                                  borrow=lender.gpu_meshes)
+        wrong = Renderer(gl_ctx)
+        try:
+            with pytest.raises(ValueError, match="borrow 2 meshes for 1"):
+                wrong.load(replace(scene, objects=scene.objects[:1]), borrow=lender.gpu_meshes)
+        finally:
+            wrong.release()
     finally:
-        for r in (lender, own):
+        for r in (lender, borrower, own):
             r.release()

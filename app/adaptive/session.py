@@ -234,7 +234,11 @@ class Session:
         key = (i, level)
         if key not in self.renderers:
             r = Renderer(self.ctx, self.shader_dir)
-            r.load(alone(self.scene, self.ladders[i][level].object()))
+            try:
+                r.load(alone(self.scene, self.ladders[i][level].object()))
+            except BaseException:
+                r.release()  # else it holds the context's shared programs
+                raise
             self.renderers[key] = r
         return self.renderers[key]
 
