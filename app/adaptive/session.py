@@ -132,7 +132,7 @@ class Unit:
     object: int
     run: Callable[[], object]
     spent: str
-    # units that cost alike: a timed frame's (object, level, mode); None for no finer
+    # units that cost alike: a timed frame's (object, level, mode, parts); None for no finer
     # grouping than the kind (a caller predicting a unit's cost groups by this)
     like: Hashable = None
 
@@ -207,7 +207,7 @@ class Session:
         self._warm = False  # the first-call costs paid (_first_calls)
         self._warmed: dict[tuple[int, int], set[str]] = {}  # (object, level): modes drawn once
         self._frame_ms: dict[tuple[int, int, str], float] = {}  # (object, level, mode): last
-        self._overhead = 0.0  # ms of an empty frame (_time_overhead), 0 where not timed
+        self._overhead = 0.0  # ms of a one-face frame (_time_overhead), 0 where not timed
 
     # ------------------------------------------------------------ building blocks
 
