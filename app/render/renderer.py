@@ -194,16 +194,22 @@ class Renderer:
 
     def compiled(self, mode: Modes, size: tuple[int, int]) -> bool:
         """Whether every program a draw in `mode` at `size` uses is compiled already."""
-        frame = self.frame(size[0] / size[1])
-        keys = self._keys_for(self._object_modes(mode), group_lights(frame.lights), False, frame)
-        return all(self.programs.has(key.spec) for _, key in keys)
+        return all(self.programs.has(key.spec) for _, key in self._prepared(mode, size, False))
 
     def compile(self, mode: Modes, size: tuple[int, int]) -> None:
         """Compile (the first time their keys are seen) the programs a draw in `mode` at `size`
         would use, drawing nothing: a caller spreading work over frames pays the GLSL compile
         apart from the driver's first draw of them (`warm_up`)."""
+        self._prepared(mode, size, True)
+
+    def _prepared(self, mode: Modes, size: tuple[int, int], compile: bool) -> list[tuple]:
+        """A draw's (structure, key) per object at `size`, or with `compile` its (structure,
+        key, program), compiling new programs: what `draw` would use, drawing nothing."""
         frame = self.frame(size[0] / size[1])
-        self._programs_for(self._object_modes(mode), group_lights(frame.lights), False, frame)
+        lights, modes = group_lights(frame.lights), self._object_modes(mode)
+        if compile:
+            return self._programs_for(modes, lights, False, frame)
+        return self._keys_for(modes, lights, False, frame)
 
     def _object_modes(self, mode: Modes) -> list[str]:
         """One mode per object, each checked."""
@@ -372,9 +378,7 @@ class Renderer:
         """Create every buffer a draw in `mode` at `size` reads (compiling its programs if
         new), drawing nothing: the flat layout costs about 25 ms at 65k faces on llvmpipe's
         host, apart from the first draw's compile (`warm_up`)."""
-        frame = self.frame(size[0] / size[1])
-        draws = self._programs_for(self._object_modes(mode), group_lights(frame.lights), False,
-                                   frame)
+        draws = self._prepared(mode, size, True)
         for gpu, (_, _, program) in zip(self.gpu_meshes, draws, strict=True):
             gpu.upload_for(program)
 

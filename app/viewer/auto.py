@@ -60,7 +60,6 @@ class OwnFrames:
         if part != (0, 1) and self.frames != 1:
             raise ValueError("a part of a frame is timed once: frames must be 1")
         fbo = self._framebuffer()
-        fbo.use()
         return {key: {m: self._median(fbo, r, m, part) for m in modes}
                 for key, r in renderers.items()}
 
