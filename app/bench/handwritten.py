@@ -78,6 +78,7 @@ def baseline(kind: str, rings: int, size) -> Iterator[tuple[Callable[[], np.ndar
     from app.bench.matrix import bench_scene
     from app.platforms.headless import create_context
     from app.platforms.info import gl_info
+    from app.render.attributes import floats, vertex_array
     from app.scene.frame import prepare_frame
     from app.scene.object_mesh import object_mesh
 
@@ -92,9 +93,7 @@ def baseline(kind: str, rings: int, size) -> Iterator[tuple[Callable[[], np.ndar
         data = np.hstack([mesh.positions, mesh.normals]).astype("f4")
         vbo = ctx.buffer(data.tobytes())
         ibo = ctx.buffer(mesh.faces.astype("u4").tobytes())
-        names = [n for n in ("in_position", "in_normal") if n in program]
-        fmt = "3f 3f" if "in_normal" in names else "3f 12x"
-        vao = ctx.vertex_array(program, [(vbo, fmt, *names)], index_buffer=ibo, index_element_size=4)
+        vao = vertex_array(ctx, program, vbo, floats("in_position", "in_normal"), ibo)
         color, depth = ctx.renderbuffer(size, 4), ctx.depth_renderbuffer(size)
         fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
         background = [float(c) for c in scene.render.background]

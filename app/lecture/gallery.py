@@ -150,7 +150,7 @@ class Gallery:
             set_object(program, of)
             set_material(program, obj.material, lights)
             ctx.front_face = "cw" if of.mirrored else "ccw"
-            gpu.vao(program).render(moderngl.TRIANGLES)
+            gpu.vao(program, key.layout).render(moderngl.TRIANGLES)
         ctx.front_face = "ccw"
         return RenderTargets(color=self._target.read_color(), position=self._target.read_float(1),
                              normal=self._target.read_float(2))

@@ -39,7 +39,8 @@ import moderngl
 import numpy as np
 
 from app.geometry.normal_encoding import decode, encode
-from app.render.gpu_mesh import FLAT_ATTRIBUTES, GpuMesh, flat_layout
+from app.render.attributes import floats, vertex_array
+from app.render.gpu_mesh import GpuMesh, flat_layout
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.uniforms import set_object
 from app.render.variants import ProgramKey
@@ -208,16 +209,16 @@ class EyeDraw:
         self.draws += 1
         kept = ~(hidden | flagged)
         if kept.any():
-            vao, ibo = gpu.subset_vao(program, self._layout_faces(gpu, program)[kept])
+            vao, ibo = gpu.subset_vao(program, key.layout, self._layout_faces(gpu, key)[kept])
             vao.render(moderngl.TRIANGLES)
             vao.release()
             ibo.release()
         if flagged.any():
             self._draw_eye(gpu, of, projection, key, np.flatnonzero(flagged), configure)
 
-    def _layout_faces(self, gpu: GpuMesh, program: moderngl.Program) -> np.ndarray:
-        """The index rows `program` draws the mesh with (the flat layout's, or the faces)."""
-        if FLAT_ATTRIBUTES[-1] in program:
+    def _layout_faces(self, gpu: GpuMesh, key: ProgramKey) -> np.ndarray:
+        """The index rows `key`'s program draws the mesh with (the flat layout's, or the faces)."""
+        if key.layout == "flat":
             return self._flat_layout(gpu)[1]
         return gpu.mesh.faces
 
@@ -239,12 +240,10 @@ class EyeDraw:
         program = self.programs.get(eye_spec(key))
         configure(program)
         set_object(program, eye_frame(of, projection))
-        names = _COLUMNS[mode][:rows.shape[1] // 3]
-        fmt = " ".join("3f" if name in program else "12x" for name in names)
+        fields = floats(*_COLUMNS[mode][:rows.shape[1] // 3])
         vbo = self.ctx.buffer(np.ascontiguousarray(rows, dtype="f4").tobytes())
         ibo = self.ctx.buffer(np.ascontiguousarray(tris, dtype="u4").tobytes())
-        vao = self.ctx.vertex_array(program, [(vbo, fmt, *[n for n in names if n in program])],
-                                    index_buffer=ibo, index_element_size=4)
+        vao = vertex_array(self.ctx, program, vbo, fields, ibo)
         vao.render(moderngl.TRIANGLES)
         for obj in (vao, vbo, ibo):
             obj.release()
@@ -277,10 +276,8 @@ class EyeDraw:
         """(len(used), 6) front and back colours gouraud.vert lights those mesh vertices with."""
         program = self.programs.get(feedback_spec(key))
         configure(program)
-        fmt, names = gpu.buffer_format(program)
         ibo = self.ctx.buffer(np.ascontiguousarray(used, dtype="u4").tobytes())
-        vao = self.ctx.vertex_array(program, [(gpu.vbo, fmt, *names)], index_buffer=ibo,
-                                    index_element_size=4)
+        vao = vertex_array(self.ctx, program, gpu.vbo, gpu.fields, ibo)
         out = self.ctx.buffer(reserve=len(used) * 24)
         vao.transform(out, moderngl.POINTS, vertices=len(used))
         colours = np.frombuffer(out.read(), dtype="f4").reshape(-1, 6).astype(np.float64)

@@ -21,6 +21,7 @@ import numpy as np
 from app.geometry.mesh import Mesh
 from app.geometry.normal_encoding import POSITION_BYTES, encoding, interleave
 from app.geometry.normals import interpolation_floor
+from app.render.attributes import Field, binding, floats
 
 
 class GpuMesh:
@@ -97,45 +98,46 @@ class GpuMesh:
             self.buffer_writes += 2
         return self._flat
 
-    def buffer_format(self, program: moderngl.Program) -> tuple[str, list[str]]:
-        """The vertex buffer's moderngl format and attribute names for `program`.
+    @property
+    def fields(self) -> tuple[Field, ...]:
+        """The shared vertex buffer's fields: position 3f, then the normal (`normal_format`)."""
+        return (Field("in_position", "3f", POSITION_BYTES),
+                Field("in_normal", self.normal_format, self.encoding.nbytes))
 
-        An attribute the program does not read is skipped with padding.
-        """
-        fields = (("in_position", "3f", f"{POSITION_BYTES}x"),
-                  ("in_normal", self.normal_format, f"{self.encoding.nbytes}x"))
-        fmt = " ".join(used if name in program else skip for name, used, skip in fields)
-        return fmt, [name for name, _, _ in fields if name in program]
-
-    def vao(self, program: moderngl.Program) -> moderngl.VertexArray:
-        """The vertex array binding these buffers to `program` (built once): the flat
-        layout for a program reading face normals, else the shared buffers."""
+    def vao(self, program: moderngl.Program, layout: str = "shared") -> moderngl.VertexArray:
+        """The vertex array binding `layout`'s buffers to `program` (built once): "flat" for
+        flat's vertex path (ProgramKey.layout), else "shared"."""
         if program.glo not in self._vaos:
-            content, ibo = self._content(program)
+            content, ibo = self._content(program, layout)
             self._vaos[program.glo] = self.ctx.vertex_array(program, content, index_buffer=ibo,
                                                             index_element_size=4)
         return self._vaos[program.glo]
 
-    def subset_vao(self, program: moderngl.Program, indices: np.ndarray
+    def subset_vao(self, program: moderngl.Program, layout: str, indices: np.ndarray
                    ) -> tuple[moderngl.VertexArray, moderngl.Buffer]:
-        """A vertex array over the same vertex buffer as `vao(program)` drawing only `indices`
-        (rows of that layout's index buffer), and its index buffer: the caller releases both."""
-        content, _ = self._content(program)
+        """A vertex array over the same vertex buffer as `vao(program, layout)` drawing only
+        `indices` (rows of that layout's index buffer), and its index buffer: the caller
+        releases both."""
+        content, _ = self._content(program, layout)
         ibo = self.ctx.buffer(np.ascontiguousarray(indices, dtype="u4").tobytes())
         return self.ctx.vertex_array(program, content, index_buffer=ibo, index_element_size=4), ibo
 
-    def _content(self, program: moderngl.Program) -> tuple[list, moderngl.Buffer]:
-        """The vertex buffer binding for `program` and its layout's index buffer."""
-        if FLAT_ATTRIBUTES[-1] in program:
+    def _content(self, program: moderngl.Program, layout: str) -> tuple[list, moderngl.Buffer]:
+        """The vertex buffer binding for `program` and `layout`'s index buffer."""
+        if layout not in LAYOUTS:
+            raise ValueError(f"unknown layout {layout!r}; expected one of {', '.join(LAYOUTS)}")
+        if layout == "flat":
             vbo, ibo = self._flat_buffers()
-            return [(vbo, FLAT_FORMAT, *FLAT_ATTRIBUTES)], ibo
-        fmt, names = self.buffer_format(program)
-        return [(self.vbo, fmt, *names)], self.ibo
+            return binding(program, vbo, FLAT_FIELDS), ibo
+        return binding(program, self.vbo, self.fields), self.ibo
 
-    def upload_for(self, program: moderngl.Program) -> None:
-        """Create the buffers `program` draws from, if not yet (the flat layout built for a
-        program reading face normals), drawing nothing."""
-        self._content(program)
+    def upload_for(self, layout: str) -> None:
+        """Create the buffers `layout` draws from, if not yet (the flat layout is built then),
+        drawing nothing."""
+        if layout == "flat":
+            self._flat_buffers()
+        else:
+            self._upload()
 
     def forget(self, program: moderngl.Program) -> None:
         """Drop the vertex array of a program that is being released."""
@@ -161,8 +163,9 @@ class GpuMesh:
             self._flat = None
 
 
-FLAT_ATTRIBUTES = ("in_position", "in_center", "in_face_normal")
-FLAT_FORMAT = "3f 3f 3f"
+# The buffer layouts a program may draw a mesh from (ProgramKey.layout).
+LAYOUTS = ("shared", "flat")
+FLAT_FIELDS = floats("in_position", "in_center", "in_face_normal")
 _MATCHING_PASSES = 3  # rounds of corner proposals; later rounds match only a few more faces
 
 

@@ -289,7 +289,7 @@ class Renderer:
             k, n = part
             first, last = k * gpu.face_count // n, (k + 1) * gpu.face_count // n
             if last > first:  # every layout's index buffer holds three indices per face
-                gpu.vao(program).render(moderngl.TRIANGLES, vertices=3 * (last - first),
+                gpu.vao(program, key.layout).render(moderngl.TRIANGLES, vertices=3 * (last - first),
                                         first=3 * first)
             return
         if part[0] != 0:
@@ -379,8 +379,8 @@ class Renderer:
         new), drawing nothing: the flat layout costs about 25 ms at 65k faces on llvmpipe's
         host, apart from the first draw's compile (`warm_up`)."""
         draws = self._prepared(mode, size, True)
-        for gpu, (_, _, program) in zip(self.gpu_meshes, draws, strict=True):
-            gpu.upload_for(program)
+        for gpu, (_, key, _) in zip(self.gpu_meshes, draws, strict=True):
+            gpu.upload_for(key.layout)
 
     def warm_up(self, mode: Modes, size: tuple[int, int]) -> None:
         """Draw one face of each object, at `size`'s aspect into a 1 x 1 target: llvmpipe

@@ -102,6 +102,12 @@ class ProgramKey:
         return defines
 
     @property
+    def layout(self) -> str:
+        """The mesh buffers this program draws from (app/render/gpu_mesh.py LAYOUTS): flat's
+        vertex path reads the flat layout, every other program the shared buffers."""
+        return "flat" if self.mode == "flat" and self.flat_path == "vertex" else "shared"
+
+    @property
     def spec(self) -> ProgramSpec:
         """The program cache's key: this mode's stage files and this key's defines."""
         stages = STAGES["flat-geometry" if self.flat_path == "geometry" else self.mode]

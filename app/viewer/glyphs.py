@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from app.render.attributes import floats, vertex_array
 from app.render.uniforms import set_uniform
 from app.scene.contract import Camera, Scene
 from app.scene.frame import light_to_eye, prepare_frame
@@ -151,8 +152,8 @@ class GlyphPainter:
             self.buffer = self.registry.track(self.ctx.buffer(reserve=MAX_VERTICES * 12))
         if self._generation != self.programs.generation:
             self.registry.release(self.vao)
-            self.vao = self.registry.track(self.ctx.vertex_array(
-                self.programs["wire"], [(self.buffer, "3f", "in_position")]))
+            self.vao = self.registry.track(vertex_array(
+                self.ctx, self.programs["wire"], self.buffer, floats("in_position")))
             self._generation = self.programs.generation
 
     def release(self) -> None:

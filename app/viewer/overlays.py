@@ -9,6 +9,7 @@ overlay programs live in the renderer's program cache, which releases them.
 import moderngl
 import numpy as np
 
+from app.render.attributes import floats, vertex_array
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.renderer import DrawStats, Renderer
 from app.render.uniforms import set_object, set_uniform
@@ -159,12 +160,9 @@ class MeshOverlays:
         key = (index, kind)
         if key not in self._vaos:
             vbo, ibo = self._buffers[index]
-            program = self.programs[kind]
-            names = [n for n in ("in_position", "in_normal") if n in program]
-            fmt = " ".join("3f" if n in program else "12x" for n in ("in_position", "in_normal"))
             indices = None if kind == "vertex_normals" else ibo  # one line per vertex, not corner
-            self._vaos[key] = self.registry.track(self.ctx.vertex_array(
-                program, [(vbo, fmt, *names)], index_buffer=indices, index_element_size=4))
+            self._vaos[key] = self.registry.track(vertex_array(
+                self.ctx, self.programs[kind], vbo, floats("in_position", "in_normal"), indices))
         return self._vaos[key]
 
     def draw(self, renderer: Renderer, frame: Frame, wireframe: bool, normals: str,
