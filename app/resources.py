@@ -25,3 +25,9 @@ def asset_dir() -> Path:
 def default_scene_path() -> Path:
     """The bundled scene rendered when no scene is given."""
     return asset_dir() / "scenes" / "default.toml"
+
+
+def bundled_meshes() -> Path:
+    """The public test meshes shipped with shadelab (assets/meshes, SOURCES.md there):
+    the lecture, `bench auto` and the tests use them, so nothing outside is needed."""
+    return asset_dir() / "meshes"

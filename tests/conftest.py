@@ -9,7 +9,7 @@ import pytest
 
 from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
-from tests.support.meshes import find_mesh_dir, shared_mesh_candidates
+from tests.support.meshes import MESH_DIR
 from tests.support.numerics import GlslEquation
 
 
@@ -50,12 +50,8 @@ def _gl_ctx_per_test(request: pytest.FixtureRequest) -> Iterator[None]:
 
 @pytest.fixture(scope="session")
 def mesh_dir() -> Path:
-    """The real public meshes of shared/meshes (CI has them beside the repository)."""
-    found = find_mesh_dir()
-    if found is None:
-        pytest.fail(f"test meshes not found at {', '.join(map(str, shared_mesh_candidates()))} "
-                    "(CI puts shared/ beside the repo; or set SHADELAB_SHARED_MESHES)")
-    return found
+    """The real public meshes, committed in assets/meshes (SOURCES.md there)."""
+    return MESH_DIR
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from app.geometry.mesh import Mesh, prepare_mesh
 from app.geometry.mesh_io import load_mesh_file
 from app.geometry.normals import face_normals, weld
 
-# face counts from shared/meshes/SOURCES.md
+# face counts from assets/meshes/SOURCES.md
 # Faces as loaded: bunny.ply holds 16301, of which 87 repeat an earlier face's corners
 # (83 in the opposite winding) and are dropped (tests/test_hostile_meshes.py).
 EXPECTED_FACES = {

@@ -15,8 +15,6 @@ ms against the frame budget, on the bundled scene and bunny, still and moving.
 from __future__ import annotations
 
 import json
-import os
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -32,6 +30,7 @@ from app.bench.command import common_options, csv_of, prepare_out, require_optio
 from app.bench.machine import machine_info, machine_lines
 from app.bench.timing import FrameTimer
 from app.files import write_atomic
+from app.resources import bundled_meshes
 from app.scene.contract import MODES, Scene
 from app.scene.parse import parse_scene
 
@@ -48,16 +47,6 @@ TABLE_FRAMES = 15
 HEAD_FRAMES = 45
 HEAD_ROUNDS = 5
 ORBIT = 10.0  # degrees
-
-
-def shared_meshes() -> Path:
-    """shared/meshes: $SHADELAB_SHARED_MESHES, else beside the checkout or its parent folder
-    (a worktree one level down), as the tests look for it."""
-    if os.environ.get("SHADELAB_SHARED_MESHES"):
-        return Path(os.environ["SHADELAB_SHARED_MESHES"])
-    repo = Path(__file__).resolve().parents[2]
-    found = [p / "shared" / "meshes" for p in (repo.parent, repo.parent.parent)]
-    return next((p for p in found if p.is_dir()), found[0])
 
 
 def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
@@ -77,14 +66,10 @@ def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scen
 
 def auto_scenes(preset: dict) -> list[Scene]:
     """Built-ins at every distance and shininess, then the preset's real meshes found."""
-    base = shared_meshes()
+    base = bundled_meshes()
     scenes = [auto_scene(shape, d, n, base) for shape in ("sphere", "torus")
               for d in preset["distances"] for n in preset["shininess"]]
-    missing = [m for m in preset["meshes"] if not (base / m).is_file()]
-    if missing:
-        print(f"shadelab bench auto: {', '.join(missing)} not found in {base} "
-              "(set SHADELAB_SHARED_MESHES); measured without them", file=sys.stderr)
-    return scenes + [auto_scene(m, 0.0, n, base) for m in preset["meshes"] if m not in missing
+    return scenes + [auto_scene(m, 0.0, n, base) for m in preset["meshes"]
                      for n in preset["shininess"]]
 
 
@@ -133,14 +118,13 @@ def auto_command(argv: list[str]) -> int:
 
 
 def viewer_spreads(ctx, size: tuple[int, int]) -> list[dict]:
-    """The viewer's decision spread over frames: the bundled scene and bunny (if found),
+    """The viewer's decision spread over frames: the bundled scene and the bunny,
     still and moving, at `size`; a line printed for each."""
     from app.resources import default_scene_path
     from app.scene.parse import load_scene
 
     scenes = [load_scene(default_scene_path())]
-    if (shared_meshes() / "bunny.ply").is_file():
-        scenes.append(auto_scene("bunny.ply", 0.0, 64.0, shared_meshes()))
+    scenes.append(auto_scene("bunny.ply", 0.0, 64.0, bundled_meshes()))
     rows = []
     for scene in scenes:
         for moving in (False, True):

@@ -2,7 +2,6 @@
 renormalisation, the small highlight, and the real edges smooth shading removes."""
 
 import copy
-import os
 from pathlib import Path
 
 import numpy as np
@@ -11,12 +10,11 @@ from app.geometry.normals import WEIGHTINGS, angular_error_deg
 from app.lecture.gallery import Gallery, erode, image_error
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade, to_8bit
-from app.resources import asset_dir
+from app.resources import bundled_meshes
 from app.scene.contract import Scene
 
 # A demonstration program: Phong's vertex stage, a fragment stage that forgets to renormalise.
 UNNORMALISED = {"vertex_shader": "phong.vert", "fragment_shader": "lecture/phong_unnormalised.frag"}
-SHARED_MESHES_ENV = "SHADELAB_SHARED_MESHES"
 
 
 def gouraud(g: Gallery, scene: Scene) -> Result:
@@ -163,11 +161,9 @@ def edge_error(g: Gallery, scene: Scene, crease: float):
     return smooth.color, vertices, float(diff.mean()), int(diff.max())
 
 
-def fandisk_path() -> Path | None:
-    """shared/meshes/fandisk.obj: $SHADELAB_SHARED_MESHES, or beside the repository."""
-    candidates = [Path(os.environ[SHARED_MESHES_ENV])] if os.environ.get(SHARED_MESHES_ENV) else []
-    candidates.append(asset_dir().resolve().parent.parent / "shared" / "meshes")
-    return next((c / "fandisk.obj" for c in candidates if (c / "fandisk.obj").is_file()), None)
+def fandisk_path() -> Path:
+    """The bundled fandisk.obj (assets/meshes, app.resources.bundled_meshes)."""
+    return bundled_meshes() / "fandisk.obj"
 
 
 def real_edges(g: Gallery, scene: Scene) -> Result:
@@ -190,9 +186,6 @@ def real_edges(g: Gallery, scene: Scene) -> Result:
 
 def _fandisk(g: Gallery, scene: Scene, r: Result) -> None:
     path = fandisk_path()
-    if path is None:
-        r.add("fandisk.obj", f"not found (set ${SHARED_MESHES_ENV})", "fandisk", None)
-        return
     s = copy.copy(scene)
     base = copy.copy(scene.objects[0])
     base.mesh, base.base_dir, base.params = str(path), path.parent, {}

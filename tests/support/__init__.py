@@ -5,7 +5,7 @@ puts the repository root on sys.path and `tests.support` resolves the same from
 pytest, from a script run as `python tests/measure_numerics.py`, and without an
 editable install.
 
-- meshes: where the shared test meshes are (shared/meshes).
+- meshes: where the public test meshes are (assets/meshes, committed).
 - numerics: the GLSL equation harness, float render targets and the float64
   references of each mode (the flat-mode rule is written here, once).
 - viewer: the viewer in a headless window, or for real in Xvfb with xdotool.
