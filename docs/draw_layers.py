@@ -1,4 +1,4 @@
-"""Draw docs/layers.png, the package's layers, from the list tests/test_layers.py enforces.
+"""Draw docs/layers.png, the package's layers, from the list tests/project/test_layers.py enforces.
 
     .venv/bin/python docs/draw_layers.py
 
@@ -46,7 +46,7 @@ def draw(layers: list[tuple[str, ...]]) -> Image.Image:
     height = len(rows) * (BOX_H + GAP_Y) - GAP_Y + 2 * PAD + 30
     img = Image.new("RGB", (width, height), "white")
     d = ImageDraw.Draw(img)
-    d.text((PAD, 6), "imports go down only (tests/test_layers.py); one row = one layer",
+    d.text((PAD, 6), "imports go down only (tests/project/test_layers.py); one row = one layer",
            fill=ARROW, font=small)
     for i, (row, ws) in enumerate(zip(rows, widths, strict=True)):
         y = PAD + 24 + i * (BOX_H + GAP_Y)

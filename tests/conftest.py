@@ -1,5 +1,5 @@
 """Shared fixtures (helpers live in tests/support/). GL contexts for tests are created here and in
-tests/test_headless.py only."""
+tests/platforms/test_headless.py only."""
 
 from collections.abc import Iterator
 from pathlib import Path

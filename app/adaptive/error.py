@@ -13,7 +13,7 @@ import numpy as np
 # that differ plus this margin gives the full image's map exactly, in half the time.
 _FLIP_MARGIN = 32
 # A tile (a unit of a viewer's decision) is evaluated with _TILE_MARGIN pixels of context:
-# 16 >= that 14-px reach, so its pixels equal the whole map's (tests/test_adaptive_pieces.py),
+# 16 >= that 14-px reach, so its pixels equal the whole map's (tests/adaptive/test_pieces.py),
 # at (80 + 32)^2 / 80^2 = 2x the pixels of one whole evaluation, about 12 ms a tile on llvmpipe's
 # 2-core host when quiet.
 _TILE_MARGIN = 16

@@ -2,7 +2,7 @@
 
 To add a figure: write its scene as assets/scenes/lecture/NN-slug.toml, a function
 `draw(g: Gallery, scene: Scene) -> Result` in one of the fig_* modules, and a line
-here; then a test in tests/test_lecture_figures.py (docs/lecture.md).
+here; then a test in tests/lecture/test_figures.py (docs/lecture.md).
 """
 
 from collections.abc import Callable

@@ -52,7 +52,7 @@ auto_quick() { timed auto_quick $S bench auto --quick --out $R/auto-quick --forc
 
 numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few seconds)
   mkdir -p $R/numerics
-  { run_header "python tests/measure_numerics.py"; timed numerics "$PY" tests/measure_numerics.py
+  { run_header "python tests/oracles/measure_numerics.py"; timed numerics "$PY" tests/oracles/measure_numerics.py
     run_footer; } | tee $R/numerics/summary.md
 }
 

@@ -2,7 +2,7 @@
 
 tests/ is a package (tests/__init__.py), so pytest's default "prepend" import mode
 puts the repository root on sys.path and `tests.support` resolves the same from
-pytest, from a script run as `python tests/measure_numerics.py`, and without an
+pytest, from a script run as `python tests/oracles/measure_numerics.py`, and without an
 editable install.
 
 - meshes: where the public test meshes are (assets/meshes, committed).

@@ -1,9 +1,6 @@
 """One run of `shadelab lecture` per test session, at a small size, shared by the lecture tests."""
 
 import json
-import os
-import subprocess
-import sys
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -11,16 +8,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.support.cli import REPO, shadelab
+
 SIZE = (160, 120)
 SCENES = REPO / "assets" / "scenes" / "lecture"
-
-
-def shadelab(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    env.pop("DISPLAY", None)
-    return subprocess.run([sys.executable, "-m", "app", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=600, env=env)
 
 
 @dataclass

@@ -10,7 +10,7 @@
   Gouraud from CPU vertex colours rasterised by a test-only program, flat per
   face through the face index. `flat_faces` is the flat-mode rule (face normal
   at the centroid, flipped for mirrors and for faces seen from behind), written
-  once for the whole suite (tests/test_render_reference.py uses it too). Gouraud
+  once for the whole suite (tests/oracles/test_render_reference.py uses it too). Gouraud
   triangles, flat faces and Phong pixels whose colour sits on a discontinuity of
   the equation (`unstable`) are left out of the comparison.
 """

@@ -17,7 +17,6 @@ import os
 import queue
 import shutil
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,9 +30,9 @@ from app.viewer.controller import ViewerController
 from app.viewer.hooks import WindowHooks
 from app.viewer.options import ViewerOptions
 from app.viewer.scene_source import SceneSource
+from tests.support.cli import IDLE_S, cli_env, finish, start, tree_cpu_seconds
 
-REPO = Path(__file__).resolve().parents[2]
-TIMEOUT = 30.0  # seconds for any one wait; llvmpipe on 2 cores is slow, not this slow
+TIMEOUT = 30.0  # seconds an X tool (Xvfb's server, xdotool) may take for one request
 
 
 def require_tools() -> None:
@@ -118,10 +117,8 @@ class XServer:
         self.display = f":{number}"
 
     def env(self, **extra: str) -> dict[str, str]:
-        """This process's environment with DISPLAY pointing here (for subprocesses only)."""
-        env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
-        env.update(DISPLAY=self.display, **extra)
-        return env
+        """The command's environment (tests/support/cli.py) with DISPLAY pointing here."""
+        return cli_env(display=self.display, **extra)
 
     def xdotool(self, *args: str, timeout: float = TIMEOUT) -> str:
         done = subprocess.run(["xdotool", *args], env=self.env(), capture_output=True,
@@ -139,9 +136,7 @@ class Viewer:
 
     def __init__(self, x: XServer, args: list[str], cwd: Path, env: dict[str, str] | None = None):
         self.x = x
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "app", *args], cwd=cwd, env=x.env(**(env or {})),
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
+        self.proc = start(*args, cwd=cwd, env=x.env(**(env or {})), bufsize=1)
         self.lines: queue.Queue[str] = queue.Queue()
         self.stdout: list[str] = []
         self.stderr: list[str] = []
@@ -163,17 +158,23 @@ class Viewer:
                              "--name", "^shadelab")
         return out.split()[0]
 
-    def wait_line(self, prefix: str, timeout: float = TIMEOUT) -> str:
-        """The next stdout line starting with `prefix` (lines before it are skipped)."""
-        deadline = time.monotonic() + timeout
+    def wait_line(self, prefix: str, idle_s: float = IDLE_S) -> str:
+        """The next stdout line starting with `prefix` (lines before it are skipped), waited
+        for while the viewer makes progress: it fails once the viewer has used no CPU for
+        `idle_s` seconds (or exited), never after a wall-clock limit a busy CPU exceeds."""
+        last_cpu, last_change = -1.0, time.monotonic()
         while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or (self.proc.poll() is not None and self.lines.empty()):
-                raise AssertionError(f"viewer printed no {prefix!r} line; stdout {self.stdout}, "
-                                     f"stderr {self.stderr[-5:]}, rc {self.proc.poll()}")
             try:
-                line = self.lines.get(timeout=min(left, 0.2))
+                line = self.lines.get(timeout=0.2)
             except queue.Empty:
+                used, now = tree_cpu_seconds(self.proc.pid), time.monotonic()
+                if used != last_cpu:
+                    last_cpu, last_change = used, now
+                if now - last_change > idle_s or (self.proc.poll() is not None
+                                                  and self.lines.empty()):
+                    raise AssertionError(f"viewer printed no {prefix!r} line; stdout "
+                                         f"{self.stdout}, stderr {self.stderr[-5:]}, "
+                                         f"rc {self.proc.poll()}") from None
                 continue
             if line.startswith(prefix):
                 return line
@@ -215,8 +216,10 @@ class Viewer:
         self.key("F12")
         return json.loads(self.wait_line("{"))
 
-    def wait_exit(self, timeout: float = TIMEOUT) -> int:
-        return self.proc.wait(timeout=timeout)
+    def wait_exit(self) -> int:
+        """The viewer's exit code, waited for while it makes progress (cli.finish)."""
+        finish(self.proc)
+        return self.proc.returncode
 
     def close(self) -> None:
         terminate(self.proc)

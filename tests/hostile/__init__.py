@@ -1,0 +1,1 @@
+"""Hostile input and faults: each case runs the real command (docs/robustness.md)."""

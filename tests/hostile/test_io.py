@@ -1,0 +1,184 @@
+"""Hostile files and faults: special files, huge or deep inputs, unwritable or full outputs, signals.
+
+Each case runs the real command in a subprocess watched for hangs (tests/support/cli.py),
+so a hang fails the test instead of stalling the suite, and checks the three promises: one line
+on stderr with exit code 2, nothing of the user's changed, nothing left behind.
+"""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tests.support.cli import REPO, finish, python, shadelab, start
+from tests.support.hostile import (
+    SMALL,
+    assert_one_line_error,
+    leftovers,
+    no_core_and_small_files,
+    without_dac_override,
+)
+
+# Every test here runs the real command in a subprocess (about a second each): out of
+# the fast developer loop, in CI (docs/testing.md).
+pytestmark = pytest.mark.slow
+
+# ------------------------------------------------------------------ inputs
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+@pytest.mark.parametrize("role", ["scene.toml", "mesh.obj"])
+def test_special_files_are_refused_without_blocking(tmp_path, kind, role):
+    path = tmp_path / role
+    os.mkfifo(path) if kind == "fifo" else path.mkdir()
+    target = path
+    if role == "mesh.obj":  # the mesh is reached through a scene
+        target = tmp_path / "uses-mesh.toml"
+        target.write_text('[[object]]\nmesh = "mesh.obj"\n')
+    r = shadelab("render", str(target), *SMALL, cwd=tmp_path)
+    assert_one_line_error(r, str(path.name), "not a regular file")
+
+
+def test_a_device_is_refused_and_never_read(tmp_path):
+    r = shadelab("render", "/dev/zero", *SMALL, cwd=tmp_path)
+    assert_one_line_error(r, "/dev/zero", "not a regular file (a device)")
+
+
+@pytest.mark.parametrize("name, limit", [("big.toml", "16 MiB"), ("big.stl", "2048 MiB")])
+def test_inputs_over_the_size_limit_are_refused_before_reading(tmp_path, name, limit):
+    big = tmp_path / name
+    with big.open("wb") as f:  # sparse: costs no disk, but stat() says it is huge
+        f.truncate(3 << 30)
+    target = big
+    if name.endswith(".stl"):
+        target = tmp_path / "scene.toml"
+        target.write_text(f'[[object]]\nmesh = "{name}"\n')
+    r = shadelab("render", str(target), *SMALL, cwd=tmp_path)
+    assert_one_line_error(r, name, f"over the {limit} limit")
+
+
+@pytest.mark.slow
+def test_deeply_nested_toml_and_overlong_names_are_one_line(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    assert_one_line_error(shadelab("render", str(deep), *SMALL, cwd=tmp_path), "deep.toml")
+    long = "x" * 300 + ".toml"
+    assert_one_line_error(shadelab("render", long, *SMALL, cwd=tmp_path), "file name too long")
+
+
+def test_a_scene_that_is_not_utf8_names_the_byte(tmp_path):
+    bad = tmp_path / "latin.toml"
+    bad.write_bytes(b"# caf\xe9\n")
+    assert_one_line_error(shadelab("render", str(bad), *SMALL, cwd=tmp_path), "not UTF-8")
+
+
+# ------------------------------------------------------------------ outputs
+
+
+@pytest.mark.slow
+def test_read_only_output_folder_and_current_folder(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        r = shadelab("render", *SMALL, "--out", str(ro / "x.png"), cwd=tmp_path,
+                     preexec_fn=without_dac_override)
+        assert_one_line_error(r, "x.png", "cannot write")
+        r = shadelab("render", *SMALL, cwd=ro, preexec_fn=without_dac_override)
+        assert_one_line_error(r, "cannot write")
+        assert list(ro.iterdir()) == []
+    finally:
+        ro.chmod(0o755)
+
+
+def test_force_never_replaces_a_special_file(tmp_path):
+    fifo = tmp_path / "pipe.png"
+    os.mkfifo(fifo)
+    r = shadelab("render", *SMALL, "--out", str(fifo), "--force", cwd=tmp_path)
+    assert_one_line_error(r, "pipe.png", "not a regular file")
+    assert fifo.is_fifo() and leftovers(tmp_path) == []
+
+
+def test_a_full_disk_leaves_the_old_file_and_no_temporary(tmp_path):
+    old = tmp_path / "out.png"
+    old.write_bytes(b"precious")
+    r = shadelab("render", "--size", "512x512", "--out", str(old), "--force", cwd=tmp_path,
+                 preexec_fn=no_core_and_small_files(4096))
+    assert_one_line_error(r, "out.png", "cannot write")
+    assert old.read_bytes() == b"precious"
+    assert leftovers(tmp_path) == []
+
+
+def test_a_full_stdout_after_the_image_is_one_line(tmp_path):
+    with open("/dev/full", "w") as full:
+        r = shadelab("render", *SMALL, cwd=tmp_path, stdout=full)
+    assert_one_line_error(r, "standard output")
+    assert Image.open(tmp_path / "default-phong.png").size == (32, 24)  # the image is kept
+
+
+@pytest.mark.slow
+def test_sigterm_while_encoding_removes_the_temporary_file(tmp_path):
+    proc = start("render", "--size", "4096x4096", "--out", "big.png", cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while not leftovers(tmp_path) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert leftovers(tmp_path), "the temporary file never appeared"
+    proc.send_signal(signal.SIGTERM)
+    finish(proc)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert leftovers(tmp_path) == [] and not (tmp_path / "big.png").exists()
+
+
+@pytest.mark.slow
+def test_concurrent_renders_with_default_names_each_get_a_file(tmp_path):
+    procs = [start("render", *SMALL, cwd=tmp_path) for _ in range(4)]
+    results = [finish(p) for p in procs]
+    assert [p.returncode for p in procs] == [0] * 4, results
+    written = sorted(out.strip() for out, _ in results)
+    assert len(set(written)) == 4
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == written
+
+
+def test_separate_default_names_share_one_suffix(tmp_path):
+    (tmp_path / "default-phong.png").write_bytes(b"mine")
+    r = shadelab("render", *SMALL, "--mode", "all", "--separate", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == [f"default-{m}-1.png" for m in ("flat", "gouraud", "phong")]
+    assert (tmp_path / "default-phong.png").read_bytes() == b"mine"
+
+
+@pytest.mark.slow
+def test_jpeg_by_suffix_and_unknown_suffixes_refused_before_rendering(tmp_path):
+    r = shadelab("render", *SMALL, "--out", "x.jpg", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with Image.open(tmp_path / "x.jpg") as im:
+        assert im.format == "JPEG" and np.asarray(im).std() > 0
+    assert_one_line_error(shadelab("render", *SMALL, "--out", "x.bmp", cwd=tmp_path), "'.bmp'")
+    assert not (tmp_path / "x.bmp").exists()
+
+
+# ------------------------------------------------------------------ leaks
+
+LEAK_PROBE = """
+import sys
+from app.api import render
+def rss():
+    return int(open('/proc/self/statm').read().split()[1]) * 4096
+for _ in range(30):
+    render(size=(32, 24), backend=sys.argv[1])
+before = rss()
+for _ in range(200):
+    render(size=(32, 24), backend=sys.argv[1])
+print(rss() - before)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_200_api_renders_grow_memory_by_less_than_4_mb(backend):
+    r = python(LEAK_PROBE, backend, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) < 4 << 20
