@@ -13,6 +13,7 @@ import numpy as np
 
 from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest, RenderOptions
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
 from app.scene.parse import load_scene, load_scene_or_mesh
@@ -73,12 +74,12 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
     """
     scene = _as_scene(scene)
     headless = shared_context(backend)
-    renderer = Renderer(headless.ctx, shaders=shaders, max_memory=max_memory)
+    renderer = Renderer(headless.ctx, options=RenderOptions(shaders, max_memory=max_memory))
     try:
         renderer.load(scene)
         if notes is not None:
             notes(renderer.notes)
-        images = {mode: renderer.render(mode, size) for mode in modes}
+        images = {mode: renderer.render(DrawRequest(mode, size)).color for mode in modes}
         if after is not None:
             after(renderer)
         return images

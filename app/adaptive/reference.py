@@ -23,8 +23,9 @@ import numpy as np
 from app.adaptive.error import object_errors
 from app.reference.raycast import ANALYTIC_SHAPES, raycast
 from app.render.renderer import Renderer
+from app.render.request import COVERAGE, DrawRequest
 from app.render.targets import OffscreenTarget
-from app.scene.contract import Scene, SceneObject
+from app.scene.contract import Camera, Scene, SceneObject
 
 SUPERSAMPLING = 2  # k: the mesh reference's samples per pixel are k x k
 # Pixels one piece renders (supersampled) or casts: a piece is a unit of a viewer's
@@ -60,7 +61,7 @@ def with_camera(ctx: moderngl.Context, scene: Scene) -> Scene:
     renderer = Renderer(ctx)
     try:
         renderer.load(scene)
-        return replace(scene, camera=renderer.camera)
+        return replace(scene, camera=renderer.scene_camera)
     finally:
         renderer.release()
 
@@ -80,7 +81,8 @@ def supersampled(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], k: 
     renderer = Renderer(ctx)
     try:
         renderer.load(scene)
-        samples, hit = renderer.render_covered("phong", (k * w, k * h))
+        shot = renderer.render(DrawRequest("phong", (k * w, k * h), outputs={COVERAGE}))
+        samples, hit = shot.color, shot.coverage
     finally:
         renderer.release()
     color = samples.reshape(h, k, w, k, 3).astype(np.float64).mean(axis=(1, 3))
@@ -96,12 +98,12 @@ def convergence(ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
     return {"k": k, "against": 2 * k, **errors}
 
 
-def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSAMPLING
-                     ) -> Generator[None, None, RefImage]:
-    """`reference` of the scene `renderer` has loaded (with its camera), one band of rows
-    per `next()` (it yields between bands); returns the RefImage. The renderer is the
-    caller's: it stays loaded."""
-    scene = replace(renderer.scene, camera=renderer.camera)
+def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSAMPLING,
+                     camera: Camera | None = None) -> Generator[None, None, RefImage]:
+    """`reference` of the scene `renderer` has loaded, seen by `camera` (None: the scene's),
+    one band of rows per `next()` (it yields between bands); returns the RefImage. The
+    renderer is the caller's: it stays loaded."""
+    scene = replace(renderer.scene, camera=camera or renderer.scene_camera)
     w, h = size
     if all(is_analytic(obj) for obj in scene.objects):
         color, covered = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), bool)
@@ -112,10 +114,10 @@ def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSA
             band = raycast(scene, size, slice(r0, r0 + step))
             color[r0:r0 + step], covered[r0:r0 + step] = band.color, band.covered
         return RefImage(color, covered, "raycast")
-    return (yield from _supersampled_bands(renderer, size, k))
+    return (yield from _supersampled_bands(renderer, size, k, scene.camera))
 
 
-def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int
+def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int, camera: Camera
                         ) -> Generator[None, None, RefImage]:
     """`supersampled`, a band of output rows at a time (at most RENDER_PIECE samples)."""
     w, h = size
@@ -135,7 +137,8 @@ def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int
                 target = OffscreenTarget(renderer.ctx, (full_w, k * (r1 - r0)))
             target.clear(renderer.scene.render.background)
             # top rows [k r0, k r1) of the full image are GL rows [full_h - k r1, full_h - k r0)
-            renderer.draw("phong", full_w, full_h, origin=(0, k * r1 - full_h))
+            renderer.draw(DrawRequest("phong", (full_w, full_h), camera,
+                                      origin=(0, k * r1 - full_h)))
             rgba = target.read_rgba().reshape(r1 - r0, k, w, k, 4)
             color[r0:r1] = rgba[..., :3].astype(np.float64).mean(axis=(1, 3))
             covered[r0:r1] = (rgba[..., 3] > 0).mean(axis=(1, 3)) >= 0.5

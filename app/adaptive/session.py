@@ -45,6 +45,7 @@ from app.adaptive.choose import (
 )
 from app.adaptive.error import flip_map, flip_tile, flip_tiles, object_errors, warm_up_flip
 from app.adaptive.ladder import Level, ladder
+from app.adaptive.prepare import compile_programs, compiled, upload, warm_up
 from app.adaptive.reference import (
     SUPERSAMPLING,
     RefImage,
@@ -57,9 +58,12 @@ from app.adaptive.reference import (
 from app.errors import ShadelabError
 from app.reference.raycast import warm_up as raycast_warm_up
 from app.render.renderer import Renderer
+from app.render.request import COVERAGE, DrawRequest
 from app.scene.contract import MODES, Camera, Scene
 
-Timer = Callable[[dict[Hashable, Renderer], tuple[str, ...]], dict[Hashable, dict[str, float]]]
+# Given renderers, modes and the camera (and a `part`, Renderer.draw's), the median ms of a
+# frame of each renderer in each mode at the session's size.
+Timer = Callable[..., dict[Hashable, dict[str, float]]]
 
 # The two-point cost line can order two candidates wrongly (two modes at one level, where
 # fragment work dominates; a small object's Phong at a low level, by up to 1.2x in bench
@@ -223,8 +227,6 @@ class Session:
         renderers follow the camera); references and probes, which depend on it, go."""
         self.scene = replace(self.scene, camera=copy.deepcopy(camera))
         self.size = tuple(size)
-        for r in self.renderers.values():
-            r.camera = self.scene.camera
         self._references.clear()
         self._errors.clear()
         self._covered.clear()
@@ -255,7 +257,13 @@ class Session:
     def _as_shown(self, r: Renderer, mode, single_sample: np.ndarray) -> np.ndarray:
         """The colour the final image would have: with the scene's multisampling, if any
         (the float targets that give coverage have none)."""
-        return r.render(mode, self.size) if self.scene.render.samples else single_sample
+        if not self.scene.render.samples:
+            return single_sample
+        return r.render(self._request(mode)).color
+
+    def _request(self, modes, **fields) -> DrawRequest:
+        """A draw of `modes` at the session's size and camera."""
+        return DrawRequest(modes, self.size, self.scene.camera, **fields)
 
     def error(self, i: int, c: Candidate) -> float:
         return self.errors(i, c)["flip"]
@@ -322,7 +330,8 @@ class Session:
         if self.timing_frames is None:
             def block() -> None:
                 modes = tuple(m for m in MODES if any(c.mode == m for c in cands))
-                times = self.timer({lv: self.renderers[(i, lv)] for lv in levels}, modes)
+                times = self.timer({lv: self.renderers[(i, lv)] for lv in levels}, modes,
+                                   self.scene.camera)
                 for c in cands:
                     samples[c].append(times[c.level][c.mode])
 
@@ -345,7 +354,7 @@ class Session:
         """The ms of `part` of a frame of object `i` drawn as `c` (the timer's)."""
         r = self.renderers[(i, c.level)]
         extra = {} if part == (0, 1) else {"part": part}
-        return self.timer({c.level: r}, (c.mode,), **extra)[c.level][c.mode]
+        return self.timer({c.level: r}, (c.mode,), self.scene.camera, **extra)[c.level][c.mode]
 
     def _parts(self, i: int, c: Candidate) -> int:
         """How many parts a frame (or probe) of object `i` drawn as `c` is drawn in: from its
@@ -362,16 +371,14 @@ class Session:
         """`c`'s programs compiled (a unit, where they are new), its buffers uploaded (a unit:
         the flat layout is built then), then its first draw (a unit: one face, where llvmpipe
         compiles the programs' variants)."""
-        r = self.renderers[(i, c.level)]
-        if not r.compiled(c.mode, self.size):
-            yield Unit("compile", i, lambda: r.compile(c.mode, self.size), "timing",
+        r, request = self.renderers[(i, c.level)], self._request(c.mode)
+        if not compiled(r, request):
+            yield Unit("compile", i, lambda: compile_programs(r, request), "timing",
                        (i, c.level, c.mode))
         if c.mode not in self._warmed.setdefault((i, c.level), set()):
             self._warmed[(i, c.level)].add(c.mode)
-            yield Unit("upload", i, lambda: r.upload(c.mode, self.size), "timing",
-                       (i, c.level, c.mode))
-            yield Unit("warm-up", i, lambda: r.warm_up(c.mode, self.size), "timing",
-                       (i, c.level, c.mode))
+            yield Unit("upload", i, lambda: upload(r, request), "timing", (i, c.level, c.mode))
+            yield Unit("warm-up", i, lambda: warm_up(r, request), "timing", (i, c.level, c.mode))
 
     def _refine_units(self, i: int, model: CostModel, budget: float
                       ) -> Generator[Unit, None, tuple[Candidate, float] | None]:
@@ -426,7 +433,7 @@ class Session:
             return
         top = len(self.ladders[i]) - 1
         yield from self._build_unit(i, top, "reference")
-        pieces = reference_pieces(self.renderers[(i, top)], self.size, self.k)
+        pieces = reference_pieces(self.renderers[(i, top)], self.size, self.k, self.scene.camera)
         made: list[RefImage] = []
 
         def piece() -> None:
@@ -455,9 +462,9 @@ class Session:
 
         def render(part: tuple[int, int]) -> None:  # the last part finds where ꟻLIP is > 0
             r = self.renderers[(i, c.level)]
-            done = r.render_covered(c.mode, self.size, part)
+            done = r.render(self._request(c.mode, outputs={COVERAGE}, part=part))
             if done is not None:
-                color, shot["covered"] = done
+                color, shot["covered"] = done.color, done.coverage
                 shot["color"] = self._as_shown(r, c.mode, color)
                 shot["tiles"] = flip_tiles(ref.color, shot["color"])
 
@@ -562,7 +569,8 @@ class Session:
         """The ms every frame costs however little it draws (one face of object 0's coarsest
         level: the draw's set-up, the tiles' flush), which each object's frame alone counts
         once and the whole frame once in all: the timer's, where it has one."""
-        self._overhead = max(0.0, float(self.timer.overhead(self.renderers[(0, 0)])))
+        self._overhead = max(0.0, float(self.timer.overhead(self.renderers[(0, 0)],
+                                                            self.scene.camera)))
 
     def _frame_ms_of(self, choices: list[Choice]) -> float:
         """The frame of `choices`, predicted: their frames alone summed, less the overhead
@@ -599,8 +607,8 @@ class Session:
         r = Renderer(self.ctx, self.shader_dir)
         try:
             r.load(self.chosen_scene(decision))
-            color, covered = r.render_covered(decision.modes, self.size)
-            color = self._as_shown(r, decision.modes, color)
+            shot = r.render(self._request(decision.modes, outputs={COVERAGE}))
+            color, covered = self._as_shown(r, decision.modes, shot.color), shot.coverage
         finally:
             r.release()
         flip = flip_map(ref.color, color)

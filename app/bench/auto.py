@@ -16,7 +16,8 @@ import numpy as np
 from app.adaptive.session import Decision, Session, Timer
 from app.bench.timing import FrameTimer
 from app.render.renderer import Renderer
-from app.scene.contract import Scene
+from app.render.request import DrawRequest
+from app.scene.contract import Camera, Scene
 
 DECISION_FRAMES = 7  # per (level, mode) when fitting the cost lines: a median, not a benchmark
 
@@ -24,20 +25,22 @@ DECISION_FRAMES = 7  # per (level, mode) when fitting the cost lines: a median, 
 def frame_timer(ctx: moderngl.Context, size: tuple[int, int], frames: int = DECISION_FRAMES,
                 warmup: int = 1, rounds: int = 2) -> Timer:
     """A Timer (median wall ms per renderer and mode) on FrameTimer's interleaved loop."""
-    def timer(renderers: dict[Hashable, Renderer], modes: tuple) -> dict[Hashable, dict]:
+    def timer(renderers: dict[Hashable, Renderer], modes: tuple, camera: Camera | None = None
+              ) -> dict[Hashable, dict]:
         ft = FrameTimer(ctx, size)
         try:
-            got = ft.time_interleaved(renderers, modes, frames, warmup, rounds)
+            got = ft.time_interleaved(renderers, modes, frames, warmup, rounds, camera=camera)
         finally:
             ft.release()
         return {key: {m: float(np.median(t.wall_ms)) for m, t in per.items()}
                 for key, per in got.items()}
 
-    def overhead(renderer: Renderer) -> float:
+    def overhead(renderer: Renderer, camera: Camera | None = None) -> float:
         """The median ms of a frame of one face of `renderer`, as FrameTimer times it."""
         ft = FrameTimer(ctx, size)
         try:
-            return float(np.median([ft.one_face(renderer) for _ in range(frames + warmup)][warmup:]))
+            return float(np.median([ft.one_face(renderer, camera)
+                                    for _ in range(frames + warmup)][warmup:]))
         finally:
             ft.release()
 
@@ -71,7 +74,7 @@ def _draw_choice(ctx, session: Session, decision: Decision, size, timer: Timer
     try:
         renderer.load(session.chosen_scene(decision))
         frame_ms = timer({"chosen": renderer}, (decision.modes,))["chosen"][decision.modes]
-        return renderer.render(decision.modes, size), frame_ms
+        return renderer.render(DrawRequest(decision.modes, size)).color, frame_ms
     finally:
         renderer.release()
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from app.adaptive.reference import with_camera
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.scene.contract import Scene
 from app.viewer.auto import AutoQuality
 from app.viewer.options import DEFAULT_FRAME_BUDGET
@@ -77,10 +78,9 @@ def _draw_view(ctx: moderngl.Context, screen: moderngl.Framebuffer, own: Rendere
     """The viewer's view: the last complete choice, else the scene in its own mode."""
     drawn = auto.drawing()
     renderer, modes = drawn if drawn is not None else (own, own.scene.render.mode)
-    renderer.camera = camera
     screen.use()
     screen.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-    renderer.draw(modes, *size)
+    renderer.draw(DrawRequest(modes, size, camera))
     ctx.finish()
 
 

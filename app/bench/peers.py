@@ -68,21 +68,22 @@ def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str
     from app.platforms.headless import create_context
     from app.platforms.info import gl_info
     from app.render.renderer import Renderer
+    from app.render.request import DrawRequest, RenderOptions
 
     scene = bench_scene(rings, 64.0)
     scene.render.samples = samples
     with create_context("egl") as headless:
-        renderer = Renderer(headless.ctx, flat_path=flat_path)
+        renderer = Renderer(headless.ctx, options=RenderOptions(flat_path=flat_path))
         try:
             renderer.load(scene)
-            renderer.render(mode, size, count_fragments=True)  # the evaluations, once
+            renderer.render(DrawRequest(mode, size, count_fragments=True))  # the evaluations, once
             stats = renderer.stats
             path = f", {flat_path} path" if mode == "flat" else ""
             info = {"renderer": f"shadelab {mode}{path} ({gl_info(headless.ctx)['GL_RENDERER']})",
                     "aa": f"{samples}x MSAA" if samples else "off", "evaluations": stats.evaluations,
                     "per": stats.per, "vertices": stats.vertices,
                     "flat_layout_bytes": sum(g.flat_nbytes for g in renderer.gpu_meshes)}
-            yield (lambda: renderer.render(mode, size)), info
+            yield (lambda: renderer.render(DrawRequest(mode, size)).color), info
         finally:
             renderer.release()
 

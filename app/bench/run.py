@@ -26,6 +26,7 @@ from app.bench.strip import StripRow
 from app.bench.timing import FrameTimer, FrameTimes, timer_verdict
 from app.reference.raycast import raycast
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 
 Size = tuple[int, int]
 RefImage = tuple[np.ndarray, np.ndarray]  # the reference's colour and coverage
@@ -200,8 +201,9 @@ def time_size(renderers: dict[int, Renderer], plan: Plan, size: Size, progress: 
 def measure_cell(renderer: Renderer, cell: Cell, reference: RefImage, times: FrameTimes, run: Run,
                  strip: StripRow | None) -> dict:
     """Render one cell for accuracy and counts, and assemble its row."""
-    targets = renderer.render_targets(cell.mode, cell.size)
-    stats = renderer.stats
+    targets = renderer.render(DrawRequest(cell.mode, cell.size, outputs={TARGETS},
+                                          count_fragments=True))
+    stats = targets.stats
     ref_color, ref_covered = reference
     errors, flip = accuracy(ref_color, ref_covered, targets.color, targets.covered)
     if strip is not None:

@@ -30,6 +30,7 @@ from app.bench.timing import FrameTimer
 from app.errors import print_notes
 from app.files import write_atomic
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 from app.scene.contract import MODES, Scene
 from app.scene.object_mesh import scene_notes
 from app.scene.parse import load_scene_or_mesh
@@ -178,10 +179,11 @@ def _time(ctx, size, renderers: dict, args) -> dict:
 
 def _row(scope: str, obj, renderer: Renderer, mode: str, level: int, lod: str, size, ref,
          times) -> dict:
-    targets = renderer.render_targets(mode, size)
-    stats = renderer.stats  # render_targets counts the fragments (Phong's evaluations)
+    targets = renderer.render(DrawRequest(mode, size, outputs={TARGETS}, count_fragments=True))
+    stats = targets.stats  # Phong's evaluations are its counted fragments
     # the colour as the image shows it, multisampled if the scene is (as --mode auto measures)
-    color = renderer.render(mode, size) if renderer.scene.render.samples else targets.color
+    color = (renderer.render(DrawRequest(mode, size)).color if renderer.scene.render.samples
+             else targets.color)
     errors, _ = accuracy(ref.color, ref.covered, color, targets.covered)
     return {"scope": scope, "mesh": obj.mesh if scope != "image" else "(all)", "mode": mode,
             "level": level, "lod": lod, "faces": stats.faces, "vertices": stats.vertices,

@@ -26,7 +26,8 @@ import moderngl
 import numpy as np
 
 from app.render.renderer import Renderer
-from app.scene.contract import MODES
+from app.render.request import DrawRequest
+from app.scene.contract import Camera
 
 # Drivers whose timer queries do not cover rasterisation (all CPU rasterisers).
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer")
@@ -116,26 +117,28 @@ class FrameTimer:
         self.fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=self._depth)
         self._query = ctx.query(time=True)
 
-    def frame(self, mode: str, renderer: Renderer) -> tuple[float, float]:
-        """One frame (clear, draw, finish) of `mode` of `renderer`: (wall ms, timer-query ms)."""
+    def frame(self, mode: str, renderer: Renderer, camera: Camera | None = None
+              ) -> tuple[float, float]:
+        """One frame (clear, draw, finish) of `mode` of `renderer` seen by `camera` (None: the
+        scene's): (wall ms, timer-query ms)."""
         background = [float(c) for c in renderer.scene.render.background]
         start = time.perf_counter()
         self.fbo.use()
         self.fbo.clear(*background, 1.0, depth=1.0)
         with self._query:
-            renderer.draw(mode, *self.size)
+            renderer.draw(DrawRequest(mode, self.size, camera))
         self.ctx.finish()
         wall = time.perf_counter() - start
         return wall * 1e3, self._query.elapsed / 1e6
 
-    def one_face(self, renderer: Renderer) -> float:
+    def one_face(self, renderer: Renderer, camera: Camera | None = None) -> float:
         """The wall ms of a frame as `frame` times it, drawing one face of each object: what
         every frame costs however little it draws (the draw's set-up, the tiles' flush)."""
         faces = min(g.face_count for g in renderer.gpu_meshes)
         start = time.perf_counter()
         self.fbo.use()
         self.fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
-        renderer.draw(MODES[0], *self.size, part=(0, max(faces, 1)))
+        renderer.draw(DrawRequest("flat", self.size, camera, part=(0, max(faces, 1))))
         self.ctx.finish()
         return (time.perf_counter() - start) * 1e3
 
@@ -150,8 +153,8 @@ class FrameTimer:
         return {mode: FrameTimes.of(s) for mode, s in round_robin(runs, frames, warmup).items()}
 
     def time_interleaved(self, renderers: dict, modes: tuple[str, ...], frames: int, warmup: int,
-                         rounds: int, on_block: Callable[[object, int], None] | None = None
-                         ) -> dict[object, dict[str, FrameTimes]]:
+                         rounds: int, on_block: Callable[[object, int], None] | None = None,
+                         camera: Camera | None = None) -> dict[object, dict[str, FrameTimes]]:
         """`frames` timed frames of each mode of each renderer (same size, same context), in
         `rounds` rounds: a round visits every renderer in turn and times a block of its
         frames, modes round-robin, after untimed ones (`warmup` on the first visit, one
@@ -163,7 +166,8 @@ class FrameTimer:
         for i, block in enumerate(blocks):
             for key, renderer in renderers.items():
                 untimed = warmup if i == 0 else 1
-                runs = {mode: (lambda m=mode, r=renderer: self.frame(m, r)) for mode in modes}
+                runs = {mode: (lambda m=mode, r=renderer: self.frame(m, r, camera))
+                        for mode in modes}
                 for mode, got in round_robin(runs, block, untimed).items():
                     samples[key][mode] += got
                 if on_block is not None:

@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import moderngl
@@ -40,6 +40,7 @@ from app.files import write_text_atomic
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
 from app.platforms.headless import BACKENDS
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest, RenderOptions
 from app.scene.contract import MODES, Scene
 from app.scene.parse import parse_scene
 
@@ -113,7 +114,7 @@ def paired_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
 
 def _with_shaders(renderer: Renderer, shaders: str, timer: FrameTimer, mode: str) -> Callable[[], float]:
     def run() -> float:
-        renderer.shaders = shaders
+        renderer.options = replace(renderer.options, shaders=shaders)
         return timer.wall(mode, renderer)
     return run
 
@@ -143,7 +144,7 @@ def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
         for mode in opt.modes:
             runs = {kind: _with_shaders(renderer, kind, timer, mode) for kind in ("specialised", "uber")}
             ms = interleaved(runs, opt.frames, opt.warmup)
-            renderer.draw(mode, *opt.size, count_fragments=True)
+            renderer.draw(DrawRequest(mode, opt.size, count_fragments=True))
             covered = renderer.stats.fragments / (opt.size[0] * opt.size[1])
             ratio = paired_ratio(ms["uber"], ms["specialised"])
             rows.append(f"| {name} | {mode} | {median_ms(ms['specialised']):.1f} | "
@@ -171,7 +172,7 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
     size = (64, 64)  # small: the first frame's extra time is compilation, not rasterisation
     timer = FrameTimer(ctx, size)
     for kind in ("specialised", "uber"):
-        renderer = Renderer(ctx, shaders=kind)
+        renderer = Renderer(ctx, options=RenderOptions(shaders=kind))
         overhead = 0.0
         first_pass = 0
         for session_pass in range(2):  # the second pass toggles through it all again

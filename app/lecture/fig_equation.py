@@ -52,7 +52,7 @@ def centre_row_world(g: Gallery, scene: Scene, mode: str = "phong"):
     t = g.targets(scene, mode)
     row = t.position.shape[0] // 2
     p = t.position[row, :, :3].astype(np.float64)
-    view = g.renderer.frame(g.size[0] / g.size[1]).view
+    view = g.renderer.frame(None, g.size[0] / g.size[1]).view
     world = (np.c_[p, np.ones(len(p))] @ np.linalg.inv(view).T)[:, :3]
     return t, world, t.covered[row]
 
@@ -76,7 +76,7 @@ def attenuation(g: Gallery, scene: Scene) -> Result:
         t, world, covered = centre_row_world(g, s)
         x = world[covered, 0]
         measured = t.color[t.color.shape[0] // 2, covered, 0] / 255.0
-        frame = g.renderer.frame(g.size[0] / g.size[1])
+        frame = g.renderer.frame(None, g.size[0] / g.size[1])
         p_eye = t.position[t.position.shape[0] // 2, covered, :3].astype(np.float64)
         n_eye = np.broadcast_to(frame.view[:3, :3] @ [0.0, 1.0, 0.0], p_eye.shape)
         expected = shade(p_eye, n_eye, frame.lights, s.objects[0].material)[:, 0]

@@ -16,7 +16,7 @@ def face_colours(g: Gallery, scene: Scene) -> np.ndarray:
     """The equation at each face's centroid with N = (v1 − v0) × (v2 − v0), 8-bit, float64,
     lit from the side the eye sees (two-sided), for the loaded first object."""
     r = g.renderer
-    frame = r.frame(g.size[0] / g.size[1])
+    frame = r.frame(None, g.size[0] / g.size[1])
     mesh, of = r.meshes[0], frame.objects[0]
     p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
     v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))

@@ -140,7 +140,7 @@ def crease_truth(g: Gallery, scene: Scene, smooth) -> tuple[np.ndarray, np.ndarr
     """Per pixel: the equation at the smooth render's points with the flat render's face
     normal (the scene's objects share the first one's material), and where both cover."""
     flat = g.targets(scene, "flat")
-    frame = g.renderer.frame(g.size[0] / g.size[1])
+    frame = g.renderer.frame(None, g.size[0] / g.size[1])
     both = flat.covered & smooth.covered
     truth = np.array(smooth.color)
     truth[both] = to_8bit(shade(smooth.position[both, :3], flat.normal[both, :3], frame.lights,
@@ -193,9 +193,7 @@ def _fandisk(g: Gallery, scene: Scene, r: Result) -> None:
     s.objects = [base]
     s.camera = None
     g.renderer.load(s)
-    camera = g.renderer.framing_camera()  # framed with room to spare: move in
-    camera.eye = camera.target + 0.6 * (camera.eye - camera.target)
-    s.camera = camera
+    s.camera = copy.deepcopy(g.renderer.scene_camera)  # framed to fit its vertices
     for crease in (10.0, 40.0, 180.0):
         image, vertices, mean, _ = edge_error(g, s, crease)
         r.panels.append(Panel(f"fandisk-{int(crease)}", f"fandisk.obj, crease {crease:g}°, "

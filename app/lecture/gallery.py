@@ -14,7 +14,8 @@ import numpy as np
 
 from app.reference.raycast import Reference, raycast
 from app.render.programs import program_spec
-from app.render.renderer import DrawStats, Renderer, RenderTargets
+from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest, DrawStats, Rendered
 from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object
 from app.render.variants import group_lights, object_keys
@@ -73,12 +74,13 @@ class Gallery:
     def render(self, scene: Scene, mode: str) -> np.ndarray:
         """The normal renderer's image of `scene` in `mode` (its stats count the fragments)."""
         self.renderer.load(scene)
-        return self.renderer.render(mode, self.size, count_fragments=True)
+        return self.renderer.render(DrawRequest(mode, self.size, count_fragments=True)).color
 
-    def targets(self, scene: Scene, mode: str) -> RenderTargets:
+    def targets(self, scene: Scene, mode: str) -> Rendered:
         """Colour plus the eye-space position and normal the equation used."""
         self.renderer.load(scene)
-        return self.renderer.render_targets(mode, self.size)
+        return self.renderer.render(DrawRequest(mode, self.size, outputs={TARGETS},
+                                                count_fragments=True))
 
     @property
     def stats(self) -> DrawStats:
@@ -101,7 +103,7 @@ class Gallery:
         for i in range(WARM_FRAMES + TIMED_FRAMES):
             self._target.clear(scene.render.background)
             start = time.perf_counter()
-            self.renderer.draw(mode, w, h)
+            self.renderer.draw(DrawRequest(mode, (w, h)))
             self.ctx.finish()
             if i >= WARM_FRAMES:
                 times.append(time.perf_counter() - start)
@@ -116,9 +118,9 @@ class Gallery:
         overlays = MeshOverlays(self.ctx, OverlayPrograms(r.programs), registry)
         try:
             self._target.clear(scene.render.background)
-            r.draw(mode, w, h)
+            r.draw(DrawRequest(mode, (w, h)))
             lo, hi = r.world_bounds()
-            frame = r.frame(w / h)
+            frame = r.frame(None, w / h)
             length = NORMAL_LENGTH * 2.5 * float(np.linalg.norm(hi - lo)) * frame.eye_scale
             overlays.draw(r, frame, wireframe=False, normals=normals, length=length)
             return self._target.read_color()
@@ -126,7 +128,7 @@ class Gallery:
             overlays.release()
             registry.release_all()
 
-    def demonstration(self, scene: Scene, stages: dict[str, str]) -> RenderTargets:
+    def demonstration(self, scene: Scene, stages: dict[str, str]) -> Rendered:
         """Draw `scene` with a demonstration program: the Phong program's lighting
         defines, but these stage files (under shaders/)."""
         r = self.renderer
@@ -138,7 +140,7 @@ class Gallery:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         ctx.disable(moderngl.CULL_FACE)
-        frame = r.frame(w / h)
+        frame = r.frame(None, w / h)
         lights = group_lights(frame.lights)
         # diagnostic: the demonstration reads its position target back (the covered pixels)
         keys = object_keys(scene, lights, "phong", diagnostic=True)
@@ -152,8 +154,8 @@ class Gallery:
             ctx.front_face = "cw" if of.mirrored else "ccw"
             gpu.vao(program, key.layout).render(moderngl.TRIANGLES)
         ctx.front_face = "ccw"
-        return RenderTargets(color=self._target.read_color(), position=self._target.read_float(1),
-                             normal=self._target.read_float(2))
+        return Rendered(self._target.read_color(), DrawStats(), position=self._target.read_float(1),
+                        normal=self._target.read_float(2))
 
     def release(self) -> None:
         self._target.release()

@@ -1,11 +1,13 @@
-"""The shading renderer: draws a scene in one mode into a given moderngl context.
+"""The shading renderer: draws a loaded scene as a DrawRequest asks, into a given context.
 
-It never creates a context (the headless module and the viewer do), so the
-same drawing code runs in CI and in a window.
+It never creates a context (the platforms do), so the same drawing code runs in CI and
+in a window. Its public surface is small: `load(scene)`, then `draw(request)` into the
+bound framebuffer or `render(request)` offscreen (app/render/request.py says what a
+request holds), `frame(camera, aspect)` for the matrices a draw uses, `keys(request)`
+for the programs it would use, `max_size()` and `release()`.
 """
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from __future__ import annotations
 
 import moderngl
 import numpy as np
@@ -15,11 +17,17 @@ from app.geometry.mesh import Mesh
 from app.render.clip import EyeDraw
 from app.render.gpu_mesh import GpuMesh
 from app.render.programs import ProgramCache
+from app.render.request import (
+    COVERAGE,
+    DrawRequest,
+    DrawStats,
+    Rendered,
+    RenderOptions,
+    object_modes,
+)
 from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object, set_values
 from app.render.variants import (
-    FLAT_PATHS,
-    SHADER_KINDS,
     ProgramKey,
     Structure,
     fast_normalizations,
@@ -28,39 +36,12 @@ from app.render.variants import (
     uber_uniforms,
 )
 from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
-from app.scene.contract import MODES, Camera, Material, Scene
-from app.scene.frame import EyeLight, Frame, ObjectFrame, frame_camera, prepare_frame
+from app.scene.contract import Camera, Material, Scene
+from app.scene.frame import EyeLight, Frame, ObjectFrame, framing_camera, prepare_frame, world_points
 from app.scene.object_mesh import object_mesh, scene_notes
 
-
-@dataclass
-class RenderTargets:
-    """One render read back: the image and the float inputs the equation used."""
-
-    color: np.ndarray     # (H, W, 3) uint8, row 0 at the top
-    position: np.ndarray  # (H, W, 4) float32 eye-space position, w = 1 where covered
-    normal: np.ndarray    # (H, W, 4) float32 unit normal used, w = face index (flat)
-
-    @property
-    def covered(self) -> np.ndarray:
-        """Pixels some triangle covers."""
-        return self.position[..., 3] > 0
-
-
-@dataclass
-class DrawStats:
-    """What the last draw cost, in lighting evaluations and geometry."""
-
-    mode: str = ""
-    faces: int = 0
-    vertices: int = 0
-    fragments: int = 0    # samples that passed the depth test (occlusion query)
-    evaluations: int = 0  # of the lighting equation, per light loop
-    per: str = ""         # what one evaluation is for: face, vertex or fragment
-
-
-# One shading mode for every object, or one per object in object order (adaptive quality).
-Modes = str | Sequence[str]
+# What one draw of an object needs: its structure, program key and program.
+Draw = tuple[Structure, ProgramKey, moderngl.Program]
 
 
 def _set_object_uniforms(program: moderngl.Program, s: Structure, of: ObjectFrame,
@@ -73,178 +54,167 @@ def _set_object_uniforms(program: moderngl.Program, s: Structure, of: ObjectFram
 class Renderer:
     """Flat, Gouraud and Phong programs over the same GPU meshes.
 
-    `shaders` is "specialised" (a program generated for each scene structure,
-    app/render/variants.py) or "uber" (one program per mode, structure in uniforms);
-    it may be changed between draws. `active_keys` are the program keys of the
-    last draw, in object order without repeats, and `lights` its eye-space
-    lights (for a HUD, which then needs no frame of its own). `programs` is the
-    context's shared program cache for `shader_dir` (app/render/programs.py), held
-    until `release()`; a viewer compiles its overlay programs in it too.
+    `options` (RenderOptions: the shader kind, the flat path, the memory budget) may be
+    replaced between draws. After a draw, `stats` is what it cost, `active_keys` its
+    program keys (object order, no repeats) and `lights` its eye-space lights (for a HUD).
+    `programs` is the context's shared program cache for `shader_dir`
+    (app/render/programs.py), held until `release()`; a viewer compiles its overlays there.
     """
 
-    def __init__(self, ctx: moderngl.Context, shader_dir=None, shaders: str = "specialised",
-                 max_memory: int | None = None, flat_path: str = "vertex") -> None:
-        if shaders not in SHADER_KINDS:
-            raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
+    def __init__(self, ctx: moderngl.Context, shader_dir=None,
+                 options: RenderOptions | None = None) -> None:
         self.ctx = ctx
-        self.shaders = shaders
-        if flat_path not in FLAT_PATHS:
-            raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
-        self.flat_path = flat_path  # FLAT_PATHS (app/render/variants.py): where flat lights a face
+        self.options = options or RenderOptions()
         self.active_keys: list[ProgramKey] = []
         self.lights: list[EyeLight] = []  # the last draw's eye-space lights, in upload order
         self.programs = ProgramCache.shared(ctx, shader_dir)
         self._holding = True
         self._generation = self.programs.generation  # the programs our vertex arrays are for
         self.scene: Scene | None = None
-        self.camera: Camera | None = None
+        self.scene_camera: Camera | None = None  # the scene's camera, or its framing (load)
         self.meshes: list[Mesh] = []
         self.notes: list[str] = []  # the last load's (app.scene.object_mesh.scene_notes), for the user
         self.gpu_meshes: list[GpuMesh] = []
         self._borrowed = False  # gpu_meshes are another renderer's (load's `borrow`)
         self.stats = DrawStats()
-        # bytes a scene and its image may need (app/scene/budget.py); None: half of what is free
-        self.max_memory = default_limit() if max_memory is None else max_memory
         self._mesh_bytes = 0
         self._target: OffscreenTarget | None = None
         self._query = ctx.query(samples=True)
         # objects the float32 pipeline cannot carry this frame (narrow views): app/render/clip.py
         self.eye_draw = EyeDraw(ctx, self.programs)
 
+    @property
+    def max_memory(self) -> int | None:
+        """Bytes a scene and its images may need: the options', or half of what is free now."""
+        return default_limit() if self.options.max_memory is None else self.options.max_memory
+
     # ------------------------------------------------------------ scene
 
     def load(self, scene: Scene, borrow: list[GpuMesh] | None = None) -> None:
-        """Build the meshes of `scene` (CPU then GPU) and choose its camera. With `borrow`,
-        draw those, already built for the scene's objects (another renderer's, which keeps
-        them: releasing this one leaves them), and build nothing."""
-        need = estimate(scene)  # before building anything: refuse what cannot fit
-        check_budget(need, self.max_memory, scene.source)
+        """Build the meshes of `scene` (CPU, then GPU at first draw) and its camera. With
+        `borrow`, draw those, already built for the scene's objects (another renderer's,
+        which keeps them: releasing this one leaves them), and build nothing. Raises
+        ShadelabError (memory budget, meshes), SceneError or MeshError; on error the
+        previous scene stays loaded."""
+        check_budget(estimate(scene), self.max_memory, scene.source)  # before building anything
         if borrow is not None and len(borrow) != len(scene.objects):
             raise ValueError(f"borrow {len(borrow)} meshes for {len(scene.objects)} objects")
         meshes = [g.mesh for g in borrow] if borrow is not None else [
             object_mesh(obj, scene.source, f"object[{i}].mesh") for i, obj in enumerate(scene.objects)]
         self._release_meshes()
-        self.scene, self.meshes, self._mesh_bytes = scene, meshes, need.meshes
+        self.scene, self.meshes, self._mesh_bytes = scene, meshes, estimate(scene).meshes
         self.notes = scene_notes(scene, meshes)
         # GpuMesh uploads on first draw, so loading costs no GPU memory until then.
         self.gpu_meshes = list(borrow) if borrow is not None else [
             GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
         self._borrowed = borrow is not None
-        self.camera = scene.camera or self.framing_camera()
+        w, h = scene.render.size
+        self.scene_camera = scene.camera or framing_camera(self.world_points(), w / h)
 
-    def framing_camera(self) -> Camera:
-        """A camera that frames every object of the loaded scene."""
-        lo, hi = self.world_bounds()
-        return frame_camera(lo, hi)
+    def world_points(self) -> np.ndarray:
+        """Every vertex of the loaded scene in world space."""
+        return world_points(self.scene, [m.positions for m in self.meshes])
 
     def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """World-space axis-aligned bounds of all objects."""
-        frame = prepare_frame(self.scene, self._any_camera(), 1.0)
-        corners = []
-        for mesh, of in zip(self.meshes, frame.objects, strict=True):
-            p = mesh.positions @ of.model[:3, :3].T + of.model[:3, 3]
-            corners += [p.min(axis=0), p.max(axis=0)]
-        return np.min(corners, axis=0), np.max(corners, axis=0)
+        """World-space axis-aligned bounds of all objects (finite vertices)."""
+        p = self.world_points()
+        p = p[np.isfinite(p).all(axis=1)]
+        return p.min(axis=0), p.max(axis=0)
 
-    def _any_camera(self) -> Camera:
-        return self.camera or Camera(eye=np.array([0.0, 0.0, 1.0]), target=np.zeros(3),
-                                     up=np.array([0.0, 1.0, 0.0]))
-
-    def frame(self, aspect: float) -> Frame:
-        """Matrices and eye-space lights for the current camera."""
-        return prepare_frame(self.scene, self.camera, aspect)
+    def frame(self, camera: Camera | None, aspect: float) -> Frame:
+        """Matrices and eye-space lights for `camera` (None: `scene_camera`) at `aspect`."""
+        return prepare_frame(self.scene, camera or self.scene_camera, aspect)
 
     # ------------------------------------------------------------ drawing
 
-    def draw(self, mode: Modes, width: int, height: int, count_fragments: bool = False,
-             origin: tuple[int, int] = (0, 0), diagnostic: bool = False,
-             part: tuple[int, int] = (0, 1)) -> DrawStats:
-        """Draw the scene into the bound framebuffer, in the viewport at `origin` of this size.
-
-        `mode` is one mode for all objects or a sequence of one per object. The
-        caller binds and clears the framebuffer; the aspect ratio is width / height.
-        `count_fragments` runs an occlusion query per object (DrawStats.fragments);
-        `diagnostic` draws with the programs that also write the position and normal
-        targets (attachments 1 and 2, RenderTargets): both cost time, so only callers
-        that read them ask. `part` = (k, n) draws the k-th of n equal runs of each object's
-        faces (in index order): n such draws into one framebuffer, cleared once, give one
-        whole draw's pixels and work, so a caller can spread a heavy frame over units.
-        """
-        modes = self._object_modes(mode)
-        if not 0 <= part[0] < part[1]:
-            raise ValueError(f"part must be (k, n) with 0 <= k < n, got {part}")
-        if diagnostic and part != (0, 1):  # gl_PrimitiveID restarts in each draw: face indices
-            raise ValueError("a diagnostic draw is drawn whole (its face indices count per draw)")
-        if width < 1 or height < 1:
-            raise ValueError(f"viewport must be at least 1x1, got {width}x{height}")
+    def draw(self, request: DrawRequest) -> DrawStats:
+        """Draw the scene as `request` asks into the bound framebuffer, in the viewport at its
+        origin of its size; the caller binds and clears. Returns (and keeps in `stats`) what
+        it cost. Raises ValueError for modes that do not fit the scene."""
+        size = self._size(request)
+        if size[0] < 1 or size[1] < 1:
+            raise ValueError(f"viewport must be at least 1x1, got {size[0]}x{size[1]}")
         ctx = self.ctx
-        ctx.viewport = (*origin, width, height)
+        ctx.viewport = (*request.origin, *size)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="  # equal depths (a tiny near rounds far ones to 1.0) draw in order
         ctx.disable(moderngl.CULL_FACE)
         ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION  # the flat layout's own vertex
-        frame = self.frame(width / height)
-        lights = group_lights(frame.lights)  # the order the programs' light loops expect
-        self.lights = lights
-        draws = self._programs_for(modes, lights, diagnostic, frame)
-        fragments = self._draw_objects(draws, frame, lights, count_fragments, part)
+        frame = self.frame(request.camera, size[0] / size[1])
+        modes = object_modes(self._modes(request), len(self.scene.objects))
+        draws = self._programs(request, frame, modes)
+        fragments = self._draw_objects(draws, frame, request)
         ctx.front_face = "ccw"
         self.stats = self._stats(modes, fragments)
         return self.stats
 
-    def compiled(self, mode: Modes, size: tuple[int, int]) -> bool:
-        """Whether every program a draw in `mode` at `size` uses is compiled already."""
-        return all(self.programs.has(key.spec) for _, key in self._prepared(mode, size, False))
+    def keys(self, request: DrawRequest) -> list[ProgramKey]:
+        """Per object, the program key a draw of `request` would use now (nothing is drawn
+        or compiled): what a caller preparing a draw ahead compiles and uploads for."""
+        size = self._size(request)
+        frame = self.frame(request.camera, size[0] / size[1])
+        modes = object_modes(self._modes(request), len(self.scene.objects))
+        return [key for _, key in self._keys(request, frame, modes)]
 
-    def compile(self, mode: Modes, size: tuple[int, int]) -> None:
-        """Compile (the first time their keys are seen) the programs a draw in `mode` at `size`
-        would use, drawing nothing: a caller spreading work over frames pays the GLSL compile
-        apart from the driver's first draw of them (`warm_up`)."""
-        self._prepared(mode, size, True)
+    def render(self, request: DrawRequest) -> Rendered | None:
+        """Render offscreen as `request` asks and read back colour, plus coverage or the float
+        targets if asked (both single-sampled). With a part (k, n), part 0 clears, each part
+        draws its run, the last reads back and the others return None: n calls in a row give
+        the whole render. Raises ShadelabError for a size or memory the driver or the budget
+        cannot take."""
+        size = self._size(request)
+        single = request.diagnostic or COVERAGE in request.outputs
+        samples = 0 if single else (self.scene.render.samples if request.samples is None
+                                    else request.samples)
+        target = self._offscreen(size, samples, floats=request.diagnostic)
+        if request.part[0] == 0:
+            target.clear(self.scene.render.background)
+        else:
+            target.fbo.use()
+        stats = self.draw(request)
+        if request.part[0] != request.part[1] - 1:
+            return None
+        if request.diagnostic:
+            return Rendered(target.read_color(), stats, position=target.read_float(1),
+                            normal=target.read_float(2))
+        if COVERAGE in request.outputs:  # every program writes alpha 1, the clear 0
+            rgba = target.read_rgba()
+            return Rendered(rgba[..., :3].copy(), stats, coverage=rgba[..., 3] > 0)
+        return Rendered(target.read_color(), stats)
 
-    def _prepared(self, mode: Modes, size: tuple[int, int], compile: bool) -> list[tuple]:
-        """A draw's (structure, key) per object at `size`, or with `compile` its (structure,
-        key, program), compiling new programs: what `draw` would use, drawing nothing."""
-        frame = self.frame(size[0] / size[1])
-        lights, modes = group_lights(frame.lights), self._object_modes(mode)
-        if compile:
-            return self._programs_for(modes, lights, False, frame)
-        return self._keys_for(modes, lights, False, frame)
+    def _size(self, request: DrawRequest) -> tuple[int, int]:
+        if self.scene is None:
+            raise RuntimeError("Renderer.load(scene) must be called before drawing")
+        return tuple(int(v) for v in (request.size or self.scene.render.size))
 
-    def _object_modes(self, mode: Modes) -> list[str]:
-        """One mode per object, each checked."""
-        count = len(self.scene.objects)
-        modes = [mode] * count if isinstance(mode, str) else list(mode)
-        if len(modes) != count:
-            raise ValueError(f"{len(modes)} modes for {count} objects")
-        for m in modes:
-            if m not in MODES:
-                raise ValueError(f"unknown shading mode {m!r}; expected one of {', '.join(MODES)}")
-        return modes
+    def _modes(self, request: DrawRequest):
+        return request.modes or self.scene.render.mode
 
-    def _programs_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool,
-                      frame: Frame) -> list[tuple[Structure, ProgramKey, moderngl.Program]]:
-        """Each object's structure and program in its mode (compiled the first time its key is
-        seen), normalising branch-free what this frame proves in range (fast_normalizations)."""
+    def _programs(self, request: DrawRequest, frame: Frame, modes: list[str]) -> list[Draw]:
+        """Each object's structure, key and program (compiled the first time its key is seen)."""
         if self._generation != self.programs.generation:  # reloaded, maybe by another holder
             for gpu in self.gpu_meshes:
                 gpu.forget_all()
             self._generation = self.programs.generation
-        pairs = self._keys_for(modes, lights, diagnostic, frame)
+        pairs = self._keys(request, frame, modes)
+        self.lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, key, self.programs.get(key.spec)) for s, key in pairs]
 
-    def _keys_for(self, modes: list[str], lights: list[EyeLight], diagnostic: bool,
-                  frame: Frame) -> list[tuple[Structure, ProgramKey]]:
-        """Each object's structure and program key in its mode, this frame."""
-        by_mode = {m: object_keys(self.scene, lights, m, self.shaders, diagnostic, self.flat_path,
-                                  self._fast(m, frame)) for m in dict.fromkeys(modes)}
+    def _keys(self, request: DrawRequest, frame: Frame, modes: list[str]
+              ) -> list[tuple[Structure, ProgramKey]]:
+        """Each object's structure and program key in its mode, this frame, normalising
+        branch-free what the frame proves in range (fast_normalizations)."""
+        lights, o = group_lights(frame.lights), self.options
+        multisampled = self.scene.render.samples > 0 or self._bound_multisampled()
+        by_mode = {m: object_keys(self.scene, lights, m, o.shaders, request.diagnostic,
+                                  o.flat_path, self._fast(m, frame, multisampled))
+                   for m in dict.fromkeys(modes)}
         return [by_mode[m][i] for i, m in enumerate(modes)]
 
-    def _fast(self, mode: str, frame: Frame) -> list[frozenset[str]]:
+    def _fast(self, mode: str, frame: Frame, multisampled: bool) -> list[frozenset[str]]:
         """Per object, the vectors its `mode` program may normalise branch-free this frame."""
-        multisampled = self.scene.render.samples > 0 or self._bound_multisampled()
-        return [fast_normalizations(mode, self.flat_path, frame.view_range, of.normal_floor,
+        return [fast_normalizations(mode, self.options.flat_path, frame.view_range, of.normal_floor,
                                     gpu.interpolation_floor if mode == "phong" else 1.0,
                                     multisampled)
                 for of, gpu in zip(frame.objects, self.gpu_meshes, strict=True)]
@@ -257,40 +227,40 @@ class Renderer:
                        getattr(fbo, "depth_attachment", None)]
         return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
-    def _draw_objects(self, draws: list[tuple[Structure, ProgramKey, moderngl.Program]],
-                      frame: Frame, lights: list[EyeLight], count_fragments: bool,
-                      part: tuple[int, int]) -> list[int]:
+    def _draw_objects(self, draws: list[Draw], frame: Frame, request: DrawRequest) -> list[int]:
         """Draw every object; the samples each passed the depth test with (zeros unless counted)."""
         lit: set[int] = set()
         fragments = []
         for obj, of, gpu, (s, key, program) in zip(self.scene.objects, frame.objects,
                                                    self.gpu_meshes, draws, strict=True):
             if program.glo not in lit:  # lights are per frame: once per program
-                set_lights(program, lights)
+                set_lights(program, self.lights)
                 lit.add(program.glo)
-            _set_object_uniforms(program, s, of, obj.material, lights)
+            _set_object_uniforms(program, s, of, obj.material, self.lights)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
-            if count_fragments:  # per object: a Phong object's evaluations are its fragments
+            uniforms = (s, obj.material, self.lights)
+            if request.count_fragments:  # per object: a Phong object's evaluations are its fragments
                 with self._query:
-                    self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights),
-                                      part)
+                    self._draw_object(gpu, of, frame, (key, program), uniforms, request.part)
                 fragments.append(self._query.samples)
             else:
-                self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights), part)
+                self._draw_object(gpu, of, frame, (key, program), uniforms, request.part)
                 fragments.append(0)
         return fragments
 
-    def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame, key: ProgramKey,
-                     program: moderngl.Program, uniforms: tuple, part: tuple[int, int]) -> None:
+    def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,
+                     program: tuple[ProgramKey, moderngl.Program], uniforms: tuple,
+                     part: tuple[int, int]) -> None:
         """The object's own buffers (`part`'s run of its faces), or where float32 cannot carry
         this view (a narrow fov_y, a huge triangle across a small near), float64 eye space
         clipped on the CPU (all of it, in part 0)."""
+        key, prog = program
         if not self.eye_draw.needed(gpu, of):
             k, n = part
             first, last = k * gpu.face_count // n, (k + 1) * gpu.face_count // n
             if last > first:  # every layout's index buffer holds three indices per face
-                gpu.vao(program, key.layout).render(moderngl.TRIANGLES, vertices=3 * (last - first),
-                                        first=3 * first)
+                gpu.vao(prog, key.layout).render(moderngl.TRIANGLES, vertices=3 * (last - first),
+                                                 first=3 * first)
             return
         if part[0] != 0:
             return
@@ -300,7 +270,7 @@ class Renderer:
             set_lights(p, lights)
             _set_object_uniforms(p, s, of, material, lights)
 
-        self.eye_draw.draw(gpu, of, frame.projection, key, program, configure)
+        self.eye_draw.draw(gpu, of, frame.projection, key, prog, configure)
 
     def _stats(self, modes: list[str], fragments: list[int]) -> DrawStats:
         faces = sum(g.face_count for g in self.gpu_meshes)
@@ -341,72 +311,6 @@ class Renderer:
                 self._target = None
                 raise ShadelabError(f"{self.scene.source}: {exc}") from None
         return t
-
-    def render(self, mode: Modes | None = None, size: tuple[int, int] | None = None,
-               count_fragments: bool = False) -> np.ndarray:
-        """Render offscreen and return an (H, W, 3) uint8 image, row 0 at the top (`mode`: as draw's).
-
-        `count_fragments` fills `stats.fragments` (and Phong's evaluations) by occlusion
-        queries; without it they are 0 and no query runs.
-        """
-        mode, size = self._defaults(mode, size)
-        target = self._offscreen(size, self.scene.render.samples, floats=False)
-        target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=count_fragments)
-        return target.read_color()
-
-    def render_covered(self, mode: Modes | None = None, size: tuple[int, int] | None = None,
-                       part: tuple[int, int] = (0, 1)) -> tuple[np.ndarray, np.ndarray] | None:
-        """Render without multisampling with the drawing programs: the (H, W, 3) uint8 image
-        and the (H, W) pixels some triangle covers (every program writes alpha 1, the clear
-        0). One 8-bit readback, where `render_targets` reads two float targets too. With
-        `part` (draw's), part 0 clears, each draws its run and the last reads (the others
-        return None): n calls in a row give the whole render."""
-        mode, size = self._defaults(mode, size)
-        target = self._offscreen(size, 0, floats=False)
-        if part[0] == 0:
-            target.clear(self.scene.render.background)
-        else:
-            target.fbo.use()
-        self.draw(mode, *size, part=part)
-        if part[0] != part[1] - 1:
-            return None
-        rgba = target.read_rgba()
-        return rgba[..., :3].copy(), rgba[..., 3] > 0
-
-    def upload(self, mode: Modes, size: tuple[int, int]) -> None:
-        """Create every buffer a draw in `mode` at `size` reads (compiling its programs if
-        new), drawing nothing: the flat layout costs about 25 ms at 65k faces on llvmpipe's
-        host, apart from the first draw's compile (`warm_up`)."""
-        draws = self._prepared(mode, size, True)
-        for gpu, (_, key, _) in zip(self.gpu_meshes, draws, strict=True):
-            gpu.upload_for(key.layout)
-
-    def warm_up(self, mode: Modes, size: tuple[int, int]) -> None:
-        """Draw one face of each object, at `size`'s aspect into a 1 x 1 target: llvmpipe
-        compiles a program's variants at its first draw (10-40 ms), and this pays that
-        apart from a heavy frame, at the cost of one face."""
-        target = self._offscreen((1, 1), 0, floats=False)
-        target.clear(self.scene.render.background)
-        faces = max(1, max(g.face_count for g in self.gpu_meshes))
-        self.draw(mode, *size, part=(0, faces))
-        self.ctx.finish()
-
-    def render_targets(self, mode: Modes | None = None,
-                       size: tuple[int, int] | None = None) -> RenderTargets:
-        """Render without multisampling with the diagnostic programs and read back colour,
-        position and normal; counts fragments too (tests and benchmarks read both)."""
-        mode, size = self._defaults(mode, size)
-        target = self._offscreen(size, 0, floats=True)
-        target.clear(self.scene.render.background)
-        self.draw(mode, *size, count_fragments=True, diagnostic=True)
-        return RenderTargets(color=target.read_color(), position=target.read_float(1),
-                             normal=target.read_float(2))
-
-    def _defaults(self, mode: Modes | None, size: tuple[int, int] | None) -> tuple[Modes, tuple]:
-        if self.scene is None:
-            raise RuntimeError("Renderer.load(scene) must be called before rendering")
-        return mode or self.scene.render.mode, tuple(size or self.scene.render.size)
 
     # ------------------------------------------------------------ lifetime
 

@@ -30,7 +30,6 @@ from app.render.programs import ProgramSpec, program_spec
 from app.scene.contract import MAX_LIGHTS, Material
 from app.scene.frame import FAST_NORMALIZE_RANGE, LIGHT_CODES, EyeLight
 
-SHADER_KINDS = ("specialised", "uber")
 # The stages of each shading mode: where the lighting equation runs differs.
 STAGES: dict[str, dict[str, str]] = {
     "flat": {"vertex_shader": "flat.vert", "fragment_shader": "flat.frag"},
@@ -41,10 +40,6 @@ STAGES: dict[str, dict[str, str]] = {
 }
 # Modes whose programs read the vertex normal (flat derives the face normal).
 _READS_NORMALS = ("gouraud", "phong")
-# Where flat shading evaluates the equation once per face: the vertex shader on each
-# face's own vertex of the mesh's flat layout (app/render/gpu_mesh.py), or a geometry
-# shader over the shared buffers (no extra memory). See FLAT_PATH_DEFAULT.
-FLAT_PATHS = ("vertex", "geometry")
 # Vectors the CPU can prove, per frame, to be 0 or of a length in FAST_NORMALIZE_RANGE, so
 # the shader may normalise them branch-free (lighting.glsl fast_normalize): the view
 # vector V = -P of a Phong fragment, and the normal N of a Gouraud vertex, a flat face
@@ -175,12 +170,9 @@ def program_key(mode: str, s: Structure, shaders: str = "specialised",
                 normal_encoding: str = "float32", diagnostic: bool = False,
                 flat_path: str = "vertex", fast: frozenset[str] = frozenset()) -> ProgramKey:
     """The cache key of the program drawing structure `s` in `mode` with these shaders
-    (`diagnostic`: writing the position and normal targets too; `flat_path`: FLAT_PATHS;
-    `fast`: what `fast_normalizations` proved)."""
-    if shaders not in SHADER_KINDS:
-        raise ValueError(f"unknown shaders {shaders!r}; expected one of {', '.join(SHADER_KINDS)}")
-    if flat_path not in FLAT_PATHS:
-        raise ValueError(f"unknown flat path {flat_path!r}; expected one of {', '.join(FLAT_PATHS)}")
+    (`diagnostic`: writing the position and normal targets too; `flat_path`: FLAT_PATHS,
+    app/render/request.py, where RenderOptions checks both; `fast`: what
+    `fast_normalizations` proved)."""
     encoding = normal_encoding if mode in _READS_NORMALS else None
     common = dict(normal_encoding=encoding, diagnostic=diagnostic,
                   flat_path=flat_path if mode == "flat" else None, fast=frozenset(fast))

@@ -33,6 +33,11 @@ FAR_LIGHT = 1e18
 # rounding: dot(v, v) does not overflow (|v| < 1.8e19), and the squares of components that
 # flush to 0 (each < 1.2e-38) lose less than 2^-24 of it (|v| > 6e-16); a factor 10 spare.
 FAST_NORMALIZE_RANGE = (1e-14, 1e18)
+# Framing (framing_camera): the share of each half of the image left empty around the
+# scene, so it never touches the border; seen from the front (+Z) and a little above, so
+# the top shows, as in a product shot.
+FRAME_RIM = 0.06
+VIEW_DIRECTION = np.array([0.0, 0.3, 1.0]) / np.linalg.norm([0.0, 0.3, 1.0])
 
 
 @dataclass
@@ -175,19 +180,48 @@ def scene_lights(scene: Scene) -> list[Light]:
     return [light for light in scene.lights if light.enabled]
 
 
-def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray) -> Camera:
-    """A camera (the contract's field of view and up) that frames a world-space bounding box,
-    looking down -z from slightly above."""
+def framing_camera(points: np.ndarray, aspect: float) -> Camera:
+    """The nearest camera looking along VIEW_DIRECTION (the contract's field of view and up)
+    that has every one of `points` (world space; non-finite ones ignored) inside an image of
+    this aspect ratio, FRAME_RIM from its border: the one framing of a scene without a camera,
+    whether it came from a mesh file or a TOML file (docs/meshes.md#framing).
+
+    Fitting the points rather than their bounding sphere keeps a cube or a long part as large
+    as it can be (a sphere would leave a box at two thirds of the frame).
+    """
     camera = Camera()
-    centre = (bounds_min + bounds_max) / 2
-    radius = float(np.linalg.norm(bounds_max - bounds_min)) / 2
+    p = np.asarray(points, dtype=np.float64)
+    p = p[np.isfinite(p).all(axis=1)]
+    centre = (p.min(axis=0) + p.max(axis=0)) / 2
+    radius = float(np.linalg.norm(p - centre, axis=1).max())
     if not radius > 0:  # a point (every axis scaled by 0): any distance the eye can stand off by
         radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
-    distance = radius / np.sin(np.radians(camera.fov_y) / 2) * 1.1
+    right = _unit(np.cross(-VIEW_DIRECTION, camera.up))
+    basis = np.stack([right, np.cross(right, -VIEW_DIRECTION), VIEW_DIRECTION])
+    tan = np.tan(np.radians(camera.fov_y) / 2) * np.array([aspect, 1.0]) * (1 - FRAME_RIM)
+    for _ in range(3):  # fit, then move the target to the middle of the projected extent
+        x, y, z = ((p - centre) @ basis.T).T
+        # point i is inside when |x_i| <= (D - z_i) tan_x, and the same for y; and before the eye
+        distance = float(max((z + np.abs(x) / tan[0]).max(), (z + np.abs(y) / tan[1]).max(),
+                             z.max() + 0.1 * radius))
+        seen = np.stack([x, y], axis=1) / (distance - z)[:, None]  # tangents of the view angles
+        centre = centre + (seen.max(axis=0) + seen.min(axis=0)) / 2 * distance @ basis[:2]
     camera.target = centre
-    camera.eye = centre + _unit(np.array([0.0, 0.35, 1.0])) * distance
-    camera.near, camera.far = max(distance - radius * 1.5, distance * 1e-3), distance + radius * 1.5
+    camera.eye = centre + VIEW_DIRECTION * distance
+    camera.near = (distance - float(z.max())) * 0.9
+    camera.far = (distance - float(z.min())) * 1.1
     return camera
+
+
+def world_points(scene: Scene, positions: list[np.ndarray]) -> np.ndarray:
+    """Every object's mesh vertices (`positions`, in object order) in world space."""
+    parts = [np.asarray(p, dtype=np.float64) @ model[:3, :3].T + model[:3, 3]
+             for p, model in zip(positions, _models(scene), strict=True)]
+    return np.concatenate(parts) if parts else np.zeros((1, 3))
+
+
+def _models(scene: Scene) -> list[np.ndarray]:
+    return [model_matrix(o.translate, o.rotate, o.scale) for o in scene.objects]
 
 
 def prepare_frame(scene: Scene, camera: Camera, aspect: float) -> Frame:

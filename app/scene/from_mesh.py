@@ -17,22 +17,18 @@ from app.geometry.mesh_io import load_mesh_file
 from app.resources import default_scene_path
 from app.scene.contract import (
     UP_AXES,
-    Camera,
     Light,
     Material,
     RenderSettings,
     Scene,
     SceneObject,
 )
+from app.scene.frame import framing_camera
 from app.scene.object_mesh import reoriented
 
 # Computed normals keep edges sharper than this (the auto-smooth default of DCC tools),
 # so CAD parts keep their edges and scanned or subdivided surfaces stay smooth.
 MESH_CREASE_ANGLE = 30.0
-# The part of each half of the image left empty around the mesh, so it never touches the border.
-FRAME_RIM = 0.06
-# The view is from the front (+Z) and a little above: the top shows, as in a product shot.
-VIEW_DIRECTION = np.array([0.0, 0.3, 1.0]) / np.linalg.norm([0.0, 0.3, 1.0])
 
 
 def _unit(v: list[float]) -> np.ndarray:
@@ -57,37 +53,6 @@ def mesh_material() -> Material:
                     specular=np.full(3, 0.35), shininess=48.0)
 
 
-def framing_camera(positions: np.ndarray, size: tuple[int, int]) -> Camera:
-    """The nearest camera, looking along VIEW_DIRECTION at the bounding box's centre, that has
-    every vertex inside the image of this size, a FRAME_RIM from the border.
-
-    Fitting the vertices rather than their bounding sphere keeps a cube or a long
-    part as large as it can be (a sphere would leave a box at two thirds of the frame).
-    """
-    camera = Camera()
-    p = positions[np.isfinite(positions).all(axis=1)]
-    centre = (p.min(axis=0) + p.max(axis=0)) / 2
-    radius = float(np.linalg.norm(p - centre, axis=1).max())
-    if not radius > 0:  # a single point: any small distance
-        radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
-    right = np.cross(-VIEW_DIRECTION, camera.up)
-    right /= np.linalg.norm(right)
-    basis = np.stack([right, np.cross(right, -VIEW_DIRECTION), VIEW_DIRECTION])
-    tan = np.tan(np.radians(camera.fov_y) / 2) * np.array([size[0] / size[1], 1.0]) * (1 - FRAME_RIM)
-    for _ in range(3):  # fit, then move the target to the middle of the projected extent
-        x, y, z = ((p - centre) @ basis.T).T
-        # vertex i is inside when |x_i| <= (D - z_i) tan_x, and the same for y; and before the eye
-        distance = float(max((z + np.abs(x) / tan[0]).max(), (z + np.abs(y) / tan[1]).max(),
-                             z.max() + 0.1 * radius))
-        seen = np.stack([x, y], axis=1) / (distance - z)[:, None]  # tangents of the view angles
-        centre = centre + (seen.max(axis=0) + seen.min(axis=0)) / 2 * distance @ basis[:2]
-    camera.target = centre
-    camera.eye = centre + VIEW_DIRECTION * distance
-    camera.near = (distance - float(z.max())) * 0.9
-    camera.far = (distance - float(z.min())) * 1.1
-    return camera
-
-
 def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = None) -> Scene:
     """The default scene for one mesh file, for an image of `size` (default: the contract's)."""
     path = Path(path)
@@ -95,7 +60,7 @@ def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = N
     obj = SceneObject(mesh=path.name, base_dir=Path(path.absolute().parent), up=up,
                       crease_angle=MESH_CREASE_ANGLE, material=mesh_material())
     mesh = reoriented(load_mesh_file(path), up)
-    camera = framing_camera(mesh.positions, render.size)
+    camera = framing_camera(mesh.positions, render.size[0] / render.size[1])
     return Scene(objects=[obj], lights=mesh_lights(), camera=camera, render=render,
                  source=str(path),
                  notes=[*mesh.notes, *_notes(path.name, mesh.unused, mesh.normals is None)])

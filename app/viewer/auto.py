@@ -26,6 +26,7 @@ from app.adaptive.choose import DEFAULT_BUDGET
 from app.adaptive.session import Decision, Session, Step, Timer, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.scene.contract import MODES, Camera, Scene
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 from app.viewer.scene_file import Notes
@@ -55,19 +56,21 @@ class OwnFrames:
         self.size = (1, 1)
         self._fbo: tuple | None = None  # (size, framebuffer, its renderbuffers)
 
-    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple,
+    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple, camera: Camera | None = None,
                  part: tuple[int, int] = (0, 1)) -> dict[Hashable, dict[str, float]]:
         if part != (0, 1) and self.frames != 1:
             raise ValueError("a part of a frame is timed once: frames must be 1")
         fbo = self._framebuffer()
-        return {key: {m: self._median(fbo, r, m, part) for m in modes}
+        return {key: {m: self._median(fbo, r, DrawRequest(m, self.size, camera, part=part))
+                      for m in modes}
                 for key, r in renderers.items()}
 
-    def overhead(self, renderer: Renderer) -> float:
+    def overhead(self, renderer: Renderer, camera: Camera | None = None) -> float:
         """The median ms of a frame drawing one face of each of `renderer`'s objects at
         `size`: what every frame costs however little it draws."""
         faces = max(1, min(g.face_count for g in renderer.gpu_meshes))
-        return self._median(self._framebuffer(), renderer, MODES[0], (0, faces), frames=5)
+        request = DrawRequest(MODES[0], self.size, camera, part=(0, faces))
+        return self._median(self._framebuffer(), renderer, request, frames=5)
 
     def _framebuffer(self) -> moderngl.Framebuffer:
         """One offscreen framebuffer at `size`, kept while the size stays."""
@@ -83,16 +86,15 @@ class OwnFrames:
                 obj.release()
         self._fbo = None
 
-    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, mode: str,
-                part: tuple[int, int], frames: int | None = None) -> float:
-        w, h = self.size
+    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, request: DrawRequest,
+                frames: int | None = None) -> float:
         fbo.use()
         times = []
         for _ in range(frames or self.frames):
             start = time.perf_counter()
-            if part[0] == 0:
+            if request.part[0] == 0:
                 fbo.clear(depth=1.0)
-            r.draw(mode, w, h, part=part)
+            r.draw(request)
             self.ctx.finish()
             times.append((time.perf_counter() - start) * 1e3)
         return statistics.median(times)

@@ -1,6 +1,7 @@
 """Orbit, pan and zoom on the renderer's Camera (eye, target, up), in float64.
 
-The renderer reads `renderer.camera` every frame, so these functions only
+The viewer passes `orbit.camera` to every draw (app/render/request.py), so these
+functions only
 change that dataclass. Angles are per pixel of mouse motion in window
 (screen) coordinates, so a drag feels the same on HiDPI screens.
 """

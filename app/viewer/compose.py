@@ -1,7 +1,8 @@
 """The composition of a frame: the scene in one, three (split) or a difference view,
 the mesh overlays, then the HUD (light glyphs and text), into whatever framebuffer is current.
 
-Owns the overlay GL objects; all shading is `Renderer.draw`, unchanged.
+Owns the overlay GL objects; all shading is `Renderer.draw`, unchanged. The camera is
+passed in (the controller's orbit camera): each panel's is derived from it, per draw.
 """
 
 import dataclasses
@@ -11,7 +12,8 @@ import moderngl
 import numpy as np
 
 from app.render.programs import ProgramCache
-from app.render.renderer import DrawStats, Modes, Renderer
+from app.render.renderer import Renderer
+from app.render.request import DrawRequest, DrawStats, Modes
 from app.scene.contract import MODES, Camera
 from app.viewer.glstate import GLRegistry
 from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs
@@ -63,14 +65,16 @@ class FrameComposer:
         try:
             target.fbo.use()
             for mode in MODES:
-                renderer.draw(mode, 2, 2)
+                renderer.draw(DrawRequest(mode, (2, 2)))
         finally:
             target.release()
 
     def draw_view(self, renderer: Renderer, state: ViewState, screen: moderngl.Framebuffer,
-                  size: tuple[int, int], modes: Modes | None = None) -> list[DrawStats]:
-        """Clear `screen` to the scene's background and draw the 3D view; the draws' stats.
-        `modes` (one per object: auto) replaces the state's mode in the single view."""
+                  size: tuple[int, int], camera: Camera, modes: Modes | None = None
+                  ) -> list[DrawStats]:
+        """Clear `screen` (of `size`) to the scene's background and draw the 3D view as
+        `camera` sees it; the draws' stats. `modes` (one per object: auto) replaces the
+        state's mode in the single view."""
         w, h = size
         screen.viewport = (0, 0, w, h)
         screen.use()
@@ -78,14 +82,15 @@ class FrameComposer:
         screen.clear(*background, 1.0, depth=1.0)
         count = state.hud  # fragment counts need an occlusion query: only when shown
         if state.view == "split":
-            return self._draw_split(renderer, state, screen, size, count)
+            return self._draw_split(renderer, state, screen, size, camera, count)
         if state.view == "difference":
-            return [self.difference.draw(renderer, state.mode, screen, (0, 0, w, h),
-                                         background, count)]
-        return [self._draw_panel(renderer, state, modes or state.mode, (0, 0, w, h), count)]
+            request = DrawRequest(state.mode, (w, h), camera, count_fragments=count)
+            return [self.difference.draw(renderer, request, screen, background)]
+        request = DrawRequest(modes or state.mode, (w, h), camera, count_fragments=count)
+        return [self._draw_panel(renderer, state, request)]
 
     def draw_hud(self, renderer: Renderer, state: ViewState, layout: HudLayout,
-                 size: tuple[int, int]) -> None:
+                 size: tuple[int, int], camera: Camera) -> None:
         """The text boxes, then the light glyphs of each view over them (a light moved
         behind the status must stay visible)."""
         lo, hi = self.scene_bounds
@@ -94,45 +99,41 @@ class FrameComposer:
         selected = state.light % len(lights) if lights else -1
         self.hud.draw(layout, size, self.difference.draw_legend)
         self.last_glyphs = []
-        for rect, camera in self.views(renderer, state, size):
-            glyphs = light_glyphs(renderer.scene, camera, rect[2:], selected, centre, radius)
+        for rect, view_camera in self.views(state, size, camera):
+            glyphs = light_glyphs(renderer.scene, view_camera, rect[2:], selected, centre, radius)
             self.glyphs.draw(glyphs, rect, size)
             self.last_glyphs.append((rect, glyphs))
 
-    def views(self, renderer: Renderer, state: ViewState, size: tuple[int, int]
+    def views(self, state: ViewState, size: tuple[int, int], camera: Camera
               ) -> list[tuple[Rect, Camera]]:
         """Each 3D view on screen (GL viewport rect) and the camera it is drawn with."""
         if state.view != "split":
-            return [((0, 0, *size), renderer.camera)]
-        return [(rect, panel_camera(renderer.camera, size, rect[2:]))
+            return [((0, 0, *size), camera)]
+        return [(rect, panel_camera(camera, size, rect[2:]))
                 for rect in split_rects(*size) if rect[2] >= 1]
 
     def _draw_split(self, renderer: Renderer, state: ViewState, screen: moderngl.Framebuffer,
-                    size: tuple[int, int], count: bool) -> list[DrawStats]:
+                    size: tuple[int, int], camera: Camera, count: bool) -> list[DrawStats]:
         """Each panel shows all the window would, at the same eye: the modes on the same
         pixels of the scene, not three crops of it."""
         background = [float(c) for c in renderer.scene.render.background]
         screen.clear(*SEPARATOR_COLOR, 1.0, depth=1.0)
         stats = []
-        camera = renderer.camera
-        try:
-            for mode, rect in zip(MODES, split_rects(*size), strict=True):
-                if rect[2] < 1:
-                    continue  # a window narrower than three pixels
-                renderer.camera = panel_camera(camera, size, rect[2:])
-                screen.clear(*background, 1.0, depth=1.0, viewport=rect)
-                stats.append(self._draw_panel(renderer, state, mode, rect, count))
-        finally:
-            renderer.camera = camera  # the orbit camera, which the mouse moves
+        for mode, rect in zip(MODES, split_rects(*size), strict=True):
+            if rect[2] < 1:
+                continue  # a window narrower than three pixels
+            screen.clear(*background, 1.0, depth=1.0, viewport=rect)
+            request = DrawRequest(mode, rect[2:], panel_camera(camera, size, rect[2:]),
+                                  origin=rect[:2], count_fragments=count)
+            stats.append(self._draw_panel(renderer, state, request))
         return stats
 
-    def _draw_panel(self, renderer: Renderer, state: ViewState, mode: Modes, rect: Rect,
-                    count: bool) -> DrawStats:
-        x, y, w, h = rect
-        stats = renderer.draw(mode, w, h, count_fragments=count, origin=(x, y))
+    def _draw_panel(self, renderer: Renderer, state: ViewState, request: DrawRequest) -> DrawStats:
+        stats = renderer.draw(request)
         if state.wireframe or state.normals != "off":
-            self.mesh_overlays.draw(renderer, renderer.frame(w / h), state.wireframe,
-                                    state.normals, self.normal_length)
+            w, h = request.size
+            self.mesh_overlays.draw(renderer, renderer.frame(request.camera, w / h),
+                                    state.wireframe, state.normals, self.normal_length)
         return stats
 
     def release(self) -> None:

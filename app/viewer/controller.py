@@ -92,10 +92,9 @@ class ViewerController:
         self.auto.release()  # the old scene's levels
         self.own_normals = own
         self._file_camera = copy.deepcopy(scene.camera)
-        self.orbit = OrbitCamera(copy.deepcopy(self.renderer.camera))
+        self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera))
         if camera is not None:
             self.orbit.camera = camera
-        self.renderer.camera = self.orbit.camera
         lo, hi = self.renderer.world_bounds()
         self.composer.normal_length = NORMAL_LENGTH * float(np.linalg.norm(hi - lo))
         self.composer.scene_bounds = (lo, hi)
@@ -167,18 +166,17 @@ class ViewerController:
         lo, hi = self.renderer.world_bounds()
         pivot = (lo + hi) / 2
         if light.space == "camera":
-            pivot = (self.renderer.frame(1.0).view @ np.append(pivot, 1.0))[:3]
+            pivot = (self.renderer.frame(self.orbit.camera, 1.0).view @ np.append(pivot, 1.0))[:3]
         return pivot
 
     def rebuild_meshes(self) -> None:
         """Recompute normals with the crease options; the camera and edits stay."""
-        scene, camera = self.renderer.scene, self.orbit.camera
+        scene = self.renderer.scene
         edits.apply_crease(scene, self.own_normals, self.state.crease, self.state.crease_angle)
         try:
             self.renderer.load(scene)
         except ShadelabError as exc:
             self._error(f"normals: {exc}")
-        self.renderer.camera = camera
         self.auto.release()  # levels carry the old normals
 
     def request_screenshot(self, what: str) -> None:
@@ -204,7 +202,7 @@ class ViewerController:
         self.hooks.announce(f"saved scene: {path}")
 
     def reset_camera(self) -> None:
-        self.renderer.camera = self.orbit.reset()
+        self.orbit.reset()
 
     def set_vsync(self, on: bool) -> None:
         self.hooks.set_vsync(on)
@@ -269,7 +267,8 @@ class ViewerController:
         self.status.panels = self._draw_view(screen, now)
         self._maybe_screenshot(screen, "view")
         if self.state.hud:
-            self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size)
+            self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size,
+                                   self.orbit.camera)
         self._maybe_screenshot(screen, "hud")
         self.status.frames += 1
         self._update_title()
@@ -281,14 +280,16 @@ class ViewerController:
         if not (self.state.auto and self.state.view == "single"):
             if not self.state.auto:
                 self.auto.release()
-            return self.composer.draw_view(self.renderer, self.state, screen, self.size)
+            return self.composer.draw_view(self.renderer, self.state, screen, self.size,
+                                           self.orbit.camera)
         self.auto.update(self.renderer.scene, self.orbit.camera, self.size, now)
         drawn = self.auto.drawing()
         if drawn is None:
-            return self.composer.draw_view(self.renderer, self.state, screen, self.size)
+            return self.composer.draw_view(self.renderer, self.state, screen, self.size,
+                                           self.orbit.camera)
         renderer, modes = drawn
-        renderer.camera = self.orbit.camera
-        return self.composer.draw_view(renderer, self.state, screen, self.size, modes)
+        return self.composer.draw_view(renderer, self.state, screen, self.size, self.orbit.camera,
+                                       modes)
 
     def _maybe_screenshot(self, screen: moderngl.Framebuffer, stage: str) -> None:
         if self.shot.stage != stage:

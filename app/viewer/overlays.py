@@ -6,12 +6,15 @@ through a GLRegistry and released by the class that allocated them; the
 overlay programs live in the renderer's program cache, which releases them.
 """
 
+from dataclasses import replace
+
 import moderngl
 import numpy as np
 
 from app.render.attributes import floats, vertex_array
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
-from app.render.renderer import DrawStats, Renderer
+from app.render.renderer import Renderer
+from app.render.request import DrawRequest, DrawStats
 from app.render.uniforms import set_object, set_uniform
 from app.scene.frame import Frame
 from app.viewer.glstate import GLRegistry
@@ -239,16 +242,17 @@ class DifferenceView:
             self._targets = [ColorTarget(self.ctx, size, self.registry) for _ in range(2)]
         return self._targets
 
-    def draw(self, renderer: Renderer, mode: str, screen: moderngl.Framebuffer, rect: Rect,
-             background: np.ndarray, count_fragments: bool) -> DrawStats:
-        """Render `mode` and Phong offscreen, then the heat map into `rect` of `screen`."""
-        x, y, w, h = rect
+    def draw(self, renderer: Renderer, request: DrawRequest, screen: moderngl.Framebuffer,
+             background: np.ndarray) -> DrawStats:
+        """Render `request` and the same in Phong offscreen, then the heat map over all of
+        `screen` (at the origin, of the request's size)."""
+        (x, y), (w, h) = request.origin, request.size
         current, reference = self._ensure((w, h))
         stats = None
-        for target, m in ((current, mode), (reference, "phong")):
+        for target, m in ((current, request.modes), (reference, "phong")):
             target.fbo.use()
             target.fbo.clear(*[float(c) for c in background], 1.0, depth=1.0)
-            drawn = renderer.draw(m, w, h, count_fragments=count_fragments)
+            drawn = renderer.draw(replace(request, modes=m, origin=(0, 0)))
             stats = stats or drawn  # the HUD reports the current mode's draw
         screen.use()
         self.ctx.viewport = (x, y, w, h)

@@ -127,10 +127,10 @@ def program_key_line(c: HudSource) -> str:
     if c.state.view == "difference" and "phong" not in modes:
         modes.append("phong")
     keys = [key for mode in modes for key in scene_keys(renderer.scene, renderer.lights, mode,
-                                                          renderer.shaders)]
+                                                          renderer.options.shaders)]
     if len(keys) == 1:
-        return f"program key ({renderer.shaders}): {keys[0].label}"
-    return f"program keys ({renderer.shaders}): " + " | ".join(_grouped_labels(keys))
+        return f"program key ({renderer.options.shaders}): {keys[0].label}"
+    return f"program keys ({renderer.options.shaders}): " + " | ".join(_grouped_labels(keys))
 
 
 def _grouped_labels(keys: list[ProgramKey]) -> list[str]:

@@ -28,6 +28,7 @@ from app.adaptive.session import Session
 from app.bench.auto_bench import auto_scene
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 from app.scene.parse import parse_scene
 from tests.support import cli
 
@@ -36,12 +37,12 @@ MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}  # per evaluation
 
 
 def work_ms(renderer: Renderer, mode, size=SIZE) -> float:
-    renderer.render(mode, size)
+    renderer.render(DrawRequest(mode, size))
     s = renderer.stats
     return 1e-3 * (s.faces + MODE_WEIGHT.get(s.mode, 1.0) * s.evaluations) + 0.2
 
 
-def work_timer(renderers, modes):
+def work_timer(renderers, modes, camera=None):
     return {k: {m: work_ms(r, m) for m in modes} for k, r in renderers.items()}
 
 
@@ -194,7 +195,7 @@ def test_candidates_the_cost_line_misorders_are_timed_directly(gl_ctx, monkeypat
             return 1.0 + 2e-4 * faces[lv] + (1.5 if lv in ends else 0.0)
         return {"flat": 3.0, "phong": 2.0}[mode] + 3e-4 * faces[lv]
 
-    session.timer = lambda rs, modes: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
+    session.timer = lambda rs, modes, camera=None: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
     monkeypatch.setattr(session, "error", lambda i, c: 0.01 if c.level >= 2 else 0.5)
     monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
     try:
@@ -266,7 +267,7 @@ def test_each_object_is_drawn_in_its_own_mode(gl_ctx):
     r = Renderer(gl_ctx)
     try:
         r.load(scene)
-        targets = r.render_targets(("flat", "phong"), SIZE)
+        targets = r.render(DrawRequest(("flat", "phong"), SIZE, outputs={TARGETS}, count_fragments=True))
         faces = r.gpu_meshes[0].face_count
         right = targets.covered[:, SIZE[0] // 2:]  # the second object's pixels
         # flat lights each of the first's faces once; Phong each fragment of the second that
@@ -279,7 +280,7 @@ def test_each_object_is_drawn_in_its_own_mode(gl_ctx):
         assert len(np.unique(left_n[:, :3].round(5), axis=0)) <= faces
         assert len(np.unique(targets.normal[:, SIZE[0] // 2:][right][:, :3].round(5), axis=0)) > faces
         with pytest.raises(ValueError, match="1 modes for 2 objects"):
-            r.render(("flat",), SIZE)
+            r.render(DrawRequest(("flat",), SIZE))
     finally:
         r.release()
 
@@ -395,7 +396,7 @@ def test_of_candidates_timed_within_tie_the_most_accurate_is_chosen(gl_ctx, monk
         base = {"flat": 5.0, "gouraud": 1.0, "phong": 1.0 + phong_extra}[mode]
         return base * (1.0 + faces[lv] / faces[2]) / 2
 
-    session.timer = lambda rs, modes: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
+    session.timer = lambda rs, modes, camera=None: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
     errors = {"gouraud": 0.03, "phong": 0.01, "flat": 0.5}
     monkeypatch.setattr(session, "error", lambda i, c: errors[c.mode] if c.level >= 2 else 0.5)
     monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
@@ -416,10 +417,10 @@ def test_a_frame_budget_counts_the_frame_overhead_once_not_per_object(gl_ctx):
         "object": [{"mesh": "icosphere", "translate": [x, 0.0, 0.0]} for x in (-1.5, 0.0, 1.5)]})
 
     class Timer:
-        def __call__(self, renderers, modes):
+        def __call__(self, renderers, modes, camera=None):
             return work_timer(renderers, modes)
 
-        def overhead(self, renderer):
+        def overhead(self, renderer, camera=None):
             assert renderer is session.renderers[(0, 0)]
             return 0.2  # work_timer's own constant per frame
 

@@ -18,18 +18,19 @@ from app.adaptive.session import Session
 from app.bench.auto_bench import auto_scene
 from app.reference.raycast import raycast
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 
 SIZE = (200, 150)
 MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}
 
 
-def work_timer(renderers, modes):
+def work_timer(renderers, modes, camera=None):
     """Deterministic: 1e-3 (faces + weight x evaluations) of a real draw (no timed tests)."""
     out = {}
     for key, r in renderers.items():
         out[key] = {}
         for m in modes:
-            r.render(m, (64, 48))
+            r.render(DrawRequest(m, (64, 48)))
             out[key][m] = 1e-3 * (r.stats.faces + MODE_WEIGHT[m] * r.stats.evaluations) + 0.2
     return out
 
@@ -61,7 +62,8 @@ def test_tiled_flip_equals_the_whole_images_flip(gl_ctx, mesh_dir, mesh):
     ~14-px filter reach at 67 ppd) give the whole image's map to float rounding (1e-6)."""
     r = loaded(gl_ctx, auto_scene(mesh, 3.0, 64.0, mesh_dir))
     try:
-        phong, gouraud = r.render("phong", SIZE), r.render("gouraud", SIZE)
+        phong = r.render(DrawRequest("phong", SIZE)).color
+        gouraud = r.render(DrawRequest("gouraud", SIZE)).color
     finally:
         r.release()
     whole, _, _ = flip_evaluator.evaluate(phong.astype(np.float32) / 255,

@@ -316,7 +316,7 @@ def test_timing_interleaves_meshes_in_rounds(monkeypatch):
 
     drawn = []
     timer = object.__new__(FrameTimer)  # no GL: frame() is replaced
-    monkeypatch.setattr(FrameTimer, "frame", lambda self, mode, renderer=None:
+    monkeypatch.setattr(FrameTimer, "frame", lambda self, mode, renderer=None, camera=None:
                         drawn.append((renderer, mode)) or (float(len(drawn)), 0.0))
     blocks = []
     times = timer.time_interleaved({"a": "A", "b": "B"}, ("flat", "phong"), frames=7, warmup=2, rounds=3,

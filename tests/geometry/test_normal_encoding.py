@@ -7,6 +7,7 @@ import pytest
 from app.errors import SceneError
 from app.geometry import normal_encoding as ne
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.render.shader_source import load_source
 from app.resources import shader_dir
 from app.scene.parse import parse_scene
@@ -112,7 +113,7 @@ def test_images_with_compact_normals_stay_close_to_float32(gl_ctx, name, mode):
                              "object": [{"mesh": "torus", "material": {"shininess": 60.0}}]})
         r = Renderer(gl_ctx)
         r.load(scene)
-        images[encoding] = r.render(mode).astype(int)
+        images[encoding] = r.render(DrawRequest(mode)).color.astype(int)
         assert r.active_keys[0].normal_encoding == encoding
         r.release()
     diff = np.abs(images["float32"] - images[name]).max(axis=-1)

@@ -12,6 +12,7 @@ import pytest
 
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.render.shader_source import ShaderCompileError
 from app.resources import shader_dir
 from app.scene.budget import check_budget, estimate, parse_memory, shape_counts
@@ -119,7 +120,7 @@ def shaders_copy(tmp_path) -> Path:
 def _rendered(gl_ctx, shaders: Path) -> Renderer:
     renderer = Renderer(gl_ctx, shaders)
     renderer.load(parse_scene({"object": [{"mesh": "cube"}]}))
-    renderer.render("phong", (16, 16))
+    renderer.render(DrawRequest("phong", (16, 16)))
     return renderer
 
 

@@ -15,6 +15,7 @@ import pytest
 
 from app.errors import one_line
 from app.geometry.mesh_io import load_mesh_file
+from app.render.request import TARGETS, DrawRequest
 from tests.support.cli import python, shadelab
 from tests.support.hostile import SMALL, assert_one_line_error
 
@@ -103,7 +104,8 @@ def test_a_narrow_view_within_the_documented_ratio_has_no_holes(renderer):
                                           "fov_y": 1e-3, "near": 1.0, "far": 10.0},
                                "object": [{"mesh": "cube"}]}))
     for mode in ("flat", "gouraud", "phong"):
-        assert renderer.render_targets(mode, (64, 64)).covered.all(), mode
+        shot = renderer.render(DrawRequest(mode, (64, 64), outputs={TARGETS}))
+        assert shot.covered.all(), mode
 
 
 # ------------------------------------------------------------------ repeated faces

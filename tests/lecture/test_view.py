@@ -5,6 +5,7 @@ import pytest
 
 from app.lecture.registry import figure
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.scene.parse import load_scene
 from tests.support.viewer import Viewer, XServer
 
@@ -30,7 +31,7 @@ def test_view_lecture_n_shows_that_figures_scene(gl_ctx, tmp_path):
     renderer = Renderer(gl_ctx)
     try:
         renderer.load(load_scene(figure(12).scene_path()))
-        expected = renderer.render("phong", SIZE)
+        expected = renderer.render(DrawRequest("phong", SIZE)).color
     finally:
         renderer.release()
     differs = np.abs(shown.astype(int) - expected.astype(int)).max(axis=-1) > 2

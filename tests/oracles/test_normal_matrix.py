@@ -6,6 +6,7 @@ import pytest
 from app.geometry.transforms import model_matrix, normal_matrix
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 from app.scene.parse import parse_scene
 
 SIZE = (200, 150)
@@ -51,8 +52,8 @@ def rendered(gl_ctx):
     r = Renderer(gl_ctx)
     s = scene()
     r.load(s)
-    t = r.render_targets("phong")
-    frame = r.frame(SIZE[0] / SIZE[1])
+    t = r.render(DrawRequest("phong", outputs={TARGETS}, count_fragments=True))
+    frame = r.frame(None, SIZE[0] / SIZE[1])
     yield s, t, frame
     r.release()
 

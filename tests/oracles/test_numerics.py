@@ -23,6 +23,7 @@ import pytest
 
 from app.errors import MeshError, SceneError, ShadelabError
 from app.reference.lighting import FLOAT32_MIN_NORMAL, shade, to_8bit
+from app.render.request import DrawRequest
 from app.scene.contract import MAX_COORDINATE, MAX_INTENSITY, Material
 from app.scene.frame import EyeLight
 from app.scene.parse import parse_scene
@@ -371,7 +372,7 @@ def test_shininess_0_gives_the_constant_specular_where_n_dot_l_is_positive(rende
     scene = make_scene([DIR], material={"shininess": 0.0})
     renderer.load(scene)
     t = ns.render_float(renderer, "phong", SIZE)
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     light = ns.f32_light(frame.lights[0])
     mat = ns.f32_material(scene.objects[0].material)
     no_spec = Material(ambient=mat.ambient, diffuse=mat.diffuse, specular=np.zeros(3),
@@ -455,7 +456,7 @@ def test_a_squashed_model_is_lit_as_the_flat_sheet_it_is(renderer, case):
     normals to 0 (lit by ambient alone). Gouraud blends the rim's normals per vertex."""
     scene = RENDER_CASES[case]()
     renderer.load(scene)
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     axis = frame.objects[0].normal_matrix @ np.array([0.0, 1.0, 0.0])
     axis /= np.linalg.norm(axis)
     for mode in ("flat", "phong"):
@@ -507,7 +508,7 @@ def test_colour_sums_clamp_and_gouraud_clamps_per_vertex(renderer, gl_ctx):
                        obj={"segments": 10, "rings": 6})
     renderer.load(scene)
     t = ns.render_float(renderer, "gouraud", SIZE)
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     of, mesh = frame.objects[0], renderer.meshes[0]
     p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
     n = mesh.normals @ of.normal_matrix.T
@@ -559,10 +560,10 @@ def test_the_largest_image_the_driver_allows(renderer, mode):
     scene = make_scene([DIR, PT], camera=dict(CAMERA, fov_y=0.05))
     t = render_and_check(renderer, scene, mode, (max_w, 2))
     assert t.covered.sum() > 1000
-    assert renderer.render(mode, (max_w, 2)).shape == (2, max_w, 3)
+    assert renderer.render(DrawRequest(mode, (max_w, 2))).color.shape == (2, max_w, 3)
     tall = make_scene([DIR, PT])
     renderer.load(tall)
-    assert renderer.render(mode, (1, max_h)).shape == (max_h, 1, 3)
+    assert renderer.render(DrawRequest(mode, (1, max_h))).color.shape == (max_h, 1, 3)
 
 
 def test_sizes_outside_the_driver_limits_are_one_line_errors(renderer):
@@ -570,7 +571,7 @@ def test_sizes_outside_the_driver_limits_are_one_line_errors(renderer):
     max_w, max_h = renderer.max_size()
     for bad in ((0, 10), (10, 0), (max_w + 1, 1), (1, max_h + 1)):
         with pytest.raises(ShadelabError, match=r"^image size .* outside what this OpenGL driver") as e:
-            renderer.render("phong", bad)
+            renderer.render(DrawRequest("phong", bad))
         assert "\n" not in str(e.value)
 
 

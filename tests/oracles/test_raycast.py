@@ -16,6 +16,7 @@ from app.bench.metrics import interior
 from app.reference.lighting import shade, to_8bit
 from app.reference.raycast import raycast
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 from app.scene.frame import prepare_frame
 from app.scene.parse import parse_scene
 
@@ -148,7 +149,7 @@ def gpu_against_reference(renderer: Renderer, obj: dict, mode: str = "phong") ->
     sc = scene(obj, eye=(0.0, 1.0, 4.5))
     ref = raycast(sc, SIZE)
     renderer.load(sc)
-    t = renderer.render_targets(mode, SIZE)
+    t = renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}, count_fragments=True))
     inside = interior(ref.covered, t.covered)
     diff = np.abs(ref.color.astype(int) - t.color.astype(int))[inside].max(axis=1)
     return {"mean": diff.mean(), "within2": np.mean(diff <= 2), "max": diff.max(),

@@ -13,12 +13,14 @@ against float64 here; pow() at high exponents and the spot's edge are where
 the last bits differ).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
-from app.render.variants import FLAT_PATHS
+from app.render.request import FLAT_PATHS, TARGETS, DrawRequest, RenderOptions
 from app.scene.parse import parse_scene
 from tests.support.numerics import eye_positions, flat_faces, rasterise_vertex_colours
 
@@ -69,7 +71,7 @@ def make_scene(lights: list, shape: str = "sphere", scale=(1.4, 0.8, 1.0),
 @pytest.fixture(params=["specialised", "uber"])
 def renderer(gl_ctx, request):
     """Every comparison runs with the scene's generated programs and with the uber program."""
-    r = Renderer(gl_ctx, shaders=request.param)
+    r = Renderer(gl_ctx, options=RenderOptions(shaders=request.param))
     yield r
     r.release()
 
@@ -91,8 +93,8 @@ def inverse_transpose(model_view: np.ndarray) -> np.ndarray:
 def test_phong_matches_reference(renderer, lights, shape):
     scene = make_scene(LIGHTS[lights], shape)
     renderer.load(scene)
-    t = renderer.render_targets("phong")
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    t = renderer.render(DrawRequest("phong", outputs={TARGETS}, count_fragments=True))
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     mask = t.covered
     p, n = t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64)
     reference = shade(p, n, frame.lights, scene.objects[0].material)
@@ -110,9 +112,9 @@ def test_phong_matches_reference(renderer, lights, shape):
 def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
     scene = make_scene(LIGHTS[lights], shape)
     renderer.load(scene)
-    image = renderer.render("gouraud")
-    of = renderer.frame(SIZE[0] / SIZE[1]).objects[0]
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    image = renderer.render(DrawRequest("gouraud")).color
+    of = renderer.frame(None, SIZE[0] / SIZE[1]).objects[0]
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     mesh, material = renderer.meshes[0], scene.objects[0].material
     p = mesh.positions @ of.model_view[:3, :3].T + of.model_view[:3, 3]
     n = mesh.normals @ inverse_transpose(of.model_view).T
@@ -129,7 +131,7 @@ def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
 def flat_reference(renderer, scene) -> np.ndarray:
     """Per-face colour by the suite's flat-mode rule (tests/support/numerics.py: flat_faces),
     in float64 eye space."""
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     of, mesh = frame.objects[0], renderer.meshes[0]
     centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored, scene.render.two_sided)
     return shade(centroid, n, frame.lights, scene.objects[0].material)
@@ -138,9 +140,10 @@ def flat_reference(renderer, scene) -> np.ndarray:
 @pytest.fixture
 def on_flat_path(renderer, flat_path):
     """The module's renderer drawing flat by `flat_path`, set back to the default after."""
-    default, renderer.flat_path = renderer.flat_path, flat_path
+    default = renderer.options
+    renderer.options = dataclasses.replace(default, flat_path=flat_path)
     yield renderer
-    renderer.flat_path = default
+    renderer.options = default
 
 
 @pytest.mark.parametrize("flat_path", FLAT_PATHS)
@@ -176,7 +179,7 @@ def test_flat_follows_the_mirror_and_two_sided_rules(on_flat_path, case):
 def assert_flat_matches(renderer, scene) -> None:
     """Flat against `flat_reference` through the face index, and one colour per face."""
     renderer.load(scene)
-    t = renderer.render_targets("flat")
+    t = renderer.render(DrawRequest("flat", outputs={TARGETS}, count_fragments=True))
     mask = t.covered
     face = t.normal[..., 3][mask].astype(np.int64)
     colours = t.color[mask]
@@ -199,7 +202,7 @@ def test_the_three_modes_differ_where_the_lecture_says(renderer):
     scene = make_scene(LIGHTS["point"], scale=(1, 1, 1), rotate=(0, 0, 0), shininess=400.0)
     scene.objects[0].params = {"segments": 12, "rings": 6}
     renderer.load(scene)
-    images = {m: renderer.render(m).astype(int) for m in ("flat", "gouraud", "phong")}
+    images = {m: renderer.render(DrawRequest(m)).color.astype(int) for m in ("flat", "gouraud", "phong")}
     assert images["phong"].max() - images["gouraud"].max() > 40
     assert np.abs(images["flat"] - images["phong"]).mean() > 1.0
 
@@ -211,9 +214,9 @@ def test_mirror_transform_keeps_the_lit_side_outside(renderer, mode):
     plain = make_scene(lights, scale=(1, 1, 1), rotate=(0, 0, 0), two_sided=False)
     mirrored = make_scene(lights, scale=(-1, 1, 1), rotate=(0, 0, 0), two_sided=False)
     renderer.load(plain)
-    a = renderer.render(mode).astype(int)
+    a = renderer.render(DrawRequest(mode)).color.astype(int)
     renderer.load(mirrored)
-    b = renderer.render(mode).astype(int)
+    b = renderer.render(DrawRequest(mode)).color.astype(int)
     # the sphere is symmetric in x, so the mirrored image is the plain one up to facet placement
     assert np.abs(a.mean() - b.mean()) < 2.0
     if mode == "phong":

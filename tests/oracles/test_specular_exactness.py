@@ -178,7 +178,7 @@ def test_phong_highlight_is_exact_at_high_shininess(renderer, n):
     N it was shaded with (the float targets), within 1e-3·colour + FLOOR."""
     renderer.load(highlight_scene(n))
     t = ns.render_float(renderer, "phong", (64, 64))
-    ref = ns.phong_reference(t, renderer.frame(1.0), renderer.scene.objects[0].material)
+    ref = ns.phong_reference(t, renderer.frame(None, 1.0), renderer.scene.objects[0].material)
     err = np.abs(t.color - ref)[t.covered]
     assert (err <= REL * ref[t.covered] + FLOOR).all(), f"worst {err.max():.2e}"
     spec = ref[t.covered][:, 0] - 0.2 * 0.3   # above the diffuse's ~0.06: the highlight

@@ -8,6 +8,7 @@ import pytest
 from app.geometry import normals as nrm
 from app.geometry.normal_encoding import NORMAL_ENCODINGS
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest, RenderOptions
 from app.scene.contract import MODES
 from app.scene.parse import parse_scene
 
@@ -31,14 +32,14 @@ def test_buffers_are_uploaded_on_first_draw_not_on_load(renderer):
     renderer.load(make_scene({"mesh": "sphere"}))
     gpu = renderer.gpu_meshes[0]
     assert not gpu.uploaded and gpu.nbytes == 0 and gpu.buffer_writes == 0
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     assert gpu.uploaded and gpu.buffer_writes == 2  # one vertex and one index buffer
 
 
 def test_nothing_is_re_uploaded_when_only_uniforms_change(renderer):
     scene = make_scene({"mesh": "torus"})
     renderer.load(scene)
-    renderer.render("gouraud")
+    renderer.render(DrawRequest("gouraud"))
     gpu = renderer.gpu_meshes[0]
     ids, size = (gpu.vbo.glo, gpu.ibo.glo), gpu.nbytes
     for step in range(4):  # values only: light, material, camera, object transform
@@ -46,9 +47,9 @@ def test_nothing_is_re_uploaded_when_only_uniforms_change(renderer):
         scene.objects[0].material.diffuse = np.array([0.2 * step, 0.5, 0.5])
         scene.objects[0].material.shininess = 4.0 + step
         scene.objects[0].rotate = np.array([10.0 * step, 0.0, 0.0])
-        renderer.camera = dataclasses.replace(renderer.camera, fov_y=30.0 + step)
+        camera = dataclasses.replace(renderer.scene_camera, fov_y=30.0 + step)
         for mode in MODES:
-            renderer.render(mode)
+            renderer.render(DrawRequest(mode, camera=camera))
     assert gpu.buffer_writes == 4  # the shared buffers and, on the first flat draw, the flat layout
     assert (gpu.vbo.glo, gpu.ibo.glo) == ids and gpu.nbytes == size
 
@@ -58,19 +59,19 @@ def test_flat_builds_its_layout_once_and_its_geometry_path_draws_the_shared_buff
     Phong (and the geometry-shader flat path) draw the shared indexed buffers."""
     scene = make_scene({"mesh": "sphere", "segments": 24, "rings": 12})
     renderer.load(scene)
-    renderer.render("flat")
+    renderer.render(DrawRequest("flat"))
     gpu = renderer.gpu_meshes[0]
     assert gpu.nbytes == 0 and gpu.flat_nbytes > 0 and gpu.buffer_writes == 2
     layout = gpu.flat_nbytes
     for mode in ("phong", "gouraud", "flat"):
-        renderer.render(mode)
+        renderer.render(DrawRequest(mode))
     assert gpu.flat_nbytes == layout and gpu.buffer_writes == 4
     # exactly the indexed layout: V vertices of position + normal, 3 u4 indices per face
     assert gpu.nbytes == gpu.vertex_count * 24 + gpu.face_count * 12
-    geometry = Renderer(gl_ctx, flat_path="geometry")
+    geometry = Renderer(gl_ctx, options=RenderOptions(flat_path="geometry"))
     try:
         geometry.load(scene)
-        geometry.render("flat")
+        geometry.render(DrawRequest("flat"))
         other = geometry.gpu_meshes[0]
         assert other.flat_nbytes == 0 and other.nbytes == gpu.nbytes and other.buffer_writes == 2
     finally:
@@ -85,7 +86,7 @@ VERTEX_BYTES = {"float32": 12 + 12, "half": 12 + 8, "packed": 12 + 4, "octahedra
 @pytest.mark.parametrize("encoding", NORMAL_ENCODINGS)
 def test_vertex_buffer_size_follows_the_normal_encoding(renderer, encoding):
     renderer.load(make_scene({"mesh": "icosphere"}, normal_encoding=encoding))
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     gpu = renderer.gpu_meshes[0]
     assert gpu.vbo.size == gpu.vertex_count * VERTEX_BYTES[encoding]
 
@@ -126,14 +127,14 @@ def test_normals_are_computed_only_when_missing_or_asked_for(renderer, monkeypat
     scene = parse_scene({"object": [{"mesh": "quad.obj", "normals": option}]}, base_dir=tmp_path)
     calls = _count_normal_computation(monkeypatch)
     renderer.load(scene)
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     assert (sum(calls.values()) > 0) is computed, calls
     np.testing.assert_allclose(renderer.meshes[0].normals, [[0, 0, 1]] * 4, atol=1e-12)
 
 
 def test_a_new_scene_releases_the_old_buffers(renderer):
     renderer.load(make_scene({"mesh": "cube"}))
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     old = renderer.gpu_meshes[0]
     renderer.load(make_scene({"mesh": "cube"}))
     assert not old.uploaded and renderer.gpu_meshes[0] is not old

@@ -7,6 +7,7 @@ import pytest
 from app.geometry.normals import interpolation_floor
 from app.reference.lighting import _unit, shade
 from app.render import renderer as renderer_module
+from app.render.request import DrawRequest
 from app.render.variants import fast_normalizations
 from app.scene.contract import Camera, Material
 from app.scene.frame import FAST_NORMALIZE_RANGE, EyeLight, light_products
@@ -80,7 +81,7 @@ def test_outside_its_range_the_fast_form_would_be_wrong_so_it_needs_the_proof(gl
 
 def _keys(renderer, scene, mode):
     renderer.load(scene)
-    renderer.render(mode, (24, 16))
+    renderer.render(DrawRequest(mode, (24, 16)))
     return renderer.active_keys[0]
 
 
@@ -135,10 +136,11 @@ def test_fast_and_safe_programs_draw_the_same_image(renderer, monkeypatch):
     """The fast forms change no pixel of a plain scene (safe forced by denying the proof)."""
     scene = make_scene([POINT])
     renderer.load(scene)
-    fast = {m: renderer.render(m, (64, 48)).astype(int) for m in ("flat", "gouraud", "phong")}
+    fast = {m: renderer.render(DrawRequest(m, (64, 48))).color.astype(int)
+            for m in ("flat", "gouraud", "phong")}
     monkeypatch.setattr(renderer_module, "fast_normalizations", lambda *a: frozenset())
     for mode, image in fast.items():
-        safe = renderer.render(mode, (64, 48)).astype(int)
+        safe = renderer.render(DrawRequest(mode, (64, 48))).color.astype(int)
         assert not renderer.active_keys[0].fast
         assert np.abs(safe - image).max() <= 1, mode
         assert image.std() > 1

@@ -14,6 +14,7 @@ import pytest
 
 from app.reference.lighting import shade, to_8bit
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest, RenderOptions
 from app.scene.parse import parse_scene
 from tests.support.numerics import TOL, f32_light, f32_material
 
@@ -28,7 +29,7 @@ MATERIAL = {"ambient": [0.2, 0.2, 0.2], "diffuse": [0.6, 0.5, 0.4], "specular": 
 
 @pytest.fixture(params=["vertex", "geometry"])
 def renderer(gl_ctx, request):
-    r = Renderer(gl_ctx, flat_path=request.param)
+    r = Renderer(gl_ctx, options=RenderOptions(flat_path=request.param))
     yield r
     r.release()
 
@@ -59,7 +60,7 @@ def pixel_width(fov_y: float, depth: float, size=SIZE) -> float:
 def test_a_face_filling_a_narrow_view_covers_every_pixel_where_the_rays_hit_it(renderer, fov_y,
                                                                              mode):
     renderer.load(cube_scene(fov_y))
-    t = renderer.render_targets(mode, SIZE)
+    t = renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}, count_fragments=True))
     assert t.covered.all()
     if mode != "flat":  # flat's position target holds the face centroid
         hit = rays(fov_y) * 3.0  # eye space; the face z = 1 is 3 units in front of the eye
@@ -79,7 +80,7 @@ def test_a_cube_corner_in_a_narrow_view_is_covered_exactly_up_to_its_edges(rende
     inside = (hit[..., 0] < 1) & (hit[..., 1] < 1)
     margin = np.minimum(np.abs(hit[..., 0] - 1), np.abs(hit[..., 1] - 1)) > 0.01 * px
     for mode in ("flat", "gouraud", "phong"):
-        covered = renderer.render_targets(mode, SIZE).covered
+        covered = renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}, count_fragments=True)).covered
         assert np.array_equal(covered[margin], inside[margin]), mode
         assert 0 < inside.sum() < inside.size
 
@@ -96,14 +97,14 @@ def test_a_ground_plane_across_a_small_near_plane_covers_what_the_rays_hit(rende
         "camera": {"eye": [0.1, height, 0.2], "target": [0.1, height * 0.6, -10.0],
                    "fov_y": 50.0, "near": 1e-4, "far": 1e3},
         "object": [{"mesh": "plane", "subdivisions": subdivisions, "scale": [1e4, 1.0, 1e4]}]}))
-    frame = renderer.frame(size[0] / size[1])
+    frame = renderer.frame(None, size[0] / size[1])
     d = rays(50.0, size) @ frame.view[:3, :3]  # world-space directions (rows times R = R^T d)
     down = d[..., 1] < 0
     depth = np.where(down, height / -np.where(down, d[..., 1], -1.0), np.inf)  # eye z = -1 rays
     expect = depth < 1e3
     steady = np.abs(depth - 1e3) > 50.0  # the far plane's row is left out
     for mode in ("flat", "gouraud", "phong"):
-        covered = renderer.render_targets(mode, size).covered
+        covered = renderer.render(DrawRequest(mode, size, outputs={TARGETS}, count_fragments=True)).covered
         assert np.array_equal(covered[steady], expect[steady]), (mode, (covered != expect).sum())
     assert 0 < expect.sum() < expect.size
     assert renderer.eye_draw.eye_faces > 0
@@ -122,18 +123,18 @@ def _agree(image: np.ndarray, reference: np.ndarray) -> None:
 @pytest.mark.parametrize("fov_y", [1e-6, 1e-9])
 def test_phong_and_flat_in_a_narrow_view_match_the_reference(renderer, fov_y):
     renderer.load(cube_scene(fov_y, lights=[POINT_LIGHT]))
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     lights = [f32_light(light) for light in frame.lights]
     material = f32_material(renderer.scene.objects[0].material)
     p, n = _face_hits(fov_y)
-    _agree(renderer.render("phong", SIZE), shade(p, n, lights, material))
+    _agree(renderer.render(DrawRequest("phong", SIZE)).color, shade(p, n, lights, material))
     # flat: each triangle of the face lit once at its centroid (eye space), same normal
     mesh, mv = renderer.meshes[0], frame.objects[0].model_view
     face = next(f for f in mesh.faces if np.allclose(mesh.positions[f][:, 2], 1.0)
                 and _contains(mesh.positions[f], EYE[:2]))
     centroid = mesh.positions[face].mean(axis=0) @ mv[:3, :3].T + mv[:3, 3]
     flat = shade(centroid[None], np.array([[0.0, 0.0, 1.0]]), lights, material)[0]
-    _agree(renderer.render("flat", SIZE), np.broadcast_to(flat, p.shape))
+    _agree(renderer.render(DrawRequest("flat", SIZE)).color, np.broadcast_to(flat, p.shape))
 
 
 def test_gouraud_in_a_narrow_view_interpolates_the_corners_colours_never_relit(renderer):
@@ -141,7 +142,7 @@ def test_gouraud_in_a_narrow_view_interpolates_the_corners_colours_never_relit(r
     be) the view is the highlight; Gouraud must show the corners' colours interpolated."""
     fov_y = 1e-6
     renderer.load(cube_scene(fov_y, lights=[POINT_LIGHT]))
-    frame = renderer.frame(SIZE[0] / SIZE[1])
+    frame = renderer.frame(None, SIZE[0] / SIZE[1])
     lights = [f32_light(light) for light in frame.lights]
     material = f32_material(renderer.scene.objects[0].material)
     mesh, mv = renderer.meshes[0], frame.objects[0].model_view
@@ -155,7 +156,7 @@ def test_gouraud_in_a_narrow_view_interpolates_the_corners_colours_never_relit(r
     reference = b @ colours
     relit = shade(p, n, lights, material)
     assert np.abs(to_8bit(relit).astype(int) - to_8bit(reference).astype(int)).max() > 20
-    _agree(renderer.render("gouraud", SIZE), reference)
+    _agree(renderer.render(DrawRequest("gouraud", SIZE)).color, reference)
 
 
 def test_the_common_case_draws_without_cpu_clipping(renderer):
@@ -163,8 +164,8 @@ def test_the_common_case_draws_without_cpu_clipping(renderer):
     renderer.load(parse_scene({"object": [{"mesh": "sphere"}, {"mesh": "cube",
                                                               "translate": [2.5, 0, 0]}]}))
     for mode in ("flat", "gouraud", "phong"):
-        renderer.render(mode, SIZE)
-        renderer.render_targets(mode, SIZE)
+        renderer.render(DrawRequest(mode, SIZE))
+        renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}, count_fragments=True))
     assert renderer.eye_draw.draws == 0 and renderer.eye_draw.clipped_faces == 0
 
 
@@ -186,7 +187,8 @@ def test_a_mirrored_object_in_a_narrow_view_is_covered_in_every_mode(renderer):
     scene.objects[0].scale = np.array([-1.0, 1.0, 1.0])  # the face z = 1 stays where it was
     renderer.load(scene)
     for mode in ("flat", "gouraud", "phong"):
-        assert renderer.render_targets(mode, SIZE).covered.all(), mode
+        shot = renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}))
+        assert shot.covered.all(), mode
 
 
 def test_clipping_cuts_a_shared_edge_at_the_same_point_for_both_its_triangles():

@@ -11,6 +11,7 @@ import pytest
 
 from app.render.programs import ProgramCache, program_spec
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.render.shader_source import LINE_BLOCK, ShaderCompileError
 from app.render.uniforms import set_lights, set_material, set_object
 from app.render.variants import ProgramKey, Structure
@@ -167,7 +168,7 @@ def test_uploads_skip_what_a_program_does_not_have(gl_ctx):
 
 def _cube(renderer: Renderer, mode: str = "phong") -> np.ndarray:
     renderer.load(parse_scene({"object": [{"mesh": "cube", "rotate": [20.0, 30.0, 0.0]}]}))
-    return renderer.render(mode, (32, 32))
+    return renderer.render(DrawRequest(mode, (32, 32))).color
 
 
 def test_a_second_renderer_on_the_context_compiles_nothing_new(gl_ctx, shaders):
@@ -219,7 +220,7 @@ def test_hot_reload_recompiles_for_every_renderer_sharing_the_cache(gl_ctx, shad
         assert viewer.programs.compile_count == compiles + len(old)
         assert level.programs.generation == generation + 1
         assert all(viewer.programs.programs[s] is not p for s, p in old.items())
-        assert np.array_equal(level.render("gouraud", (32, 32)), before)
+        assert np.array_equal(level.render(DrawRequest("gouraud", (32, 32))).color, before)
         assert level.programs.compile_count == compiles + len(old)  # drawing compiled nothing
         fresh = set(level.programs.programs.values())
         assert all(vao.program in fresh for vao in level.gpu_meshes[0]._vaos.values())
@@ -235,7 +236,7 @@ def test_an_adaptive_sessions_levels_share_the_programs(gl_ctx):
     session = Session(gl_ctx, scene, (32, 24), timer=None)
     try:
         for lv in range(len(session.ladders[0])):
-            session.renderer(0, lv).render("phong", (32, 24))
+            session.renderer(0, lv).render(DrawRequest("phong", (32, 24)))
         cache = session.renderer(0, 0).programs
         assert len(session.renderers) >= 3 and cache.compile_count == 1  # one structure
     finally:

@@ -10,7 +10,9 @@ import moderngl
 import numpy as np
 import pytest
 
+from app.adaptive import prepare
 from app.render.renderer import Renderer
+from app.render.request import COVERAGE, TARGETS, DrawRequest, RenderOptions
 from app.scene.contract import MODES
 from app.scene.parse import parse_scene
 
@@ -44,7 +46,8 @@ def draw_three_targets(renderer, mode: str, diagnostic: bool) -> list[np.ndarray
     try:
         fbo.use()
         fbo.clear(-7.0, -7.0, -7.0, -7.0, depth=1.0)
-        renderer.draw(mode, *SIZE, diagnostic=diagnostic)
+        outputs = {TARGETS} if diagnostic else set()
+        renderer.draw(DrawRequest(mode, SIZE, outputs=outputs))
         return [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4"), np.float32)
                 .reshape(SIZE[1], SIZE[0], 4) for i in range(3)]
     finally:
@@ -63,10 +66,10 @@ def compiled_texts(renderer) -> str:
 def test_an_image_program_declares_colour_alone(renderer, mode):
     """GL leaves an attachment the program has no output for undefined, so the
     program's text is what can be checked: no DIAGNOSTIC, so no position/normal output."""
-    renderer.render(mode, SIZE)
+    renderer.render(DrawRequest(mode, SIZE))
     assert renderer.active_keys and not any(key.diagnostic for key in renderer.active_keys)
     assert "#define DIAGNOSTIC" not in compiled_texts(renderer)
-    renderer.render_targets(mode, SIZE)
+    renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}, count_fragments=True))
     assert "#define DIAGNOSTIC 1" in compiled_texts(renderer)
 
 
@@ -85,9 +88,9 @@ def test_the_diagnostic_variant_writes_the_surface_it_lit(renderer, mode):
 
 
 def test_render_counts_fragments_only_when_asked(renderer):
-    renderer.render("phong", SIZE)
+    renderer.render(DrawRequest("phong", SIZE))
     assert renderer.stats.fragments == 0 and renderer.stats.evaluations == 0
-    renderer.render("phong", SIZE, count_fragments=True)
+    renderer.render(DrawRequest("phong", SIZE, count_fragments=True))
     fragments = renderer.stats.fragments
     # the sphere's disc (radius tan(asin(1/4)) / tan(20 deg) of half the height) passes the
     # depth test once, and some back faces drawn before the front ones over them again
@@ -117,14 +120,14 @@ def test_the_flat_layout_gives_each_face_its_own_last_vertex_and_keeps_the_windi
 
 def test_the_flat_layout_is_built_when_flat_first_draws_and_only_then(renderer):
     gpu = renderer.gpu_meshes[0]
-    renderer.render("phong", SIZE)
-    renderer.render("gouraud", SIZE)
+    renderer.render(DrawRequest("phong", SIZE))
+    renderer.render(DrawRequest("gouraud", SIZE))
     assert gpu.flat_nbytes == 0 and gpu.nbytes > 0
     writes = gpu.buffer_writes
-    renderer.render("flat", SIZE)
+    renderer.render(DrawRequest("flat", SIZE))
     built = gpu.flat_nbytes
     assert built > 0 and gpu.buffer_writes == writes + 2
-    renderer.render("flat", SIZE)
+    renderer.render(DrawRequest("flat", SIZE))
     assert gpu.flat_nbytes == built and gpu.buffer_writes == writes + 2  # once
     # about F vertices of 36 B and F index triples of 12 B
     assert abs(built - 48 * gpu.face_count) < 0.05 * 48 * gpu.face_count
@@ -143,17 +146,17 @@ def test_a_degenerate_face_gets_a_zero_normal_not_nan():
 
 def test_flat_draws_its_own_vertex_colour_whatever_convention_was_left_set(renderer):
     """The flat layout relies on the last vertex being the provoking one: draw sets it."""
-    reference = renderer.render("flat", SIZE)
+    reference = renderer.render(DrawRequest("flat", SIZE)).color
     renderer.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION
     try:
-        assert (renderer.render("flat", SIZE) == reference).all()
+        assert (renderer.render(DrawRequest("flat", SIZE)).color == reference).all()
     finally:
         renderer.ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION
 
 
 def test_an_unknown_flat_path_is_refused_at_construction(gl_ctx):
     with pytest.raises(ValueError, match="unknown flat path 'compute'"):
-        Renderer(gl_ctx, flat_path="compute")
+        Renderer(gl_ctx, options=RenderOptions(flat_path="compute"))
 
 
 @pytest.mark.parametrize(("shape", "params"), [
@@ -197,65 +200,73 @@ def two_objects_scene():
                    {"mesh": "torus", "scale": [1.4] * 3, "rotate": [60.0, 0, 0]}]})
 
 
+def covered(mode: str, part: tuple[int, int] = (0, 1)) -> DrawRequest:
+    """A render of `mode` at SIZE that reads coverage back (one 8-bit readback)."""
+    return DrawRequest(mode, SIZE, outputs={COVERAGE}, part=part)
+
+
 @pytest.mark.parametrize("flat_path", ["vertex", "geometry"])
 @pytest.mark.parametrize("n", [2, 7])
 def test_a_frame_drawn_in_parts_is_the_whole_frame(gl_ctx, flat_path, n):
     """n draws of `part` (k, n) into one framebuffer, cleared once, give the pixels of one
     whole draw exactly, in every mode (the viewer times and probes heavy frames so)."""
-    r = Renderer(gl_ctx, flat_path=flat_path)
+    r = Renderer(gl_ctx, options=RenderOptions(flat_path=flat_path))
     try:
         r.load(two_objects_scene())
         for mode in MODES:
-            whole = r.render_covered(mode, SIZE)
-            done = [r.render_covered(mode, SIZE, (k, n)) for k in range(n)]
+            whole = r.render(covered(mode))
+            done = [r.render(covered(mode, part=(k, n))) for k in range(n)]
             assert done[:-1] == [None] * (n - 1)
-            assert whole[1].sum() > SIZE[0] * SIZE[1] // 4
-            assert np.array_equal(done[-1][0], whole[0]) and np.array_equal(done[-1][1], whole[1])
-            first = r.render_covered(mode, SIZE, (0, n))  # then only the first part: less
+            assert whole.coverage.sum() > SIZE[0] * SIZE[1] // 4
+            assert np.array_equal(done[-1].color, whole.color)
+            assert np.array_equal(done[-1].coverage, whole.coverage)
+            first = r.render(covered(mode, part=(0, n)))  # then only the first part: less
             assert first is None
             partial = r._target.read_rgba()[..., 3] > 0
-            assert partial.sum() < whole[1].sum()
+            assert partial.sum() < whole.coverage.sum()
     finally:
         r.release()
 
 
-def test_a_part_must_be_one_of_n(renderer):
+def test_a_part_must_be_one_of_n():
     for part in [(1, 1), (-1, 2), (0, 0)]:
         with pytest.raises(ValueError, match="part"):
-            renderer.draw("phong", *SIZE, part=part)
-    with pytest.raises(ValueError, match="diagnostic"):
-        renderer.draw("flat", *SIZE, diagnostic=True, part=(0, 2))
+            DrawRequest("phong", SIZE, part=part)
+    with pytest.raises(ValueError, match="targets is drawn whole"):
+        DrawRequest("flat", SIZE, outputs={TARGETS}, part=(0, 2))
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_render_covered_is_render_targets_colour_and_coverage(renderer, mode):
+def test_coverage_is_the_targets_coverage_and_colour(renderer, mode):
     """One 8-bit readback (coverage from alpha) gives what the float targets give: the
     coverage the sphere's analytic silhouette bounds, and the same colour."""
-    color, covered = renderer.render_covered(mode, SIZE)
-    targets = renderer.render_targets(mode, SIZE)
-    assert np.array_equal(covered, targets.covered)
+    shot = renderer.render(covered(mode))
+    color, covered_px = shot.color, shot.coverage
+    targets = renderer.render(DrawRequest(mode, SIZE, outputs={TARGETS}))
+    assert np.array_equal(covered_px, targets.covered)
     assert np.abs(color.astype(int) - targets.color.astype(int)).max() <= 1
     # the unit sphere at distance 4, fov_y 40: its silhouette radius in pixels
     radius = SIZE[1] / 2 / np.tan(np.radians(20.0)) * np.tan(np.arcsin(1 / 4))
-    ys, xs = np.nonzero(covered)
+    ys, xs = np.nonzero(covered_px)
     r = np.hypot(xs + 0.5 - SIZE[0] / 2, ys + 0.5 - SIZE[1] / 2)
-    assert r.max() <= radius + 1.0 and covered.sum() >= 0.9 * np.pi * (radius - 1) ** 2
+    assert r.max() <= radius + 1.0 and covered_px.sum() >= 0.9 * np.pi * (radius - 1) ** 2
 
 
 def test_compile_and_upload_prepare_a_draw_without_drawing(gl_ctx):
-    """A viewer pays a first draw's costs in units of their own: `compile` (the programs),
-    `upload` (the buffers, the flat layout built), `warm_up` (one face, 1 x 1)."""
-    r = Renderer(gl_ctx, flat_path="vertex")
+    """A viewer pays a first draw's costs in units of their own (app/adaptive/prepare.py):
+    compile (the programs), upload (the buffers, the flat layout built), warm-up (one face,
+    1 x 1)."""
+    r = Renderer(gl_ctx, options=RenderOptions(flat_path="vertex"))
     try:
         r.load(two_objects_scene())
-        size = (640, 480)
-        assert not r.compiled("flat", size)
-        r.compile("flat", size)
-        assert r.compiled("flat", size) and all(g.flat_nbytes == 0 for g in r.gpu_meshes)
-        r.upload("flat", size)
+        request = DrawRequest("flat", (640, 480))
+        assert not prepare.compiled(r, request)
+        prepare.compile_programs(r, request)
+        assert prepare.compiled(r, request) and all(g.flat_nbytes == 0 for g in r.gpu_meshes)
+        prepare.upload(r, request)
         assert all(g.flat_nbytes > 0 for g in r.gpu_meshes)
-        r.warm_up("flat", size)
-        assert r._target.size == (1, 1)  # it drew no frame-sized target
+        prepare.warm_up(r, request)
+        assert r._target is None  # it drew no frame-sized target
     finally:
         r.release()
 
@@ -268,17 +279,17 @@ def test_a_renderer_that_borrows_meshes_draws_them_and_leaves_them(gl_ctx):
     try:
         lender.load(scene)
         own.load(scene)
-        lender.render_covered("flat", SIZE)  # buffers and the flat layout built
+        lender.render(covered("flat"))  # buffers and the flat layout built
         borrower.load(scene, borrow=lender.gpu_meshes)
         assert borrower.gpu_meshes[0] is lender.gpu_meshes[0]
         writes = [g.buffer_writes for g in lender.gpu_meshes]
-        got = borrower.render_covered("flat", SIZE)
+        got = borrower.render(covered("flat"))
         assert [g.buffer_writes for g in lender.gpu_meshes] == writes
-        want = own.render_covered("flat", SIZE)
-        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        want = own.render(covered("flat"))
+        assert np.array_equal(got.color, want.color) and np.array_equal(got.coverage, want.coverage)
         borrower.release()
-        again = lender.render_covered("flat", SIZE)
-        assert np.array_equal(again[0], want[0])
+        again = lender.render(covered("flat"))
+        assert np.array_equal(again.color, want.color)
         wrong = Renderer(gl_ctx)
         try:
             with pytest.raises(ValueError, match="borrow 2 meshes for 1"):

@@ -17,6 +17,7 @@ from app.reference.lighting import attenuation, to_8bit
 from app.render import variants as variants_module
 from app.render.programs import ProgramCache
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest, RenderOptions
 from app.render.shader_source import ShaderCompileError
 from app.render.variants import (
     Structure,
@@ -125,8 +126,10 @@ def test_defines_name_the_structure_and_the_uber_key_ignores_it():
     assert program_key("phong", s, "uber") == program_key("phong", Structure(), "uber")
     assert "NUM_DIR_LIGHTS" not in program_key("phong", s, "uber").defines()
     assert program_key("flat", s).normal_encoding is None  # flat reads no vertex normals
-    with pytest.raises(ValueError, match="uber"):
-        program_key("phong", s, "fast")
+    with pytest.raises(ValueError, match="uber"):  # the renderer's options check the kind, once
+        RenderOptions(shaders="fast")
+    with pytest.raises(ValueError, match="geometry"):
+        RenderOptions(flat_path="compute")
 
 
 def test_lights_upload_grouped_by_type_in_scene_order_within_a_type():
@@ -142,23 +145,23 @@ def test_lights_upload_grouped_by_type_in_scene_order_within_a_type():
 def test_values_never_recompile_and_structure_compiles_once(renderer):
     scene = make_scene([DIRECTIONAL, POINT])
     renderer.load(scene)
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     assert renderer.programs.compile_count == 1
     # values: colours, positions, shininess, the camera
     scene.lights[0].diffuse = np.array([0.2, 0.9, 0.1])
     scene.lights[1].position = np.array([-2.0, 1.0, 3.0])
     scene.objects[0].material.shininess = 5.0
     scene.objects[0].material.diffuse = np.array([0.1, 0.2, 0.9])
-    renderer.camera = dataclasses.replace(renderer.camera, eye=np.array([1.0, 2.0, 4.0]))
-    renderer.render("phong")
+    camera = dataclasses.replace(renderer.scene_camera, eye=np.array([1.0, 2.0, 4.0]))
+    renderer.render(DrawRequest("phong", camera=camera))
     assert renderer.programs.compile_count == 1
     # structure: a spot light compiles one new program, once
     scene.lights.append(parse_scene({"light": [SPOT], "object": [{"mesh": "cube"}]}).lights[0])
     for _ in range(3):
-        renderer.render("phong")
+        renderer.render(DrawRequest("phong"))
     assert renderer.programs.compile_count == 2
     scene.lights[2].enabled = False  # back to the first structure: cached
-    renderer.render("phong")
+    renderer.render(DrawRequest("phong"))
     assert renderer.programs.compile_count == 2
     assert renderer.active_keys[0].label == "phong 1d 1p 0s att spec 2-sided float32"
 
@@ -166,12 +169,12 @@ def test_values_never_recompile_and_structure_compiles_once(renderer):
 def test_a_session_toggling_modes_compiles_one_program_per_mode_and_structure(gl_ctx):
     scene = make_scene([DIRECTIONAL, POINT, SPOT])
     for shaders, expected in (("specialised", 6), ("uber", 3)):
-        r = Renderer(gl_ctx, shaders=shaders)
+        r = Renderer(gl_ctx, options=RenderOptions(shaders=shaders))
         r.load(scene)
         for two_sided in (True, False, True):
             scene.render.two_sided = two_sided
             for mode in (*MODES, *MODES):
-                r.render(mode)
+                r.render(DrawRequest(mode))
         assert r.programs.compile_count == expected, shaders
         r.release()
 
@@ -183,7 +186,7 @@ def test_two_objects_with_different_materials_get_their_own_programs(renderer):
                                 material=dataclasses.replace(shiny.material, specular=np.zeros(3)))
     scene.objects.append(matte)
     renderer.load(scene)
-    renderer.render("gouraud")
+    renderer.render(DrawRequest("gouraud"))
     assert [k.structure.specular for k in renderer.active_keys] == [True, False]
     assert renderer.programs.compile_count == 2
 
@@ -210,9 +213,9 @@ def test_uber_and_specialised_programs_give_the_same_image(gl_ctx, name, mode):
     scene = SCENES[name]()
     images = {}
     for shaders in ("specialised", "uber"):
-        r = Renderer(gl_ctx, shaders=shaders)
+        r = Renderer(gl_ctx, options=RenderOptions(shaders=shaders))
         r.load(scene)
-        images[shaders] = r.render(mode).astype(int)
+        images[shaders] = r.render(DrawRequest(mode)).color.astype(int)
         r.release()
     diff = np.abs(images["specialised"] - images["uber"])
     assert diff.max() <= 1, f"{name} {mode}: max diff {diff.max()}/255"
@@ -233,13 +236,13 @@ def test_a_switched_off_term_is_really_gone_from_the_program(renderer, monkeypat
     """With the flag forced off, non-zero ks / ke uniforms change nothing: the code is not there."""
     scene = make_scene([DIRECTIONAL, POINT], emission=(0.2, 0.1, 0.0))
     renderer.load(scene)
-    with_term = renderer.render("phong").astype(int)
+    with_term = renderer.render(DrawRequest("phong")).color.astype(int)
     _force(monkeypatch, **{flag: False})
-    forced = renderer.render("phong").astype(int)
+    forced = renderer.render(DrawRequest("phong")).color.astype(int)
     monkeypatch.undo()
     for name, value in value_off.items():
         setattr(scene.objects[0].material, name, value)
-    without_term = renderer.render("phong").astype(int)
+    without_term = renderer.render(DrawRequest("phong")).color.astype(int)
     assert np.abs(forced - without_term).max() == 0
     assert np.abs(with_term - without_term).max() > 20
 
@@ -247,7 +250,7 @@ def test_a_switched_off_term_is_really_gone_from_the_program(renderer, monkeypat
 def test_all_lights_disabled_leaves_the_emission(renderer):
     scene = make_scene([dict(SPOT, enabled=False)], emission=(0.2, 0.4, 0.0))
     renderer.load(scene)
-    t = renderer.render_targets("phong")
+    t = renderer.render(DrawRequest("phong", outputs={TARGETS}, count_fragments=True))
     assert renderer.active_keys[0].structure.num_lights == 0
     expected = to_8bit(scene.objects[0].material.emission)  # ke alone, clamped
     assert (t.color[t.covered] == expected).all()
@@ -271,9 +274,9 @@ def test_a_compile_error_names_the_source_file_and_line_with_defines_in_front(gl
 def test_dump_writes_each_program_with_its_key(renderer, tmp_path):
     renderer.load(make_scene([DIRECTIONAL, SPOT]))
     for mode in MODES:
-        renderer.render(mode)
-    renderer.flat_path = "geometry"
-    renderer.render("flat")
+        renderer.render(DrawRequest(mode))
+    renderer.options = dataclasses.replace(renderer.options, flat_path="geometry")
+    renderer.render(DrawRequest("flat"))
     files = renderer.programs.dump(tmp_path / "dump")
     names = sorted(p.name for p in files)
     # the file names end in the normalisations this frame proved fast (ProgramKey.slug)

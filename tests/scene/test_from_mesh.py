@@ -12,6 +12,7 @@ import pytest
 from app.errors import SceneError
 from app.geometry.mesh import Mesh
 from app.geometry.mesh_io import SUPPORTED_SUFFIXES, load_mesh_file
+from app.render.request import DrawRequest
 from app.scene.contract import UP_AXES
 from app.scene.from_mesh import MESH_CREASE_ANGLE, mesh_scene, scene_toml
 from app.scene.object_mesh import UP_ROTATIONS, reoriented
@@ -23,7 +24,7 @@ SIZE = (160, 120)
 def silhouette(renderer, scene, size=SIZE) -> np.ndarray:
     """Pixels that differ from the scene's background: the object's coverage."""
     renderer.load(scene)
-    img = renderer.render(scene.render.mode, size).astype(int)
+    img = renderer.render(DrawRequest(scene.render.mode, size)).color.astype(int)
     return np.abs(img - np.round(scene.render.background * 255)).sum(axis=2) > 6
 
 

@@ -7,6 +7,7 @@ import pytest
 
 from app.errors import SceneError
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.scene.frame import prepare_frame, scene_lights
 from app.scene.parse import load_scene, parse_scene
 
@@ -60,19 +61,22 @@ def test_empty_tables_parse_to_the_documented_defaults(tmp_path):
 def test_the_headlight_follows_the_camera(gl_ctx):
     r = Renderer(gl_ctx)
     r.load(parse_scene(MINIMAL))
-    frame = prepare_frame(r.scene, r.camera, 1.0)
+    frame = prepare_frame(r.scene, r.scene_camera, 1.0)
     np.testing.assert_allclose(frame.lights[0].direction, [0, 0, -1])
     r.release()
 
 
 def test_without_a_camera_the_objects_are_framed(gl_ctx):
     r = Renderer(gl_ctx)
-    r.load(parse_scene({"object": [{"mesh": "cube", "translate": [10.0, 0.0, 0.0],
+    r.load(parse_scene({"render": {"size": [64, 64]},  # framed for the scene's own size
+                        "object": [{"mesh": "cube", "translate": [10.0, 0.0, 0.0],
                                     "scale": [3.0, 3.0, 3.0]}]}))
-    np.testing.assert_allclose(r.camera.target, [10, 0, 0])
-    image = r.render("phong", (64, 64))
+    image = r.render(DrawRequest("phong")).color
     covered = (image != image[0, 0]).any(axis=-1)
     assert 0.1 < covered.mean() < 0.9  # in view, not filling the frame
+    ys, xs = np.nonzero(covered)  # inside the frame's rim (6 % of each half), and centred
+    assert ys.min() >= 1 and xs.min() >= 1 and ys.max() <= 62 and xs.max() <= 62
+    assert abs((xs.min() + xs.max()) / 2 - 31.5) <= 1.5 and abs((ys.min() + ys.max()) / 2 - 31.5) <= 1.5
     r.release()
 
 
@@ -147,7 +151,7 @@ def test_samples_turns_on_multisampling_and_zero_means_none(gl_ctx):
     for samples in (0, 4):
         base["render"]["samples"] = samples
         r.load(parse_scene(base))
-        img = r.render("flat", (64, 64))
+        img = r.render(DrawRequest("flat", (64, 64))).color
         counts[samples] = len(np.unique(img[..., 0]))
     r.release()
     assert counts[0] == 2  # background and the one face seen head-on

@@ -21,6 +21,7 @@ import moderngl
 import numpy as np
 
 from app.reference.lighting import _unit, shade, to_8bit
+from app.render.request import TARGETS, DrawRequest
 from app.render.shader_source import load_source
 from app.render.uniforms import set_lights, set_material, set_uniform, set_values
 from app.resources import shader_dir
@@ -158,7 +159,7 @@ def render_float(renderer, mode: str, size: tuple[int, int]) -> FloatTargets:
     try:
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        renderer.draw(mode, *size, diagnostic=True)  # the position and normal targets too
+        renderer.draw(DrawRequest(mode, size, outputs={TARGETS}))  # position and normal too
         w, h = size
         out = [np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4", alignment=1),
                              np.float32).reshape(h, w, 4)[::-1].copy() for i in range(3)]
@@ -318,7 +319,7 @@ def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> tupl
 
 def reference_for(renderer, mode: str, t: FloatTargets, size) -> tuple[np.ndarray, np.ndarray]:
     """(reference colours (H, W, 3), mask of pixels to compare) for a one-object scene."""
-    frame = renderer.frame(size[0] / size[1])
+    frame = renderer.frame(None, size[0] / size[1])
     material = renderer.scene.objects[0].material
     if mode == "phong":
         p, n = t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64)

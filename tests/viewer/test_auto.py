@@ -20,6 +20,7 @@ from app.adaptive.session import Session
 from app.geometry.shapes import make_shape
 from app.platforms.headless import HeadlessContext
 from app.render.renderer import Renderer
+from app.render.request import DrawRequest
 from app.scene.parse import load_scene
 from app.viewer import main as viewer_main
 from app.viewer.auto import STILL_AFTER
@@ -39,14 +40,14 @@ class WorkTimer:
     def __init__(self, size=SIZE) -> None:
         self.size, self.calls = size, 0
 
-    def __call__(self, renderers, modes, part=(0, 1)):
+    def __call__(self, renderers, modes, camera=None, part=(0, 1)):
         """A part (k, n) of a frame (a heavy one is timed in parts) counts 1/n of its work."""
         self.calls += part[0] == 0
         out = {}
         for key, r in renderers.items():
             out[key] = {}
             for m in modes:
-                r.render(m, self.size)
+                r.render(DrawRequest(m, self.size))
                 s = r.stats
                 out[key][m] = (1e-3 * (s.faces + MODE_WEIGHT[m] * s.evaluations) + 0.2) / part[1]
         return out
@@ -340,7 +341,7 @@ def test_e_with_auto_saves_the_choice_drawn_and_renders_it_headless(viewer, gl_c
     renderer = Renderer(gl_ctx)
     try:
         renderer.load(written)
-        image = renderer.render()
+        image = renderer.render(DrawRequest()).color
     finally:
         renderer.release()
     off = np.abs(image.astype(int) - shown.astype(int)).max(axis=-1) > 2

@@ -122,7 +122,7 @@ EXPECTED_KEYS = {
 def test_the_hud_names_the_program_the_scene_structure_calls_for(viewer):
     c, draw = viewer
     for shaders in ("specialised", "uber"):
-        c.renderer.shaders = shaders
+        c.renderer.options = replace(c.renderer.options, shaders=shaders)
         for mode in MODES:
             c.perform(f"mode {mode}")
             line = key_line(draw())

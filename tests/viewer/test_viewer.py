@@ -9,6 +9,7 @@ real window shows: it opens, real keys and mouse, real resizes, quitting.
 No GL mocks anywhere.
 """
 
+import dataclasses
 import json
 import math
 import shutil
@@ -21,6 +22,7 @@ from PIL import Image
 
 from app.platforms.headless import HeadlessContext
 from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
 from app.scene.contract import MODES
 from app.scene.parse import load_scene
 from app.viewer.camera import OrbitCamera
@@ -117,9 +119,9 @@ def test_three_modes_differ_and_flat_has_one_colour_per_face(viewer, scene_path,
 
     renderer = headless(gl_ctx, scene_path)
     try:
-        targets = renderer.render_targets("flat", SIZE)
+        targets = renderer.render(DrawRequest("flat", SIZE, outputs={TARGETS}, count_fragments=True))
         for mode in MODES:  # the viewer shows exactly what the headless renderer draws
-            assert differing(images[mode], renderer.render(mode, SIZE)) < 0.005
+            assert differing(images[mode], renderer.render(DrawRequest(mode, SIZE)).color) < 0.005
     finally:
         renderer.release()
     face = targets.normal[..., 3].round().astype(int)
@@ -140,11 +142,11 @@ def test_split_view_shows_the_three_modes_side_by_side(viewer, scene_path, gl_ct
     assert "split" in path.name
     rects = split_rects(*SIZE)
     renderer = headless(gl_ctx, scene_path)
-    fov = renderer.camera.fov_y
+    camera = renderer.scene_camera
     try:
         for mode, (x, _y, w, h) in zip(MODES, rects, strict=True):
-            renderer.camera.fov_y = panel_fov(fov, SIZE, (w, h))
-            expected = renderer.render(mode, (w, h))
+            panel = dataclasses.replace(camera, fov_y=panel_fov(camera.fov_y, SIZE, (w, h)))
+            expected = renderer.render(DrawRequest(mode, (w, h), panel)).color
             assert differing(image[:, x:x + w], expected) < 0.005, f"{mode} panel"
     finally:
         renderer.release()
@@ -351,7 +353,7 @@ def test_e_writes_the_view_as_a_scene_that_renders_the_same_headless(viewer, tmp
     renderer = Renderer(gl_ctx)
     try:
         renderer.load(written)
-        assert differing(renderer.render(), shown) < 0.002  # what `shadelab render` draws
+        assert differing(renderer.render(DrawRequest()).color, shown) < 0.002  # what `shadelab render` draws
     finally:
         renderer.release()
     viewer.key("E")
@@ -436,7 +438,7 @@ def test_the_window_shows_what_the_headless_renderer_draws(launch, scene_path, g
             viewer.key(key)
             path, image = viewer.screenshot()
             assert mode in path.name and image.shape == (SIZE[1], SIZE[0], 3)
-            assert differing(image, renderer.render(mode, SIZE)) < 0.005
+            assert differing(image, renderer.render(DrawRequest(mode, SIZE)).color) < 0.005
     finally:
         renderer.release()
     viewer.key("Escape")
@@ -598,7 +600,7 @@ def test_actions_edit_material_lights_and_normals(viewer):
 
 def test_orbit_cam_keeps_distance_and_reset_restores(viewer):
     controller = viewer.controller
-    cam = controller.renderer.camera
+    cam = controller.orbit.camera
     home_eye = cam.eye.copy()
     distance = np.linalg.norm(cam.eye - cam.target)
     viewer.window.drag("left", 40, 15)
@@ -606,10 +608,10 @@ def test_orbit_cam_keeps_distance_and_reset_restores(viewer):
     assert not np.allclose(cam.eye, home_eye)
     viewer.window.drag("right", 10, 0)
     viewer.window.scroll(2)
-    assert np.linalg.norm(controller.renderer.camera.eye - controller.renderer.camera.target) \
+    assert np.linalg.norm(controller.orbit.camera.eye - controller.orbit.camera.target) \
         == pytest.approx(distance * 0.81)
     viewer.key("R")
-    assert np.allclose(controller.renderer.camera.eye, home_eye)
+    assert np.allclose(controller.orbit.camera.eye, home_eye)
 
 
 def test_shader_reload_error_keeps_programs_and_leaks_nothing(open_viewer, tmp_path):
