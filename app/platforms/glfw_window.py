@@ -139,8 +139,12 @@ class Window:
         if name is None:
             return
         if action == glfw.PRESS:
+            # where the last motion event left the cursor, not where it is now: a busy
+            # viewer handles a queued press after the moves that followed it, and polling
+            # the cursor then made the drag's deltas sum to nothing
             self._buttons.add(name)
-            self._cursor = glfw.get_cursor_pos(self.handle)
+            if self._cursor is None:
+                self._cursor = glfw.get_cursor_pos(self.handle)
         else:
             self._buttons.discard(name)
 
