@@ -20,6 +20,9 @@ void main() {
 
 in vec3 in_center;       // object space: the face's centroid
 in vec3 in_face_normal;  // object space: the face's unit normal (0 for a degenerate face)
+#ifdef EYE_FACE_INDEX
+in float in_face;        // CPU-clipped eye-space vertices (app/render/clip.py): their face
+#endif
 
 flat out vec3 g_color;
 #ifdef DIAGNOSTIC
@@ -40,7 +43,11 @@ void main() {
 #ifdef DIAGNOSTIC
     g_position = center;
     g_normal = N;
-    g_face = gl_VertexID;
+#ifdef EYE_FACE_INDEX
+    g_face = int(in_face);
+#else
+    g_face = gl_VertexID;  // vertex f of the flat layout is face f's own
+#endif
 #endif
 }
 #endif

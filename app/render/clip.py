@@ -39,22 +39,24 @@ import moderngl
 import numpy as np
 
 from app.geometry.normal_encoding import decode, encode
-from app.render.attributes import floats, vertex_array
+from app.render.attributes import Field, floats, vertex_array
 from app.render.gpu_mesh import GpuMesh, flat_layout
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.uniforms import set_object
 from app.render.variants import ProgramKey
-from app.scene.frame import ObjectFrame
+from app.scene.frame import Frame, ObjectFrame
 
 # Guard band, in half view widths (NDC units): float32 carries a vertex whose x and y
 # terms stay under GUARD x w to within ~GUARD x 2^-24 NDC at worst (0.1 px at 4096 px);
 # llvmpipe cracked only near 1e6.
 GUARD = 1e3
 
-# Attribute names of each mode's eye-space vertices, three floats each, in column order.
-_COLUMNS = {"phong": ("in_position", "in_normal"),
-            "flat": ("in_position", "in_center", "in_face_normal"),
-            "gouraud": ("in_position", "in_front", "in_back", "in_normal")}
+# The fields of each mode's eye-space vertices, in column order: three floats each, and for
+# flat the index of the face a vertex belongs to (its layout vertex, which the diagnostic
+# target reports as gl_VertexID on the ordinary path).
+_COLUMNS = {"phong": floats("in_position", "in_normal"),
+            "flat": (*floats("in_position", "in_center", "in_face_normal"), Field("in_face", "1f", 4)),
+            "gouraud": floats("in_position", "in_front", "in_back", "in_normal")}
 _VARYINGS = ("v_front", "v_back")
 
 
@@ -89,10 +91,11 @@ def clip_of(eye: np.ndarray, projection: np.ndarray) -> np.ndarray:
     return np.stack([p[i, 0] * x + p[i, 1] * y + p[i, 2] * z + p[i, 3] for i in range(4)], axis=1)
 
 
-def distances(clip: np.ndarray) -> np.ndarray:
-    """(n, 5) signed distances to the clipping planes (inside >= 0): near, then the guard band."""
+def distances(clip: np.ndarray, band: float = GUARD) -> np.ndarray:
+    """(n, 5) signed distances to the clipping planes (inside >= 0): near, then the band
+    |x|, |y| <= band w (the guard band by default)."""
     x, y, z, w = clip.T
-    g = GUARD * w
+    g = band * w
     return np.stack([z + w, g - x, g + x, g - y, g + y], axis=1)
 
 
@@ -111,12 +114,14 @@ def culled(clip: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return (code[faces[:, 0]] & code[faces[:, 1]] & code[faces[:, 2]]) != 0
 
 
-def clip_polygon(rows: np.ndarray, projection: np.ndarray) -> list[np.ndarray]:
+def clip_polygon(rows: np.ndarray, projection: np.ndarray, band: float = GUARD
+                 ) -> list[np.ndarray]:
     """Sutherland-Hodgman in float64: the polygon `rows` (eye position, then attributes)
-    clipped by the near plane and the guard band; [] when nothing is left."""
+    clipped by the near plane and the band |x|, |y| <= band w (the guard band, or 1: the
+    view itself); [] when nothing is left."""
     poly = list(rows)
     for k in range(5):
-        inside = distances(clip_of(np.array(poly), projection))[:, k] >= 0
+        inside = distances(clip_of(np.array(poly), projection), band)[:, k] >= 0
         out = []
         for i in range(len(poly)):
             j = (i + 1) % len(poly)
@@ -167,6 +172,19 @@ def clip_mesh(rows: np.ndarray, faces: np.ndarray, projection: np.ndarray, per_f
     return rows, tris.reshape(-1, 3), int(cut.sum())
 
 
+def visible_depths(eye: np.ndarray, faces: np.ndarray, projection: np.ndarray
+                   ) -> tuple[float, float] | None:
+    """The nearest and farthest eye-space distance (-z) of the faces' parts inside the view
+    (clipped to the frustum's sides and near plane in float64), or None if none is."""
+    clip = clip_of(eye, projection)
+    keep = np.flatnonzero(~culled(clip, faces))
+    depths = []
+    for f in keep:
+        poly = clip_polygon(eye[faces[f]], projection, band=1.0)
+        depths += [-p[2] for p in poly]
+    return (min(depths), max(depths)) if depths else None
+
+
 def eye_frame(of: ObjectFrame, projection: np.ndarray) -> ObjectFrame:
     """The object's matrices for vertices already in eye space (normals too)."""
     return replace(of, model_view=np.eye(4), mvp=projection, normal_matrix=np.eye(3))
@@ -197,6 +215,25 @@ class EyeDraw:
             p = _positions(gpu)
             self._bounds[gpu] = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3),) * 2
         return not precise_enough(of.mvp, *self._bounds[gpu])
+
+    def depth_range(self, gpus: list[GpuMesh], frame: Frame) -> tuple[float, float] | None:
+        """Where a frame takes the exact path, the eye-space depths its visible geometry spans
+        (every object's, clipped to the view in float64), for a projection fitted to them:
+        None when no object needs the exact path or nothing is in view.
+
+        A narrow view can be narrower than the depth buffer's step: at near 0.5 and far 20 a
+        24-bit depth resolves ~1.4e-6 units at 3.5 units, while a 1e-4 degree view is 6e-6
+        units across, so two faces meeting at a silhouette fight over every sample near it.
+        Fitted to what is in view, the step shrinks with the depth actually seen.
+        """
+        if not any(self.needed(gpu, of) for gpu, of in zip(gpus, frame.objects, strict=True)):
+            return None
+        spans = [visible_depths(_points(_positions(gpu), of.model_view), gpu.mesh.faces,
+                                frame.projection) for gpu, of in zip(gpus, frame.objects, strict=True)]
+        spans = [s for s in spans if s is not None]
+        if not spans:
+            return None
+        return min(s[0] for s in spans), max(s[1] for s in spans)
 
     def draw(self, gpu: GpuMesh, of: ObjectFrame, projection: np.ndarray, key: ProgramKey,
              program: moderngl.Program, configure: Callable[[moderngl.Program], None]) -> None:
@@ -240,7 +277,7 @@ class EyeDraw:
         program = self.programs.get(eye_spec(key))
         configure(program)
         set_object(program, eye_frame(of, projection))
-        fields = floats(*_COLUMNS[mode][:rows.shape[1] // 3])
+        fields = _fields(_COLUMNS[mode], rows.shape[1])
         vbo = self.ctx.buffer(np.ascontiguousarray(rows, dtype="f4").tobytes())
         ibo = self.ctx.buffer(np.ascontiguousarray(tris, dtype="u4").tobytes())
         vao = vertex_array(self.ctx, program, vbo, fields, ibo)
@@ -258,7 +295,7 @@ class EyeDraw:
             used, faces = np.unique(layout_faces[which], return_inverse=True)
             v = layout[used].astype(np.float64)
             return np.hstack([_points(v[:, 0:3], mv), _points(v[:, 3:6], mv),
-                              v[:, 6:9] @ nm.T]), faces.reshape(-1, 3)
+                              v[:, 6:9] @ nm.T, used[:, None]]), faces.reshape(-1, 3)
         used, faces = np.unique(gpu.mesh.faces[which], return_inverse=True)
         eye = _points(_positions(gpu)[used], mv)
         if gpu not in self._normals:  # what the vertex stage decodes, in float64
@@ -291,8 +328,12 @@ def eye_spec(key: ProgramKey) -> ProgramSpec:
     normals (Phong) or face vertices (flat), or Gouraud's pass-through of lit colours."""
     if key.mode == "phong":
         return replace(key, normal_encoding="float32").spec
-    if key.mode == "flat":
-        return replace(key, flat_path="vertex").spec
+    if key.mode == "flat":  # diagnostic: the face index from in_face, not gl_VertexID
+        spec = replace(key, flat_path="vertex").spec
+        if not key.diagnostic:
+            return spec
+        return replace(spec, defines=tuple(sorted((*spec.defines, ("EYE_FACE_INDEX", True)))),
+                       name=spec.name + "-eye")
     defines = {"DIAGNOSTIC": True} if key.diagnostic else {}
     return program_spec({"vertex_shader": "gouraud_eye.vert", "fragment_shader": "gouraud.frag"},
                         defines, name="gouraud-eye" + ("-diagnostic" if key.diagnostic else ""),
@@ -305,6 +346,17 @@ def feedback_spec(key: ProgramKey) -> ProgramSpec:
     return program_spec({"vertex_shader": "gouraud.vert"}, plain.defines(), varyings=_VARYINGS,
                         name=plain.slug + "-feedback", about=repr(plain) + " feedback",
                         kind="gouraud")
+
+
+def _fields(columns: tuple[Field, ...], width: int) -> tuple[Field, ...]:
+    """The leading `columns` that make up rows of `width` floats."""
+    out, used = [], 0
+    for f in columns:
+        if used >= width:
+            break
+        out.append(f)
+        used += f.nbytes // 4
+    return tuple(out)
 
 
 def _clip_of_model(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:

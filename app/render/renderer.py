@@ -9,6 +9,8 @@ for the programs it would use, `max_size()` and `release()`.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import moderngl
 import numpy as np
 
@@ -40,6 +42,8 @@ from app.scene.contract import Camera, Material, Scene
 from app.scene.frame import EyeLight, Frame, ObjectFrame, framing_camera, prepare_frame, world_points
 from app.scene.object_mesh import object_mesh, scene_notes
 
+# A fitted depth range (Renderer._frame) reaches this share beyond the visible depths.
+DEPTH_MARGIN = 1e-4
 # What one draw of an object needs: its structure, program key and program.
 Draw = tuple[Structure, ProgramKey, moderngl.Program]
 
@@ -140,7 +144,7 @@ class Renderer:
         ctx.depth_func = "<="  # equal depths (a tiny near rounds far ones to 1.0) draw in order
         ctx.disable(moderngl.CULL_FACE)
         ctx.provoking_vertex = moderngl.LAST_VERTEX_CONVENTION  # the flat layout's own vertex
-        frame = self.frame(request.camera, size[0] / size[1])
+        frame = self._frame(request.camera, size)
         modes = object_modes(self._modes(request), len(self.scene.objects))
         draws = self._programs(request, frame, modes)
         fragments = self._draw_objects(draws, frame, request)
@@ -152,7 +156,7 @@ class Renderer:
         """Per object, the program key a draw of `request` would use now (nothing is drawn
         or compiled): what a caller preparing a draw ahead compiles and uploads for."""
         size = self._size(request)
-        frame = self.frame(request.camera, size[0] / size[1])
+        frame = self._frame(request.camera, size)
         modes = object_modes(self._modes(request), len(self.scene.objects))
         return [key for _, key in self._keys(request, frame, modes)]
 
@@ -181,6 +185,21 @@ class Renderer:
             rgba = target.read_rgba()
             return Rendered(rgba[..., :3].copy(), stats, coverage=rgba[..., 3] > 0)
         return Rendered(target.read_color(), stats)
+
+    def _frame(self, camera: Camera | None, size: tuple[int, int]) -> Frame:
+        """The frame a draw uses: `frame`'s, with near and far fitted to the visible geometry
+        where the view takes the exact CPU path (EyeDraw.depth_range says why)."""
+        camera = camera or self.scene_camera
+        frame = self.frame(camera, size[0] / size[1])
+        span = self.eye_draw.depth_range(self.gpu_meshes, frame)
+        if span is None:
+            return frame
+        k = frame.eye_scale
+        near = max(camera.near, span[0] / k * (1 - DEPTH_MARGIN))
+        far = min(camera.far, span[1] / k * (1 + DEPTH_MARGIN))
+        if not near < far:
+            return frame
+        return self.frame(replace(camera, near=near, far=far), size[0] / size[1])
 
     def _size(self, request: DrawRequest) -> tuple[int, int]:
         if self.scene is None:

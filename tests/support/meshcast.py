@@ -1,0 +1,161 @@
+"""An oracle for any one-object scene in any mode: the prepared mesh ray-cast in float64.
+
+Each pixel centre's ray (unprojected through the frame's float64 projection) is cast
+against every triangle of the object in eye space; the nearest hit gives the face, its
+barycentric coordinates and which side is seen. The reference colour follows the three
+rules, written here from their definitions, with the float64 numpy equation:
+
+- flat: the face's centroid and unit normal (`numerics.flat_faces`);
+- Gouraud: the colours lit at the face's three vertices (N = normal matrix x normal,
+  unit), front or back, interpolated by the hit's barycentric coordinates (what a
+  perspective-correct rasteriser does: barycentric in the face's own plane);
+- Phong: the normal so interpolated, renormalised (negated on the back side when
+  two-sided), lit at the hit point.
+
+Nothing of the GPU's output is read: coverage, face and inputs come from geometry.
+Pixels the rasteriser may resolve differently are not compared (`comparable`): the
+silhouette and occlusion edges (a neighbour hits a face sharing no vertex, or nothing),
+for flat the face edges (a neighbour hits another face), and the equation's
+discontinuities (`numerics.unstable`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.reference.lighting import shade
+from tests.support import numerics as ns
+
+_EPS = 1e-12
+
+
+@dataclass
+class Hits:
+    """Per pixel (row 0 at the top): the face hit (-1: none), barycentrics, the eye-space
+    point, and whether its front side (as GL decides it) is seen."""
+
+    face: np.ndarray   # (H, W) int
+    bary: np.ndarray   # (H, W, 3)
+    point: np.ndarray  # (H, W, 3)
+    front: np.ndarray  # (H, W) bool
+
+
+def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3) ray origins on the near plane and unit directions, eye space."""
+    w, h = size
+    x = (np.arange(w) + 0.5) / w * 2 - 1
+    y = 1 - (np.arange(h) + 0.5) / h * 2
+    ndc = np.stack(np.broadcast_arrays(x[None, :], y[:, None]), axis=-1)
+    inv = np.linalg.inv(projection)
+
+    def unproject(z: float) -> np.ndarray:
+        p = np.concatenate([ndc, np.full((h, w, 1), z), np.ones((h, w, 1))], axis=-1) @ inv.T
+        return p[..., :3] / p[..., 3:]
+
+    near, far = unproject(-1.0), unproject(1.0)
+    d = far - near
+    return near, d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
+         size: tuple[int, int], mirrored: bool) -> Hits:
+    """Möller-Trumbore for every pixel against every face, in float64."""
+    origin, direction = pixel_rays(projection, size)
+    o, d = origin.reshape(-1, 3), direction.reshape(-1, 3)
+    v0, v1, v2 = (eye_vertices[faces[:, k]] for k in range(3))
+    e1, e2 = v1 - v0, v2 - v0
+    best_t = np.full(len(o), np.inf)
+    best_f = np.full(len(o), -1)
+    best_uv = np.zeros((len(o), 2))
+    for start in range(0, len(faces), 256):  # faces in blocks: (pixels x 256) arrays
+        sl = slice(start, start + 256)
+        pvec = np.cross(d[:, None, :], e2[None, sl])
+        det = np.einsum("fk,pfk->pf", e1[sl], pvec)
+        ok = np.abs(det) > _EPS * np.linalg.norm(e1[sl], axis=1) * np.linalg.norm(e2[sl], axis=1)
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tvec = o[:, None, :] - v0[None, sl]
+        u = np.einsum("pfk,pfk->pf", tvec, pvec) * inv
+        qvec = np.cross(tvec, e1[None, sl])
+        v = np.einsum("pk,pfk->pf", d, qvec) * inv
+        t = np.einsum("fk,pfk->pf", e2[sl], qvec) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        t = np.where(hit, t, np.inf)
+        k = np.argmin(t, axis=1)
+        tk = t[np.arange(len(o)), k]
+        closer = tk < best_t
+        best_t[closer], best_f[closer] = tk[closer], start + k[closer]
+        best_uv[closer] = np.stack([u[np.arange(len(o)), k], v[np.arange(len(o)), k]], 1)[closer]
+    h, w = size[1], size[0]
+    bary = np.stack([1 - best_uv.sum(1), best_uv[:, 0], best_uv[:, 1]], axis=1)
+    point = o + d * np.where(np.isfinite(best_t), best_t, 0.0)[:, None]
+    geometric = np.cross(e1, e2)[np.maximum(best_f, 0)]
+    front = (np.einsum("pk,pk->p", geometric, -point) > 0) != mirrored
+    return Hits(best_f.reshape(h, w), bary.reshape(h, w, 3), point.reshape(h, w, 3),
+                front.reshape(h, w))
+
+
+def reference(renderer, mode: str, size: tuple[int, int], index: int = 0
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3) reference colours of object `index` of `renderer`'s loaded scene in `mode`
+    (seen by its scene camera at `size`), and the (H, W) pixels to compare."""
+    frame = renderer.frame(None, size[0] / size[1])
+    of, mesh = frame.objects[index], renderer.meshes[index]
+    material = ns.f32_material(renderer.scene.objects[index].material)
+    lights = [ns.f32_light(light) for light in frame.lights]
+    two_sided = renderer.scene.render.two_sided
+    eye = ns.eye_positions(mesh, of)
+    hits = cast(eye, mesh.faces, frame.projection, size, of.mirrored)
+    covered = hits.face >= 0
+    face = np.maximum(hits.face, 0)
+    if mode == "flat":
+        centroid, normal = ns.flat_faces(eye, mesh.faces, of.mirrored, two_sided)
+        colour = shade(centroid, normal, lights, material)[face]
+        steady = ~ns.unstable(centroid, normal, lights, material)[face]
+        return colour, covered & steady & _same_face(hits.face)
+    n = ns.f32(mesh.normals) @ of.normal_matrix.T
+    if mode == "gouraud":
+        unit = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        front = shade(eye, unit, lights, material)
+        back = shade(eye, -unit, lights, material) if two_sided else front
+        flag = ns.unstable(eye, unit, lights, material)
+        if two_sided:
+            flag |= ns.unstable(eye, -unit, lights, material)
+        corners = mesh.faces[face]
+        colours = np.where(hits.front[..., None, None], front[corners], back[corners])
+        colour = np.einsum("hwk,hwkc->hwc", hits.bary, colours)
+        steady = ~flag[corners].any(axis=-1)
+        return colour, covered & steady & _smooth_interior(hits.face, mesh.faces)
+    normal = np.einsum("hwk,hwkc->hwc", hits.bary, n[mesh.faces[face]])
+    if two_sided:
+        normal = np.where(hits.front[..., None], normal, -normal)
+    colour = shade(hits.point, normal, lights, material)
+    steady = ~ns.unstable(hits.point, normal, lights, material)
+    return colour, covered & steady & _smooth_interior(hits.face, mesh.faces)
+
+
+def _neighbours(a: np.ndarray, fill: int) -> list[np.ndarray]:
+    """The 8 neighbours of every element of a 2-D array (`fill` beyond the border)."""
+    p = np.pad(a, 1, constant_values=fill)
+    h, w = a.shape
+    return [p[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+            for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx]
+
+
+def _same_face(face: np.ndarray) -> np.ndarray:
+    """Pixels whose 8 neighbours hit the same face: every sample of the pixel lies in it
+    (the face is convex), so no rasteriser tie and no multisample blend reaches it."""
+    return np.logical_and.reduce([n == face for n in _neighbours(face, -1)]) & (face >= 0)
+
+
+def _smooth_interior(face: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Pixels whose 8 neighbours hit a face sharing a vertex with theirs: inside the
+    object's image, away from its silhouette and from occlusion edges."""
+    ok = face >= 0
+    mine = faces[np.maximum(face, 0)]
+    for n in _neighbours(face, -1):
+        theirs = faces[np.maximum(n, 0)]
+        shares = (mine[..., :, None] == theirs[..., None, :]).any(axis=(-1, -2))
+        ok &= (n >= 0) & shares
+    return ok
