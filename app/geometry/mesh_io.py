@@ -6,7 +6,7 @@ normals survive.  trimesh is never asked for normals it would have to compute
 normals are taken only from trimesh's cache, where its loaders put what the
 file provided (OBJ ``vn``, PLY ``nx ny nz``, glTF ``NORMAL``).  STL holds face
 normals only, so STL meshes come back without vertex normals (triangle soup,
-welded later by :func:`app.mesh.prepare_mesh`).
+welded later by :func:`app.geometry.mesh.prepare_mesh`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Normal preprocessing from the lecture, as vectorised numpy (no loops over faces).
 
-Pipeline used by :func:`app.mesh.prepare_mesh` for meshes without usable normals:
+Pipeline used by :func:`app.geometry.mesh.prepare_mesh` for meshes without usable normals:
 
 1. :func:`weld` merges vertices with exactly equal positions (UV-sphere seams,
    STL triangle soup), so neighbouring faces actually share vertices;

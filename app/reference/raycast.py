@@ -3,7 +3,7 @@
 It is the ground truth Phong shading converges to as tessellation grows: every
 pixel is lit at the exact surface point with the exact normal, through the
 same `prepare_frame` matrices and eye-space lights the GPU renderer uploads,
-and with the one numpy copy of the lighting equation (`app.lighting.shade`).
+and with the one numpy copy of the lighting equation (`app.reference.lighting.shade`).
 
 Conventions, as the GPU rasterises: one ray through each pixel centre
 (x + 0.5, y + 0.5), row 0 at the top, no multisampling; a hit counts only

@@ -4,7 +4,7 @@ The structure is what changes the *code* a program needs, never a value:
 
 - the shading mode (which stages run, where lighting is evaluated);
 - how many directional, point and spot lights shine (disabled lights do not,
-  and a scene without lights has the headlight: app.frame.scene_lights);
+  and a scene without lights has the headlight: app.scene.frame.scene_lights);
 - whether any point or spot light is attenuated, whether specular is used
   (some material ks times light Is non-zero), whether the material emits;
 - whether lighting is two-sided, and how vertex normals are stored;
@@ -222,7 +222,7 @@ def object_keys(scene, lights: list[EyeLight], mode: str, shaders: str = "specia
                 fast: list[frozenset[str]] | None = None) -> list[tuple[Structure, ProgramKey]]:
     """Each of `scene`'s objects' structure and program key in `mode`, in object order.
 
-    `lights` are the frame's shining lights (app.frame.prepare_frame); `fast`, one
+    `lights` are the frame's shining lights (app.scene.frame.prepare_frame); `fast`, one
     per object, what fast_normalizations proved (none where not given). The
     renderer draws with these; a HUD uses them to name other modes' programs.
     """

@@ -84,7 +84,7 @@ def assert_matches(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -
 
 
 def inverse_transpose(model_view: np.ndarray) -> np.ndarray:
-    """The textbook normal matrix, written independently of app.transforms."""
+    """The textbook normal matrix, written independently of app.geometry.transforms."""
     return np.linalg.inv(model_view[:3, :3]).T
 
 
