@@ -186,10 +186,10 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
                     if session_pass == 0:
                         overhead += max(first - steady, 0.0)
             if session_pass == 0:
-                first_pass = renderer.programs.compile_count
+                first_pass = renderer.programs.compiled(*MODES)  # shading programs
         link = renderer.programs.compile_seconds * 1e3
         rows.append(f"| {kind} | {cache} | {first_pass} | "
-                    f"{renderer.programs.compile_count - first_pass} | "
+                    f"{renderer.programs.compiled(*MODES) - first_pass} | "
                     f"{link:.0f} | {overhead:.0f} | {link + overhead:.0f} |")
         renderer.release()
     timer.release()

@@ -177,12 +177,23 @@ def visible_depths(eye: np.ndarray, faces: np.ndarray, projection: np.ndarray
     """The nearest and farthest eye-space distance (-z) of the faces' parts inside the view
     (clipped to the frustum's sides and near plane in float64), or None if none is."""
     clip = clip_of(eye, projection)
-    keep = np.flatnonzero(~culled(clip, faces))
-    depths = []
-    for f in keep:
-        poly = clip_polygon(eye[faces[f]], projection, band=1.0)
-        depths += [-p[2] for p in poly]
+    seen = ~culled(clip, faces)
+    inside = (distances(clip, 1.0) >= 0).all(axis=1)[faces].all(axis=1)
+    depths = list(-eye[faces[seen & inside], 2].ravel())  # wholly in view: their corners
+    for f in np.flatnonzero(seen & ~inside):  # across a side of the view: clipped
+        depths += [-p[2] for p in clip_polygon(eye[faces[f]], projection, band=1.0)]
     return (min(depths), max(depths)) if depths else None
+
+
+def depth_step_matters(projection: np.ndarray, size: tuple[int, int], farthest: float) -> bool:
+    """Whether a 24-bit depth buffer's step at `farthest` (eye units) reaches a hundredth
+    of a pixel's width there: only then can faces a pixel apart tie in depth (a narrow
+    view), and fitting the depth range to what is in view is worth its CPU pass."""
+    p22, p23 = projection[2, 2], projection[2, 3]
+    near, far = p23 / (p22 - 1.0), p23 / (p22 + 1.0)
+    step = farthest * farthest * (far - near) / (far * near) / 2 ** 24
+    pixel = 2.0 * farthest / projection[1, 1] / size[1]
+    return bool(step > 0.01 * pixel)
 
 
 def eye_frame(of: ObjectFrame, projection: np.ndarray) -> ObjectFrame:
@@ -205,18 +216,15 @@ class EyeDraw:
         self.draws = 0
         self.eye_faces = 0
         self.clipped_faces = 0
-        self._bounds: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._flat: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._normals: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def needed(self, gpu: GpuMesh, of: ObjectFrame) -> bool:
         """Whether this object, this frame, needs the eye-space draw (microseconds)."""
-        if gpu not in self._bounds:  # the float32 positions the GPU draws
-            p = _positions(gpu)
-            self._bounds[gpu] = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3),) * 2
-        return not precise_enough(of.mvp, *self._bounds[gpu])
+        return not precise_enough(of.mvp, *gpu.bounds)
 
-    def depth_range(self, gpus: list[GpuMesh], frame: Frame) -> tuple[float, float] | None:
+    def depth_range(self, gpus: list[GpuMesh], frame: Frame, size: tuple[int, int]
+                    ) -> tuple[float, float] | None:
         """Where a frame takes the exact path, the eye-space depths its visible geometry spans
         (every object's, clipped to the view in float64), for a projection fitted to them:
         None when no object needs the exact path or nothing is in view.
@@ -227,6 +235,10 @@ class EyeDraw:
         Fitted to what is in view, the step shrinks with the depth actually seen.
         """
         if not any(self.needed(gpu, of) for gpu, of in zip(gpus, frame.objects, strict=True)):
+            return None
+        farthest = max((float(-(_points(_positions(g), of.model_view)[:, 2]).min())
+                        for g, of in zip(gpus, frame.objects, strict=True)), default=0.0)
+        if not (farthest > 0 and depth_step_matters(frame.projection, size, farthest)):
             return None
         spans = [visible_depths(_points(_positions(gpu), of.model_view), gpu.mesh.faces,
                                 frame.projection) for gpu, of in zip(gpus, frame.objects, strict=True)]

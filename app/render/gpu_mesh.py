@@ -18,6 +18,7 @@ the chosen encoding (app/geometry/normal_encoding.py); positions are always floa
 import moderngl
 import numpy as np
 
+from app.geometry.closed import closed_orientation
 from app.geometry.mesh import Mesh
 from app.geometry.normal_encoding import POSITION_BYTES, encoding, interleave
 from app.geometry.normals import interpolation_floor
@@ -41,6 +42,24 @@ class GpuMesh:
         self._vaos: dict[int, moderngl.VertexArray] = {}
         self._flat: tuple[moderngl.Buffer, moderngl.Buffer] | None = None
         self._interpolation_floor: float | None = None
+        self._orientation: int | None = None
+        self._bounds: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def orientation(self) -> int:
+        """Whether the mesh is closed and which way it winds (app.geometry.closed), once."""
+        if self._orientation is None:
+            self._orientation = closed_orientation(self.mesh.positions, self.mesh.faces)
+        return self._orientation
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object-space box of the float32 positions the GPU draws (float64), once."""
+        if self._bounds is None:
+            p = np.asarray(self.mesh.positions, dtype=np.float32).astype(np.float64)
+            p = p[np.isfinite(p).all(axis=1)]
+            self._bounds = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3),) * 2
+        return self._bounds
 
     @property
     def interpolation_floor(self) -> float:

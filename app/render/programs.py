@@ -92,9 +92,14 @@ class ProgramCache:
         self.programs: dict[ProgramSpec, moderngl.Program] = {}
         self.sources: dict[ProgramSpec, dict[str, ShaderSource]] = {}
         self.compile_count = 0
+        self.compiles_by_kind: dict[str, int] = {}  # of compile_count, by ProgramSpec.kind
         self.compile_seconds = 0.0  # ctx.program() wall time (a driver may defer work to first draw)
         self.generation = 0
         self.holders = 0  # renderers holding a shared cache (`shared`, `let_go`)
+
+    def compiled(self, *kinds: str) -> int:
+        """How many programs of these kinds (shading modes, "depth", ...) were compiled."""
+        return sum(self.compiles_by_kind.get(k, 0) for k in kinds)
 
     def has(self, spec: ProgramSpec) -> bool:
         """Whether `spec` is compiled (`get` returns it at once)."""
@@ -117,6 +122,7 @@ class ProgramCache:
             raise ShaderCompileError(describe_error(str(exc), sources)) from None
         self.compile_seconds += time.perf_counter() - start
         self.compile_count += 1
+        self.compiles_by_kind[spec.kind] = self.compiles_by_kind.get(spec.kind, 0) + 1
         return program, sources
 
     def reload(self) -> None:

@@ -9,6 +9,7 @@ for the programs it would use, `max_size()` and `release()`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import moderngl
@@ -18,6 +19,7 @@ from app.errors import ShadelabError
 from app.geometry.mesh import Mesh
 from app.render.clip import EyeDraw
 from app.render.gpu_mesh import GpuMesh
+from app.render.passes import ObjectDraw, Passes
 from app.render.programs import ProgramCache
 from app.render.request import (
     COVERAGE,
@@ -39,7 +41,15 @@ from app.render.variants import (
 )
 from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
 from app.scene.contract import Camera, Material, Scene
-from app.scene.frame import EyeLight, Frame, ObjectFrame, framing_camera, prepare_frame, world_points
+from app.scene.frame import (
+    EyeLight,
+    Frame,
+    ObjectFrame,
+    box_corners,
+    framing_camera,
+    prepare_frame,
+    world_points,
+)
 from app.scene.object_mesh import object_mesh, scene_notes
 
 # A fitted depth range (Renderer._frame) reaches this share beyond the visible depths.
@@ -83,9 +93,9 @@ class Renderer:
         self.stats = DrawStats()
         self._mesh_bytes = 0
         self._target: OffscreenTarget | None = None
-        self._query = ctx.query(samples=True)
         # objects the float32 pipeline cannot carry this frame (narrow views): app/render/clip.py
         self.eye_draw = EyeDraw(ctx, self.programs)
+        self.passes = Passes(ctx, self.programs)  # culling, pre-pass, counts: app/render/passes.py
 
     @property
     def max_memory(self) -> int | None:
@@ -113,7 +123,9 @@ class Renderer:
             GpuMesh(self.ctx, m, scene.render.normal_encoding) for m in meshes]
         self._borrowed = borrow is not None
         w, h = scene.render.size
-        self.scene_camera = scene.camera or framing_camera(self.world_points(), w / h)
+        positions = [m.positions for m in meshes]
+        self.scene_camera = scene.camera or framing_camera(
+            self.world_points(), w / h, box_corners(scene, positions))
 
     def world_points(self) -> np.ndarray:
         """Every vertex of the loaded scene in world space."""
@@ -147,9 +159,9 @@ class Renderer:
         frame = self._frame(request.camera, size)
         modes = object_modes(self._modes(request), len(self.scene.objects))
         draws = self._programs(request, frame, modes)
-        fragments = self._draw_objects(draws, frame, request)
+        drawn = self._draw_objects(draws, frame, request)
         ctx.front_face = "ccw"
-        self.stats = self._stats(modes, fragments)
+        self.stats = self._stats(modes, drawn, request.count_fragments)
         return self.stats
 
     def keys(self, request: DrawRequest) -> list[ProgramKey]:
@@ -191,7 +203,7 @@ class Renderer:
         where the view takes the exact CPU path (EyeDraw.depth_range says why)."""
         camera = camera or self.scene_camera
         frame = self.frame(camera, size[0] / size[1])
-        span = self.eye_draw.depth_range(self.gpu_meshes, frame)
+        span = self.eye_draw.depth_range(self.gpu_meshes, frame, size)
         if span is None:
             return frame
         k = frame.eye_scale
@@ -246,26 +258,39 @@ class Renderer:
                        getattr(fbo, "depth_attachment", None)]
         return any(getattr(a, "samples", 0) > 0 for a in attachments if a is not None)
 
-    def _draw_objects(self, draws: list[Draw], frame: Frame, request: DrawRequest) -> list[int]:
-        """Draw every object; the samples each passed the depth test with (zeros unless counted)."""
+    def _draw_objects(self, draws: list[Draw], frame: Frame, request: DrawRequest
+                      ) -> list[ObjectDraw]:
+        """Draw every object (app/render/passes.py: nearest first, culled where proven, a
+        depth pre-pass where it pays); each object's draw, in object order."""
         lit: set[int] = set()
-        fragments = []
+        objects = []
         for obj, of, gpu, (s, key, program) in zip(self.scene.objects, frame.objects,
                                                    self.gpu_meshes, draws, strict=True):
             if program.glo not in lit:  # lights are per frame: once per program
                 set_lights(program, self.lights)
                 lit.add(program.glo)
-            _set_object_uniforms(program, s, of, obj.material, self.lights)
-            self.ctx.front_face = "cw" if of.mirrored else "ccw"
             uniforms = (s, obj.material, self.lights)
-            if request.count_fragments:  # per object: a Phong object's evaluations are its fragments
-                with self._query:
-                    self._draw_object(gpu, of, frame, (key, program), uniforms, request.part)
-                fragments.append(self._query.samples)
-            else:
-                self._draw_object(gpu, of, frame, (key, program), uniforms, request.part)
-                fragments.append(0)
-        return fragments
+            objects.append(ObjectDraw(
+                gpu, of, key.layout, key.mode == "phong",
+                self._shader(gpu, of, frame, (key, program), uniforms, request.part),
+                exact=self.eye_draw.needed(gpu, of)))
+        o = self.options
+        planned = self.passes.plan(objects, frame, o.cull, o.prepass, request.part)
+        self.passes.draw(planned, request.part, request.count_fragments)
+        return objects
+
+    def _shader(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,
+                program: tuple[ProgramKey, moderngl.Program], uniforms: tuple,
+                part: tuple[int, int]) -> Callable[[], None]:
+        """What shades one object: its uniforms, its winding, then its faces."""
+        s, material, lights = uniforms
+
+        def shade() -> None:
+            _set_object_uniforms(program[1], s, of, material, lights)
+            self.ctx.front_face = "cw" if of.mirrored else "ccw"
+            self._draw_object(gpu, of, frame, program, uniforms, part)
+
+        return shade
 
     def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,
                      program: tuple[ProgramKey, moderngl.Program], uniforms: tuple,
@@ -291,7 +316,10 @@ class Renderer:
 
         self.eye_draw.draw(gpu, of, frame.projection, key, prog, configure)
 
-    def _stats(self, modes: list[str], fragments: list[int]) -> DrawStats:
+    def _stats(self, modes: list[str], drawn: list[ObjectDraw], counted: bool) -> DrawStats:
+        """What the draw cost; fragments and visible samples where they were asked for (a
+        draw that measured an object's overdraw for its own use reports none)."""
+        fragments = [o.fragments if counted else 0 for o in drawn]
         faces = sum(g.face_count for g in self.gpu_meshes)
         vertices = sum(g.vertex_count for g in self.gpu_meshes)
         sides = 2 if self.scene.render.two_sided else 1
@@ -301,7 +329,10 @@ class Renderer:
         one = len(set(modes)) == 1
         return DrawStats(mode=modes[0] if one else ",".join(modes), faces=faces, vertices=vertices,
                          fragments=sum(fragments), evaluations=evaluations,
-                         per=per[modes[0]] if one else "mixed")
+                         per=per[modes[0]] if one else "mixed",
+                         visible=sum(o.visible for o in drawn) if counted else 0,
+                         culled=sum(o.cull is not None for o in drawn),
+                         prepassed=sum(o.prepass for o in drawn))
 
     # ------------------------------------------------------------ offscreen
 
@@ -334,8 +365,9 @@ class Renderer:
     # ------------------------------------------------------------ lifetime
 
     def _release_meshes(self) -> None:
-        if not self._borrowed:
-            for gpu in self.gpu_meshes:
+        for gpu in self.gpu_meshes:
+            self.passes.forget(gpu)
+            if not self._borrowed:
                 gpu.release()
         self.gpu_meshes, self._borrowed = [], False
 

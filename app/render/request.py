@@ -27,6 +27,7 @@ SHADER_KINDS = ("specialised", "uber")
 # the shared buffers (no extra memory). The vertex path is faster from 20k faces
 # (docs/performance.md), so it is the default.
 FLAT_PATHS = ("vertex", "geometry")
+PREPASS_CHOICES = ("auto", "always", "never")  # app/render/passes.py
 
 # One shading mode for every object, or one per object in object order (adaptive quality).
 Modes = str | Sequence[str]
@@ -45,6 +46,8 @@ class RenderOptions:
     shaders: str = "specialised"
     flat_path: str = "vertex"
     max_memory: int | None = None
+    cull: bool = True        # cull where proven (app/render/culling.py); False: never
+    prepass: str = "auto"    # PREPASS_CHOICES: where measured to pay, always, or never
 
     def __post_init__(self) -> None:
         if self.shaders not in SHADER_KINDS:
@@ -53,6 +56,9 @@ class RenderOptions:
         if self.flat_path not in FLAT_PATHS:
             raise ValueError(f"unknown flat path {self.flat_path!r}; expected one of "
                              f"{', '.join(FLAT_PATHS)}")
+        if self.prepass not in PREPASS_CHOICES:
+            raise ValueError(f"unknown pre-pass rule {self.prepass!r}; expected one of "
+                             f"{', '.join(PREPASS_CHOICES)}")
 
 
 @dataclass(frozen=True)
@@ -118,9 +124,17 @@ class DrawStats:
     mode: str = ""
     faces: int = 0
     vertices: int = 0
-    fragments: int = 0    # samples that passed the depth test (occlusion query)
+    fragments: int = 0    # samples shaded: they passed the depth test (occlusion query)
     evaluations: int = 0  # of the lighting equation, per light loop
     per: str = ""         # what one evaluation is for: face, vertex or fragment
+    visible: int = 0      # samples the final image shows (counted with the fragments)
+    culled: int = 0       # objects drawn with their faces that face away culled
+    prepassed: int = 0    # objects drawn with a depth pre-pass
+
+    @property
+    def overdraw(self) -> float | None:
+        """Fragments shaded per visible sample (None where not counted)."""
+        return self.fragments / self.visible if self.visible else None
 
 
 @dataclass

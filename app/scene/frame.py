@@ -180,11 +180,14 @@ def scene_lights(scene: Scene) -> list[Light]:
     return [light for light in scene.lights if light.enabled]
 
 
-def framing_camera(points: np.ndarray, aspect: float) -> Camera:
+def framing_camera(points: np.ndarray, aspect: float, extent: np.ndarray | None = None
+                   ) -> Camera:
     """The nearest camera looking along VIEW_DIRECTION (the contract's field of view and up)
     that has every one of `points` (world space; non-finite ones ignored) inside an image of
     this aspect ratio, FRAME_RIM from its border: the one framing of a scene without a camera,
-    whether it came from a mesh file or a TOML file (docs/meshes.md#framing).
+    whether it came from a mesh file or a TOML file (docs/meshes.md#framing). Its near and
+    far planes hold `extent` too (the objects' bounding boxes' corners, which the renderer's
+    precision test reads: app/render/clip.py), where the eye is outside them.
 
     Fitting the points rather than their bounding sphere keeps a cube or a long part as large
     as it can be (a sphere would leave a box at two thirds of the frame).
@@ -208,8 +211,13 @@ def framing_camera(points: np.ndarray, aspect: float) -> Camera:
         centre = centre + (seen.max(axis=0) + seen.min(axis=0)) / 2 * distance @ basis[:2]
     camera.target = centre
     camera.eye = centre + VIEW_DIRECTION * distance
-    camera.near = (distance - float(z.max())) * 0.9
-    camera.far = (distance - float(z.min())) * 1.1
+    depth = distance - z  # of the points, along the view
+    if extent is not None:
+        e = np.asarray(extent, dtype=np.float64)
+        e = e[np.isfinite(e).all(axis=1)]
+        boxed = distance - (e - centre) @ VIEW_DIRECTION
+        depth = np.concatenate([depth, boxed]) if len(boxed) and boxed.min() > 0 else depth
+    camera.near, camera.far = float(depth.min()) * 0.9, float(depth.max()) * 1.1
     return camera
 
 
@@ -218,6 +226,18 @@ def world_points(scene: Scene, positions: list[np.ndarray]) -> np.ndarray:
     parts = [np.asarray(p, dtype=np.float64) @ model[:3, :3].T + model[:3, 3]
              for p, model in zip(positions, _models(scene), strict=True)]
     return np.concatenate(parts) if parts else np.zeros((1, 3))
+
+
+def box_corners(scene: Scene, positions: list[np.ndarray]) -> np.ndarray:
+    """The 8 corners of each object's object-space bounding box, in world space."""
+    boxes = []
+    for p in positions:
+        p = np.asarray(p, dtype=np.float64)
+        p = p[np.isfinite(p).all(axis=1)]
+        lo, hi = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3), np.zeros(3))
+        boxes.append(np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                               for z in (lo[2], hi[2])]))
+    return world_points(scene, boxes)
 
 
 def _models(scene: Scene) -> list[np.ndarray]:

@@ -23,7 +23,7 @@ from app.scene.contract import (
     Scene,
     SceneObject,
 )
-from app.scene.frame import framing_camera
+from app.scene.frame import box_corners, framing_camera
 from app.scene.object_mesh import reoriented
 
 # Computed normals keep edges sharper than this (the auto-smooth default of DCC tools),
@@ -60,7 +60,9 @@ def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = N
     obj = SceneObject(mesh=path.name, base_dir=Path(path.absolute().parent), up=up,
                       crease_angle=MESH_CREASE_ANGLE, material=mesh_material())
     mesh = reoriented(load_mesh_file(path), up)
-    camera = framing_camera(mesh.positions, render.size[0] / render.size[1])
+    scene = Scene(objects=[obj])  # the object alone, untransformed: its own box's corners
+    camera = framing_camera(mesh.positions, render.size[0] / render.size[1],
+                            box_corners(scene, [mesh.positions]))
     return Scene(objects=[obj], lights=mesh_lights(), camera=camera, render=render,
                  source=str(path),
                  notes=[*mesh.notes, *_notes(path.name, mesh.unused, mesh.normals is None)])

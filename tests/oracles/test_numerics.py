@@ -27,6 +27,7 @@ from app.render.request import DrawRequest
 from app.scene.contract import MAX_COORDINATE, MAX_INTENSITY, Material
 from app.scene.frame import EyeLight
 from app.scene.parse import parse_scene
+from tests.support import meshcast
 from tests.support import numerics as ns
 
 MODES = ("flat", "gouraud", "phong")
@@ -329,6 +330,9 @@ RENDER_CASES = {
 }
 
 
+MESHCAST_MIN = 50  # pixels the ray-cast oracle must have to compare (not a 1 x 1 image)
+
+
 def render_and_check(renderer, scene, mode, size=None):
     """Render `scene` in `mode` into float targets and assert the issue's three things."""
     size = size or scene.render.size
@@ -337,6 +341,10 @@ def render_and_check(renderer, scene, mode, size=None):
     assert t.all_finite(), "NaN or Inf in the colour, position or normal target"
     assert t.covered.any(), "nothing was drawn"
     ref, mask = ns.reference_for(renderer, mode, t, size)
+    if mode == "gouraud":  # the nearest surface, ray-cast: where depth precision is lost
+        cast, steady = meshcast.reference(renderer, mode, size)  # the rasterised oracle
+        if steady.sum() >= MESHCAST_MIN:  # shows the draw order's surface, culled or not
+            ref, mask = cast, steady & t.covered
     share, worst = ns.agreement(t.color, ref, mask)
     assert share >= ns.SHARE, f"{share:.2%} of covered pixels within {ns.TOL}/255 (max {worst})"
     assert ns.black_where_lit(t.color, ref, mask) == 0, "black pixels where the reference is lit"

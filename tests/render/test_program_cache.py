@@ -16,7 +16,7 @@ from app.render.shader_source import LINE_BLOCK, ShaderCompileError
 from app.render.uniforms import set_lights, set_material, set_object
 from app.render.variants import ProgramKey, Structure
 from app.resources import shader_dir
-from app.scene.contract import Camera, Material
+from app.scene.contract import MODES, Camera, Material
 from app.scene.frame import prepare_frame
 from app.scene.parse import parse_scene
 from app.viewer.overlays import OVERLAY_STAGES, OverlayPrograms, overlay_spec
@@ -238,6 +238,6 @@ def test_an_adaptive_sessions_levels_share_the_programs(gl_ctx):
         for lv in range(len(session.ladders[0])):
             session.renderer(0, lv).render(DrawRequest("phong", (32, 24)))
         cache = session.renderer(0, 0).programs
-        assert len(session.renderers) >= 3 and cache.compile_count == 1  # one structure
+        assert len(session.renderers) >= 3 and cache.compiled(*MODES) == 1  # one structure
     finally:
         session.release()

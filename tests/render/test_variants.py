@@ -146,7 +146,7 @@ def test_values_never_recompile_and_structure_compiles_once(renderer):
     scene = make_scene([DIRECTIONAL, POINT])
     renderer.load(scene)
     renderer.render(DrawRequest("phong"))
-    assert renderer.programs.compile_count == 1
+    assert renderer.programs.compiled(*MODES) == 1
     # values: colours, positions, shininess, the camera
     scene.lights[0].diffuse = np.array([0.2, 0.9, 0.1])
     scene.lights[1].position = np.array([-2.0, 1.0, 3.0])
@@ -154,15 +154,15 @@ def test_values_never_recompile_and_structure_compiles_once(renderer):
     scene.objects[0].material.diffuse = np.array([0.1, 0.2, 0.9])
     camera = dataclasses.replace(renderer.scene_camera, eye=np.array([1.0, 2.0, 4.0]))
     renderer.render(DrawRequest("phong", camera=camera))
-    assert renderer.programs.compile_count == 1
+    assert renderer.programs.compiled(*MODES) == 1
     # structure: a spot light compiles one new program, once
     scene.lights.append(parse_scene({"light": [SPOT], "object": [{"mesh": "cube"}]}).lights[0])
     for _ in range(3):
         renderer.render(DrawRequest("phong"))
-    assert renderer.programs.compile_count == 2
+    assert renderer.programs.compiled(*MODES) == 2
     scene.lights[2].enabled = False  # back to the first structure: cached
     renderer.render(DrawRequest("phong"))
-    assert renderer.programs.compile_count == 2
+    assert renderer.programs.compiled(*MODES) == 2
     assert renderer.active_keys[0].label == "phong 1d 1p 0s att spec 2-sided float32"
 
 
@@ -175,7 +175,7 @@ def test_a_session_toggling_modes_compiles_one_program_per_mode_and_structure(gl
             scene.render.two_sided = two_sided
             for mode in (*MODES, *MODES):
                 r.render(DrawRequest(mode))
-        assert r.programs.compile_count == expected, shaders
+        assert r.programs.compiled(*MODES) == expected, shaders
         r.release()
 
 
@@ -188,7 +188,7 @@ def test_two_objects_with_different_materials_get_their_own_programs(renderer):
     renderer.load(scene)
     renderer.render(DrawRequest("gouraud"))
     assert [k.structure.specular for k in renderer.active_keys] == [True, False]
-    assert renderer.programs.compile_count == 2
+    assert renderer.programs.compiled(*MODES) == 2
 
 
 # ---------------------------------------------------------------- uber == specialised
@@ -290,7 +290,8 @@ def test_dump_writes_each_program_with_its_key(renderer, tmp_path):
     assert "#define NUM_SPOT_LIGHTS 1" in frag and '#include' not in frag and "#line" in frag
     assert "#define FAST_VIEW" in frag and "#define FAST_NORMAL" in frag
     index = json.loads((tmp_path / "dump" / "index.json").read_text())
-    assert len(index) == 4 and {e["mode"] for e in index} == set(MODES)
+    # the four shading programs, and Phong's depth-only pre-pass program (app/render/passes.py)
+    assert len(index) == 5 and {e["mode"] for e in index} == {*MODES, "depth"}
     with pytest.raises(Exception, match="already exists"):
         renderer.programs.dump(tmp_path / "dump")
 
@@ -301,7 +302,8 @@ def test_cli_renders_with_uber_shaders_and_dumps_them(tmp_path):
                  "--dump-shaders", str(dump), "--out", str(out), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     keys = [e["key"] for e in json.loads((dump / "index.json").read_text())]
-    assert len(keys) == 3 and all("uber=True" in k for k in keys)
+    shading = [k for k in keys if not k.startswith("depth only")]  # and Phong's depth pass
+    assert len(keys) == 4 and len(shading) == 3 and all("uber=True" in k for k in shading)
     assert str(dump / "index.json") in r.stdout and out.exists()
 
 

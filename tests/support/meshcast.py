@@ -43,20 +43,15 @@ class Hits:
 
 
 def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W, 3) ray origins on the near plane and unit directions, eye space."""
+    """(H, W, 3) ray origins (the eye) and unit directions through the pixel centres, eye
+    space, from a perspective projection's focal terms (transforms.perspective: symmetric,
+    so x_ndc = P00 x / -z); exact at any near and far, 1e-30 and 1e30 included."""
     w, h = size
     x = (np.arange(w) + 0.5) / w * 2 - 1
     y = 1 - (np.arange(h) + 0.5) / h * 2
-    ndc = np.stack(np.broadcast_arrays(x[None, :], y[:, None]), axis=-1)
-    inv = np.linalg.inv(projection)
-
-    def unproject(z: float) -> np.ndarray:
-        p = np.concatenate([ndc, np.full((h, w, 1), z), np.ones((h, w, 1))], axis=-1) @ inv.T
-        return p[..., :3] / p[..., 3:]
-
-    near, far = unproject(-1.0), unproject(1.0)
-    d = far - near
-    return near, d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = np.stack(np.broadcast_arrays(x[None, :] / projection[0, 0], y[:, None] / projection[1, 1],
+                                     -1.0), axis=-1)
+    return np.zeros_like(d), d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
