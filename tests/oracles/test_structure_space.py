@@ -19,14 +19,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from app.render.renderer import Renderer
-from app.render.request import DrawRequest, RenderOptions
+from app.render.request import RenderOptions
 from app.scene.parse import parse_scene
 from tests.support import meshcast
-from tests.support import numerics as ns
 from tests.support import structure as ss
 
 ROWS = ss.covering_rows()
-MIN_COMPARED = 60  # pixels: fewer and the comparison would prove nothing
 
 
 def test_the_rows_cover_every_pair_and_the_complete_factors():
@@ -64,23 +62,8 @@ def load(gl_ctx, row: ss.Row, folder) -> Renderer:
 
 
 def check(renderer: Renderer, mode: str) -> str:
-    """Render `mode` with the image program and compare it with the oracle; '' when it
-    agrees, else what is wrong."""
-    image = renderer.render(DrawRequest(mode, ss.SIZE)).color
-    if renderer.active_keys[0].diagnostic:
-        return "drew with a diagnostic program"
-    ref, mask = meshcast.reference(renderer, mode, ss.SIZE)
-    if not np.isfinite(ref).all():
-        return "the reference is not finite"
-    compared = int(mask.sum())
-    if compared < MIN_COMPARED:
-        return f"only {compared} pixels to compare"
-    share, worst = ns.agreement(image / 255.0, ref, mask)
-    if share < ns.SHARE:
-        return f"{share:.2%} of {compared} pixels within {ns.TOL}/255 (max {worst})"
-    if ns.black_where_lit(image / 255.0, ref, mask):
-        return "black pixels where the reference is lit"
-    return ""
+    """The image program's render at the rows' size against the oracle: '' or the problem."""
+    return meshcast.compare(renderer, mode, ss.SIZE)
 
 
 @pytest.mark.slow

@@ -43,21 +43,28 @@ class Hits:
 
 
 def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W, 3) ray origins (the eye) and unit directions through the pixel centres, eye
-    space, from a perspective projection's focal terms (transforms.perspective: symmetric,
-    so x_ndc = P00 x / -z); exact at any near and far, 1e-30 and 1e30 included."""
+    """(H, W, 3) ray origins on the near plane and unit directions through the pixel centres,
+    eye space, from a perspective projection's focal terms (transforms.perspective:
+    symmetric, so x_ndc = P00 x / -z); exact at any near and far, 1e-30 and 1e30 included."""
     w, h = size
     x = (np.arange(w) + 0.5) / w * 2 - 1
     y = 1 - (np.arange(h) + 0.5) / h * 2
     d = np.stack(np.broadcast_arrays(x[None, :] / projection[0, 0], y[:, None] / projection[1, 1],
-                                     -1.0), axis=-1)
-    return np.zeros_like(d), d / np.linalg.norm(d, axis=-1, keepdims=True)
+                                     -1.0), axis=-1)  # z = -1: scaled by the depth it reaches
+    return d * near_far(projection)[0], d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def near_far(projection: np.ndarray) -> tuple[float, float]:
+    """The eye-space near and far distances of a perspective projection."""
+    p22, p23 = projection[2, 2], projection[2, 3]
+    return float(p23 / (p22 - 1.0)), float(p23 / (p22 + 1.0)) if p22 != -1.0 else float("inf")
 
 
 def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
          size: tuple[int, int], mirrored: bool) -> Hits:
     """Möller-Trumbore for every pixel against every face, in float64."""
     origin, direction = pixel_rays(projection, size)
+    far = near_far(projection)[1]
     o, d = origin.reshape(-1, 3), direction.reshape(-1, 3)
     v0, v1, v2 = (eye_vertices[faces[:, k]] for k in range(3))
     e1, e2 = v1 - v0, v2 - v0
@@ -75,7 +82,8 @@ def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
         qvec = np.cross(tvec, e1[None, sl])
         v = np.einsum("pk,pfk->pf", d, qvec) * inv
         t = np.einsum("fk,pfk->pf", e2[sl], qvec) * inv
-        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        depth = -(o[:, None, 2] + t * d[:, None, 2])  # the GPU clips beyond the far plane
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (depth <= far)
         t = np.where(hit, t, np.inf)
         k = np.argmin(t, axis=1)
         tk = t[np.arange(len(o)), k]
@@ -154,3 +162,30 @@ def _smooth_interior(face: np.ndarray, faces: np.ndarray) -> np.ndarray:
         shares = (mine[..., :, None] == theirs[..., None, :]).any(axis=(-1, -2))
         ok &= (n >= 0) & shares
     return ok
+
+
+MIN_COMPARED = 60  # pixels: fewer and a comparison would prove nothing
+
+
+def compare(renderer, mode: str, size: tuple[int, int], request=None) -> str:
+    """Render `mode` at `size` with the image program the user gets (not a diagnostic
+    variant; `request`: a DrawRequest to render instead) and compare it with `reference`:
+    '' when at least ns.SHARE of the compared pixels are within ns.TOL with no black where
+    lit, else what is wrong."""
+    from app.render.request import DrawRequest
+
+    image = renderer.render(request or DrawRequest(mode, size)).color
+    if any(k.diagnostic for k in renderer.active_keys):
+        return "drew with a diagnostic program"
+    ref, mask = reference(renderer, mode, size)
+    if not np.isfinite(ref).all():
+        return "the reference is not finite"
+    compared = int(mask.sum())
+    if compared < MIN_COMPARED:
+        return f"only {compared} pixels to compare"
+    share, worst = ns.agreement(image / 255.0, ref, mask)
+    if share < ns.SHARE:
+        return f"{share:.2%} of {compared} pixels within {ns.TOL}/255 (max {worst})"
+    if ns.black_where_lit(image / 255.0, ref, mask):
+        return "black pixels where the reference is lit"
+    return ""
