@@ -56,6 +56,20 @@ def program_spec(stages: dict[str, str], defines: dict[str, object] | None = Non
                        tuple(varyings), **labels)
 
 
+def es_sources(spec: ProgramSpec, shader_dir: Path | None = None) -> dict[str, str]:
+    """The program of `spec` as GLSL ES 3.00 for WebGL2, stage keyword -> text: the same
+    files, includes and defines the cache compiles (shader_source.es_text). Raises
+    ShaderCompileError for a stage WebGL2 lacks (a geometry shader) or an unreadable file."""
+    folder = Path(shader_dir) if shader_dir else default_shader_dir()
+    stages = dict(spec.stages)
+    extra = sorted(set(stages) - {"vertex_shader", "fragment_shader"})
+    if extra or len(stages) != 2:
+        raise ShaderCompileError(f"{spec.name or stages}: WebGL2 runs a vertex and a fragment "
+                                 f"shader only (not {', '.join(extra) or 'this set'})")
+    return {stage: load_source(folder, file, dict(spec.defines), es=True).text
+            for stage, file in stages.items()}
+
+
 class ProgramCache:
     """Compiles programs on first use and keeps them; counts compilations.
 

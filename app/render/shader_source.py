@@ -4,6 +4,10 @@ The files on disk stay plain, readable GLSL. Each included file gets its own
 source-string number in `#line` directives, so a driver's error such as
 `2:14(7): error: ...` maps back to `lighting.glsl:14`.
 
+`es=True` emits the same text as GLSL ES 3.00 for WebGL2 (`es_text`): `#version 300 es`
+and default precision qualifiers in place of `#version 330 core`, the same includes and
+defines; nothing else changes, so a browser compiles the very code the renderer does.
+
 Mesa drops the source-string number from semantic errors (it reports
 `0:14(7): error: 'x' undeclared` for any file; only syntax errors keep it), so
 the line numbers carry the file too: file k's line n is numbered
@@ -22,6 +26,10 @@ _VERSION = re.compile(r"^\s*#version\b")
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."; both start with string:line.
 _ERROR_LOCATION = re.compile(r"(\d+)[:(](\d+)")
 LINE_BLOCK = 10000  # lines per file in the numbering above; no shader file is that long
+ES_VERSION = "#version 300 es"
+# WebGL2 has no default float precision in fragment shaders; highp everywhere keeps the
+# float32 arithmetic of desktop GL (and uniforms shared by both stages must agree).
+ES_PRECISION = "precision highp float;\nprecision highp int;"
 
 
 class ShaderCompileError(ShadelabError):
@@ -58,11 +66,32 @@ def format_defines(defines: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
-def load_source(shader_dir: Path, name: str, defines: dict[str, object] | None = None) -> ShaderSource:
-    """Read `name` from shader_dir with includes inlined and defines after #version."""
+def load_source(shader_dir: Path, name: str, defines: dict[str, object] | None = None,
+                es: bool = False) -> ShaderSource:
+    """Read `name` from shader_dir with includes inlined and defines after #version; with
+    `es`, as GLSL ES 3.00 (`es_text`). Raises ShaderCompileError for an unreadable file or
+    an include cycle."""
     src = ShaderSource(text="")
     src.text = _expand(shader_dir, name, src.files, format_defines(defines or {}), stack=())
+    if es:
+        src.text = es_text(src.text, name)
     return src
+
+
+def es_text(text: str, name: str = "shader") -> str:
+    """An expanded desktop source (`#version 330 core` first) as GLSL ES 3.00: the version
+    line replaced, default precisions after the defines that follow it. Raises
+    ShaderCompileError when the source declares another version or none."""
+    lines = text.split("\n")
+    first = next((i for i, line in enumerate(lines) if _VERSION.match(line)), None)
+    if first is None or lines[first].split()[1:] != ["330", "core"]:
+        raise ShaderCompileError(f"{name}: GLSL ES needs a '#version 330 core' source")
+    lines[first] = ES_VERSION
+    after = first + 1
+    while after < len(lines) and lines[after].startswith("#define "):
+        after += 1
+    lines.insert(after, ES_PRECISION)
+    return "\n".join(lines)
 
 
 def _expand(shader_dir: Path, name: str, files: list[str], defines: str, stack: tuple) -> str:
