@@ -130,6 +130,13 @@ float specular_factor(float n_dot_h, float n_dot_l, float n, float x) {
     return exp(n * log_base);               // underflows to 0 at huge n
 }
 
+// The specular factor light_term calls. Only the lecture's demonstration programs
+// (shaders/lecture/) name another, to show what a student's naive formula does;
+// every program of the renderer gets the one above.
+#ifndef SPECULAR_FACTOR
+#define SPECULAR_FACTOR specular_factor
+#endif
+
 // One light's contribution. `type` is a constant in specialised programs (the
 // compiler keeps only that type's code) and light.type in the uber program.
 vec3 light_term(Light light, Products k, int type, vec3 P, vec3 N, vec3 V) {
@@ -162,7 +169,7 @@ vec3 light_term(Light light, Products k, int type, vec3 P, vec3 N, vec3 V) {
     if (SPECULAR) {
         vec3 H = safe_normalize(L + V);
         vec3 d = N - H;
-        colour += k.specular * specular_factor(dot(N, H), n_dot_l, u_shininess, 0.5 * dot(d, d));
+        colour += k.specular * SPECULAR_FACTOR(dot(N, H), n_dot_l, u_shininess, 0.5 * dot(d, d));
     }
     return factor * colour;
 }

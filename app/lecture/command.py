@@ -16,6 +16,7 @@ from PIL import Image
 from app.errors import ShadelabError
 from app.files import write_atomic
 from app.lecture.gallery import Gallery
+from app.lecture.live import live_payload
 from app.lecture.machine import machine
 from app.lecture.page import PageFigure, page_html
 from app.lecture.registry import FIGURES, Figure
@@ -58,7 +59,8 @@ def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
         name = f"{f.stem}-{panel.name}.png"
         _write_png(out / name, panel.image, force)
         files.append(name)
-    return PageFigure(f.number, f.title, result, files)
+    live = live_payload(g.renderer, f.live(load_scene(f.scene_path())), g.size, str(f.number))
+    return PageFigure(f.number, f.title, f.slide, result, files, live)
 
 
 def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = False,
@@ -85,7 +87,9 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
     run = {"panel size": f"{size[0]}x{size[1]}", "date": datetime.date.today().isoformat(),
            "run time": f"{seconds:.1f} s for {len(drawn)} figures"}
     numbers = {"machine": facts, "run": run,
-               "figures": {str(p.number): {"title": p.title, "caption": p.result.caption,
+               "figures": {str(p.number): {"title": p.title, "slide": p.slide,
+                                           "reference": p.result.reference,
+                                           "measures": p.result.measures, "caption": p.result.caption,
                                            "numbers": p.result.numbers, "values": p.result.values,
                                            "files": p.files} for p in drawn}}
     write_atomic(out / NUMBERS, lambda f: f.write(json.dumps(numbers, indent=2, default=float).encode()),

@@ -5,6 +5,7 @@ import copy
 import numpy as np
 
 from app.lecture.gallery import Gallery
+from app.lecture.live import LiveSpec, Variant
 from app.lecture.plots import Series, line_plot
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade
@@ -132,3 +133,19 @@ def spotlight(g: Gallery, scene: Scene) -> Result:
                  "by ambient light only so that the image is f_spot itself: full intensity inside "
                  "the beam width, a linear ramp in angle out to the cutoff, zero outside.")
     return r
+
+
+def _setting(light) -> str:
+    c = light.attenuation
+    return f"c = ({c[0]:g}, {c[1]:g}, {c[2]:g})"
+
+
+def attenuation_live(scene: Scene) -> LiveSpec:
+    """Each (c1, c2, c3) of the file in turn (each its own program: attenuated or not)."""
+    return LiveSpec([Variant(_setting(light), s) for _, s, light in _lights_one_at_a_time(scene)],
+                    "attenuation setting")
+
+
+def spotlight_live(scene: Scene) -> LiveSpec:
+    return LiveSpec([Variant(f"cutoff {light.cutoff:g}°, beam {light.beam_width:g}°", s)
+                     for _, s, light in _lights_one_at_a_time(scene)], "spot")

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from app.geometry.shapes import make_shape
+from app.geometry.shapes import make_shape, shape_params
 from app.lecture.gallery import Gallery, erode
+from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, bands, line_plot
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade, to_8bit
@@ -172,3 +173,20 @@ def mach_bands(g: Gallery, scene: Scene) -> Result:
           "steps", np.abs(np.diff(levels.astype(int))).tolist())
     r.values["levels"] = levels.astype(int).tolist()
     return r
+
+
+def tessellation_live(scene: Scene) -> LiveSpec:
+    """The figure's sphere at a quarter, half, the file's and twice its segments and rings
+    (up to 40,000 faces, so the page stays small enough to mail)."""
+    obj = scene.objects[0]
+    p = shape_params(obj.mesh, obj.params)
+    variants, default = [], 0
+    for f in (0.25, 0.5, 1.0, 2.0):
+        segments, rings = max(3, round(p["segments"] * f)), max(2, round(p["rings"] * f))
+        faces = 2 * segments * (rings - 1)
+        if f != 1.0 and (faces > 40_000 or segments < 6):
+            continue
+        default = len(variants) if f == 1.0 else default
+        variants.append(changed(scene, f"{segments} × {rings}: {faces} faces",
+                                {"segments": segments, "rings": rings}))
+    return LiveSpec(variants, "tessellation", default=default)

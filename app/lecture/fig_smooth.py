@@ -8,13 +8,16 @@ import numpy as np
 
 from app.geometry.normals import WEIGHTINGS, angular_error_deg
 from app.lecture.gallery import Gallery, erode, image_error
+from app.lecture.live import LiveSpec, changed
+from app.lecture.plots import Series, heat, line_plot
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade, to_8bit
 from app.resources import bundled_meshes
 from app.scene.contract import Scene
 
-# A demonstration program: Phong's vertex stage, a fragment stage that forgets to renormalise.
-UNNORMALISED = {"vertex_shader": "phong.vert", "fragment_shader": "lecture/phong_unnormalised.frag"}
+# A demonstration program: Phong's vertex stage, a fragment stage that forgets to renormalise
+# and uses the naive pow(max(N·H, 0), n) (shaders/lecture/phong_naive.frag).
+NAIVE = {"vertex_shader": "phong.vert", "fragment_shader": "lecture/phong_naive.frag"}
 
 
 def gouraud(g: Gallery, scene: Scene) -> Result:
@@ -97,25 +100,51 @@ def normal_source(g: Gallery, scene: Scene) -> Result:
     return r
 
 
+def peak(color: np.ndarray, mask: np.ndarray) -> int:
+    """The brightest channel over `mask`: a highlight's peak in 8-bit levels."""
+    return int(color[mask].max()) if mask.any() else 0
+
+
 def renormalisation(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
     right = g.targets(scene, "phong")
-    wrong = g.demonstration(scene, UNNORMALISED)
+    wrong = g.demonstration(scene, NAIVE)
     e_right = image_error(right.color, right.covered, ref)
     e_wrong = image_error(wrong.color, wrong.covered, ref)
     mask = erode(right.covered & wrong.covered)
-    darker = float((right.color[mask].astype(int) - wrong.color[mask].astype(int)).max(axis=-1).mean())
-    r = Result([Panel("unnormalised", "interpolated normal not renormalised", wrong.color, wrong=True),
-                Panel("phong", "Phong: interpolated, renormalised, lit", right.color),
-                Panel("analytic", "the exact sphere (ray cast)", ref.color)],
-               "Phong shading (Bui-Tuong Phong, 1973): interpolate the normal across the face, "
-               "renormalise it, then apply the lighting. Interpolating two unit normals does not give "
-               "a unit normal: without renormalising, the middle of a large face is too dark. Beware: "
-               "Phong shading (a shading) is not the Phong lighting model (an illumination model).")
-    r.add("error against the exact sphere, renormalised", e_right.text(), "error_right", e_right.mean)
-    r.add("error against the exact sphere, not renormalised (wrong)", e_wrong.text(), "error_wrong",
-          e_wrong.mean)
-    r.add("mean darkening without renormalisation", f"{darker:.2f} levels", "darker", darker)
+    diff = (right.color.astype(int) - wrong.color.astype(int)).max(axis=-1)
+    length = np.linalg.norm(wrong.normal[..., :3].astype(np.float64), axis=-1)
+    row = g.size[1] // 2
+    x = np.flatnonzero(mask[row])
+    plot = line_plot([Series("|N| of the interpolated normal", x, length[row, x])],
+                     (2 * g.size[0], g.size[1]), "|N| along the middle row: 1 at the vertices, "
+                     "shorter inside each face", "pixel column", "|N|", (0.9, 1.0))
+    top = 24  # the darkening (a few levels) shows; the highlight's loss saturates white
+    r = Result([Panel("unnormalised", "raw interpolated N in pow(max(N·H, 0), n)", wrong.color, wrong=True),
+                Panel("phong", "Phong: N renormalised, then lit", right.color),
+                Panel("analytic", "the exact sphere (ray cast)", ref.color),
+                Panel("difference", f"Phong − naive: black 0, white ≥ {top} levels",
+                      heat(np.abs(diff), mask, top)),
+                Panel("length", "|N| across the faces (measured)", plot)],
+               "Phong shading (Bui-Tuong Phong, 1973): interpolate the normal, renormalise it, then "
+               "light. Two unit normals interpolated give a shorter one: without renormalising, each "
+               "face darkens towards its middle and the highlight comes out dim and faceted. Phong "
+               "shading (a shading) is not the Phong lighting model (an illumination model).")
+    r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
+    r.measures = ("highlight peak: the brightest channel on the sphere; darkening: Phong minus the "
+                  "naive program per pixel; |N|: the length of the normal the naive program lit with")
+    peaks = {"phong": peak(right.color, mask), "naive": peak(wrong.color, mask),
+             "exact": peak(ref.color, erode(ref.covered))}
+    r.add("highlight peak: exact / Phong / naive", f"{peaks['exact']} / {peaks['phong']} / "
+          f"{peaks['naive']} levels", "peaks", peaks)
+    r.add("darkening without renormalisation (mean / largest)",
+          f"{diff[mask].mean():.1f} / {diff[mask].max()} levels", "darker", float(diff[mask].mean()))
+    r.add("|N| of the raw interpolated normal (least / mean)",
+          f"{length[mask].min():.3f} / {length[mask].mean():.3f}", "length",
+          [float(length[mask].min()), float(length[mask].mean())])
+    r.add("error against the exact sphere: Phong / naive", f"{e_right.mean:.2f} / {e_wrong.mean:.2f} "
+          "levels (mean)", "error_right", e_right.mean)
+    r.values["error_wrong"] = e_wrong.mean
     return r
 
 
@@ -200,3 +229,30 @@ def _fandisk(g: Gallery, scene: Scene, r: Result) -> None:
                               f"{vertices} vertices", image, wrong=crease == 180.0))
         r.add(f"fandisk, crease {crease:g}°: error against face-normal truth", f"mean {mean:.2f} levels",
               f"fandisk_{int(crease)}", mean)
+
+
+def weighting_live(scene: Scene) -> LiveSpec:
+    """The three weightings of the face normals around a vertex (the file's: uniform)."""
+    return LiveSpec([changed(scene, f"{w} weighting", weighting=w) for w in WEIGHTINGS], "weighting",
+                    default=list(WEIGHTINGS).index(scene.objects[0].weighting))
+
+
+def source_live(scene: Scene) -> LiveSpec:
+    return LiveSpec([changed(scene, "normals born with the model", normals=scene.objects[0].normals),
+                     changed(scene, "normals computed from the faces", normals="computed")],
+                    "where the normals come from")
+
+
+def renormalisation_live(scene: Scene) -> LiveSpec:
+    """Icospheres of 20, 80 and 320 faces (the file's: 80), and the naive program as a switch."""
+    variants = [changed(scene, f"icosphere, {20 * 4 ** k} faces", {"subdivisions": k}) for k in (0, 1, 2)]
+    return LiveSpec(variants, "tessellation", ("renormalise off: raw N in pow(max(N·H, 0), n)", NAIVE),
+                    default=int(scene.objects[0].params.get("subdivisions", 1)))
+
+
+def crease_live(scene: Scene) -> LiveSpec:
+    """The cube and cylinder with normals averaged across every edge, split at 30° (the
+    file's) and at 10°."""
+    return LiveSpec([changed(scene, f"crease angle {a:g}°" + (": averaged" if a == 180 else ""),
+                             normals="computed", crease_angle=a) for a in (180.0, 30.0, 10.0)],
+                    "crease angle", default=1, shininess=False)

@@ -3,6 +3,7 @@
 import numpy as np
 
 from app.lecture.gallery import Gallery, erode, image_error
+from app.lecture.live import LiveSpec, Variant
 from app.lecture.result import Panel, Result
 from app.scene.contract import MODES, Scene
 
@@ -79,3 +80,11 @@ def where_computed(g: Gallery, scene: Scene) -> Result:
         r.add(f"{mode}: error against the exact sphere", e.text(), f"error_{mode}", e.mean)
     r.values.update(faces=g.stats.faces, vertices=g.stats.vertices)
     return r
+
+
+def projection_live(scene: Scene) -> LiveSpec:
+    return LiveSpec([Variant("", scene)], toggle=("normals through the projection too", BY_PROJECTION))
+
+
+def normal_matrix_live(scene: Scene) -> LiveSpec:
+    return LiveSpec([Variant("", scene)], toggle=("inverse transpose off: normals × M", BY_MODEL_VIEW))

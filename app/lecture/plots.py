@@ -82,3 +82,25 @@ def bands(levels: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     edges = np.linspace(0, w, len(levels) + 1).astype(int)
     column = np.repeat(np.asarray(levels, np.uint8), np.diff(edges))
     return np.repeat(np.repeat(column[None, :, None], h, axis=0), 3, axis=2)
+
+
+def heat(values: np.ndarray, mask: np.ndarray, top: float, background=(255, 255, 255)) -> np.ndarray:
+    """`values` (H, W) as an (H, W, 3) uint8 heat map, 0 black through red and yellow to
+    white at `top` (and above); pixels outside `mask` get `background`."""
+    t = np.clip(np.asarray(values, float) / max(top, 1e-12), 0.0, 1.0)
+    rgb = np.stack([np.clip(3 * t, 0, 1), np.clip(3 * t - 1, 0, 1), np.clip(3 * t - 2, 0, 1)], axis=-1)
+    out = np.empty(t.shape + (3,), np.uint8)
+    out[...] = background
+    out[mask] = np.round(rgb[mask] * 255).astype(np.uint8)
+    return out
+
+
+def label(image: np.ndarray, text: str, colour=(255, 255, 255)) -> np.ndarray:
+    """`image` with `text` written in its top-left corner on a dark band."""
+    img = Image.fromarray(np.ascontiguousarray(image))
+    draw = ImageDraw.Draw(img)
+    fs = max(9, img.height // 18)
+    box = draw.textbbox((4, 3), text, font=_font(fs))
+    draw.rectangle([0, 0, box[2] + 4, box[3] + 3], fill=(0, 0, 0))
+    draw.text((4, 3), text, fill=colour, font=_font(fs))
+    return np.asarray(img)

@@ -1,0 +1,190 @@
+"""A figure's live view: what a WebGL2 canvas needs to draw the figure's scene as the renderer does.
+
+The payload (JSON, embedded in the page) holds, per variant of the scene (a tessellation,
+a crease angle, a light setting), the renderer's own meshes after normals and creases,
+each object's model matrix and light x material products, the lights in the renderer's
+upload order, and the GLSL ES 3.00 text of the very programs the renderer would draw
+that view with (`Renderer.keys`, `es_sources`: the same files, includes and defines).
+The browser computes only what the orbit changes: the view matrix, the eye-space lights,
+the model-view, its normal matrix (web/live.js, in float64 as app/scene/frame.py does).
+"""
+
+from __future__ import annotations
+
+import base64
+import copy
+import io
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from PIL import Image
+
+from app.reference.lighting import shade, to_8bit
+from app.reference.raycast import ANALYTIC_SHAPES, raycast
+from app.render.programs import es_sources, program_spec
+from app.render.renderer import Renderer
+from app.render.request import TARGETS, DrawRequest
+from app.render.variants import group_lights
+from app.scene.contract import MODES, Scene
+from app.scene.frame import LIGHT_CODES, light_products, scene_lights
+
+# A demonstration's Phong stages (shaders/lecture/) that a checkbox swaps in: (label, stages).
+Toggle = tuple[str, dict[str, str]]
+
+
+@dataclass
+class Variant:
+    """One state of a live view's scene; the first of a view's is what the figure shows."""
+
+    label: str
+    scene: Scene
+
+
+@dataclass
+class LiveSpec:
+    """What a figure's live view offers beyond orbit, modes, light direction and the wipe."""
+
+    variants: list[Variant]
+    variant_name: str = ""            # what the variant slider steps through
+    toggle: Toggle | None = None      # a wrong-on-purpose Phong program, checked = wrong
+    default: int = 0                  # the variant the view opens on: the figure's scene
+    shininess: bool = True            # a shininess slider (where some material is specular)
+    notes: list[str] = field(default_factory=list)
+
+
+def changed(scene: Scene, label: str, params: dict | None = None, **attributes) -> Variant:
+    """A variant: `scene` with every object's `params` updated and `attributes` set."""
+    s = copy.copy(scene)
+    s.objects = [copy.copy(o) for o in scene.objects]
+    for o in s.objects:
+        if params:
+            o.params = {**o.params, **params}
+        for k, v in attributes.items():
+            setattr(o, k, v)
+    return Variant(label, s)
+
+
+def png_data_uri(image: np.ndarray) -> str:
+    """An (H, W, 3) uint8 image as a `data:image/png;base64,...` URI."""
+    buffer = io.BytesIO()
+    Image.fromarray(image).save(buffer, format="PNG")
+    return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _b64(array: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(array).tobytes()).decode("ascii")
+
+
+def reference_image(r: Renderer, scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray, str]:
+    """The float64 reference of `scene`'s default view and what it is: the analytic ray cast
+    where every object is an analytic shape, else the float64 equation (app/reference/lighting.py)
+    at the points and renormalised normals Phong's fragments interpolated."""
+    if scene.camera is not None and all(o.mesh in ANALYTIC_SHAPES for o in scene.objects):
+        return raycast(scene, size).color, "the exact surface, ray cast in float64"
+    r.load(scene)
+    t = r.render(DrawRequest("phong", size, outputs={TARGETS}))
+    frame = r.frame(None, size[0] / size[1])
+    image = np.array(t.color)
+    index = _object_index(r, scene, size)
+    for i, obj in enumerate(scene.objects):
+        here = t.covered & (index == i)
+        image[here] = to_8bit(shade(t.position[here, :3], t.normal[here, :3], frame.lights, obj.material))
+    return image, "the float64 equation at Phong's interpolated points and normals"
+
+
+def _object_index(r: Renderer, scene: Scene, size: tuple[int, int]) -> np.ndarray:
+    """Which object covers each pixel (-1 for none): one coverage render per object hidden."""
+    if len(scene.objects) == 1:
+        return np.zeros((size[1], size[0]), int)
+    index = np.full((size[1], size[0]), -1)
+    full = r.render(DrawRequest("phong", size, outputs={TARGETS})).position[..., 2]
+    for i in range(len(scene.objects)):
+        alone = copy.copy(scene)
+        alone.objects = [scene.objects[i]]
+        r.load(alone)
+        depth = r.render(DrawRequest("phong", size, outputs={TARGETS}))
+        index[depth.covered & (depth.position[..., 2] == full)] = i
+    r.load(scene)
+    return index
+
+
+def _web_scene(scene: Scene) -> Scene:
+    """The scene with float32 normals (the page embeds float32 normals), else as given."""
+    if scene.render.normal_encoding == "float32":
+        return scene
+    s = copy.copy(scene)
+    s.render = copy.copy(scene.render)
+    s.render.normal_encoding = "float32"
+    return s
+
+
+class _Programs:
+    """Each distinct program's GLSL ES text, once, by its spec."""
+
+    def __init__(self) -> None:
+        self.index: dict = {}
+        self.sources: list[dict[str, str]] = []
+
+    def add(self, spec) -> int:
+        if spec not in self.index:
+            src = es_sources(spec)
+            self.index[spec] = len(self.sources)
+            self.sources.append({"name": spec.name, "vs": src["vertex_shader"],
+                                 "fs": src["fragment_shader"]})
+        return self.index[spec]
+
+
+def _variant(r: Renderer, v: Variant, size: tuple[int, int], toggle: Toggle | None,
+             programs: _Programs, reference: Callable) -> dict:
+    scene = _web_scene(v.scene)
+    r.load(scene)
+    frame = r.frame(None, size[0] / size[1])
+    keys = {m: r.keys(DrawRequest(m, size)) for m in MODES}
+    lights = sorted(scene_lights(scene), key=lambda light: LIGHT_CODES[light.type])
+    eye_lights = group_lights(frame.lights)
+    objects = []
+    for i, (obj, of, mesh) in enumerate(zip(scene.objects, frame.objects, r.meshes, strict=True)):
+        base, products = light_products(eye_lights, obj.material)
+        progs = {m: programs.add(keys[m][i].spec) for m in MODES}
+        if toggle is not None:
+            progs["wrong"] = programs.add(program_spec(toggle[1], keys["phong"][i].defines(),
+                                                       name=f"lecture-{keys['phong'][i].slug}"))
+        wide = len(mesh.positions) > 65535
+        objects.append({
+            "positions": _b64(mesh.positions.astype("<f4")),
+            "normals": _b64(mesh.normals.astype("<f4")),
+            "indices": _b64(mesh.faces.astype("<u4" if wide else "<u2")), "wide": wide,
+            "model": of.model.T.ravel().tolist(), "mirrored": bool(of.mirrored),
+            "base": base.tolist(), "shininess": float(obj.material.shininess),
+            "products": [{k: getattr(p, k).tolist() for k in ("ambient", "diffuse", "specular")}
+                         for p in products],
+            "programs": progs})
+    image, about = reference(r, scene, size)
+    camera = r.scene_camera
+    return {"label": v.label, "objects": objects, "reference": png_data_uri(image),
+            "reference_about": about, "background": [float(c) for c in scene.render.background],
+            "two_sided": bool(scene.render.two_sided), "mode": scene.render.mode,
+            "camera": {"eye": camera.eye.tolist(), "target": camera.target.tolist(),
+                       "up": camera.up.tolist(), "fov_y": camera.fov_y, "near": camera.near,
+                       "far": camera.far},
+            "eye_scale": frame.eye_scale,
+            "lights": [{"type": LIGHT_CODES[light.type], "space": light.space,
+                        "position": light.position.tolist(), "direction": light.direction.tolist(),
+                        "attenuation": light.attenuation.tolist(),
+                        "cutoff": float(np.radians(light.cutoff)),
+                        "beam_width": float(np.radians(light.beam_width))} for light in lights],
+            "specular": any(k.structure is not None and k.structure.specular for k in keys["phong"])}
+
+
+def live_payload(r: Renderer, spec: LiveSpec, size: tuple[int, int], figure: str,
+                 reference: Callable = reference_image) -> dict:
+    """The JSON-able payload of one live view (web/live.js reads it) at canvas `size` = (W, H).
+    `reference(renderer, scene, size)` gives each variant's wipe image and what it is.
+    Raises ShaderCompileError for a program WebGL2 cannot run."""
+    programs = _Programs()
+    variants = [_variant(r, v, size, spec.toggle, programs, reference) for v in spec.variants]
+    return {"figure": figure, "size": list(size), "variants": variants, "default": spec.default,
+            "variant_name": spec.variant_name, "programs": programs.sources,
+            "toggle": spec.toggle[0] if spec.toggle else "", "notes": spec.notes,
+            "shininess": spec.shininess and any(v["specular"] for v in variants)}
