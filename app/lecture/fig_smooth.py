@@ -252,7 +252,7 @@ def renormalisation_live(scene: Scene) -> LiveSpec:
 
 def crease_live(scene: Scene) -> LiveSpec:
     """The cube and cylinder with normals averaged across every edge, split at 30° (the
-    file's) and at 10°."""
+    file's), and at 5°, below the 7.5° between the cylinder's sides: faceted again."""
     return LiveSpec([changed(scene, f"crease angle {a:g}°" + (": averaged" if a == 180 else ""),
-                             normals="computed", crease_angle=a) for a in (180.0, 30.0, 10.0)],
+                             normals="computed", crease_angle=a) for a in (180.0, 30.0, 5.0)],
                     "crease angle", default=1, shininess=False)

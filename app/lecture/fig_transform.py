@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from app.lecture.diagrams import circle_under_projection
 from app.lecture.gallery import Gallery, erode, image_error
 from app.lecture.live import LiveSpec, Variant
 from app.lecture.result import Panel, Result
@@ -43,14 +44,37 @@ def _right_and_wrong(g: Gallery, scene: Scene, stages: dict, wrong_label: str,
 
 
 def no_projection(g: Gallery, scene: Scene) -> Result:
-    return _right_and_wrong(
-        g, scene, BY_PROJECTION, "normals given the projection too (lighting after projection; "
-        "its z flip turns them away from the eye)",
-        "normals given the model-view only (lighting in eye space)",
-        "What happens to the normals? They get the model-view matrix but not the projection: "
-        "that is why the two are kept apart. Modelling and viewing are rigid (or at least keep "
-        "angles); the projection does not keep angles, so a normal pushed through it is no longer "
-        "perpendicular to the surface.")
+    ref = g.reference(scene)
+    right = g.targets(scene, "phong")
+    unflipped = g.demonstration(scene, BY_PROJECTION, {"NO_Z_FLIP": True})
+    flipped = g.demonstration(scene, BY_PROJECTION)
+    obj, cam = scene.objects[0], scene.camera
+    centre = (float(obj.translate[0] - cam.eye[0]), float(obj.translate[2] - cam.eye[2]))
+    diagram, worst = circle_under_projection((2 * g.size[0], g.size[1]), centre, float(obj.scale[0]),
+                                             cam.fov_y, cam.near, cam.far)
+    r = Result([Panel("diagram", "a circle's normals before and after a perspective projection", diagram),
+                Panel("right", "normals × model-view only: lit in eye space", right.color),
+                Panel("wrong", "normals × the projection too, its z flip undone", unflipped.color,
+                      wrong=True),
+                Panel("flipped", "…and with the projection's z flip: turned away from the eye",
+                      flipped.color, wrong=True),
+                Panel("analytic", "the exact sphere (ray cast)", ref.color)],
+               "Normals get the model-view matrix, not the projection: that is why the two are kept "
+               "apart. The model-view keeps angles; the projection does not, so a normal pushed "
+               "through it leaves the surface's perpendicular — most off the view's centre and "
+               "under a wide field of view (here 90°).")
+    r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
+    r.measures = ("the mean angle between the normal each program lit with and the exact sphere's, "
+                  "and the image error against the ray cast")
+    for name, t in (("right", right), ("wrong", unflipped), ("flipped", flipped)):
+        e = image_error(t.color, t.covered, ref)
+        angle = normal_angle(t.normal, t.covered, ref)
+        r.add(f"{name}: mean angle to the exact normal / image error",
+              f"{angle:.1f}° / {e.mean:.1f} levels", f"angle_{name}", angle)
+        r.values[f"error_{name}"] = e.mean
+    r.add("diagram: largest angle between J·n and the true normal of the projected circle",
+          f"{worst:.1f}°", "diagram_angle", worst)
+    return r
 
 
 def normal_matrix(g: Gallery, scene: Scene) -> Result:
@@ -83,7 +107,8 @@ def where_computed(g: Gallery, scene: Scene) -> Result:
 
 
 def projection_live(scene: Scene) -> LiveSpec:
-    return LiveSpec([Variant("", scene)], toggle=("normals through the projection too", BY_PROJECTION))
+    return LiveSpec([Variant("", scene)], toggle=("normals × the projection too (z flip undone)",
+                                                  BY_PROJECTION, {"NO_Z_FLIP": True}))
 
 
 def normal_matrix_live(scene: Scene) -> LiveSpec:

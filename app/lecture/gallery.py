@@ -128,9 +128,11 @@ class Gallery:
             overlays.release()
             registry.release_all()
 
-    def demonstration(self, scene: Scene, stages: dict[str, str]) -> Rendered:
+    def demonstration(self, scene: Scene, stages: dict[str, str],
+                      defines: dict[str, object] | None = None) -> Rendered:
         """Draw `scene` with a demonstration program: the Phong program's lighting
-        defines, but these stage files (under shaders/)."""
+        defines (and `defines`, the demonstration's own switches), but these stage
+        files (under shaders/)."""
         r = self.renderer
         r.load(scene)
         w, h = self.size
@@ -145,7 +147,7 @@ class Gallery:
         # diagnostic: the demonstration reads its position target back (the covered pixels)
         keys = object_keys(scene, lights, "phong", diagnostic=True)
         for obj, of, gpu, (_, key) in zip(scene.objects, frame.objects, r.gpu_meshes, keys, strict=True):
-            spec = program_spec(stages, key.defines(), name=f"lecture-{key.slug}",
+            spec = program_spec(stages, {**key.defines(), **(defines or {})}, name=f"lecture-{key.slug}",
                                 about=f"lecture demonstration {stages}", kind="lecture")
             program = r.programs.get(spec)
             set_lights(program, lights)

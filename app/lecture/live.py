@@ -29,8 +29,9 @@ from app.render.variants import group_lights
 from app.scene.contract import MODES, Scene
 from app.scene.frame import LIGHT_CODES, light_products, scene_lights
 
-# A demonstration's Phong stages (shaders/lecture/) that a checkbox swaps in: (label, stages).
-Toggle = tuple[str, dict[str, str]]
+# A demonstration's Phong stages (shaders/lecture/) that a checkbox swaps in: (label, stages),
+# or (label, stages, its own extra defines).
+Toggle = tuple
 
 
 @dataclass
@@ -148,7 +149,8 @@ def _variant(r: Renderer, v: Variant, size: tuple[int, int], toggle: Toggle | No
         base, products = light_products(eye_lights, obj.material)
         progs = {m: programs.add(keys[m][i].spec) for m in MODES}
         if toggle is not None:
-            progs["wrong"] = programs.add(program_spec(toggle[1], keys["phong"][i].defines(),
+            extra = toggle[2] if len(toggle) > 2 else {}
+            progs["wrong"] = programs.add(program_spec(toggle[1], {**keys["phong"][i].defines(), **extra},
                                                        name=f"lecture-{keys['phong'][i].slug}"))
         wide = len(mesh.positions) > 65535
         objects.append({
