@@ -43,7 +43,7 @@ def triangle_normal(size: tuple[int, int]) -> np.ndarray:
 
     def px(p):  # an oblique projection: x right, y up, z receding up and to the right
         p = np.asarray(p, float)
-        return (w * 0.22 + (p[0] + 0.45 * -p[2]) * w * 0.33, h * 0.78 - (p[1] + 0.35 * -p[2]) * h * 0.5)
+        return (w * 0.2 + (p[0] + 0.45 * -p[2]) * w * 0.3, h * 0.85 - (p[1] + 0.6 * -p[2]) * h * 0.42)
 
     centre = v.mean(axis=0)
     draw.polygon([px(p) for p in v], fill=(225, 232, 245), outline=INK)
@@ -52,17 +52,18 @@ def triangle_normal(size: tuple[int, int]) -> np.ndarray:
     _arrow(draw, px(centre), px(centre + n), RED, 3)
     for k, p in enumerate(v):
         draw.text(px(p), f"v{k}", fill=INK, font=_font(fs), anchor="rt" if k == 0 else "lt")
-    draw.text(px((v[0] + v[1]) / 2), "e1 = v1 − v0", fill=BLUE, font=_font(fs), anchor="mt")
-    draw.text(px((v[0] + v[2]) / 2 + [-0.05, 0, 0]), "e2 = v2 − v0", fill=GREEN, font=_font(fs),
+    # (the built-in font has no minus, times or arrow glyphs: ASCII stands in)
+    draw.text(px((v[0] + v[1]) / 2), "e1 = v1 - v0", fill=BLUE, font=_font(fs), anchor="mt")
+    draw.text(px((v[0] + v[2]) / 2 + [-0.05, 0, 0]), "e2 = v2 - v0", fill=GREEN, font=_font(fs),
               anchor="rm")
-    draw.text(px(centre + n), "  N = e1 × e2", fill=RED, font=_font(fs), anchor="lm")
-    # the winding: an arc from v0 towards v1, v2 round the centre (counter-clockwise seen from N)
-    c = px(centre)
-    r = 0.09 * w
-    draw.arc([c[0] - r, c[1] - r * 0.45, c[0] + r, c[1] + r * 0.45], 200, 500, fill=INK, width=2)
-    draw.text((w - 4, h - 4), "winding v0 → v1 → v2 counter-clockwise seen from where N points",
-              fill=INK, font=_font(max(9, fs - 2)), anchor="rd")
-    draw.text((4, 4), "N̂ = N / |N|", fill=RED, font=_font(fs))
+    draw.text(px(centre + n), "  N = e1 x e2", fill=RED, font=_font(fs), anchor="lm")
+    # the winding v0 -> v1 -> v2 as an arrow round the centre, in the triangle's plane
+    ring = [centre + 0.22 * np.array([np.cos(t), 0.0, np.sin(t)]) for t in np.linspace(3.4, 0.9, 24)]
+    draw.line([px(q) for q in ring[:-1]], fill=INK, width=2)
+    _arrow(draw, px(ring[-3]), px(ring[-1]), INK, 2)
+    draw.text((w - 4, 4), "v0 -> v1 -> v2 runs counter-clockwise", fill=INK, font=_font(fs), anchor="ra")
+    draw.text((w - 4, 6 + fs), "seen from where N points", fill=INK, font=_font(fs), anchor="ra")
+    draw.text((4, 4), "unit normal: N / |N|", fill=RED, font=_font(fs))
     return np.asarray(img)
 
 

@@ -69,34 +69,53 @@ def _lights_one_at_a_time(scene: Scene):
         yield i, s, lone
 
 
+def f_att(c: np.ndarray, d: np.ndarray, clamp: bool = True) -> np.ndarray:
+    """The slide's min(1 / (c1 + c2·d + c3·d²), 1), or without the min (`clamp=False`)."""
+    q = 1.0 / (c[0] + c[1] * d + c[2] * d * d)
+    return np.minimum(q, 1.0) if clamp else q
+
+
 def attenuation(g: Gallery, scene: Scene) -> Result:
-    panels, series, deviations = [], [], []
+    panels, series = [], []
     r = Result([], "")
+    worst = 0.0
     for i, s, light in _lights_one_at_a_time(scene):
         c = light.attenuation
         t, world, covered = centre_row_world(g, s)
-        x = world[covered, 0]
-        measured = t.color[t.color.shape[0] // 2, covered, 0] / 255.0
-        frame = g.renderer.frame(None, g.size[0] / g.size[1])
-        p_eye = t.position[t.position.shape[0] // 2, covered, :3].astype(np.float64)
-        n_eye = np.broadcast_to(frame.view[:3, :3] @ [0.0, 1.0, 0.0], p_eye.shape)
-        expected = shade(p_eye, n_eye, frame.lights, s.objects[0].material)[:, 0]
-        deviations.append(float(np.abs(measured - expected).max() * 255))
+        red = t.color[t.color.shape[0] // 2, covered, 0] / 255.0
+        d = np.linalg.norm(light.position - world[covered], axis=1)
+        n_dot_l = (light.position[1] - world[covered, 1]) / d  # the plane's normal is +y
+        scale = float(light.diffuse[0] * s.objects[0].material.diffuse[0])
+        measured = red / (scale * n_dot_l)  # f_att read back from the image
+        order = np.argsort(d)
         label = f"c = ({c[0]:g}, {c[1]:g}, {c[2]:g})"
         panels.append(Panel(f"c{i + 1}", label, t.color))
-        series.append(Series(label, x, measured))
-        d_edge = float(np.linalg.norm(light.position - [x.max(), 0.0, 0.0]))
-        f_edge = 1.0 / max(c[0] + c[1] * d_edge + c[2] * d_edge ** 2, 1.0)
-        r.add(f"f_att at the plane's edge (d = {d_edge:.2f}), {label}", f"{f_edge:.3f}",
-              f"f_edge_{i + 1}", f_edge)
-    plot = line_plot(series, (2 * g.size[0], g.size[1]), "intensity along the middle row",
-                     "x (world units)", "red channel / 255", (0.0, 1.0))
-    panels.append(Panel("profile", "profile along the middle row (measured)", plot))
+        series.append(Series(f"{label} measured", d[order], measured[order]))
+        if c[0] + c[1] * d.min() + c[2] * d.min() ** 2 < 1:  # the clamp acts: show what it cuts
+            series.append(Series(f"{label}: 1/(c1 + c2 d + c3 d^2), no min", d[order],
+                                 f_att(c, d[order], clamp=False), dashed=True))
+            roots = np.roots([c[2], c[1], c[0] - 1])
+            edge = max(x.real for x in roots if abs(x.imag) < 1e-12)
+            levels = np.round(red * 255)
+            held = d[levels >= np.round(scale * n_dot_l * 255) - 1]  # within a level of f_att = 1
+            r.add(f"{label}: the min holds f_att at 1 for d up to (formula / measured, ±1 level)",
+                  f"{edge:.2f} / {held.max():.2f}", f"clamp_{i + 1}", [float(edge), float(held.max())])
+        deviation = np.abs(measured - f_att(c, d)) * scale * n_dot_l * 255  # in levels of red
+        worst = max(worst, float(deviation.max()))
+        r.add(f"{label}: f_att at d = {d.min():.2f} / at the edge, d = {d.max():.2f} (measured)",
+              f"{measured[d.argmin()]:.3f} / {measured[d.argmax()]:.3f}", f"f_edge_{i + 1}",
+              float(measured[d.argmax()]))
+    plot = line_plot(series, (2 * g.size[0], g.size[1]), "f_att against the distance d to the light",
+                     "d (world units)", "f_att", (0.0, 2.0))
+    panels.append(Panel("profile", "f_att read back from the middle row, against d", plot))
     r.panels = panels
-    r.caption = ("f_att = min(1 / (c1 + c2·d + c3·d²), 1): a plane under a point light with three "
-                 "(c1, c2, c3). Only diffuse reflection, so the profile is (N·L)·f_att(d).")
-    r.add("largest |profile − float64 equation|", f"{max(deviations):.2f} levels", "max_deviation",
-          max(deviations))
+    r.caption = ("f_att = min(1 / (c1 + c2·d + c3·d²), 1): a plane under a point light at height 1 "
+                 "with four (c1, c2, c3). Where c1 + c2·d + c3·d² < 1 the min holds f_att at 1 (the "
+                 "last setting, its cut-off part dashed).")
+    r.reference = "the slide's formula, at each pixel's analytic distance to the light"
+    r.measures = ("f_att read back from the image: the red level over N·L (only diffuse light, kd·Id = 1), "
+                  "against the distance d of that pixel's point to the light")
+    r.add("largest |image − float64 equation| along the row", f"{worst:.2f} levels", "max_deviation", worst)
     return r
 
 

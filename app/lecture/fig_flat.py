@@ -1,8 +1,11 @@
 """Figures 4-7: flat shading — the face normal, its false edges, more faces, Mach bands."""
 
+import copy
+
 import numpy as np
 
 from app.geometry.shapes import make_shape, shape_params
+from app.lecture.diagrams import triangle_normal
 from app.lecture.gallery import Gallery, erode
 from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, bands, line_plot
@@ -33,13 +36,20 @@ def face_normal(g: Gallery, scene: Scene) -> Result:
     face = t.normal[..., 3].astype(np.int64)
     inner = erode(t.covered)
     diff = np.abs(t.color[inner].astype(int) - expected[face[inner]].astype(int)).max()
-    shown = g.with_normals(scene, "flat", "face")
-    r = Result([Panel("flat", "flat shading: one colour per face", t.color),
-                Panel("normals", "the face normals N = (v1 − v0) × (v2 − v0) (viewer overlay)", shown)],
-               "The normal of a triangle, its orientation in space: N = (v1 − v0) × (v2 − v0), "
-               "N̂ = N / |N|. Flat shading applies the lighting once per face, with that normal, "
-               "and covers the whole face with the colour it gets.")
-    r.add("faces", str(len(g.renderer.meshes[0].faces)), "faces", len(g.renderer.meshes[0].faces))
+    faces = len(g.renderer.meshes[0].faces)
+    side = copy.deepcopy(scene)  # seen from the side and above, the normals stand out of their faces
+    side.camera.eye = np.array([2.2, 2.0, 1.6])
+    shown = g.with_normals(side, "flat", "face")
+    r = Result([Panel("diagram", "one triangle: v0, v1, v2, its edges and N = e1 × e2",
+                      triangle_normal((2 * g.size[0], g.size[1]))),
+                Panel("flat", f"flat shading: one colour per face ({faces} faces)", t.color),
+                Panel("normals", "every face's N (the viewer's overlay), seen from the side", shown)],
+               "The normal of a triangle is its orientation in space: N = (v1 − v0) × (v2 − v0), "
+               "N̂ = N / |N|, pointing to the side from which v0 → v1 → v2 runs counter-clockwise. "
+               "Flat shading lights each face once with it and fills the face with that colour.")
+    r.reference = "the float64 equation at each face's centroid with that face's N (app/reference/lighting.py)"
+    r.measures = "the largest difference between a pixel and the equation at its own face's centroid"
+    r.add("faces", str(faces), "faces", faces)
     r.add("visible faces", str(len(np.unique(face[inner]))), "visible_faces",
           int(len(np.unique(face[inner]))))
     r.add("largest |pixel − equation at its face's centroid|", f"{diff} levels", "max_diff", int(diff))
