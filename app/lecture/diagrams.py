@@ -125,8 +125,8 @@ def circle_under_projection(size: tuple[int, int], centre: tuple[float, float], 
 
 def vertex_buffer(positions: np.ndarray, normals: np.ndarray, size: tuple[int, int], rows: int = 5
                   ) -> np.ndarray:
-    """The first `rows` vertices of a mesh as the interleaved buffer the GPU reads: position |
-    normal, 24 bytes a vertex, the byte offsets on top."""
+    """`rows` vertices spread over a mesh as the interleaved buffer the GPU reads: position |
+    normal, 24 bytes a vertex, the byte offsets on top, each row's vertex index on the left."""
     w, h = size
     img = Image.new("RGB", (w, h), (255, 255, 255))
     draw = ImageDraw.Draw(img)
@@ -141,10 +141,11 @@ def vertex_buffer(positions: np.ndarray, normals: np.ndarray, size: tuple[int, i
         x = x0 + j * cw
         draw.text((x + cw / 2, top - 1.2 * fs), f"{name} +{4 * j}", fill=BLUE if j < 3 else RED,
                   font=_font(fs), anchor="ma")
-    for i in range(rows):
+    picked = np.linspace(len(positions) // 7, len(positions) - 1, rows).astype(int)
+    for i, k in enumerate(picked):
         y = top + i * row_h
-        draw.text((4, y + row_h / 2), str(i), fill=INK, font=_font(fs), anchor="lm")
-        values = list(positions[i]) + list(normals[i])
+        draw.text((4, y + row_h / 2), str(k), fill=INK, font=_font(fs), anchor="lm")
+        values = list(positions[k]) + list(normals[k])
         for j, value in enumerate(values):
             x = x0 + j * cw
             draw.rectangle([x, y, x + cw, y + row_h], outline=GREY,
@@ -152,4 +153,25 @@ def vertex_buffer(positions: np.ndarray, normals: np.ndarray, size: tuple[int, i
             draw.text((x + cw / 2, y + row_h / 2), f"{value:+.3f}", fill=INK, font=_font(fs), anchor="mm")
     draw.text((4, h - 4), "the normals are computed once, before drawing (pre-processing), and sent with "
               "the positions", fill=INK, font=_font(max(9, fs - 1)), anchor="ld")
+    return np.asarray(img)
+
+
+def project(mvp: np.ndarray, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Object-space points to pixel coordinates (x right, y down) through `mvp`."""
+    p = np.c_[np.asarray(points, float), np.ones(len(points))] @ mvp.T
+    ndc = p[:, :2] / p[:, 3:]
+    return np.stack([(ndc[:, 0] + 1) / 2 * size[0], (1 - ndc[:, 1]) / 2 * size[1]], axis=1)
+
+
+def arrows_over(image: np.ndarray, arrows: list[tuple[np.ndarray, np.ndarray, tuple]],
+                dots: list[tuple[np.ndarray, tuple, float]] = ()) -> np.ndarray:
+    """`image` with arrows (from, to, colour) and dots (centre, colour, radius) drawn over it,
+    all in pixel coordinates."""
+    img = Image.fromarray(np.ascontiguousarray(image))
+    draw = ImageDraw.Draw(img)
+    for centre, colour, radius in dots:
+        x, y = centre
+        draw.ellipse([x - radius, y - radius, x + radius, y + radius], fill=colour, outline=(0, 0, 0))
+    for a, b, colour in arrows:
+        _arrow(draw, a, b, colour, 2)
     return np.asarray(img)

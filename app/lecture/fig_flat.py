@@ -3,6 +3,7 @@
 import copy
 
 import numpy as np
+from PIL import Image
 
 from app.geometry.shapes import make_shape, shape_params
 from app.lecture.diagrams import triangle_normal
@@ -85,60 +86,99 @@ def false_edges(g: Gallery, scene: Scene) -> Result:
     return r
 
 
-def row_steps(color: np.ndarray, face: np.ndarray, covered: np.ndarray) -> np.ndarray:
-    """|colour step| (levels, red) wherever the middle row crosses from one face to the next."""
+def row_steps(color: np.ndarray, face: np.ndarray, covered: np.ndarray,
+              lit: np.ndarray | None = None) -> np.ndarray:
+    """|colour step| (levels, red) wherever the middle row crosses from one face to the next
+    (with `lit`, only where both pixels are lit: a boundary in the shadow has no step to see)."""
     row = color.shape[0] // 2
     red, f, c = color[row, :, 0].astype(int), face[row], covered[row]
     cross = c[1:] & c[:-1] & (f[1:] != f[:-1])
+    if lit is not None:
+        cross &= lit[row, 1:] & lit[row, :-1]
     return np.abs(np.diff(red))[cross]
 
 
+def lit_pixels(t, lights) -> np.ndarray:
+    """Pixels some light reaches (N·L > 0 with the normal the render used)."""
+    p, n = t.position[..., :3].astype(np.float64), t.normal[..., :3].astype(np.float64)
+    lit = np.zeros(t.covered.shape, bool)
+    for light in lights:
+        to_light = -light.direction if light.type == "directional" else light.position - p
+        lit |= np.sum(n * to_light, axis=-1) > 0
+    return lit & t.covered
+
+
+def stretched(image: np.ndarray, centre: tuple[int, int], half: tuple[int, int], out: tuple[int, int]
+              ) -> tuple[np.ndarray, int, int]:
+    """A crop round `centre` (row, column) of half-size `half`, its red levels stretched from
+    their least..largest to 0..255, enlarged (nearest) to `out` = (W, H); and that range."""
+    (r, c), (hh, hw) = centre, half
+    crop = image[r - hh:r + hh, c - hw:c + hw, 0].astype(float)
+    lo, hi = int(crop.min()), int(crop.max())
+    grey = np.round((crop - lo) / max(hi - lo, 1) * 255).astype(np.uint8)
+    big = np.asarray(Image.fromarray(grey).resize(out, Image.NEAREST))
+    return np.repeat(big[..., None], 3, axis=2), lo, hi
+
+
+SWEEP = ((12, 6), (40, 26), (128, 79), (256, 157))  # 120, 2,000, 19,968 and 79,872 faces
+
+
 def more_faces(g: Gallery, scene: Scene) -> Result:
-    t = g.targets(scene, "flat")
-    faces = len(g.renderer.meshes[0].faces)
-    steps = row_steps(t.color, t.normal[..., 3].astype(int), t.covered)
-    ref = g.reference(scene)
-    row = g.size[1] // 2
-    x = np.flatnonzero(t.covered[row])
-    plot = line_plot([Series("flat, measured", x, t.color[row, x, 0], steps=True),
-                      Series("exact sphere", x, ref.color[row, x, 0], dashed=True)],
-                     (2 * g.size[0], g.size[1]), f"red along the middle row, {faces} faces",
-                     "pixel column", "level (0-255)")
-    r = Result([Panel("flat", f"flat shading, {faces} faces", t.color),
-                Panel("profile", "intensity along the middle row: still a staircase", plot)],
-               "More faces make the problem less visible, but with more than 10,000 faces the "
-               "false edges are still there: the intensity along a line is a staircase, one step "
-               "per face, and steps of even one 8-bit level stay visible (figure 7).")
-    r.add("faces", str(faces), "faces", faces)
-    r.add("mean / largest step at a face boundary (middle row)",
-          f"{steps.mean():.2f} / {steps.max()} levels", "mean_step", float(steps.mean()))
-    r.values["max_step"] = int(steps.max())
-    vanish = _steps_vanish(g, scene)
-    r.add("faces at which the mean step falls below 1 level", vanish, "steps_vanish", vanish)
-    return r
-
-
-def _steps_vanish(g: Gallery, scene: Scene) -> str:
-    """Double the tessellation until the mean step is below one level, or faces get narrower
-    than two pixels along the row (then no 8-bit image of this size can tell)."""
     obj = scene.objects[0]
     params = dict(obj.params)
-    segments = int(params.get("segments", 64))
-    try:
-        while True:
-            segments *= 2
-            if segments > 4096:
-                return "never at this size"
-            obj.params = {**params, "segments": segments}
-            t = g.targets(scene, "flat")
-            steps = row_steps(t.color, t.normal[..., 3].astype(int), t.covered)
-            row = g.size[1] // 2
-            if steps.size == 0 or t.covered[row].sum() / max(steps.size, 1) < 2:
-                return f"never at this size (faces narrower than 2 px beyond {segments // 2} segments)"
-            if steps.mean() < 1.0:
-                return f"{len(g.renderer.meshes[0].faces)} faces ({segments} segments)"
-    finally:
-        obj.params = params
+    frame = g.renderer.frame(None, g.size[0] / g.size[1]) if g.renderer.scene is scene else None
+    rows, shown = [], None
+    for segments, rings in SWEEP:
+        obj.params = {**params, "segments": segments, "rings": rings}
+        t = g.targets(scene, "flat")
+        frame = g.renderer.frame(None, g.size[0] / g.size[1])
+        faces = len(g.renderer.meshes[0].faces)
+        lit = lit_pixels(t, frame.lights)
+        steps = row_steps(t.color, t.normal[..., 3].astype(int), t.covered, lit)
+        width = lit[g.size[1] // 2].sum() / max(len(steps), 1)
+        rows.append((faces, steps, width))
+        if (segments, rings) == (params.get("segments"), params.get("rings")):
+            shown = t
+    obj.params = params
+    t = shown if shown is not None else g.targets(scene, "flat")
+    faces = len(make_shape(obj.mesh, params).faces)
+    row = g.size[1] // 2
+    x = np.flatnonzero(t.covered[row])
+    ref = g.reference(scene)
+    profile = line_plot([Series("flat, measured", x, t.color[row, x, 0], steps=True),
+                         Series("exact sphere", x, ref.color[row, x, 0], dashed=True)],
+                        (2 * g.size[0], g.size[1]), f"red along the middle row, {faces} faces",
+                        "pixel column", "level (0-255)")
+    counts = np.log10([f for f, _, _ in rows])
+    sweep = line_plot([Series("mean step, lit boundaries", counts, [s.mean() for _, s, _ in rows]),
+                       Series("largest step", counts, [s.max() for _, s, _ in rows], dashed=True)],
+                      (2 * g.size[0], g.size[1]), f"step at a face boundary against faces "
+                      f"({rows[0][0]} faces: {rows[0][1].mean():.0f} levels, off the top)",
+                      "log10 faces", "levels", (0.0, 12.0))
+    lit_cols = np.flatnonzero(lit_pixels(t, g.renderer.frame(None, g.size[0] / g.size[1]).lights)[row])
+    centre = (row, int(np.clip(lit_cols.mean() if lit_cols.size else g.size[0] // 2,
+                               g.size[0] // 10, g.size[0] - g.size[0] // 10)))
+    half = (max(4, g.size[1] // 16), max(4, g.size[0] // 16))
+    inset, lo, hi = stretched(t.color, centre, half, g.size)
+    zoom = g.size[0] / (2 * half[1])
+    r = Result([Panel("flat", f"flat shading, {faces} faces", t.color),
+                Panel("inset", f"zoomed ×{zoom:.0f}, levels {lo}..{hi} stretched to 0..255", inset),
+                Panel("sweep", "the step against the face count (lit boundaries only)", sweep),
+                Panel("profile", "intensity along the middle row: a staircase", profile)],
+               "More faces make the problem less visible, but above 10,000 faces the false edges are "
+               "still there: the intensity along a line is a staircase, one step per face. The steps "
+               "shrink with the face count; the stretched inset shows the ones left, and figure 7 why "
+               "the eye sees small ones.")
+    r.reference = "the exact sphere, ray cast in float64, for the profile (app/reference/raycast.py)"
+    r.measures = ("the change of red level where the middle row crosses from one face to the next, "
+                  "counted only where both faces are lit (a boundary in the shadow has no step)")
+    for f, steps, width in rows:
+        r.add(f"{f} faces: mean / largest step, {len(steps)} lit boundaries, {width:.1f} px a face",
+              f"{steps.mean():.2f} / {steps.max()} levels", f"steps_{f}", [float(steps.mean()),
+                                                                         int(steps.max()), len(steps)])
+    mine = next(s for f, s, _ in rows if f == faces)
+    r.values.update(faces=faces, mean_step=float(mine.mean()), max_step=int(mine.max()))
+    return r
 
 
 def plateaus(values: np.ndarray) -> np.ndarray:
@@ -147,15 +187,34 @@ def plateaus(values: np.ndarray) -> np.ndarray:
     return values[starts]
 
 
-def perceived(levels: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A sketch of the perceived profile: lateral inhibition modelled as an unsharp mask
-    (I + 0.6·(I − blur(I))). A model of perception, not a measurement."""
-    edges = np.linspace(0, width, len(levels) + 1).astype(int)
-    actual = np.repeat(levels.astype(float), np.diff(edges))
+def unsharp(profile: np.ndarray) -> np.ndarray:
+    """A sketch of the perceived profile: lateral inhibition modelled as an unsharp mask,
+    I + 0.6·(I − blur(I)). A model of perception, not a measurement."""
+    actual = np.asarray(profile, float)
     kernel = np.exp(-0.5 * (np.arange(-12, 13) / 4.0) ** 2)
     padded = np.pad(actual, 12, mode="edge")
     blurred = np.convolve(padded, kernel / kernel.sum(), mode="same")[12:-12]
-    return np.arange(width), actual, actual + 0.6 * (actual - blurred)
+    return actual + 0.6 * (actual - blurred)
+
+
+def perceived(levels: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plateaus as a staircase `width` pixels wide, and its perceived sketch (`unsharp`)."""
+    edges = np.linspace(0, width, len(levels) + 1).astype(int)
+    actual = np.repeat(levels.astype(float), np.diff(edges))
+    return np.arange(width), actual, unsharp(actual)
+
+
+GOURAUD_COARSE = {"segments": 12, "rings": 6}  # figure 7's Gouraud sphere: 120 faces
+GOURAUD_FACES = 2 * 12 * (6 - 1)
+
+
+def face_slopes(x: np.ndarray, profile: np.ndarray, face: np.ndarray) -> np.ndarray:
+    """The least-squares slope (levels per pixel) of `profile` over each run of one face of
+    at least 4 pixels, in order along the row."""
+    starts = np.flatnonzero(np.r_[True, face[1:] != face[:-1]])
+    ends = np.r_[starts[1:], len(face)]
+    return np.array([np.polyfit(x[a:b], profile[a:b], 1)[0] for a, b in zip(starts, ends, strict=True)
+                     if b - a >= 4])
 
 
 def mach_bands(g: Gallery, scene: Scene) -> Result:
@@ -166,21 +225,47 @@ def mach_bands(g: Gallery, scene: Scene) -> Result:
     levels = plateaus(red)
     strip = bands(levels, g.size)
     x, actual, seen = perceived(levels, g.size[0])
+    wide = (3 * g.size[0] // 2, g.size[1])
     plot = line_plot([Series("actual (a staircase)", x, actual),
                       Series("perceived: a model, not a measurement", x, seen, dashed=True)],
-                     (2 * g.size[0], g.size[1]), "Mach bands", "position along the strip",
-                     "level (0-255)")
+                     wide, "flat: Mach bands at each step", "position along the strip", "level (0-255)")
+    obj = scene.objects[0]
+    params = obj.params
+    obj.params = {**params, **GOURAUD_COARSE}  # coarse, so that its kinks are far apart
+    faceted = g.targets(scene, "flat")
+    smooth = g.targets(scene, "gouraud")
+    obj.params = params
+    cols = np.flatnonzero(smooth.covered[row] & faceted.covered[row])
+    profile = smooth.color[row, cols, 0].astype(float)
+    face = faceted.normal[row, cols, 3].astype(int)  # flat's face index: where the faces meet
+    slopes = face_slopes(cols, profile, face)
+    kinks = np.abs(np.diff(slopes))
+    gplot = line_plot([Series("Gouraud, actual: straight within a face", cols, profile),
+                       Series("perceived: a model, not a measurement", cols, unsharp(profile), dashed=True)],
+                      wide, "Gouraud: bands where the slope kinks", "pixel column", "level (0-255)")
+    lo, hi = int(profile.min()), int(profile.max())
+    inset = np.round(np.clip((smooth.color.astype(float) - lo) / max(hi - lo, 1), 0, 1) * 255)
+    inset = np.where(smooth.covered[..., None], inset, 255).astype(np.uint8)
     r = Result([Panel("flat", "flat shading", flat),
                 Panel("bands", "the middle row's plateaus as uniform bands", strip),
-                Panel("plot", "actual intensity against a sketch of the perceived one", plot)],
-               "Mach bands: the eye never misses the contrast between regions of uniform colour, "
-               "even when there are many and the differences are small; the brain exaggerates "
-               "the contrast at each edge (the dashed curve is a model of that, an unsharp mask, "
-               "not a measurement). The artefact is hard to kill.")
+                Panel("plot", "actual intensity against a sketch of the perceived one", plot),
+                Panel("gouraud", f"Gouraud, {GOURAUD_FACES} faces, levels {lo}..{hi} stretched",
+                      inset),
+                Panel("gouraud-plot", "Gouraud's profile and its sketched perception", gplot)],
+               "Mach bands: the eye never misses the contrast between regions of uniform colour, even "
+               "small and many; the brain exaggerates it at each edge (dashed: a model of that, an "
+               "unsharp mask). Gouraud's colour has no steps, but its slope kinks at every edge, and "
+               "the eye draws bands there too (Gouraud, 1971, says so). The artefact is hard to kill.")
+    r.reference = "a model of lateral inhibition (an unsharp mask), drawn dashed: not a measurement"
+    r.measures = ("flat: the steps between the plateaus the middle row crosses; Gouraud: how much the "
+                  "slope of its middle row changes from one pixel to the next, at face edges and inside")
     r.add("bands (faces crossed by the middle row)", str(len(levels)), "bands", int(len(levels)))
     r.add("smallest / largest step between bands",
           f"{np.abs(np.diff(levels.astype(int))).min()} / {np.abs(np.diff(levels.astype(int))).max()} levels",
           "steps", np.abs(np.diff(levels.astype(int))).tolist())
+    r.add(f"Gouraud: change of slope from face to face ({len(kinks)} edges), mean / largest",
+          f"{kinks.mean():.2f} / {kinks.max():.2f} levels per pixel", "gouraud_kinks",
+          [float(kinks.mean()), float(kinks.max())])
     r.values["levels"] = levels.astype(int).tolist()
     return r
 

@@ -6,13 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
-from app.geometry.normals import WEIGHTINGS, angular_error_deg
+from app.geometry.normals import WEIGHTINGS, angular_error_deg, face_normals
+from app.lecture.diagrams import arrows_over, project, vertex_buffer
 from app.lecture.gallery import Gallery, erode, image_error
 from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, heat, line_plot
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade, to_8bit
-from app.resources import bundled_meshes
+from app.resources import asset_dir, bundled_meshes
 from app.scene.contract import Scene
 
 # A demonstration program: Phong's vertex stage, a fragment stage that forgets to renormalise
@@ -55,46 +56,145 @@ def _normal_error(g: Gallery, scene: Scene) -> np.ndarray:
     return angular_error_deg(mesh.normals, mesh.positions)
 
 
+FAN_CUBE = "corner-fan.obj"  # assets/scenes/lecture: eight top triangles meet one corner
+
+
+def pixel_normal_error(g: Gallery, t) -> np.ndarray:
+    """Per covered pixel, degrees between the normal the render lit with and the exact unit
+    sphere's normal at that same surface point (the point's own direction from the centre),
+    so the facets' position error is left out: normals against normals."""
+    of = g.renderer.frame(None, g.size[0] / g.size[1]).objects[0]
+    to_object = np.linalg.inv(of.model_view)
+    p = t.position[t.covered, :3].astype(np.float64) @ to_object[:3, :3].T + to_object[:3, 3]
+    exact = p @ of.normal_matrix.T  # the sphere's normal at p is p's direction
+    return angular_error_deg(t.normal[t.covered, :3].astype(np.float64), exact)
+
+
+def one_vertex(g: Gallery, scene: Scene, image: np.ndarray) -> np.ndarray:
+    """`image` with one vertex's face normals (blue, from their centroids), their normalised
+    sum (red) and the exact normal (green) drawn over it."""
+    r = g.renderer
+    mesh, of = r.meshes[0], r.frame(None, g.size[0] / g.size[1]).objects[0]
+    eye = np.linalg.inv(of.model_view)[:3, 3]
+    facing = np.sum(mesh.normals * (eye - mesh.positions), axis=1)
+    cos = facing / np.linalg.norm(eye - mesh.positions, axis=1)
+    px = project(of.mvp, mesh.positions, g.size)
+    # about 50° from the line of sight, upper left: its normals neither dots nor edge-on
+    score = np.abs(cos - 0.65) + 10 * (px[:, 0] > g.size[0] / 2) + 10 * (px[:, 1] > g.size[1] / 2)
+    v = int(np.argmin(np.where(cos > 0, score, np.inf)))
+    here = np.flatnonzero((mesh.faces == v).any(axis=1))
+    corners = mesh.positions[mesh.faces[here]]
+    unit, _ = face_normals(mesh.positions, mesh.faces[here])
+    length = 0.35
+    arrows = []
+    for c, n in zip(corners.mean(axis=1), unit, strict=True):
+        a, b = project(of.mvp, np.array([c, c + length * n]), g.size)
+        arrows.append((a, b, (60, 110, 230)))
+    p = mesh.positions[v]
+    for n, colour in ((mesh.normals[v], (220, 40, 40)), (p / np.linalg.norm(p), (40, 170, 60))):
+        a, b = project(of.mvp, np.array([p, p + 1.3 * length * n]), g.size)
+        arrows.append((a, b, colour))
+    return arrows_over(image, arrows)
+
+
+def vertex_heat(g: Gallery, image: np.ndarray, error: np.ndarray, top: float) -> np.ndarray:
+    """`image` greyed, each vertex the eye sees as a dot coloured by its normal's error."""
+    r = g.renderer
+    mesh, of = r.meshes[0], r.frame(None, g.size[0] / g.size[1]).objects[0]
+    eye = np.linalg.inv(of.model_view)[:3, 3]
+    seen = np.sum(mesh.positions * (eye - mesh.positions), axis=1) > 0.05
+    grey = np.repeat(image.mean(axis=-1, keepdims=True), 3, axis=-1) * 0.5 + 60
+    px = project(of.mvp, mesh.positions[seen], g.size)
+    colours = heat(error[seen][None, :], np.ones((1, seen.sum()), bool), top)[0]
+    radius = max(2.0, g.size[0] / 80)
+    return arrows_over(grey.astype(np.uint8), [], [(c, tuple(int(x) for x in rgb), radius)
+                                                   for c, rgb in zip(px, colours, strict=True)])
+
+
+def fan_cube(scene: Scene, weighting: str) -> Scene:
+    """Figure 9's scene with the corner-fan cube, normals averaged across every edge."""
+    s = copy.copy(scene)
+    o = copy.copy(scene.objects[0])
+    o.mesh, o.base_dir, o.params = FAN_CUBE, asset_dir() / "scenes" / "lecture", {}
+    o.normals, o.weighting, o.crease_angle = "computed", weighting, 180.0
+    o.rotate, o.scale = np.array([20.0, -45.0, 0.0]), np.full(3, 0.6)
+    s.objects = [o]
+    return s
+
+
 def vertex_normals(g: Gallery, scene: Scene) -> Result:
-    ref = g.reference(scene)
-    panels = []
+    panels, errors, images = [], {}, {}
     r = Result([], "")
     for w in WEIGHTINGS:
         s = _with(scene, normals="computed", weighting=w)
-        err = _normal_error(g, s)
+        errors[w] = _normal_error(g, s)
         t = g.targets(s, "phong")
-        panels.append(Panel(w, f"{w} weighting" + (" (the slide's)" if w == "uniform" else ""), t.color))
-        r.add(f"{w}: angular error against the analytic normal",
-              f"mean {err.mean():.3f}°, max {err.max():.3f}°", f"error_{w}", [float(err.mean()),
-                                                                             float(err.max())])
-        r.add(f"{w}: image error against the exact sphere",
-              image_error(t.color, t.covered, ref).text(), f"image_{w}",
-              image_error(t.color, t.covered, ref).mean)
-    panels.append(Panel("analytic", "the exact sphere (ray cast)", ref.color))
+        images[w] = t.color
+        pixel = pixel_normal_error(g, t)
+        r.add(f"{w}: vertex normal against the exact one", f"mean {errors[w].mean():.2f}°, "
+              f"max {errors[w].max():.2f}°", f"error_{w}", [float(errors[w].mean()), float(errors[w].max())])
+        r.add(f"{w}: normal Phong lit each pixel with against the exact one there",
+              f"mean {pixel.mean():.2f}°", f"pixel_{w}", float(pixel.mean()))
+    top = max(float(e.max()) for e in errors.values())
+    g.renderer.load(_with(scene, normals="computed", weighting="uniform"))
+    panels.append(Panel("vertex", "one vertex: its faces' N̂ (blue), their sum normalised (red), "
+                        "the exact normal (green)", one_vertex(g, scene, g.render(scene, "flat"))))
+    for w in WEIGHTINGS:
+        g.renderer.load(_with(scene, normals="computed", weighting=w))
+        panels.append(Panel(w, f"{w}" + (" (the slide's)" if w == "uniform" else "") +
+                            f": each vertex's error, black 0 to white {top:.1f}°",
+                            vertex_heat(g, images[w], errors[w], top)))
+    corner = {}
+    for w in ("uniform", "angle"):
+        s = fan_cube(scene, w)
+        g.renderer.load(s)
+        mesh = g.renderer.meshes[0]
+        k = np.argmin(np.linalg.norm(mesh.positions - 1.0, axis=1))
+        corner[w] = float(angular_error_deg(mesh.normals[k:k + 1], np.ones((1, 3)))[0])
+        panels.append(Panel(f"fan-{w}", f"{w}: a corner shared by 8 + 1 + 1 triangles, "
+                            f"{corner[w]:.0f}° off the diagonal", g.render(s, "phong"), wrong=w == "uniform"))
     r.panels = panels
-    r.caption = ("The normal of a vertex shared by n triangles: N = N̂1 + N̂2 + … + N̂n, then "
-                 "normalised (uniform weighting, the slide's), beside weighting each face by its area or "
-                 "by its angle at the vertex, on an irregular mesh (a coarse UV sphere: thin triangles "
-                 "at the poles, wide ones at the equator). The numbers say which comes closest.")
+    r.caption = ("The normal of a vertex shared by n triangles: N = N̂1 + … + N̂n, normalised (uniform "
+                 "weighting, the slide's), beside weighting each face by its area or by its angle at "
+                 "the vertex. On a coarse UV sphere they differ by fractions of a degree; where one side "
+                 "of a corner has many triangles (the cube's fanned top), uniform weighting leans the "
+                 "normal towards it and angle weighting does not.")
+    r.reference = ("the exact sphere's normal: at each vertex, and at each pixel's own surface point "
+                   "(so the facets' position error is left out); the cube corner's diagonal")
+    r.measures = "angles between normals, in degrees"
+    r.add("fan cube: the corner's normal off the diagonal, uniform / angle",
+          f"{corner['uniform']:.1f}° / {corner['angle']:.1f}°", "fan_corner", corner)
     return r
 
 
 def normal_source(g: Gallery, scene: Scene) -> Result:
-    ref = g.reference(scene)
     born, computed = _with(scene, normals="auto"), _with(scene, normals="computed")
     err = _normal_error(g, computed)
-    r = Result([], "Where the normal comes from: some models are born with their normals "
-               "(a sphere, a cylinder, a parametric surface sampled); otherwise they are computed from "
-               "the faces as a pre-processing step and sent as a per-vertex attribute, like positions. "
-               "On a coarse mesh the image error is dominated by the facets' positions, so the "
-               "normals' source changes it little (the numbers say by how much, and which way).")
+    g.renderer.load(born)
+    mesh = g.renderer.meshes[0]
+    r = Result([Panel("buffer", "the vertex buffer: each vertex's position and normal",
+                      vertex_buffer(mesh.positions, mesh.normals, (2 * g.size[0], g.size[1])))],
+               "Where the normal comes from: some models are born with their normals (a sphere, a "
+               "cylinder, a parametric surface sampled); otherwise they are computed from the faces once, "
+               "before drawing, and sent as a per-vertex attribute, like the positions. The pipeline "
+               "never computes them.")
+    r.reference = "the exact sphere's normal at each vertex, and at each pixel's own surface point"
+    r.measures = "angles between normals, in degrees (the facets' position error left out)"
+    pixels = {}
     for name, s, label in (("born", born, "normals born with the model (analytic)"),
                            ("computed", computed, "normals computed from the faces (angle-weighted)")):
         t = g.targets(s, "phong")
-        e = image_error(t.color, t.covered, ref)
+        pixels[name] = (t, pixel_normal_error(g, t))
         r.panels.append(Panel(name, label, t.color))
-        r.add(f"image error against the exact sphere, {name}", e.text(), f"image_{name}", e.mean)
-    r.panels.append(Panel("analytic", "the exact sphere (ray cast)", ref.color))
+        r.add(f"{name}: normal Phong lit each pixel with against the exact one there",
+              f"mean {pixels[name][1].mean():.2f}°, max {pixels[name][1].max():.2f}°", f"pixel_{name}",
+              float(pixels[name][1].mean()))
+    t = pixels["computed"][0]
+    top = max(float(pixels["computed"][1].max()), 1e-3)
+    angle = np.zeros(t.covered.shape)
+    angle[t.covered] = pixels["computed"][1]
+    r.panels.append(Panel("difference", f"computed normals' error per pixel, black 0 to white {top:.1f}°",
+                          heat(angle, t.covered, top)))
     r.add("angle between computed and analytic vertex normals",
           f"mean {err.mean():.3f}°, max {err.max():.3f}°", "angle", [float(err.mean()), float(err.max())])
     return r
