@@ -8,7 +8,7 @@ import numpy as np
 
 from app.geometry.normals import WEIGHTINGS, angular_error_deg, face_normals
 from app.lecture.diagrams import arrows_over, project, vertex_buffer
-from app.lecture.gallery import Gallery, erode, image_error
+from app.lecture.gallery import FRAGMENT_BOUND, Gallery, erode, image_error
 from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, heat, line_plot
 from app.lecture.result import Panel, Result
@@ -201,8 +201,9 @@ def normal_source(g: Gallery, scene: Scene) -> Result:
 
 
 def peak(color: np.ndarray, mask: np.ndarray) -> int:
-    """The brightest channel over `mask`: a highlight's peak in 8-bit levels."""
-    return int(color[mask].max()) if mask.any() else 0
+    """A white highlight's peak over `mask` in 8-bit levels: the largest of each pixel's least
+    channel (white light lifts all three; a coloured material's diffuse only some)."""
+    return int(color[mask].min(axis=-1).max()) if mask.any() else 0
 
 
 def renormalisation(g: Gallery, scene: Scene) -> Result:
@@ -231,7 +232,7 @@ def renormalisation(g: Gallery, scene: Scene) -> Result:
                "face darkens towards its middle and the highlight comes out dim and faceted. Phong "
                "shading (a shading) is not the Phong lighting model (an illumination model).")
     r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
-    r.measures = ("highlight peak: the brightest channel on the sphere; darkening: Phong minus the "
+    r.measures = ("highlight peak: the largest least channel on the sphere; darkening: Phong minus the "
                   "naive program per pixel; |N|: the length of the normal the naive program lit with")
     peaks = {"phong": peak(right.color, mask), "naive": peak(wrong.color, mask),
              "exact": peak(ref.color, erode(ref.covered))}
@@ -250,18 +251,28 @@ def renormalisation(g: Gallery, scene: Scene) -> Result:
 
 def small_highlight(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
+    inner = erode(ref.covered)
     r = Result([], "Gouraud against Phong on a coarse mesh with a high specular exponent: Gouraud "
-               "lights only the vertices, so it misses or smears a highlight smaller than a face; "
-               "Phong lights every fragment and finds it. Gouraud is much cheaper (one evaluation "
-               "per vertex), Phong better, especially for small highlights.")
+               "lights only the vertices, so a highlight smaller than a face is missed or smeared; "
+               "Phong lights every fragment and finds it. Gouraud is cheaper (one evaluation per "
+               "vertex), Phong better, especially for small highlights.")
+    r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
+    r.measures = ("the highlight's peak (the largest of each pixel's least channel), the image error, and "
+                  f"the frame time at {FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]}, where fragments decide it")
+    peaks = {"exact": peak(ref.color, inner)}
     for mode in ("gouraud", "phong"):
         t = g.targets(scene, mode)
         e = image_error(t.color, t.covered, ref)
-        ms = g.frame_ms(scene, mode)
-        r.panels.append(Panel(mode, mode.capitalize(), t.color))
+        peaks[mode] = peak(t.color, inner & t.covered)
+        r.panels.append(Panel(mode, f"{mode.capitalize()}: highlight peak {peaks[mode]}", t.color))
         r.add(f"{mode}: error against the exact sphere", e.text(), f"error_{mode}", e.mean)
-        r.add(f"{mode}: frame time (draw + glFinish, median)", f"{ms:.3f} ms", f"ms_{mode}", ms)
-    r.panels.append(Panel("analytic", "the exact sphere (ray cast)", ref.color))
+    r.panels.append(Panel("analytic", f"the exact sphere: peak {peaks['exact']}", ref.color))
+    r.add("the highlight's peak: exact / Phong / Gouraud",
+          f"{peaks['exact']} / {peaks['phong']} / {peaks['gouraud']} levels", "peaks", peaks)
+    for mode in ("gouraud", "phong"):
+        spread = g.frame_spread(scene, mode)
+        r.add(f"{mode}: frame at {FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]} (draw + glFinish)", spread.text(),
+              f"ms_{mode}", spread.median)
     return r
 
 

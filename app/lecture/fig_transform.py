@@ -3,7 +3,8 @@
 import numpy as np
 
 from app.lecture.diagrams import circle_under_projection
-from app.lecture.gallery import Gallery, erode, image_error
+from app.lecture.gallery import FRAGMENT_BOUND, Gallery, erode, image_error
+from app.lecture.plots import Series, line_plot
 from app.lecture.live import LiveSpec, Variant
 from app.lecture.result import Panel, Result
 from app.scene.contract import MODES, Scene
@@ -86,23 +87,61 @@ def normal_matrix(g: Gallery, scene: Scene) -> Result:
         "upper 3x3 of the model-view. A sphere scaled non-uniformly into an ellipsoid shows it.")
 
 
+PER = {"flat": "face", "gouraud": "vertex and side", "phong": "covered pixel"}
+COST_SWEEP = ((8, 5), (16, 9), (32, 17), (64, 33), (128, 65), (256, 129))  # 64 to 65,536 faces
+
+
+def evaluation_sweep(g: Gallery, scene: Scene) -> tuple[np.ndarray, dict[str, list[int]]]:
+    """Faces and, per mode, the lighting evaluations of one frame of the figure's sphere at
+    each COST_SWEEP tessellation (the renderer's own counts)."""
+    obj = scene.objects[0]
+    params = obj.params
+    faces, counts = [], {m: [] for m in MODES}
+    try:
+        for segments, rings in COST_SWEEP:
+            obj.params = {**params, "segments": segments, "rings": rings}
+            for mode in MODES:
+                g.render(scene, mode)
+                counts[mode].append(g.stats.evaluations)
+            faces.append(g.stats.faces)
+    finally:
+        obj.params = params
+    return np.array(faces), counts
+
+
 def where_computed(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
-    r = Result([], "Where is the lighting computed? The same equation and the same scene, run "
-               "in a different stage: flat in the vertex shader once per face, Gouraud in the vertex "
-               "shader per vertex, Phong in the fragment shader per fragment. Cost and error, "
-               "measured in this run.")
+    sides = 2 if scene.render.two_sided else 1
+    r = Result([], "Where is the lighting computed? The same equation and scene in a different stage: "
+               "flat in the vertex shader once per face, Gouraud in the vertex shader once per vertex "
+               f"({'twice, front and back, since the scene is lit on both sides' if sides == 2 else 'once'}"
+               "), Phong in the fragment shader once per covered pixel. Gouraud's cost grows with the "
+               "vertices, Phong's with the pixels the object covers.")
+    r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py), for the error"
+    r.measures = ("the renderer's count of lighting evaluations per frame; frame times at "
+                  f"{FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]} (median and quartiles); the error against "
+                  "the exact sphere")
     for mode in MODES:
         t = g.targets(scene, mode)
         s = g.stats
         e = image_error(t.color, t.covered, ref)
-        ms = g.frame_ms(scene, mode)
-        r.panels.append(Panel(mode, mode.capitalize(), t.color))
+        r.panels.append(Panel(mode, f"{mode.capitalize()}: {s.evaluations} evaluations", t.color))
         r.add(f"{mode}: where the equation runs", WHERE[mode], f"where_{mode}", WHERE[mode])
-        r.add(f"{mode}: evaluations per frame", str(s.evaluations), f"evaluations_{mode}", s.evaluations)
-        r.add(f"{mode}: frame time (draw + glFinish, median)", f"{ms:.3f} ms", f"ms_{mode}", ms)
+        r.add(f"{mode}: evaluations per frame", f"{s.evaluations} (one per {s.per}"
+              + (", per side" if mode == "gouraud" and sides == 2 else "") + ")",
+              f"evaluations_{mode}", s.evaluations)
         r.add(f"{mode}: error against the exact sphere", e.text(), f"error_{mode}", e.mean)
     r.values.update(faces=g.stats.faces, vertices=g.stats.vertices)
+    faces, counts = evaluation_sweep(g, scene)
+    plot = line_plot([Series(f"{m}: one per {PER[m]}", np.log10(faces), np.log10(counts[m])) for m in MODES],
+                     (2 * g.size[0], g.size[1]), "lighting evaluations per frame against faces (log-log)",
+                     "log10 faces", "log10 evaluations", (1.5, 6.0))
+    r.panels.append(Panel("cost", "evaluations against tessellation, at this image size", plot))
+    r.values["sweep"] = {"faces": faces.tolist(), **counts}
+    for mode in MODES:
+        spread = g.frame_spread(scene, mode)
+        r.add(f"{mode}: frame at {FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]} (draw + glFinish)", spread.text(),
+              f"ms_{mode}", spread.median)
     return r
 
 

@@ -25,6 +25,23 @@ from app.viewer.overlays import NORMAL_LENGTH, MeshOverlays, OverlayPrograms
 
 TIMED_FRAMES = 9   # median of this many draws after WARM_FRAMES
 WARM_FRAMES = 2
+# Frame times the page quotes are taken at this size: large enough that the fragments, not
+# the per-draw overhead, decide them (at 320x240 on llvmpipe reruns reverse the order).
+FRAGMENT_BOUND = (1280, 960)
+
+
+@dataclass
+class Spread:
+    """A frame time's median and its spread (quartiles, extremes) over TIMED_FRAMES draws, ms."""
+
+    median: float
+    low: float   # first quartile
+    high: float  # third quartile
+    least: float
+    most: float
+
+    def text(self) -> str:
+        return f"{self.median:.2f} ms (quartiles {self.low:.2f}–{self.high:.2f}, {TIMED_FRAMES} draws)"
 
 
 @dataclass
@@ -108,6 +125,24 @@ class Gallery:
             if i >= WARM_FRAMES:
                 times.append(time.perf_counter() - start)
         return float(np.median(times) * 1e3)
+
+    def frame_spread(self, scene: Scene, mode: str, size: tuple[int, int] = FRAGMENT_BOUND) -> Spread:
+        """Milliseconds of one draw + glFinish at `size`: median and spread of TIMED_FRAMES."""
+        self.renderer.load(scene)
+        target = OffscreenTarget(self.ctx, size, 0)
+        try:
+            times = []
+            for i in range(WARM_FRAMES + TIMED_FRAMES):
+                target.clear(scene.render.background)
+                start = time.perf_counter()
+                self.renderer.draw(DrawRequest(mode, size))
+                self.ctx.finish()
+                if i >= WARM_FRAMES:
+                    times.append((time.perf_counter() - start) * 1e3)
+        finally:
+            target.release()
+        q = np.percentile(times, [50, 25, 75, 0, 100])
+        return Spread(*(float(v) for v in q))
 
     def with_normals(self, scene: Scene, mode: str, normals: str = "face") -> np.ndarray:
         """`mode`'s image with the viewer's normal lines ("face", "vertex" or "both") over it."""
