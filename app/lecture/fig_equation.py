@@ -40,6 +40,8 @@ def four_factors(g: Gallery, scene: Scene) -> Result:
     r = Result(panels, "Final light = ambient + diffuse + specular + emission: one sphere lit by "
                "each factor alone, and by the full equation. The sum image equals the per-pixel "
                "clamped sum of the four, up to the 8-bit rounding of each part.")
+    r.reference = "the per-pixel sum of the four one-factor images, clamped to 255"
+    r.measures = "the difference between the full equation's image and that sum, in 8-bit levels"
     worst = int(diff.max())
     r.add("largest |sum − clamped sum of the four|", f"{worst} level{'' if worst == 1 else 's'}",
           "max_diff", worst)
@@ -148,6 +150,8 @@ def spotlight(g: Gallery, scene: Scene) -> Result:
                      "x (world units)", "red / 255", (0.0, 1.0))
     panels.append(Panel("profile", "profile across the cone edge (measured)", plot))
     r.panels = panels
+    r.reference = "h·tan(beam width) and h·tan(cutoff): the radii the angles give on the plane"
+    r.measures = "the radius on the plane out to which it is at full intensity (core), and lit at all (cone)"
     r.caption = ("f_spot(L, direction, cutoff, beam width): a spot straight above a plane, lit "
                  "by ambient light only so that the image is f_spot itself: full intensity inside "
                  "the beam width, a linear ramp in angle out to the cutoff, zero outside.")

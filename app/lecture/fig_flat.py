@@ -80,6 +80,8 @@ def false_edges(g: Gallery, scene: Scene) -> Result:
                 Panel("analytic", "the exact sphere (ray cast)", ref.color)],
                "Curved surfaces approximated by triangles and flat shaded show false edges: "
                f"{SLIDE_QUOTE} — an ugly artefact.")
+    r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
+    r.measures = "the largest colour jump between neighbouring pixels inside the sphere, in 8-bit levels"
     for name, j in jumps.items():
         r.add(f"largest jump between neighbouring pixels, {name}", f"{j.max()} levels",
               f"max_jump_{name}", int(j.max()))

@@ -32,6 +32,8 @@ def gouraud(g: Gallery, scene: Scene) -> Result:
                "vertices of each triangle, then interpolate the colour across it. Lighting needs a "
                "normal, and a normal is defined for a face: for a vertex it must come from "
                "somewhere (figures 9 and 10).")
+    r.reference = "the mesh's faces and vertices, and the pixels it covers"
+    r.measures = "the renderer's count of lighting evaluations in one frame"
     for mode, s in counts.items():
         r.add(f"lighting evaluations per frame, {mode}", f"{s.evaluations} (one per {s.per})",
               f"evaluations_{mode}", s.evaluations)
@@ -310,9 +312,11 @@ def real_edges(g: Gallery, scene: Scene) -> Result:
     r = Result([], "Gouraud and Phong are for smooth surfaces: they remove the false edges, but "
                "also the real ones. Averaging the normals across a crease (wrong) rounds the cube and "
                "the cylinder's rim; the fix is to duplicate the vertices at the creases, each copy with "
-               "the normal of its own side (right). Error: against the equation with the true face "
-               "normal at each pixel (exact for the cube and the cylinder's rim; on fandisk.obj, "
-               "whose curved parts are meant smooth, only on its flat parts).")
+               "the normal of its own side. On fandisk.obj (shipped in assets/meshes) a crease angle of "
+               "180° rounds every edge; 10° and 40° keep them.")
+    r.reference = ("the float64 equation at each pixel with the true face normal there (exact for the "
+                   "cube and the cylinder's rim; on fandisk.obj only on its flat parts)")
+    r.measures = "the mean error against that, in 8-bit levels, and the vertices each choice needs"
     for crease, name, label, wrong in ((180.0, "averaged", "normals averaged across the creases", True),
                                        (30.0, "duplicated", "vertices duplicated at creases > 30°", False)):
         image, vertices, mean, worst = edge_error(g, scene, crease)

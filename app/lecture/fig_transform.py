@@ -35,6 +35,9 @@ def _right_and_wrong(g: Gallery, scene: Scene, stages: dict, wrong_label: str,
     r = Result([Panel("wrong", wrong_label, wrong.color, wrong=True),
                 Panel("right", right_label, right.color),
                 Panel("analytic", "the exact surface (ray cast)", ref.color)], caption)
+    r.reference = "the exact surface, ray cast in float64 (app/reference/raycast.py)"
+    r.measures = ("the mean angle between the normal each program lit with and the exact one, and the "
+                  "image error against the ray cast")
     for name, t in (("right", right), ("wrong", wrong)):
         e = image_error(t.color, t.covered, ref)
         r.add(f"{name}: error against the exact surface", e.text(), f"error_{name}", e.mean)
