@@ -1,4 +1,4 @@
-"""The `shadelab` command: render, info, view, init, bench, lecture.
+"""The `shadelab` command: render, info, view, init, bench, lecture, export.
 
 User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 """
@@ -84,6 +84,15 @@ def build_parser() -> argparse.ArgumentParser:
     lecture.add_argument("--force", action="store_true", help="overwrite DIR's existing files")
     lecture.add_argument("--only", metavar="N,...", help="only these figures, e.g. 1,3,5")
     _backend_option(lecture)
+
+    export = sub.add_parser("export", help="write a scene's live WebGL2 view as one HTML file")
+    export.add_argument("scene", help=SCENE_HELP.replace(" (default: the bundled scene)", ""))
+    export.add_argument("--html", type=Path, required=True, metavar="OUT.html",
+                        help="the page to write: self-contained, flat/Gouraud/Phong and their numbers")
+    export.add_argument("--size", type=size_arg, help="canvas WxH (default: the scene's)")
+    export.add_argument("--force", action="store_true", help="overwrite OUT.html")
+    _up_option(export)
+    _backend_option(export)
     return parser
 
 
@@ -274,6 +283,13 @@ def cmd_lecture(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from app.lecture.command import run_export
+
+    print(run_export(Path(args.scene), args.html, args.size, args.force, args.up, args.backend))
+    return 0
+
+
 def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
@@ -289,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             args = build_parser().parse_args(["render", "--mode", "all"])
     handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
-               "bench": cmd_bench, "lecture": cmd_lecture}
+               "bench": cmd_bench, "lecture": cmd_lecture, "export": cmd_export}
     install_signal_exit()
     try:
         status = handler[args.command](args)

@@ -1,7 +1,8 @@
-"""`shadelab lecture --out DIR`: draw every figure, write the PNGs, numbers.json and index.html.
+"""`shadelab lecture --out DIR`: draw every figure, write the PNGs, numbers.json and index.html;
+`shadelab export SCENE --html OUT`: one scene's live view and its numbers per mode.
 
-Nothing in DIR is replaced without `force`: the names a run would write are
-checked before any drawing, and every file is written atomically.
+Nothing is replaced without `force`: the names a run would write are checked
+before any drawing, and every file is written atomically (app/files.py).
 """
 
 import datetime
@@ -15,12 +16,13 @@ from PIL import Image
 
 from app.errors import ShadelabError
 from app.files import write_atomic
-from app.lecture.gallery import Gallery
-from app.lecture.live import live_payload
+from app.lecture.gallery import Gallery, image_error
+from app.lecture.live import LiveSpec, Variant, live_payload, reference_image
 from app.lecture.machine import machine
-from app.lecture.page import PageFigure, page_html
+from app.lecture.page import PageFigure, export_html, page_html
 from app.lecture.registry import FIGURES, Figure
 from app.platforms.headless import create_context
+from app.render.request import COVERAGE, DrawRequest
 from app.scene.parse import load_scene
 
 DEFAULT_SIZE = (320, 240)
@@ -96,3 +98,43 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
                  overwrite=force)
     return write_atomic(out / INDEX, lambda f: f.write(page_html(drawn, facts, run).encode()),
                         overwrite=force)
+
+
+def _export_numbers(g: Gallery, scene, size: tuple[int, int]) -> list[tuple[str, str]]:
+    """Per mode: where the equation runs, its evaluations in one frame, its error against the
+    float64 reference of the same view."""
+    r = g.renderer
+    ref = reference_image(r, scene, size)
+    rows = [("reference", ref.about)]
+    where = {"flat": "vertex shader, once per face", "gouraud": "vertex shader, once per vertex and side",
+             "phong": "fragment shader, once per covered pixel"}
+    for mode in ("flat", "gouraud", "phong"):
+        r.load(scene)
+        t = r.render(DrawRequest(mode, size, outputs={COVERAGE}, count_fragments=True))
+        rows.append((f"{mode}: where the equation runs", where[mode]))
+        rows.append((f"{mode}: lighting evaluations per frame", f"{t.stats.evaluations}"))
+        rows.append((f"{mode}: error against the reference", image_error(t.color, t.covered, ref).text()))
+    return rows
+
+
+def run_export(scene_path: Path, out: Path, size: tuple[int, int] | None = None, force: bool = False,
+               up: str | None = None, backend: str = "auto") -> Path:
+    """Write `out`: the live WebGL2 view of a scene or mesh file (its own camera, or its framing)
+    with flat, Gouraud and Phong and their numbers. Raises ShadelabError for a bad scene, an
+    existing `out` without `force`, or no OpenGL."""
+    from app.scene.parse import load_scene_or_mesh
+
+    out = Path(out)
+    if (out.exists() or out.is_symlink()) and not force:
+        raise ShadelabError(f"{out}: already exists (use --force to overwrite)")
+    scene = load_scene_or_mesh(Path(scene_path), up, size)
+    size = tuple(size or scene.render.size)
+    with create_context(backend) as headless:
+        g = Gallery(headless.ctx, size)
+        try:
+            payload = live_payload(g.renderer, LiveSpec([Variant("", scene)]), size, Path(scene_path).name)
+            rows = _export_numbers(g, scene, size)
+        finally:
+            g.release()
+    html = export_html(Path(scene_path).name, payload, rows)
+    return write_atomic(out, lambda f: f.write(html.encode()), overwrite=force)

@@ -8,7 +8,6 @@ from app.lecture.gallery import Gallery
 from app.lecture.live import LiveSpec, Variant
 from app.lecture.plots import Series, line_plot
 from app.lecture.result import Panel, Result
-from app.reference.lighting import shade
 from app.scene.contract import Material, Scene
 
 FACTORS = ("ambient", "diffuse", "specular", "emission")

@@ -48,7 +48,7 @@ def face_normal(g: Gallery, scene: Scene) -> Result:
                "The normal of a triangle is its orientation in space: N = (v1 − v0) × (v2 − v0), "
                "N̂ = N / |N|, pointing to the side from which v0 → v1 → v2 runs counter-clockwise. "
                "Flat shading lights each face once with it and fills the face with that colour.")
-    r.reference = "the float64 equation at each face's centroid with that face's N (app/reference/lighting.py)"
+    r.reference = "the float64 equation at each face's centroid with its N (app/reference/lighting.py)"
     r.measures = "the largest difference between a pixel and the equation at its own face's centroid"
     r.add("faces", str(faces), "faces", faces)
     r.add("visible faces", str(len(np.unique(face[inner]))), "visible_faces",

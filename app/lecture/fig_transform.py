@@ -4,8 +4,8 @@ import numpy as np
 
 from app.lecture.diagrams import circle_under_projection
 from app.lecture.gallery import FRAGMENT_BOUND, Gallery, erode, image_error
-from app.lecture.plots import Series, line_plot
 from app.lecture.live import LiveSpec, Variant
+from app.lecture.plots import Series, line_plot
 from app.lecture.result import Panel, Result
 from app.scene.contract import MODES, Scene
 

@@ -77,12 +77,22 @@ def _b64(array: np.ndarray) -> str:
     return base64.b64encode(np.ascontiguousarray(array).tobytes()).decode("ascii")
 
 
-def reference_image(r: Renderer, scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray, str]:
-    """The float64 reference of `scene`'s default view and what it is: the analytic ray cast
-    where every object is an analytic shape, else the float64 equation (app/reference/lighting.py)
-    at the points and renormalised normals Phong's fragments interpolated."""
+@dataclass
+class ReferenceImage:
+    """A float64 reference of one view: its 8-bit image, the pixels it covers, what it is."""
+
+    color: np.ndarray
+    covered: np.ndarray
+    about: str
+
+
+def reference_image(r: Renderer, scene: Scene, size: tuple[int, int]) -> ReferenceImage:
+    """The float64 reference of `scene`'s default view: the analytic ray cast where every
+    object is an analytic shape, else the float64 equation (app/reference/lighting.py) at the
+    points and renormalised normals Phong's fragments interpolated."""
     if scene.camera is not None and all(o.mesh in ANALYTIC_SHAPES for o in scene.objects):
-        return raycast(scene, size).color, "the exact surface, ray cast in float64"
+        ref = raycast(scene, size)
+        return ReferenceImage(ref.color, ref.covered, "the exact surface, ray cast in float64")
     r.load(scene)
     t = r.render(DrawRequest("phong", size, outputs={TARGETS}))
     frame = r.frame(None, size[0] / size[1])
@@ -91,7 +101,7 @@ def reference_image(r: Renderer, scene: Scene, size: tuple[int, int]) -> tuple[n
     for i, obj in enumerate(scene.objects):
         here = t.covered & (index == i)
         image[here] = to_8bit(shade(t.position[here, :3], t.normal[here, :3], frame.lights, obj.material))
-    return image, "the float64 equation at Phong's interpolated points and normals"
+    return ReferenceImage(image, t.covered, "the float64 equation at Phong's interpolated points and normals")
 
 
 def _object_index(r: Renderer, scene: Scene, size: tuple[int, int]) -> np.ndarray:
@@ -162,10 +172,10 @@ def _variant(r: Renderer, v: Variant, size: tuple[int, int], toggle: Toggle | No
             "products": [{k: getattr(p, k).tolist() for k in ("ambient", "diffuse", "specular")}
                          for p in products],
             "programs": progs})
-    image, about = reference(r, scene, size)
+    ref = reference(r, scene, size)
     camera = r.scene_camera
-    return {"label": v.label, "objects": objects, "reference": png_data_uri(image),
-            "reference_about": about, "background": [float(c) for c in scene.render.background],
+    return {"label": v.label, "objects": objects, "reference": png_data_uri(ref.color),
+            "reference_about": ref.about, "background": [float(c) for c in scene.render.background],
             "two_sided": bool(scene.render.two_sided), "mode": scene.render.mode,
             "camera": {"eye": camera.eye.tolist(), "target": camera.target.tolist(),
                        "up": camera.up.tolist(), "fov_y": camera.fov_y, "near": camera.near,
@@ -182,7 +192,7 @@ def _variant(r: Renderer, v: Variant, size: tuple[int, int], toggle: Toggle | No
 def live_payload(r: Renderer, spec: LiveSpec, size: tuple[int, int], figure: str,
                  reference: Callable = reference_image) -> dict:
     """The JSON-able payload of one live view (web/live.js reads it) at canvas `size` = (W, H).
-    `reference(renderer, scene, size)` gives each variant's wipe image and what it is.
+    `reference(renderer, scene, size)` gives each variant's wipe image (a ReferenceImage).
     Raises ShaderCompileError for a program WebGL2 cannot run."""
     programs = _Programs()
     variants = [_variant(r, v, size, spec.toggle, programs, reference) for v in spec.variants]

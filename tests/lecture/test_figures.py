@@ -65,6 +65,7 @@ def test_2_the_profile_follows_the_attenuation_formula(run):
     scene = scene_of(2)
     world, inside = plane_hits(scene)
     row = SIZE[1] // 2
+    clamped = []
     for i, light in enumerate(scene.lights):
         red = run.panel(2, f"c{i + 1}")[row, :, 0] / 255.0
         p, ok = world[row], inside[row]
@@ -76,6 +77,14 @@ def test_2_the_profile_follows_the_attenuation_formula(run):
         sampled = ok & (np.abs(p[:, 0]) < scene.objects[0].scale[0] - 0.1)
         assert sampled.sum() > SIZE[0] // 2
         assert np.abs(red[sampled] - expected[sampled]).max() <= 1.5 / 255, light.attenuation
+        c = light.attenuation
+        q = c[0] + c[1] * d + c[2] * d * d
+        clamped.append(bool((q[sampled] < 0.9).any()))
+    assert clamped[-1] and not any(clamped[:-1])  # the last setting is the one the min acts on
+    c = scene.lights[-1].attenuation
+    edge = (-c[1] + np.sqrt(c[1] ** 2 - 4 * c[2] * (c[0] - 1))) / (2 * c[2])  # c1 + c2·d + c3·d² = 1
+    formula, measured = run.figure(2)["values"][f"clamp_{len(scene.lights)}"]
+    assert formula == pytest.approx(edge, abs=1e-9) and measured == pytest.approx(edge, abs=0.15)
 
 
 def test_3_the_measured_core_and_cone_radii_match_the_angles(run):
@@ -179,8 +188,15 @@ def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
     assert steps.mean() >= 1.0  # the steps are still there, by the equation itself
     if number == 6:
         assert len(scene_of(6).objects) == 1 and len(triangles[0]) > 10_000
-        assert run.figure(6)["values"]["mean_step"] == pytest.approx(
-            np.abs(np.diff(got))[f[1:] != f[:-1]].mean(), abs=1e-6)
+        light = frame.lights[0]  # directional: a face is lit where N·(-direction) > 0
+        lit = (seen[f] @ -light.direction) > 0
+        boundary = (f[1:] != f[:-1]) & lit[1:] & lit[:-1]
+        values = run.figure(6)["values"]
+        assert values["mean_step"] == pytest.approx(np.abs(np.diff(got))[boundary].mean(), abs=1e-6)
+        sweep = [values[k][0] for k in sorted((k for k in values if k.startswith("steps_")),
+                                              key=lambda k: int(k.split("_")[1]))]
+        assert len(sweep) == 4 and sweep == sorted(sweep, reverse=True)  # fewer levels per step
+        assert sweep[-1] > 0  # ... and still steps at 80k faces
 
 
 def test_7_the_bands_are_the_flat_rows_plateaus_uniform(run):
@@ -262,6 +278,28 @@ def test_9_each_weightings_error_against_the_analytic_normal(run, weighting):
     assert 0.1 < err.mean() < 10  # a real, visible error on this irregular mesh
 
 
+def obj_mesh(path):
+    """Vertices and faces of a plain OBJ file (v and f lines), parsed here."""
+    v, f = [], []
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if parts and parts[0] == "v":
+            v.append([float(x) for x in parts[1:4]])
+        elif parts and parts[0] == "f":
+            f.append([int(x.split("/")[0]) - 1 for x in parts[1:4]])
+    return np.array(v), np.array(f)
+
+
+def test_9_uniform_weighting_leans_the_fanned_corner_angle_weighting_does_not(run):
+    positions, faces = obj_mesh(figure(9).scene_path().parent / "corner-fan.obj")
+    corner = np.argmin(np.linalg.norm(positions - 1.0, axis=1))
+    quoted = run.figure(9)["values"]["fan_corner"]
+    for weighting, low, high in (("uniform", 20, 90), ("angle", 0, 0.01)):
+        n = summed_normals(positions, faces, weighting)[corner]
+        angle = degrees(n[None], np.ones((1, 3)))[0]
+        assert low <= angle <= high and quoted[weighting] == pytest.approx(angle, abs=1e-3)
+
+
 def test_10_computed_normals_differ_from_the_analytic_ones_by_what_is_quoted(run):
     scene = scene_of(10)
     positions, faces = welded(scene.objects[0])
@@ -279,9 +317,15 @@ def test_11_renormalising_brings_phong_to_the_reference(run):
     ref = raycast(scene_of(11), SIZE)
     mask = inner_mask(ref.covered, 3)
     right, wrong = run.panel(11, "phong"), run.panel(11, "unnormalised")
-    # clearly closer: measured 3.8 against 7.0 (8-bit levels) at 160x120 on llvmpipe
+    # clearly closer: measured 3.6 against 10.7 (8-bit levels) at 320x240 on llvmpipe
     assert error_against(right, ref.color, mask) < 0.75 * error_against(wrong, ref.color, mask)
     assert wrong[mask].astype(int).sum() < right[mask].astype(int).sum()  # too dark, not too bright
+    peak = {name: int(img[mask].min(axis=-1).max()) for name, img in
+            (("exact", ref.color), ("phong", right), ("naive", wrong))}
+    assert abs(peak["phong"] - peak["exact"]) <= 3 and peak["naive"] < peak["exact"] - 40  # dim
+    assert run.figure(11)["values"]["peaks"] == pytest.approx(peak, abs=0)
+    shortest, _ = run.figure(11)["values"]["length"]
+    assert shortest < 0.97  # |N| falls well below 1 inside the faces
 
 
 def test_12_phong_finds_the_small_highlight_gouraud_misses(run):
@@ -293,6 +337,9 @@ def test_12_phong_finds_the_small_highlight_gouraud_misses(run):
     assert phong[mask].astype(int).sum(axis=-1).max() > peak - 60
     values = run.figure(12)["values"]
     assert values["error_phong"] < values["error_gouraud"]
+    peaks = {name: int(img[mask].min(axis=-1).max()) for name, img in
+             (("exact", ref.color), ("phong", phong), ("gouraud", gouraud))}
+    assert abs(peaks["phong"] - peaks["exact"]) <= 10 and peaks["gouraud"] < peaks["exact"] - 100
     assert values["ms_phong"] > 0 and values["ms_gouraud"] > 0
 
 
@@ -341,6 +388,9 @@ def test_14_15_normals_get_the_inverse_transpose_of_the_model_view_only(run, num
     assert values["angle_right"] < 0.5 < 5 < values["angle_wrong"]
 
 
+SWEEP_16 = ((8, 5), (16, 9), (32, 17), (64, 33), (128, 65), (256, 129))  # figure 16's tessellations
+
+
 def test_16_the_table_counts_faces_vertices_fragments_and_phong_is_closest(run):
     scene = scene_of(16)
     obj = scene.objects[0]
@@ -355,3 +405,10 @@ def test_16_the_table_counts_faces_vertices_fragments_and_phong_is_closest(run):
     errors = {m: error_against(run.panel(16, m), ref.color, mask) for m in ("flat", "gouraud", "phong")}
     assert errors["phong"] < errors["gouraud"] < errors["flat"]
     assert all(values[f"ms_{m}"] > 0 for m in errors)
+    sweep = values["sweep"]  # cost against tessellation: vertices for Gouraud, pixels for Phong
+    for segments, faces in zip((s for s, _ in SWEEP_16), sweep["faces"], strict=True):
+        assert faces == len(make_shape(obj.mesh, {**obj.params, "segments": segments,
+                                                  "rings": dict(SWEEP_16)[segments]}).faces)
+    assert sweep["flat"] == sweep["faces"]
+    assert sweep["gouraud"][-1] > 100 * sweep["gouraud"][0]
+    assert max(sweep["phong"]) < 2 * min(sweep["phong"])  # the covered pixels, about the same

@@ -38,8 +38,8 @@ def test_every_panel_is_written_at_the_size_asked(run):
         files = run.figure(f.number)["files"]
         assert files and all(name.startswith(f.stem + "-") for name in files)
         for name in files:
-            if "profile" not in name and "plot" not in name:
-                assert run.png(name).shape == (SIZE[1], SIZE[0], 3), name
+            h, w, _ = run.png(name).shape  # renders at the size, plots and diagrams wider
+            assert h == SIZE[1] and w in (SIZE[0], 3 * SIZE[0] // 2, 2 * SIZE[0]), name
 
 
 def test_the_page_names_the_machine_and_holds_every_caption_and_number(run):
@@ -54,8 +54,13 @@ def test_the_page_names_the_machine_and_holds_every_caption_and_number(run):
         for label, value in entry["numbers"]:
             assert escape(label) in html and escape(value) in html
         for name in entry["files"]:
-            assert f'src="{name}"' in html
+            assert f'data-file="{name}"' in html and (run.out / name).is_file()  # embedded, and beside
+        assert entry["slide"] and f"“{escape(entry['slide'])}”" in html
     assert "http://" not in html and "https://" not in html  # no network
+    sources = re.findall(r'\bsrc="([^"]*)"', html)
+    assert sources and all(s.startswith("data:image/png;base64,") for s in sources)
+    assert "<link" not in html and "fetch(" not in html and "XMLHttpRequest" not in html
+    assert html.count('<canvas ') == len(FIGURES)
 
 
 @pytest.mark.slow
