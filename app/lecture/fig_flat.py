@@ -150,10 +150,10 @@ def more_faces(g: Gallery, scene: Scene) -> Result:
     profile = line_plot([Series("flat, measured", x, t.color[row, x, 0], steps=True),
                          Series("exact sphere", x, ref.color[row, x, 0], dashed=True)],
                         (2 * g.size[0], g.size[1]), f"red along the middle row, {faces} faces",
-                        "pixel column", "level (0-255)")
+                        "pixel column", "level (0-255)", legend="left")
     counts = np.log10([f for f, _, _ in rows])
     sweep = line_plot([Series("mean step, lit boundaries", counts, [s.mean() for _, s, _ in rows]),
-                       Series("largest step", counts, [s.max() for _, s, _ in rows], dashed=True)],
+                       Series("largest step", counts, [s.max() for _, s, _ in rows])],
                       (2 * g.size[0], g.size[1]), f"step at a face boundary against faces "
                       f"({rows[0][0]} faces: {rows[0][1].mean():.0f} levels, off the top)",
                       "log10 faces", "levels", (0.0, 12.0))
@@ -230,7 +230,8 @@ def mach_bands(g: Gallery, scene: Scene) -> Result:
     wide = (3 * g.size[0] // 2, g.size[1])
     plot = line_plot([Series("actual (a staircase)", x, actual),
                       Series("perceived: a model, not a measurement", x, seen, dashed=True)],
-                     wide, "flat: Mach bands at each step", "position along the strip", "level (0-255)")
+                     wide, "flat: Mach bands at each step", "position along the strip", "level (0-255)",
+                     legend="left")
     obj = scene.objects[0]
     params = obj.params
     obj.params = {**params, **GOURAUD_COARSE}  # coarse, so that its kinks are far apart
@@ -244,7 +245,8 @@ def mach_bands(g: Gallery, scene: Scene) -> Result:
     kinks = np.abs(np.diff(slopes))
     gplot = line_plot([Series("Gouraud, actual: straight within a face", cols, profile),
                        Series("perceived: a model, not a measurement", cols, unsharp(profile), dashed=True)],
-                      wide, "Gouraud: bands where the slope kinks", "pixel column", "level (0-255)")
+                      wide, "Gouraud: bands where the slope kinks", "pixel column", "level (0-255)",
+                      legend="left")
     lo, hi = int(profile.min()), int(profile.max())
     inset = np.round(np.clip((smooth.color.astype(float) - lo) / max(hi - lo, 1), 0, 1) * 255)
     inset = np.where(smooth.covered[..., None], inset, 255).astype(np.uint8)

@@ -30,13 +30,14 @@ def _tick(value: float, span: float) -> str:
 
 
 def line_plot(series: list[Series], size: tuple[int, int], title: str, x_label: str, y_label: str,
-              y_range: tuple[float, float] | None = None) -> np.ndarray:
-    """A line plot of `series` as an (H, W, 3) uint8 image, with axes, ticks and a legend."""
+              y_range: tuple[float, float] | None = None, legend: str = "right") -> np.ndarray:
+    """A line plot of `series` as an (H, W, 3) uint8 image, with axes, ticks and a legend in
+    the top `legend` ("right" or "left") corner."""
     w, h = size
     img = Image.new("RGB", (w, h), BACKGROUND)
     draw = ImageDraw.Draw(img)
-    fs = max(9, h // 22)
-    left, right, top, bottom = 5 * fs, w - fs, 2 * fs, h - 3 * fs
+    fs = max(10, h // 15)  # readable when the page shrinks a figure's row to fit 1280 px
+    left, right, top, bottom = 4 * fs, w - fs, 2 * fs, h - 3 * fs
     xs = np.concatenate([s.x for s in series])
     ys = np.concatenate([s.y for s in series])
     x0, x1 = float(xs.min()), float(xs.max())
@@ -69,7 +70,8 @@ def line_plot(series: list[Series], size: tuple[int, int], title: str, x_label: 
                     draw.line([a, b], fill=colour, width=2)
         else:
             draw.line(points, fill=colour, width=2)
-        draw.text((right - 4, top + 4 + i * (fs + 3)), s.label, fill=colour, anchor="ra", font=_font(fs))
+        at = (right - 4, "ra") if legend == "right" else (left + 6, "la")
+        draw.text((at[0], top + 4 + i * (fs + 3)), s.label, fill=colour, anchor=at[1], font=_font(fs))
     draw.text((w / 2, 4), title, fill=INK, anchor="ma", font=_font(fs))
     draw.text(((left + right) / 2, h - 4), x_label, fill=INK, anchor="md", font=_font(fs))
     draw.text((4, top - 4), y_label, fill=INK, anchor="ld", font=_font(fs))

@@ -54,7 +54,7 @@ FIGURES: list[Figure] = [
     Figure(6, "more-faces", "More faces, still edges", fig_flat.more_faces,
            "Flat shading: problema", fig_flat.tessellation_live),
     Figure(7, "mach-bands", "Mach bands", fig_flat.mach_bands, "Flat shading: problema"),
-    Figure(8, "gouraud", "Gouraud, 1971", fig_smooth.gouraud, "\"Gouraud\" Shading"),
+    Figure(8, "gouraud", "Gouraud, 1971", fig_smooth.gouraud, "‘Gouraud’ Shading"),
     Figure(9, "vertex-normals", "Vertex normals", fig_smooth.vertex_normals, "Normali per vertice",
            fig_smooth.weighting_live),
     Figure(10, "normal-source", "Where the normal comes from", fig_smooth.normal_source,
