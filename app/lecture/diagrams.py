@@ -34,7 +34,7 @@ def triangle_normal(size: tuple[int, int]) -> np.ndarray:
     w, h = size
     img = Image.new("RGB", (w, h), (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    fs = max(10, h // 18)
+    fs = max(10, h // 14)
     v = np.array([[0.0, 0.0, 0.0], [1.6, 0.0, 0.2], [0.5, 0.0, -1.1]])  # in the plane y = 0
     e1, e2 = v[1] - v[0], v[2] - v[0]
     n = np.cross(e2, e1)  # y up: (v2 − v0) × (v1 − v0) would point down for this order
@@ -53,7 +53,8 @@ def triangle_normal(size: tuple[int, int]) -> np.ndarray:
     for k, p in enumerate(v):
         draw.text(px(p), f"v{k}", fill=INK, font=_font(fs), anchor="rt" if k == 0 else "lt")
     # (the built-in font has no minus, times or arrow glyphs: ASCII stands in)
-    draw.text(px((v[0] + v[1]) / 2), "e1 = v1 - v0", fill=BLUE, font=_font(fs), anchor="mt")
+    mid = px((v[0] + v[1]) / 2)
+    draw.text((mid[0], mid[1] + 0.6 * fs), "e1 = v1 - v0", fill=BLUE, font=_font(fs), anchor="mt")
     draw.text(px((v[0] + v[2]) / 2 + [-0.05, 0, 0]), "e2 = v2 - v0", fill=GREEN, font=_font(fs),
               anchor="rm")
     draw.text(px(centre + n), "  N = e1 x e2", fill=RED, font=_font(fs), anchor="lm")
@@ -76,7 +77,7 @@ def circle_under_projection(size: tuple[int, int], centre: tuple[float, float], 
     w, h = size
     img = Image.new("RGB", (w, h), (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    fs = max(10, h // 20)
+    fs = max(10, h // 15)
     f = 1.0 / np.tan(np.radians(fov_y) / 2)
     c2, d2 = -(far + near) / (far - near), -2 * far * near / (far - near)
     a = np.linspace(0, 2 * np.pi, 25)[:-1]
@@ -115,10 +116,10 @@ def circle_under_projection(size: tuple[int, int], centre: tuple[float, float], 
             _arrow(draw, right(q), right(q + u), colour)
     draw.line([left(q) for q in np.r_[p, p[:1]]], fill=INK, width=1)
     draw.line([right(q) for q in np.r_[flipped, flipped[:1]]], fill=INK, width=1)
-    draw.text((w / 4, 4), "eye space (x, z): the normals of a circle", fill=INK, font=_font(fs), anchor="ma")
+    draw.text((w / 4, 4), "eye space (x, z)", fill=INK, font=_font(fs), anchor="ma")
     draw.text((3 * w / 4, 4), "after the projection (NDC x, depth)", fill=INK, font=_font(fs), anchor="ma")
-    draw.text((w - 4, h - 4), f"red: normals pushed through it, up to {angles.max():.0f}° off "
-              "green (perpendicular to the curve)", fill=RED, font=_font(fs), anchor="rd")
+    draw.text((w - 4, h - 4), f"red: pushed through it, up to {angles.max():.0f}° off the true "
+              "normal (green)", fill=RED, font=_font(fs), anchor="rd")
     draw.line([(w / 2, 0), (w / 2, h)], fill=GREY)
     return np.asarray(img), float(angles.max())
 
@@ -130,7 +131,7 @@ def vertex_buffer(positions: np.ndarray, normals: np.ndarray, size: tuple[int, i
     w, h = size
     img = Image.new("RGB", (w, h), (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    fs = max(9, h // 22)
+    fs = max(10, h // 17)
     top, row_h = 3.2 * fs, (h - 5 * fs) / (rows + 1)
     cols = ["px", "py", "pz", "nx", "ny", "nz"]
     cw = (w - 10 - 3 * fs) / 6

@@ -9,7 +9,7 @@ import numpy as np
 from app.geometry.normals import WEIGHTINGS, angular_error_deg, face_normals
 from app.lecture.diagrams import arrows_over, project, vertex_buffer
 from app.lecture.gallery import FRAGMENT_BOUND, Gallery, erode, image_error
-from app.lecture.live import LiveSpec, changed
+from app.lecture.live import LiveSpec, Variant, changed
 from app.lecture.plots import Series, heat, line_plot
 from app.lecture.result import Panel, Result
 from app.reference.lighting import shade, to_8bit
@@ -259,8 +259,9 @@ def small_highlight(g: Gallery, scene: Scene) -> Result:
                "Phong lights every fragment and finds it. Gouraud is cheaper (one evaluation per "
                "vertex), Phong better, especially for small highlights.")
     r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
-    r.measures = ("the highlight's peak (the largest of each pixel's least channel), the image error, and "
-                  f"the frame time at {FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]}, where fragments decide it")
+    r.measures = ("the highlight's peak (the largest of each pixel's least channel), the image error, "
+                  "the renderer's count of lighting evaluations (the cost; figure 16 sweeps it), and the "
+                  f"frame time at {FRAGMENT_BOUND[0]}x{FRAGMENT_BOUND[1]}, where fragments decide it")
     peaks = {"exact": peak(ref.color, inner)}
     for mode in ("gouraud", "phong"):
         t = g.targets(scene, mode)
@@ -268,6 +269,9 @@ def small_highlight(g: Gallery, scene: Scene) -> Result:
         peaks[mode] = peak(t.color, inner & t.covered)
         r.panels.append(Panel(mode, f"{mode.capitalize()}: highlight peak {peaks[mode]}", t.color))
         r.add(f"{mode}: error against the exact sphere", e.text(), f"error_{mode}", e.mean)
+        r.add(f"{mode}: lighting evaluations per frame", f"{g.stats.evaluations} (one per {g.stats.per}"
+              + (" and side)" if mode == "gouraud" and scene.render.two_sided else ")"),
+              f"evaluations_{mode}", g.stats.evaluations)
     r.panels.append(Panel("analytic", f"the exact sphere: peak {peaks['exact']}", ref.color))
     r.add("the highlight's peak: exact / Phong / Gouraud",
           f"{peaks['exact']} / {peaks['phong']} / {peaks['gouraud']} levels", "peaks", peaks)
@@ -347,9 +351,12 @@ def _fandisk(g: Gallery, scene: Scene, r: Result) -> None:
 
 
 def weighting_live(scene: Scene) -> LiveSpec:
-    """The three weightings of the face normals around a vertex (the file's: uniform)."""
-    return LiveSpec([changed(scene, f"{w} weighting", weighting=w) for w in WEIGHTINGS], "weighting",
-                    default=list(WEIGHTINGS).index(scene.objects[0].weighting))
+    """The three weightings of the face normals around a vertex (the file's: uniform), then the
+    fanned cube corner with uniform and angle weighting."""
+    variants = [changed(scene, f"{w} weighting", weighting=w) for w in WEIGHTINGS]
+    variants += [Variant(f"fanned cube corner, {w} weighting", fan_cube(scene, w))
+                 for w in ("uniform", "angle")]
+    return LiveSpec(variants, "weighting", default=list(WEIGHTINGS).index(scene.objects[0].weighting))
 
 
 def source_live(scene: Scene) -> LiveSpec:

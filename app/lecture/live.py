@@ -15,7 +15,7 @@ import base64
 import copy
 import io
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image
@@ -51,7 +51,6 @@ class LiveSpec:
     toggle: Toggle | None = None      # a wrong-on-purpose Phong program, checked = wrong
     default: int = 0                  # the variant the view opens on: the figure's scene
     shininess: bool = True            # a shininess slider (where some material is specular)
-    notes: list[str] = field(default_factory=list)
 
 
 def changed(scene: Scene, label: str, params: dict | None = None, **attributes) -> Variant:
@@ -198,5 +197,5 @@ def live_payload(r: Renderer, spec: LiveSpec, size: tuple[int, int], figure: str
     variants = [_variant(r, v, size, spec.toggle, programs, reference) for v in spec.variants]
     return {"figure": figure, "size": list(size), "variants": variants, "default": spec.default,
             "variant_name": spec.variant_name, "programs": programs.sources,
-            "toggle": spec.toggle[0] if spec.toggle else "", "notes": spec.notes,
+            "toggle": spec.toggle[0] if spec.toggle else "",
             "shininess": spec.shininess and any(v["specular"] for v in variants)}

@@ -30,3 +30,9 @@ def test_pip_install_renders_from_another_directory(tmp_path):
     where = run([str(py), "-c", "import app.resources as r; print(r.shader_dir())"], cwd=work,
                 env=clean_env)
     assert str(REPO) not in where.stdout and "site-packages" in where.stdout
+    # the lecture on a bare install: figure 13's fandisk.obj and the page's live-view script ship
+    r = run([str(env_dir / "bin" / "shadelab"), "lecture", "--out", "g", "--only", "13",
+             "--size", "64x48"], cwd=work, env=clean_env)
+    assert r.returncode == 0, r.stderr
+    assert (work / "g" / "13-real-edges-fandisk-40.png").is_file()
+    assert "function View(root)" in (work / "g" / "index.html").read_text()
