@@ -145,7 +145,7 @@
   // ---------------------------------------------------------------- one live view
   function View(root) {
     var data = JSON.parse(root.querySelector('script[type="application/json"]').textContent);
-    var canvas = root.querySelector('canvas'), self = this;
+    var canvas = root.querySelector('canvas');
     this.root = root; this.data = data; this.canvas = canvas;
     this.state = {variant: data.default, mode: data.variants[data.default].mode, shininess: 1, yaw: 0, pitch: 0,
       lightYaw: 0, lightPitch: 0, wrong: false};
@@ -159,7 +159,6 @@
     this.draw();
     canvas.setAttribute('data-drawn', '1');
     root.setAttribute('data-drawn', '1');
-    void self;
   }
 
   View.prototype.camera = function () {  // the variant's camera, orbited about its target
@@ -234,7 +233,8 @@
     });
     gl.bindVertexArray(null);
     gl.frontFace(gl.CCW);
-    this.root.querySelector('img.wipe').src = v.reference;
+    var wipe = this.root.querySelector('img.wipe');
+    if (wipe.getAttribute('src') !== v.reference) wipe.setAttribute('src', v.reference);  // a variant's own
     this.root.querySelector('.about').textContent = 'wipe: ' + v.reference_about + (v.label ? ' · ' + v.label : '');
   };
 
