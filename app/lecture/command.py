@@ -11,13 +11,10 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-from PIL import Image
-
 from app.errors import ShadelabError
 from app.files import write_atomic
 from app.lecture.gallery import Gallery, image_error
-from app.lecture.live import LiveSpec, Variant, live_payload, reference_image
+from app.lecture.live import LiveSpec, Variant, data_uri, live_payload, png_bytes, reference_image
 from app.lecture.machine import machine
 from app.lecture.page import PageFigure, export_html, page_html
 from app.lecture.registry import FIGURES, Figure
@@ -50,19 +47,16 @@ def _prepare(out: Path, figures: list[Figure], force: bool) -> None:
         raise ShadelabError(f"{out}: cannot create folder: {exc.strerror}") from None
 
 
-def _write_png(path: Path, image: np.ndarray, force: bool) -> None:
-    write_atomic(path, lambda f: Image.fromarray(image).save(f, format="PNG"), overwrite=force)
-
-
 def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
     result = f.draw(g, load_scene(f.scene_path()))
-    files = []
+    files, images = [], []
     for panel in result.panels:
-        name = f"{f.stem}-{panel.name}.png"
-        _write_png(out / name, panel.image, force)
+        name, png = f"{f.stem}-{panel.name}.png", png_bytes(panel.image)
+        write_atomic(out / name, lambda file, data=png: file.write(data), overwrite=force)
         files.append(name)
+        images.append(data_uri(png))  # the page embeds the very bytes written beside it
     live = live_payload(g.renderer, f.live(load_scene(f.scene_path())), g.size, str(f.number))
-    return PageFigure(f.number, f.title, f.slide, result, files, live)
+    return PageFigure(f.number, f.title, f.slide, result, files, images, live)
 
 
 def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = False,

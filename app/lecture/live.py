@@ -65,11 +65,21 @@ def changed(scene: Scene, label: str, params: dict | None = None, **attributes) 
     return Variant(label, s)
 
 
-def png_data_uri(image: np.ndarray) -> str:
-    """An (H, W, 3) uint8 image as a `data:image/png;base64,...` URI."""
+def png_bytes(image: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 image encoded as PNG."""
     buffer = io.BytesIO()
     Image.fromarray(image).save(buffer, format="PNG")
-    return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+    return buffer.getvalue()
+
+
+def data_uri(png: bytes) -> str:
+    """PNG bytes as a `data:image/png;base64,...` URI."""
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def png_data_uri(image: np.ndarray) -> str:
+    """An (H, W, 3) uint8 image as a PNG data URI."""
+    return data_uri(png_bytes(image))
 
 
 def _b64(array: np.ndarray) -> str:
@@ -101,6 +111,18 @@ def reference_image(r: Renderer, scene: Scene, size: tuple[int, int]) -> Referen
         here = t.covered & (index == i)
         image[here] = to_8bit(shade(t.position[here, :3], t.normal[here, :3], frame.lights, obj.material))
     return ReferenceImage(image, t.covered, "the float64 equation at Phong's interpolated points and normals")
+
+
+def analytic_key(scene: Scene) -> str | None:
+    """What the ray cast of `scene` depends on, where it is ray cast (None elsewhere): not the
+    tessellation, the normals or their weighting, so a view's tessellation variants share one."""
+    if scene.camera is None or not all(o.mesh in ANALYTIC_SHAPES for o in scene.objects):
+        return None
+    objects = [("sphere" if o.mesh == "icosphere" else o.mesh,
+                o.params if o.mesh == "torus" else {}, o.translate, o.rotate, o.scale, o.material)
+               for o in scene.objects]
+    return repr((scene.camera, scene_lights(scene), objects, scene.render.background,
+                 scene.render.two_sided))
 
 
 def _object_index(r: Renderer, scene: Scene, size: tuple[int, int]) -> np.ndarray:
@@ -194,7 +216,17 @@ def live_payload(r: Renderer, spec: LiveSpec, size: tuple[int, int], figure: str
     `reference(renderer, scene, size)` gives each variant's wipe image (a ReferenceImage).
     Raises ShaderCompileError for a program WebGL2 cannot run."""
     programs = _Programs()
-    variants = [_variant(r, v, size, spec.toggle, programs, reference) for v in spec.variants]
+    cache: dict[str, ReferenceImage] = {}
+
+    def shared(r: Renderer, scene: Scene, size: tuple[int, int]) -> ReferenceImage:
+        key = analytic_key(scene)
+        if key is None:
+            return reference(r, scene, size)
+        if key not in cache:
+            cache[key] = reference(r, scene, size)
+        return cache[key]
+
+    variants = [_variant(r, v, size, spec.toggle, programs, shared) for v in spec.variants]
     return {"figure": figure, "size": list(size), "variants": variants, "default": spec.default,
             "variant_name": spec.variant_name, "programs": programs.sources,
             "toggle": spec.toggle[0] if spec.toggle else "",

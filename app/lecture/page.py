@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from html import escape
 from pathlib import Path
 
-from app.lecture.live import png_data_uri
 from app.lecture.result import Result
 
 WEB = Path(__file__).resolve().parent / "web"
@@ -65,6 +64,7 @@ class PageFigure:
     slide: str           # the lecture slide's own (Italian) title
     result: Result
     files: list[str]     # each panel's PNG, beside index.html
+    images: list[str]    # the same PNGs as data URIs, for the page
     live: dict | None = None  # app.lecture.live.live_payload
 
 
@@ -117,18 +117,19 @@ def live_html(payload: dict) -> str:
             f'<script type="application/json">{_json(payload)}</script></div>')
 
 
-def panel_html(name: str, label: str, wrong: bool, image) -> str:
+def panel_html(name: str, label: str, wrong: bool, width: int, uri: str) -> str:
+    """One panel: its image (`uri`, `width` pixels wide: its share of the row), its label."""
     cls = "panel wrong" if wrong else "panel"
     text = f"WRONG: {label}" if wrong and not label.startswith("WRONG") else label
-    return (f'<figure class="{cls}" style="flex: {image.shape[1]} 1 0">'
-            f'<img src="{png_data_uri(image)}" data-file="{escape(name)}" alt="{escape(text)}">'
+    return (f'<figure class="{cls}" style="flex: {width} 1 0">'
+            f'<img src="{uri}" data-file="{escape(name)}" alt="{escape(text)}">'
             f"<figcaption>{escape(text)}</figcaption></figure>")
 
 
 def figure_html(f: PageFigure) -> str:
     r = f.result
-    panels = "".join(panel_html(name, p.label, p.wrong, p.image)
-                     for name, p in zip(f.files, r.panels, strict=True))
+    panels = "".join(panel_html(name, p.label, p.wrong, p.image.shape[1], uri)
+                     for name, p, uri in zip(f.files, r.panels, f.images, strict=True))
     rows = "".join(f"<tr><td>{escape(k)}</td><td class=\"number\">{escape(v)}</td></tr>"
                    for k, v in r.numbers)
     facts = "".join(f'<p class="facts"><b>{k}:</b> {escape(v)}</p>'
