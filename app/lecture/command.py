@@ -14,7 +14,16 @@ from pathlib import Path
 from app.errors import ShadelabError
 from app.files import write_atomic
 from app.lecture.gallery import Gallery, image_error
-from app.lecture.live import LiveSpec, Variant, data_uri, live_payload, png_bytes, reference_image
+from app.lecture.live import (
+    LiveSpec,
+    ReferenceImage,
+    Variant,
+    analytic_key,
+    data_uri,
+    live_payload,
+    png_bytes,
+    reference_image,
+)
 from app.lecture.machine import machine
 from app.lecture.page import PageFigure, export_html, page_html
 from app.lecture.registry import FIGURES, Figure
@@ -55,7 +64,14 @@ def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
         write_atomic(out / name, lambda file, data=png: file.write(data), overwrite=force)
         files.append(name)
         images.append(data_uri(png))  # the page embeds the very bytes written beside it
-    live = live_payload(g.renderer, f.live(load_scene(f.scene_path())), g.size, str(f.number))
+    def reference(r, scene, size) -> ReferenceImage:  # the figure's own ray casts, where it has one
+        if analytic_key(scene) is None:
+            return reference_image(r, scene, size)
+        ref = g.reference(scene)
+        return ReferenceImage(ref.color, ref.covered, "the exact surface, ray cast in float64")
+
+    live = live_payload(g.renderer, f.live(load_scene(f.scene_path())), g.size, str(f.number), reference)
+    g.forget()
     return PageFigure(f.number, f.title, f.slide, result, files, images, live)
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from app.lecture.live import analytic_key
 from app.reference.raycast import Reference, raycast
 from app.render.programs import program_spec
 from app.render.renderer import Renderer
@@ -87,6 +88,7 @@ class Gallery:
         self.ctx, self.size = ctx, tuple(size)
         self.renderer = Renderer(ctx)
         self._target = OffscreenTarget(ctx, self.size, 0, floats=True)
+        self._references: dict[str, Reference] = {}
 
     def render(self, scene: Scene, mode: str) -> np.ndarray:
         """The normal renderer's image of `scene` in `mode` (its stats count the fragments)."""
@@ -105,8 +107,19 @@ class Gallery:
         return self.renderer.stats
 
     def reference(self, scene: Scene) -> Reference:
-        """The analytic ray-cast image of `scene` (analytic shapes only)."""
-        return raycast(scene, self.size)
+        """The analytic ray-cast image of `scene` (analytic shapes only), kept until `forget`:
+        a figure and its live view ask for the same ones."""
+        key = analytic_key(scene)
+        if key is None or key not in self._references:
+            ref = raycast(scene, self.size)
+            if key is None:
+                return ref
+            self._references[key] = ref
+        return self._references[key]
+
+    def forget(self) -> None:
+        """Drop the kept ray casts (each is a few MB)."""
+        self._references.clear()
 
     def error(self, scene: Scene, mode: str, ref: Reference | None = None) -> ImageError:
         t = self.targets(scene, mode)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import copy
+import dataclasses
 import io
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -121,8 +122,22 @@ def analytic_key(scene: Scene) -> str | None:
     objects = [("sphere" if o.mesh == "icosphere" else o.mesh,
                 o.params if o.mesh == "torus" else {}, o.translate, o.rotate, o.scale, o.material)
                for o in scene.objects]
-    return repr((scene.camera, scene_lights(scene), objects, scene.render.background,
-                 scene.render.two_sided))
+    return repr(_plain((scene.camera, scene_lights(scene), objects, scene.render.background,
+                        scene.render.two_sided)))
+
+
+def _plain(value):
+    """`value` with dataclasses as dicts and arrays as lists: a repr that loses no digit
+    (numpy's repr rounds to 8)."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in sorted(value.items())}
+    return value
 
 
 def _object_index(r: Renderer, scene: Scene, size: tuple[int, int]) -> np.ndarray:
