@@ -1,7 +1,8 @@
-"""`shadelab lecture --out DIR`: draw every figure, write the PNGs, numbers.json and index.html.
+"""`shadelab lecture --out DIR`: draw every figure, write the PNGs, numbers.json and index.html;
+`shadelab export SCENE --html OUT`: one scene's live view and its numbers per mode.
 
-Nothing in DIR is replaced without `force`: the names a run would write are
-checked before any drawing, and every file is written atomically.
+Nothing is replaced without `force`: the names a run would write are checked
+before any drawing, and every file is written atomically (app/files.py).
 """
 
 import datetime
@@ -10,16 +11,24 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-from PIL import Image
-
 from app.errors import ShadelabError
 from app.files import write_atomic
-from app.lecture.gallery import Gallery
+from app.lecture.gallery import Gallery, image_error
+from app.lecture.live import (
+    LiveSpec,
+    ReferenceImage,
+    Variant,
+    analytic_key,
+    data_uri,
+    live_payload,
+    png_bytes,
+    reference_image,
+)
 from app.lecture.machine import machine
-from app.lecture.page import PageFigure, page_html
+from app.lecture.page import PageFigure, export_html, page_html
 from app.lecture.registry import FIGURES, Figure
 from app.platforms.headless import create_context
+from app.render.request import COVERAGE, DrawRequest
 from app.scene.parse import load_scene
 
 DEFAULT_SIZE = (320, 240)
@@ -47,18 +56,23 @@ def _prepare(out: Path, figures: list[Figure], force: bool) -> None:
         raise ShadelabError(f"{out}: cannot create folder: {exc.strerror}") from None
 
 
-def _write_png(path: Path, image: np.ndarray, force: bool) -> None:
-    write_atomic(path, lambda f: Image.fromarray(image).save(f, format="PNG"), overwrite=force)
-
-
 def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
     result = f.draw(g, load_scene(f.scene_path()))
-    files = []
+    files, images = [], []
     for panel in result.panels:
-        name = f"{f.stem}-{panel.name}.png"
-        _write_png(out / name, panel.image, force)
+        name, png = f"{f.stem}-{panel.name}.png", png_bytes(panel.image)
+        write_atomic(out / name, lambda file, data=png: file.write(data), overwrite=force)
         files.append(name)
-    return PageFigure(f.number, f.title, result, files)
+        images.append(data_uri(png))  # the page embeds the very bytes written beside it
+    def reference(r, scene, size) -> ReferenceImage:  # the figure's own ray casts, where it has one
+        if analytic_key(scene) is None:
+            return reference_image(r, scene, size)
+        ref = g.reference(scene)
+        return ReferenceImage(ref.color, ref.covered, "the exact surface, ray cast in float64")
+
+    live = live_payload(g.renderer, f.live(load_scene(f.scene_path())), g.size, str(f.number), reference)
+    g.forget()
+    return PageFigure(f.number, f.title, f.slide, result, files, images, live)
 
 
 def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = False,
@@ -85,10 +99,52 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
     run = {"panel size": f"{size[0]}x{size[1]}", "date": datetime.date.today().isoformat(),
            "run time": f"{seconds:.1f} s for {len(drawn)} figures"}
     numbers = {"machine": facts, "run": run,
-               "figures": {str(p.number): {"title": p.title, "caption": p.result.caption,
+               "figures": {str(p.number): {"title": p.title, "slide": p.slide,
+                                           "reference": p.result.reference,
+                                           "measures": p.result.measures, "caption": p.result.caption,
                                            "numbers": p.result.numbers, "values": p.result.values,
                                            "files": p.files} for p in drawn}}
     write_atomic(out / NUMBERS, lambda f: f.write(json.dumps(numbers, indent=2, default=float).encode()),
                  overwrite=force)
     return write_atomic(out / INDEX, lambda f: f.write(page_html(drawn, facts, run).encode()),
                         overwrite=force)
+
+
+def _export_numbers(g: Gallery, scene, size: tuple[int, int]) -> list[tuple[str, str]]:
+    """Per mode: where the equation runs, its evaluations in one frame, its error against the
+    float64 reference of the same view."""
+    r = g.renderer
+    ref = reference_image(r, scene, size)
+    rows = [("reference", ref.about)]
+    where = {"flat": "vertex shader, once per face", "gouraud": "vertex shader, once per vertex and side",
+             "phong": "fragment shader, once per covered pixel"}
+    for mode in ("flat", "gouraud", "phong"):
+        r.load(scene)
+        t = r.render(DrawRequest(mode, size, outputs={COVERAGE}, count_fragments=True))
+        rows.append((f"{mode}: where the equation runs", where[mode]))
+        rows.append((f"{mode}: lighting evaluations per frame", f"{t.stats.evaluations}"))
+        rows.append((f"{mode}: error against the reference", image_error(t.color, t.covered, ref).text()))
+    return rows
+
+
+def run_export(scene_path: Path, out: Path, size: tuple[int, int] | None = None, force: bool = False,
+               up: str | None = None, backend: str = "auto") -> Path:
+    """Write `out`: the live WebGL2 view of a scene or mesh file (its own camera, or its framing)
+    with flat, Gouraud and Phong and their numbers. Raises ShadelabError for a bad scene, an
+    existing `out` without `force`, or no OpenGL."""
+    from app.scene.parse import load_scene_or_mesh
+
+    out = Path(out)
+    if (out.exists() or out.is_symlink()) and not force:
+        raise ShadelabError(f"{out}: already exists (use --force to overwrite)")
+    scene = load_scene_or_mesh(Path(scene_path), up, size)
+    size = tuple(size or scene.render.size)
+    with create_context(backend) as headless:
+        g = Gallery(headless.ctx, size)
+        try:
+            payload = live_payload(g.renderer, LiveSpec([Variant("", scene)]), size, Path(scene_path).name)
+            rows = _export_numbers(g, scene, size)
+        finally:
+            g.release()
+    html = export_html(Path(scene_path).name, payload, rows)
+    return write_atomic(out, lambda f: f.write(html.encode()), overwrite=force)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from app.lecture.live import analytic_key
 from app.reference.raycast import Reference, raycast
 from app.render.programs import program_spec
 from app.render.renderer import Renderer
@@ -25,6 +26,23 @@ from app.viewer.overlays import NORMAL_LENGTH, MeshOverlays, OverlayPrograms
 
 TIMED_FRAMES = 9   # median of this many draws after WARM_FRAMES
 WARM_FRAMES = 2
+# Frame times the page quotes are taken at this size: large enough that the fragments, not
+# the per-draw overhead, decide them (at 320x240 on llvmpipe reruns reverse the order).
+FRAGMENT_BOUND = (1280, 960)
+
+
+@dataclass
+class Spread:
+    """A frame time's median and its spread (quartiles, extremes) over TIMED_FRAMES draws, ms."""
+
+    median: float
+    low: float   # first quartile
+    high: float  # third quartile
+    least: float
+    most: float
+
+    def text(self) -> str:
+        return f"{self.median:.2f} ms (quartiles {self.low:.2f}–{self.high:.2f}, {TIMED_FRAMES} draws)"
 
 
 @dataclass
@@ -70,6 +88,7 @@ class Gallery:
         self.ctx, self.size = ctx, tuple(size)
         self.renderer = Renderer(ctx)
         self._target = OffscreenTarget(ctx, self.size, 0, floats=True)
+        self._references: dict[str, Reference] = {}
 
     def render(self, scene: Scene, mode: str) -> np.ndarray:
         """The normal renderer's image of `scene` in `mode` (its stats count the fragments)."""
@@ -88,8 +107,19 @@ class Gallery:
         return self.renderer.stats
 
     def reference(self, scene: Scene) -> Reference:
-        """The analytic ray-cast image of `scene` (analytic shapes only)."""
-        return raycast(scene, self.size)
+        """The analytic ray-cast image of `scene` (analytic shapes only), kept until `forget`:
+        a figure and its live view ask for the same ones."""
+        key = analytic_key(scene)
+        if key is None or key not in self._references:
+            ref = raycast(scene, self.size)
+            if key is None:
+                return ref
+            self._references[key] = ref
+        return self._references[key]
+
+    def forget(self) -> None:
+        """Drop the kept ray casts (each is a few MB)."""
+        self._references.clear()
 
     def error(self, scene: Scene, mode: str, ref: Reference | None = None) -> ImageError:
         t = self.targets(scene, mode)
@@ -108,6 +138,24 @@ class Gallery:
             if i >= WARM_FRAMES:
                 times.append(time.perf_counter() - start)
         return float(np.median(times) * 1e3)
+
+    def frame_spread(self, scene: Scene, mode: str, size: tuple[int, int] = FRAGMENT_BOUND) -> Spread:
+        """Milliseconds of one draw + glFinish at `size`: median and spread of TIMED_FRAMES."""
+        self.renderer.load(scene)
+        target = OffscreenTarget(self.ctx, size, 0)
+        try:
+            times = []
+            for i in range(WARM_FRAMES + TIMED_FRAMES):
+                target.clear(scene.render.background)
+                start = time.perf_counter()
+                self.renderer.draw(DrawRequest(mode, size))
+                self.ctx.finish()
+                if i >= WARM_FRAMES:
+                    times.append((time.perf_counter() - start) * 1e3)
+        finally:
+            target.release()
+        q = np.percentile(times, [50, 25, 75, 0, 100])
+        return Spread(*(float(v) for v in q))
 
     def with_normals(self, scene: Scene, mode: str, normals: str = "face") -> np.ndarray:
         """`mode`'s image with the viewer's normal lines ("face", "vertex" or "both") over it."""
@@ -128,9 +176,11 @@ class Gallery:
             overlays.release()
             registry.release_all()
 
-    def demonstration(self, scene: Scene, stages: dict[str, str]) -> Rendered:
+    def demonstration(self, scene: Scene, stages: dict[str, str],
+                      defines: dict[str, object] | None = None) -> Rendered:
         """Draw `scene` with a demonstration program: the Phong program's lighting
-        defines, but these stage files (under shaders/)."""
+        defines (and `defines`, the demonstration's own switches), but these stage
+        files (under shaders/)."""
         r = self.renderer
         r.load(scene)
         w, h = self.size
@@ -145,7 +195,7 @@ class Gallery:
         # diagnostic: the demonstration reads its position target back (the covered pixels)
         keys = object_keys(scene, lights, "phong", diagnostic=True)
         for obj, of, gpu, (_, key) in zip(scene.objects, frame.objects, r.gpu_meshes, keys, strict=True):
-            spec = program_spec(stages, key.defines(), name=f"lecture-{key.slug}",
+            spec = program_spec(stages, {**key.defines(), **(defines or {})}, name=f"lecture-{key.slug}",
                                 about=f"lecture demonstration {stages}", kind="lecture")
             program = r.programs.get(spec)
             set_lights(program, lights)
