@@ -29,6 +29,7 @@ from app.render.request import TARGETS, DrawRequest
 from app.render.variants import group_lights
 from app.scene.contract import MODES, Scene
 from app.scene.frame import LIGHT_CODES, light_products, scene_lights
+from app.geometry.faces import lit_faces
 
 # A demonstration's Phong stages (shaders/lecture/) that a checkbox swaps in: (label, stages),
 # or (label, stages, its own extra defines).
@@ -199,9 +200,11 @@ def _variant(r: Renderer, v: Variant, size: tuple[int, int], toggle: Toggle | No
             progs["wrong"] = programs.add(program_spec(toggle[1], {**keys["phong"][i].defines(), **extra},
                                                        name=f"lecture-{keys['phong'][i].slug}"))
         wide = len(mesh.positions) > 65535
+        lit_at, lit_normal = lit_faces(mesh.positions, mesh.faces)  # flat's rule, not re-derived
         objects.append({
             "positions": _b64(mesh.positions.astype("<f4")),
             "normals": _b64(mesh.normals.astype("<f4")),
+            "face_points": _b64(lit_at.astype("<f4")), "face_normals": _b64(lit_normal.astype("<f4")),
             "indices": _b64(mesh.faces.astype("<u4" if wide else "<u2")), "wide": wide,
             "model": of.model.T.ravel().tolist(), "mirrored": bool(of.mirrored),
             "base": base.tolist(), "shininess": float(obj.material.shininess),

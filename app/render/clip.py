@@ -38,9 +38,10 @@ from dataclasses import replace
 import moderngl
 import numpy as np
 
+from app.geometry.faces import adjacency
 from app.geometry.normal_encoding import decode, encode
 from app.render.attributes import Field, floats, vertex_array
-from app.render.gpu_mesh import GpuMesh, flat_layout
+from app.render.gpu_mesh import PRIMITIVES, GpuMesh, flat_layout
 from app.render.programs import ProgramCache, ProgramSpec, program_spec
 from app.render.uniforms import set_object
 from app.render.variants import ProgramKey
@@ -217,6 +218,7 @@ class EyeDraw:
         self.eye_faces = 0
         self.clipped_faces = 0
         self._flat: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._adjacency: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._normals: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def needed(self, gpu: GpuMesh, of: ObjectFrame) -> bool:
@@ -259,7 +261,7 @@ class EyeDraw:
         kept = ~(hidden | flagged)
         if kept.any():
             vao, ibo = gpu.subset_vao(program, key.layout, self._layout_faces(gpu, key)[kept])
-            vao.render(moderngl.TRIANGLES)
+            vao.render(PRIMITIVES[key.layout][0])
             vao.release()
             ibo.release()
         if flagged.any():
@@ -269,6 +271,10 @@ class EyeDraw:
         """The index rows `key`'s program draws the mesh with (the flat layout's, or the faces)."""
         if key.layout == "flat":
             return self._flat_layout(gpu)[1]
+        if key.layout == "adjacency":
+            if gpu not in self._adjacency:
+                self._adjacency[gpu] = adjacency(gpu.mesh.positions, gpu.mesh.faces)
+            return self._adjacency[gpu]
         return gpu.mesh.faces
 
     def _flat_layout(self, gpu: GpuMesh) -> tuple[np.ndarray, np.ndarray]:

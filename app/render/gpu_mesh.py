@@ -19,6 +19,7 @@ import moderngl
 import numpy as np
 
 from app.geometry.closed import closed_orientation
+from app.geometry.faces import adjacency, lit_faces
 from app.geometry.mesh import Mesh
 from app.geometry.normal_encoding import POSITION_BYTES, encoding, interleave
 from app.geometry.normals import interpolation_floor
@@ -41,6 +42,7 @@ class GpuMesh:
         self._ibo: moderngl.Buffer | None = None
         self._vaos: dict[int, moderngl.VertexArray] = {}
         self._flat: tuple[moderngl.Buffer, moderngl.Buffer] | None = None
+        self._adjacency: moderngl.Buffer | None = None  # flat's geometry path (6 per face)
         self._interpolation_floor: float | None = None
         self._orientation: int | None = None
         self._bounds: tuple[np.ndarray, np.ndarray] | None = None
@@ -106,8 +108,18 @@ class GpuMesh:
 
     @property
     def flat_nbytes(self) -> int:
-        """Bytes of the flat layout (0 until flat's vertex path first draws this mesh)."""
-        return sum(b.size for b in self._flat) if self._flat is not None else 0
+        """Bytes of the flat layout (0 until flat's vertex path first draws this mesh), or of
+        the geometry path's adjacency indices."""
+        layout = sum(b.size for b in self._flat) if self._flat is not None else 0
+        return layout + (self._adjacency.size if self._adjacency is not None else 0)
+
+    def _adjacency_buffer(self) -> moderngl.Buffer:
+        """The geometry path's index buffer (app/geometry/faces.py adjacency), on first use."""
+        if self._adjacency is None:
+            rows = adjacency(self.mesh.positions, self.mesh.faces)
+            self._adjacency = self.ctx.buffer(rows.tobytes())
+            self.buffer_writes += 1
+        return self._adjacency
 
     def _flat_buffers(self) -> tuple[moderngl.Buffer, moderngl.Buffer]:
         """The flat layout's vertex and index buffers, built on first use."""
@@ -148,7 +160,8 @@ class GpuMesh:
         if layout == "flat":
             vbo, ibo = self._flat_buffers()
             return binding(program, vbo, FLAT_FIELDS), ibo
-        return binding(program, self.vbo, self.fields), self.ibo
+        ibo = self._adjacency_buffer() if layout == "adjacency" else self.ibo
+        return binding(program, self.vbo, self.fields), ibo
 
     def upload_for(self, layout: str) -> None:
         """Create the buffers `layout` draws from, if not yet (the flat layout is built then),
@@ -157,6 +170,15 @@ class GpuMesh:
             self._flat_buffers()
         else:
             self._upload()
+            if layout == "adjacency":
+                self._adjacency_buffer()
+
+    def draw(self, program: moderngl.Program, layout: str, faces: tuple[int, int]) -> None:
+        """Draw faces [first, last) of `layout` (index order) with `program`."""
+        first, last = faces
+        if last > first:
+            mode, per = PRIMITIVES[layout]
+            self.vao(program, layout).render(mode, vertices=per * (last - first), first=per * first)
 
     def forget(self, program: moderngl.Program) -> None:
         """Drop the vertex array of a program that is being released."""
@@ -180,10 +202,18 @@ class GpuMesh:
             for buffer in self._flat:
                 buffer.release()
             self._flat = None
+        if self._adjacency is not None:
+            self._adjacency.release()
+            self._adjacency = None
 
 
-# The buffer layouts a program may draw a mesh from (ProgramKey.layout).
-LAYOUTS = ("shared", "flat")
+# The buffer layouts a program may draw a mesh from (ProgramKey.layout): the shared vertex and
+# index buffers, the flat layout (flat's vertex path), the shared vertices with adjacency
+# indices (flat's geometry path: a face's quad partner is in reach). Each one's GL primitive
+# and indices per face:
+LAYOUTS = ("shared", "flat", "adjacency")
+PRIMITIVES = {"shared": (moderngl.TRIANGLES, 3), "flat": (moderngl.TRIANGLES, 3),
+              "adjacency": (moderngl.TRIANGLES_ADJACENCY, 6)}
 FLAT_FIELDS = floats("in_position", "in_center", "in_face_normal")
 _MATCHING_PASSES = 3  # rounds of corner proposals; later rounds match only a few more faces
 
@@ -192,7 +222,8 @@ def flat_layout(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     """(N, 9) float32 vertices (position, face centroid, face unit normal) and (F, 3) u4
     indices of the flat layout, N = F + the referenced vertices no face owns.
 
-    Vertex f is face f's provoking vertex and carries its centroid and normal (0 when
+    Vertex f is face f's provoking vertex and carries the point and unit normal it is lit
+    with (app/geometry/faces.py lit_faces: its centroid and normal, or its quad's; 0 when
     degenerate). Where a face could be given a mesh vertex of its own (a matching of
     faces to corners), that vertex's index is f and neighbouring faces reach its
     position through f too; faces left over copy a corner. So nearly every vertex
@@ -214,11 +245,9 @@ def flat_layout(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     index_of[extra] = n_faces + np.arange(len(extra))
     rotation = (np.arange(3)[None, :] + own[:, None] + 1) % 3  # own corner last
     rotated = np.take_along_axis(f, rotation, axis=1)
-    v0, v1, v2 = (p[f[:, k]] for k in range(3))  # contiguous (F, 3) rows: fast arithmetic
     out = np.empty((n_faces + len(extra), 9), dtype=np.float32)
     out[:n_faces, 0:3] = p[rotated[:, 2]]
-    out[:n_faces, 3:6] = (v0 + v1 + v2) / 3.0
-    out[:n_faces, 6:9] = _unit_rows(_cross(v1 - v0, v2 - v0))
+    out[:n_faces, 3:6], out[:n_faces, 6:9] = lit_faces(p, f)  # a quad's two: one point
     out[n_faces:, 0:3] = p[extra]
     out[n_faces:, 3:] = 0.0
     indices = np.column_stack([index_of[rotated[:, 0]], index_of[rotated[:, 1]], np.arange(n_faces)])
@@ -241,23 +270,3 @@ def _own_corners(faces: np.ndarray, n_vertices: int) -> np.ndarray:
             won = claim[v] == free
             own[free[won]] = k
     return own
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b of (F, 3) arrays (np.cross's result, without its generic machinery)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
-def _unit_rows(v: np.ndarray) -> np.ndarray:
-    """Rows scaled to unit length, through their largest component (no under- or
-    overflow in the square); zero rows stay zero, non-finite ones stay non-finite."""
-    peak = np.abs(v).max(axis=1, keepdims=True)
-    ok = peak > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = np.divide(v, peak, out=np.zeros_like(v), where=ok)
-        length = np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
-        return np.divide(u, length, out=u, where=ok)

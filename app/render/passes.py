@@ -123,14 +123,13 @@ class Passes:
                 self._cull(o.cull)
                 self.ctx.front_face = "cw" if o.of.mirrored else "ccw"
                 set_uniform(program, "u_mvp", o.of.mvp)
-                vao = o.gpu.vao(program, o.layout)
                 k, n = part
-                first, last = k * o.gpu.face_count // n, (k + 1) * o.gpu.face_count // n
-                if not count:
-                    vao.render(moderngl.TRIANGLES, vertices=3 * (last - first), first=3 * first)
+                faces = (k * o.gpu.face_count // n, (k + 1) * o.gpu.face_count // n)
+                if not count:  # adjacency without a geometry shader draws the base triangles
+                    o.gpu.draw(program, o.layout, faces)
                     continue
                 with self._query:
-                    vao.render(moderngl.TRIANGLES, vertices=3 * (last - first), first=3 * first)
+                    o.gpu.draw(program, o.layout, faces)
                 o.visible = self._query.samples
         finally:
             self._masks(fbo, mask, True)

@@ -301,10 +301,7 @@ class Renderer:
         key, prog = program
         if not self.eye_draw.needed(gpu, of):
             k, n = part
-            first, last = k * gpu.face_count // n, (k + 1) * gpu.face_count // n
-            if last > first:  # every layout's index buffer holds three indices per face
-                gpu.vao(prog, key.layout).render(moderngl.TRIANGLES, vertices=3 * (last - first),
-                                                 first=3 * first)
+            gpu.draw(prog, key.layout, (k * gpu.face_count // n, (k + 1) * gpu.face_count // n))
             return
         if part[0] != 0:
             return

@@ -100,7 +100,9 @@ class ProgramKey:
     def layout(self) -> str:
         """The mesh buffers this program draws from (app/render/gpu_mesh.py LAYOUTS): flat's
         vertex path reads the flat layout, every other program the shared buffers."""
-        return "flat" if self.mode == "flat" and self.flat_path == "vertex" else "shared"
+        if self.mode != "flat":
+            return "shared"
+        return "flat" if self.flat_path == "vertex" else "adjacency"
 
     @property
     def spec(self) -> ProgramSpec:

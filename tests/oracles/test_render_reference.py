@@ -133,7 +133,8 @@ def flat_reference(renderer, scene) -> np.ndarray:
     in float64 eye space."""
     frame = renderer.frame(None, SIZE[0] / SIZE[1])
     of, mesh = frame.objects[0], renderer.meshes[0]
-    centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored, scene.render.two_sided)
+    centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored, scene.render.two_sided,
+                             mesh.positions)
     return shade(centroid, n, frame.lights, scene.objects[0].material)
 
 

@@ -56,7 +56,8 @@ def test_nothing_is_re_uploaded_when_only_uniforms_change(renderer):
 
 def test_flat_builds_its_layout_once_and_its_geometry_path_draws_the_shared_buffers(renderer, gl_ctx):
     """The vertex path's flat layout is built on the first flat draw, once; Gouraud and
-    Phong (and the geometry-shader flat path) draw the shared indexed buffers."""
+    Phong draw the shared indexed buffers, and the geometry-shader flat path the shared
+    vertices with 6 adjacency indices a face (a face's quad partner in reach)."""
     scene = make_scene({"mesh": "sphere", "segments": 24, "rings": 12})
     renderer.load(scene)
     renderer.render(DrawRequest("flat"))
@@ -73,7 +74,8 @@ def test_flat_builds_its_layout_once_and_its_geometry_path_draws_the_shared_buff
         geometry.load(scene)
         geometry.render(DrawRequest("flat"))
         other = geometry.gpu_meshes[0]
-        assert other.flat_nbytes == 0 and other.nbytes == gpu.nbytes and other.buffer_writes == 2
+        assert other.nbytes == gpu.nbytes and other.flat_nbytes == other.face_count * 24
+        assert other.buffer_writes == 3
     finally:
         geometry.release()
 

@@ -231,3 +231,17 @@ def test_the_pre_pass_is_chosen_by_the_measured_overdraw(gl_ctx, monkeypatch):
         assert r.render(DrawRequest("phong", (8, 6))).stats.prepassed == 0
     finally:
         r.release()
+
+
+@pytest.mark.parametrize("path", ["vertex", "geometry"])
+def test_a_flat_cube_shows_each_side_in_one_colour_under_a_point_light(gl_ctx, path):
+    """The issue's picture: each triangle lit at its own centroid showed the diagonal."""
+    r = Renderer(gl_ctx, options=RenderOptions(flat_path=path))
+    try:
+        r.load(scene({"mesh": "cube", "rotate": [20, 35, 0]}))
+        image = r.render(DrawRequest("flat", SIZE)).color
+        colours = {tuple(c) for c in image.reshape(-1, 3)} - {tuple(image[0, 0])}
+        assert len(colours) <= 3  # three sides in view, one colour each
+        assert meshcast.compare(r, "flat", SIZE) == ""
+    finally:
+        r.release()

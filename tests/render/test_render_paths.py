@@ -15,6 +15,7 @@ from app.render.renderer import Renderer
 from app.render.request import COVERAGE, TARGETS, DrawRequest, RenderOptions
 from app.scene.contract import MODES
 from app.scene.parse import parse_scene
+from tests.support import numerics as ns
 
 SIZE = (64, 48)
 EYE = np.array([0.0, 0.0, 4.0])
@@ -111,10 +112,9 @@ def test_the_flat_layout_gives_each_face_its_own_last_vertex_and_keeps_the_windi
     exact = mesh.positions[mesh.faces]
     rotated = [np.abs(drawn - np.roll(exact, k, axis=1)).max(axis=(1, 2)) < 1e-6 for k in range(3)]
     assert np.logical_or.reduce(rotated).all()  # a cyclic rotation: the same front face
-    centroid = vertices[:n_faces, 3:6]
-    np.testing.assert_allclose(centroid, exact.mean(axis=1), atol=1e-6)
-    cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
-    unit = cross / np.linalg.norm(cross, axis=1, keepdims=True)
+    # lit where the suite's flat rule says: the face's (or its quad's) centroid and normal
+    centroid, unit = ns.flat_faces(mesh.positions, mesh.faces, False, False, mesh.positions)
+    np.testing.assert_allclose(vertices[:n_faces, 3:6], centroid, atol=1e-6)
     np.testing.assert_allclose(vertices[:n_faces, 6:9], unit, atol=1e-6)
 
 
@@ -164,8 +164,9 @@ def test_an_unknown_flat_path_is_refused_at_construction(gl_ctx):
     ("sphere", {"segments": 200, "rings": 100})])
 def test_the_flat_layout_is_valid_on_other_meshes(shape, params):
     """Against the mesh itself (float64 corners): the provoking vertex is the face's own and
-    carries its centroid and unit normal, the corners are a rotation of the face's (the same
-    winding), and nearly every vertex is some face's own."""
+    carries its lighting point and unit normal (the suite's flat rule: its own, or its
+    quad's), the corners are a rotation of the face's (the same winding), and nearly every
+    vertex is some face's own."""
     from app.geometry.shapes import make_shape
     from app.render.gpu_mesh import flat_layout
 
@@ -179,10 +180,11 @@ def test_the_flat_layout_is_valid_on_other_meshes(shape, params):
     exact = mesh.positions[mesh.faces]
     rotated = [np.abs(drawn - np.roll(exact, k, axis=1)).max(axis=(1, 2)) < 1e-6 for k in range(3)]
     assert np.logical_or.reduce(rotated).all()
-    np.testing.assert_allclose(vertices[:n_faces, 3:6], exact.mean(axis=1), atol=1e-6)
-    cross = np.cross(exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0])
-    np.testing.assert_allclose(vertices[:n_faces, 6:9], cross / np.linalg.norm(cross, axis=1, keepdims=True),
-                               atol=1e-6)
+    centroid, unit = ns.flat_faces(mesh.positions, mesh.faces, False, False, mesh.positions)
+    np.testing.assert_allclose(vertices[:n_faces, 3:6], centroid, atol=1e-6)
+    np.testing.assert_allclose(vertices[:n_faces, 6:9], unit, atol=1e-6)
+    if shape in ("cube", "sphere", "torus"):  # their quads are lit as one face
+        assert (ns.quad_partners(mesh.positions, mesh.faces) >= 0).sum() >= n_faces // 2
 
 
 # ------------------------------------------------------------ work spread over units

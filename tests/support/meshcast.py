@@ -113,7 +113,7 @@ def reference(renderer, mode: str, size: tuple[int, int], index: int = 0
     covered = hits.face >= 0
     face = np.maximum(hits.face, 0)
     if mode == "flat":
-        centroid, normal = ns.flat_faces(eye, mesh.faces, of.mirrored, two_sided)
+        centroid, normal = ns.flat_faces(eye, mesh.faces, of.mirrored, two_sided, mesh.positions)
         colour = shade(centroid, normal, lights, material)[face]
         steady = ~ns.unstable(centroid, normal, lights, material)[face]
         return colour, covered & steady & _same_face(hits.face)

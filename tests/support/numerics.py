@@ -280,21 +280,63 @@ def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.nda
 
 
 def flat_faces(positions_eye: np.ndarray, faces: np.ndarray, mirrored: bool,
-               two_sided: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The flat-mode rule: each face's (centroid, unit normal) in eye space.
+               two_sided: bool, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The flat-mode rule: each face's lighting point and unit normal in eye space.
 
-    N = normalize((v1-v0)x(v2-v0)), negated under a mirroring transform (det < 0
-    reverses the winding); two-sided, a face seen from behind (the eye is at the
+    A face is lit at its centroid with N = normalize((v1-v0)x(v2-v0)); two triangles that
+    split one quad (coplanar, sharing the edge that is the longest of both, in the model's
+    own `model` positions) are lit as one face: at the pair's area-weighted centroid, with
+    the normalised sum of their cross products. N is negated under a mirroring transform
+    (det < 0 reverses the winding); two-sided, a face seen from behind (the eye is at the
     origin) is lit with -N.
     """
     v0, v1, v2 = (positions_eye[faces[:, k]] for k in range(3))
-    n = _unit(np.cross(v1 - v0, v2 - v0))
+    cross = np.cross(v1 - v0, v2 - v0)
+    centroid = (v0 + v1 + v2) / 3
+    area = np.linalg.norm(cross, axis=1)
+    mate = quad_partners(model, faces)
+    paired = np.flatnonzero(mate >= 0)
+    centroid, cross = centroid.copy(), cross.copy()
+    m = mate[paired]
+    centroid[paired] = ((area[paired, None] * ((v0 + v1 + v2) / 3)[paired]
+                         + area[m, None] * ((v0 + v1 + v2) / 3)[m])
+                        / (area[paired] + area[m])[:, None])
+    cross[paired] = np.cross(v1 - v0, v2 - v0)[paired] + np.cross(v1 - v0, v2 - v0)[m]
+    n = _unit(cross)
     if mirrored:
         n = -n
-    centroid = (v0 + v1 + v2) / 3
     if two_sided:
         n = np.where((np.sum(n * -centroid, axis=1) < 0)[:, None], -n, n)
     return centroid, n
+
+
+def quad_partners(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Each face's quad partner (-1 for none), by the rule's words, one edge at a time: the
+    faces whose strictly longest edge is one edge, exactly two of them, running it in
+    opposite directions, with unit normals within 1e-9 of parallel."""
+    by_edge: dict[tuple, list[tuple[int, tuple]]] = {}
+    key_of = {}
+    for i, f in enumerate(np.asarray(faces).tolist()):
+        corners = [tuple(positions[v] + 0.0) for v in f]
+        edges = [(corners[k], corners[(k + 1) % 3]) for k in range(3)]
+        lengths = [float(np.sum((np.array(b) - np.array(a)) ** 2)) for a, b in edges]
+        k = int(np.argmax(lengths))
+        if sorted(lengths)[1] * (1 + 1e-9) >= lengths[k]:
+            continue  # no strictly longest edge
+        a, b = edges[k]
+        key_of[i] = (min(a, b), max(a, b))
+        by_edge.setdefault(key_of[i], []).append((i, (a, b)))
+    mate = np.full(len(faces), -1)
+    normal = np.cross(positions[faces[:, 1]] - positions[faces[:, 0]],
+                      positions[faces[:, 2]] - positions[faces[:, 0]])
+    normal = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    for pair in by_edge.values():
+        if len(pair) != 2:
+            continue
+        (i, (a, b)), (j, (c, d)) = pair
+        if (a, b) == (d, c) and float(normal[i] @ normal[j]) >= 1 - 1e-9:
+            mate[i], mate[j] = j, i
+    return mate
 
 
 def eye_positions(mesh, of) -> np.ndarray:
@@ -309,7 +351,7 @@ def flat_reference(renderer, frame, t: FloatTargets, obj_index: int = 0) -> tupl
     of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
     material = renderer.scene.objects[obj_index].material
     centroid, n = flat_faces(eye_positions(mesh, of), mesh.faces, of.mirrored,
-                             renderer.scene.render.two_sided)
+                             renderer.scene.render.two_sided, mesh.positions)
     lights = [f32_light(light) for light in frame.lights]
     material = f32_material(material)
     per_face = shade(centroid, n, lights, material)

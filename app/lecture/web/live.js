@@ -97,15 +97,17 @@
     return b;
   }
   // The flat layout (gpu_mesh.flat_layout's content, unshared): every corner of face f
-  // carries f's centroid and unit normal, so whichever corner provokes, the face is lit once.
-  function flatLayout(pos, idx) {
+  // carries the point and unit normal f is lit with (app/geometry/faces.py lit_faces,
+  // computed in Python and embedded), so whichever corner provokes, the face is lit once.
+  function flatLayout(pos, idx, at, normal) {
     var faces = idx.length / 3, out = new Float32Array(faces * 27);
     for (var f = 0; f < faces; f++) {
-      var v = [0, 1, 2].map(function (k) { var i = idx[3 * f + k]; return [pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]]; });
-      var centre = [0, 1, 2].map(function (j) { return (v[0][j] + v[1][j] + v[2][j]) / 3; });
-      var n = cross(sub(v[1], v[0]), sub(v[2], v[0]));
-      n = Math.max(Math.abs(n[0]), Math.abs(n[1]), Math.abs(n[2])) > 0 ? unit(n) : [0, 0, 0];
-      for (var k = 0; k < 3; k++) out.set(v[k].concat(centre, n), (3 * f + k) * 9);
+      var centre = [at[3 * f], at[3 * f + 1], at[3 * f + 2]];
+      var n = [normal[3 * f], normal[3 * f + 1], normal[3 * f + 2]];
+      for (var k = 0; k < 3; k++) {
+        var i = idx[3 * f + k];
+        out.set([pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]].concat(centre, n), (3 * f + k) * 9);
+      }
     }
     return out;
   }
@@ -114,7 +116,9 @@
     var idx = o.wide ? new Uint32Array(bytes(o.indices)) : new Uint16Array(bytes(o.indices));
     return {count: idx.length, type: o.wide ? gl.UNSIGNED_INT : gl.UNSIGNED_SHORT,
       pos: buffer(gl, gl.ARRAY_BUFFER, pos), nor: buffer(gl, gl.ARRAY_BUFFER, nor),
-      idx: buffer(gl, gl.ELEMENT_ARRAY_BUFFER, idx), flat: buffer(gl, gl.ARRAY_BUFFER, flatLayout(pos, idx)),
+      idx: buffer(gl, gl.ELEMENT_ARRAY_BUFFER, idx),
+      flat: buffer(gl, gl.ARRAY_BUFFER, flatLayout(pos, idx, new Float32Array(bytes(o.face_points)),
+                                                   new Float32Array(bytes(o.face_normals)))),
       vaos: {}};
   }
   function vao(gl, m, program, flat) {  // one per (mesh, program), attributes the program has
