@@ -3,6 +3,7 @@
     shadelab bench [matrix] [--quick | --full] [--out DIR] ...   mode x faces x shininess x size
     shadelab bench normals [--quick] [--out DIR]        vertex-normal weightings and crease splitting
     shadelab bench peers [--out DIR]                    frame time beside pyrender and PyVista
+    shadelab bench overdraw [--out DIR]                 what culling and the depth pre-pass save
     shadelab bench variants ...                         specialised programs and lean buffers
     shadelab bench viewer ...                           the interactive viewer's frame loop
     shadelab bench SCENE.toml [--sizes ...] [--out DIR]  the trade on your scene, per object
@@ -22,6 +23,7 @@ COMMANDS = {
     "matrix": ("app.bench.command", "matrix_command"),
     "normals": ("app.bench.normals_bench", "normals_command"),
     "peers": ("app.bench.peers", "peers_command"),
+    "overdraw": ("app.bench.overdraw", "overdraw_command"),
     "variants": ("app.bench.variants", "bench_variants"),
     "viewer": ("app.bench.viewer", "bench_viewer"),
     "auto": ("app.bench.auto_bench", "auto_command"),

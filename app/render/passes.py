@@ -26,7 +26,7 @@ from app.scene.frame import Frame, ObjectFrame
 
 # A Phong object is pre-passed when it shades this many fragments per visible sample: the
 # pre-pass costs a depth-only draw (its vertex work again, and cheap fragments); measured
-# with `shadelab bench peers` (docs/performance.md#the-depth-pre-pass).
+# with `shadelab bench overdraw` (docs/performance.md#culling-draw-order-and-the-depth-pre-pass).
 PREPASS_OVERDRAW = 1.3
 MEASURE_EVERY = 120  # draws between two measurements of an object's overdraw
 DEPTH_SPEC = program_spec({"vertex_shader": "depth.vert", "fragment_shader": "depth.frag"},

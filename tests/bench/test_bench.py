@@ -626,3 +626,21 @@ def test_the_flat_crossover_is_the_fewest_faces_from_which_the_vertex_path_keeps
               cell("1920x1080", 20_000, 0.9), cell("1920x1080", 500_000, 1.1),
               cell("64x64", 20_000, 0.95), cell("64x64", 500_000, 0.7)]
     assert flat_crossover(ratios) == {"512x512": 100_000, "1920x1080": None, "64x64": 20_000}
+
+
+@pytest.mark.slow
+def test_bench_overdraw_measures_culling_and_the_pre_pass_on_every_scene(tmp_path):
+    """A tiny run of `shadelab bench overdraw`: every scene's row, culling taking a closed
+    convex sphere to one fragment a visible sample, the bundled scene in every mode."""
+    from tests.support.cli import shadelab
+
+    r = shadelab("bench", "overdraw", "--sizes", "64x48", "--frames", "1", "--out", "od",
+                 cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((tmp_path / "od" / "overdraw.json").read_text())
+    rows = {(row["scene"], row["mode"]): row for row in report["rows"]}
+    assert len(rows) == 5 + 3
+    sphere = rows[("sphere 20k", "phong")]["overdraw"]
+    assert sphere["plain"] > 1.1 and sphere["culled"] <= 1.05 and sphere["culled + pre-pass"] <= 1.01
+    assert {m for s, m in rows if s == "bundled scene"} == {"flat", "gouraud", "phong"}
+    assert "Pre-pass break-even" in (tmp_path / "od" / "overdraw.md").read_text()
