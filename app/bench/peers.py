@@ -48,22 +48,27 @@ from app.bench.report import faces_label
 from app.bench.timing import FrameStats, round_robin
 from app.files import write_atomic
 
-PEERS = ("shadelab", "shadelab-msaa4", "shadelab-gouraud", "shadelab-flat", "shadelab-flat-geometry",
-         "handwritten", "floor", "pyrender", "pyvista")
-# name -> (mode, multisampling, flat path) of the shadelab peers
-_SHADELAB = {"shadelab": ("phong", 0, "vertex"), "shadelab-msaa4": ("phong", 4, "vertex"),
-             "shadelab-gouraud": ("gouraud", 0, "vertex"), "shadelab-flat": ("flat", 0, "vertex"),
-             "shadelab-flat-geometry": ("flat", 0, "geometry")}
+PEERS = ("shadelab", "shadelab-unculled", "shadelab-msaa4", "shadelab-gouraud", "shadelab-flat",
+         "shadelab-flat-geometry", "handwritten", "floor", "pyrender", "pyvista")
+# name -> (mode, multisampling, flat path, cull) of the shadelab peers; "unculled" is Phong as
+# it was before culling (docs/performance.md#culling-draw-order-and-the-depth-pre-pass)
+_SHADELAB = {"shadelab": ("phong", 0, "vertex", True),
+             "shadelab-unculled": ("phong", 0, "vertex", False),
+             "shadelab-msaa4": ("phong", 4, "vertex", True),
+             "shadelab-gouraud": ("gouraud", 0, "vertex", True),
+             "shadelab-flat": ("flat", 0, "vertex", True),
+             "shadelab-flat-geometry": ("flat", 0, "geometry", True)}
 FLAT_PATHS_RATIO = "flat vertex path / geometry path"
 # The ratios reported per cell: (label, numerator peer, denominator peer)
 RATIOS = (("Phong / hand-written", "shadelab", "handwritten"), ("Phong / floor", "shadelab", "floor"),
           ("Phong / PyVista", "shadelab", "pyvista"), ("flat / Gouraud", "shadelab-flat", "shadelab-gouraud"),
           ("flat (geometry shader) / Gouraud", "shadelab-flat-geometry", "shadelab-gouraud"),
-          (FLAT_PATHS_RATIO, "shadelab-flat", "shadelab-flat-geometry"))
+          (FLAT_PATHS_RATIO, "shadelab-flat", "shadelab-flat-geometry"),
+          ("Phong / Phong unculled", "shadelab", "shadelab-unculled"))
 
 
 @contextmanager
-def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str
+def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str, cull: bool
               ) -> Iterator[tuple[Callable, dict]]:
     from app.platforms.headless import create_context
     from app.platforms.info import gl_info
@@ -73,14 +78,15 @@ def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str
     scene = bench_scene(rings, 64.0)
     scene.render.samples = samples
     with create_context("egl") as headless:
-        renderer = Renderer(headless.ctx, options=RenderOptions(flat_path=flat_path))
+        renderer = Renderer(headless.ctx, options=RenderOptions(flat_path=flat_path, cull=cull))
         try:
             renderer.load(scene)
-            renderer.render(DrawRequest(mode, size, count_fragments=True))  # the evaluations, once
-            stats = renderer.stats
+            # the evaluations and the overdraw (fragments per visible sample), once
+            stats = renderer.render(DrawRequest(mode, size, count_fragments=True)).stats
             path = f", {flat_path} path" if mode == "flat" else ""
             info = {"renderer": f"shadelab {mode}{path} ({gl_info(headless.ctx)['GL_RENDERER']})",
                     "aa": f"{samples}x MSAA" if samples else "off", "evaluations": stats.evaluations,
+                    "overdraw": stats.overdraw, "culled": stats.culled,
                     "per": stats.per, "vertices": stats.vertices,
                     "flat_layout_bytes": sum(g.flat_nbytes for g in renderer.gpu_meshes)}
             yield (lambda: renderer.render(DrawRequest(mode, size)).color), info
@@ -329,6 +335,15 @@ def _evaluations(rows: list[dict], peer: str) -> str:
     return f"{row['evaluations']:,} per {row['per']}" if row else "–"
 
 
+OVERDRAW_PEERS = ("shadelab", "shadelab-unculled", "shadelab-gouraud", "shadelab-flat")
+
+
+def _overdraw(rows: list[dict], peer: str) -> str:
+    """A peer's fragments per visible sample, as its renderer counted them."""
+    row = next((r for r in rows if r["peer"] == peer and r.get("overdraw")), None)
+    return f"{row['overdraw']:.2f}" if row else "–"
+
+
 def peers_markdown(rows: list[dict], machine: dict) -> str:
     lines = ["# shadelab bench peers", "", *machine_lines(machine), "",
              "Wall time of one headless frame including readback to a numpy array; median "
@@ -344,6 +359,10 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
               "| size | faces | " + " | ".join(label for label, _, _ in RATIOS)
               + " | flat evaluations | Gouraud evaluations |",
               "|---|---:|" + "---:|" * (len(RATIOS) + 2)]
+    overdraw = ["", "Fragments shaded per visible sample (overdraw), per mode; Phong unculled is "
+                "Phong with culling off.", "",
+                "| size | faces | Phong | Phong unculled | Gouraud | flat |",
+                "|---|---:|---:|---:|---:|---:|"]
     for size, faces in cells:
         cell = [r for r in rows if (r["size"], r["faces"]) == (size, faces)]
         ratios = cell_ratios(cell)
@@ -351,6 +370,9 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
                  for label, _, _ in RATIOS]
         evaluations = [_evaluations(cell, peer) for peer in ("shadelab-flat", "shadelab-gouraud")]
         lines.append(f"| {size} | {faces_label(faces)} | " + " | ".join(texts + evaluations) + " |")
+        overdraw.append(f"| {size} | {faces_label(faces)} | "
+                        + " | ".join(_overdraw(cell, p) for p in OVERDRAW_PEERS) + " |")
+    lines += overdraw
     lines += _crossover_lines(flat_crossover(
         [{"size": size, "faces": faces, **cell_ratios([r for r in rows if (r["size"], r["faces"])
                                                         == (size, faces)])} for size, faces in cells]))

@@ -476,6 +476,11 @@ def test_peers_bench_times_shadelab_and_reports_each_peer(tmp_path):
     assert "| Phong / hand-written |" in (tmp_path / "peers.md").read_text()
     assert set(doc["flat_crossover"]) == {"64x48"}  # 80 faces or None: whichever was faster
     assert "Flat path crossover" in (tmp_path / "peers.md").read_text()
+    # the bench sphere is closed and seen from outside: culled, one fragment a visible sample
+    assert rows["shadelab"]["culled"] == 1 and rows["shadelab"]["overdraw"] <= 1.05
+    assert rows["shadelab-unculled"]["culled"] == 0 and rows["shadelab-unculled"]["overdraw"] > 1.05
+    assert "| Phong / Phong unculled |" in (tmp_path / "peers.md").read_text()
+    assert "Fragments shaded per visible sample" in (tmp_path / "peers.md").read_text()
     for name in ("pyrender", "pyvista"):  # optional: timed where installed, else says why
         assert rows[name].get("frames") == 30 or "not installed" in rows[name]["error"], rows[name]
 
