@@ -39,6 +39,7 @@ PY=${PYTHON:-.venv/bin/python}
 matrix() { timed matrix $S bench --out $R/matrix --force; }
 normals() { timed normals $S bench normals --out $R/normals --force; }
 peers() { timed peers $S bench peers --out $R/peers --force; }  # needs pip install -e '.[peers]'
+overdraw() { timed overdraw $S bench overdraw --out $R/overdraw --force; }
 
 variants() { timed variants $S bench variants --out $R/variants --force; }
 
@@ -57,5 +58,5 @@ numerics() {  # not a bench: the numerical limits docs/numerics.md quotes (a few
 }
 
 steps=("$@")
-[ $# -gt 0 ] || steps=(matrix normals peers variants viewer auto numerics)
+[ $# -gt 0 ] || steps=(matrix normals peers overdraw variants viewer auto numerics)
 for name in "${steps[@]}"; do "$name"; done
