@@ -1,23 +1,20 @@
 """The GLFW window and its moderngl context: the interactive viewer's platform.
 
 It knows only the `WindowCallbacks` protocol (app/platforms/base.py): GLFW's
-key codes become key names here, mouse motion becomes drags, and the render
-loop calls `on_render` with the window's framebuffer. A 0 x 0 framebuffer
-(minimised) is never drawn into: the loop waits for events instead of spinning.
+key codes become key names here, mouse motion becomes drags. The render loop,
+sizes and the idle rule (a minimised or 0 x 0 window is never drawn into: the
+loop waits for events instead of spinning) are `WindowBase`'s, shared with the
+headless window.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import glfw
 import moderngl
 
 from app.errors import BackendError
-from app.platforms.base import WindowCallbacks
+from app.platforms.base import WindowBase, WindowCallbacks
 from app.platforms.info import GL_REQUIRE, ProcLoader, version_text
-
-IDLE_WAIT = 0.1  # seconds between event waits while there is nothing to draw
 
 _BUTTONS = {glfw.MOUSE_BUTTON_LEFT: "left", glfw.MOUSE_BUTTON_RIGHT: "right",
             glfw.MOUSE_BUTTON_MIDDLE: "middle"}
@@ -27,13 +24,14 @@ KEY_NAMES: dict[int, str] = {getattr(glfw, n): n.removeprefix("KEY_") for n in d
 KEY_CODES: dict[str, int] = {name: code for code, name in KEY_NAMES.items()}
 
 
-class Window:
+class Window(WindowBase):
     """A resizable core-profile GL 3.3+ window; `ctx` draws into it."""
 
     name = "glfw"
 
     def __init__(self, title: str, size: tuple[int, int], vsync: bool = True,
                  visible: bool = True) -> None:
+        super().__init__()
         self._errors: list[str] = []
         glfw.set_error_callback(lambda code, text: self._errors.append(_text(text)))
         if not glfw.init():
@@ -47,12 +45,8 @@ class Window:
         self.make_current()
         self.ctx = moderngl.create_context(require=GL_REQUIRE)
         self.set_vsync(vsync)
-        self.callbacks: WindowCallbacks | None = None
-        self.size = (0, 0)  # the framebuffer size last reported to the callbacks
         self._buttons: set[str] = set()
         self._cursor: tuple[float, float] | None = None
-        self.iconified = False
-        self.on_frame: Callable[[], None] | None = None  # scripts hook in here
 
     def _create(self, title: str, size: tuple[int, int], visible: bool):
         hints = {glfw.CONTEXT_VERSION_MAJOR: GL_REQUIRE // 100,
@@ -106,22 +100,42 @@ class Window:
     def window_size(self) -> tuple[int, int]:
         return glfw.get_window_size(self.handle)
 
+    # ------------------------------------------------------------ the loop's platform side
+
+    def framebuffer(self) -> moderngl.Framebuffer:
+        return self.ctx.screen
+
+    def content_scale(self) -> float:
+        return glfw.get_window_content_scale(self.handle)[0]
+
+    def present(self) -> None:
+        glfw.swap_buffers(self.handle)
+
+    def should_close(self) -> bool:
+        return bool(glfw.window_should_close(self.handle))
+
+    def wait_events(self, timeout: float) -> None:
+        if timeout > 0:
+            glfw.wait_events_timeout(timeout)
+        else:
+            glfw.poll_events()
+
+    def clock(self) -> float:
+        return glfw.get_time()
+
     # ------------------------------------------------------------ callbacks
 
-    def attach(self, callbacks: WindowCallbacks) -> None:
-        """Route GLFW's callbacks to `callbacks` and give them the current scale and size."""
-        self.callbacks = callbacks
+    def _listen(self, callbacks: WindowCallbacks) -> None:
+        """Route GLFW's callbacks to `callbacks`."""
         h = self.handle
         glfw.set_key_callback(h, self._on_key)
         glfw.set_mouse_button_callback(h, self._on_button)
         glfw.set_cursor_pos_callback(h, self._on_cursor)
         glfw.set_scroll_callback(h, lambda _w, _dx, dy: callbacks.on_scroll(dy))
-        glfw.set_framebuffer_size_callback(h, self.on_framebuffer_size)
-        glfw.set_window_iconify_callback(h, self._on_iconify)
+        glfw.set_framebuffer_size_callback(h, lambda _w, w, fh: self.report_size(w, fh))
+        glfw.set_window_iconify_callback(h, lambda _w, iconified: self.set_iconified(iconified))
         glfw.set_window_content_scale_callback(h, lambda _w, sx, _sy: callbacks.on_scale(sx))
         glfw.set_drop_callback(h, lambda _w, paths: callbacks.on_drop(list(paths)))
-        callbacks.on_scale(glfw.get_window_content_scale(h)[0])
-        self.on_framebuffer_size(h, *self.framebuffer_size())
 
     def on_key_code(self, key: int, action: int, mods: int) -> None:
         """A GLFW key event (also used by scripts, which play keys through this path)."""
@@ -150,44 +164,6 @@ class Window:
             return
         button = "left" if "left" in self._buttons else next(iter(self._buttons))
         self.callbacks.on_drag(button, x - last[0], y - last[1], self.window_size()[1])
-
-    def on_framebuffer_size(self, _window, width: int, height: int) -> None:
-        """GLFW's framebuffer-size callback (HiDPI pixels; 0 x 0 when minimised)."""
-        self.size = (max(int(width), 0), max(int(height), 0))
-        self.callbacks.on_resize(width, height)
-
-    @property
-    def has_area(self) -> bool:
-        return self.size[0] > 0 and self.size[1] > 0
-
-    def _on_iconify(self, _window, iconified: int) -> None:
-        self.iconified = bool(iconified)
-        if not self.iconified:  # some platforms report no size change on restore
-            self.on_framebuffer_size(self.handle, *self.framebuffer_size())
-
-    # ------------------------------------------------------------ loop
-
-    def run(self, announce: Callable[[str], None]) -> int:
-        """Render until closed (Esc / Q or the window's close button); returns 0."""
-        ready = False
-        while not glfw.window_should_close(self.handle):
-            idle = self.iconified or not self.has_area
-            if idle and self.on_frame is None:  # nothing to draw: sleep until an event
-                glfw.wait_events_timeout(IDLE_WAIT)
-            else:
-                glfw.poll_events()
-            if self.on_frame is not None:
-                self.on_frame()
-            now = glfw.get_time()
-            self.callbacks.tick(now)
-            if self.iconified or not self.callbacks.on_render(self.ctx.screen, now):
-                continue
-            glfw.swap_buffers(self.handle)
-            if not ready:
-                ready = True
-                w, h = self.size
-                announce(f"ready {w}x{h} {self.ctx.info['GL_RENDERER']}")
-        return 0
 
 
 def _text(value: object) -> str:

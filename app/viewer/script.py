@@ -93,7 +93,7 @@ class Script:
     def _cmd_resize(self, size: str) -> None:
         w, h = (int(v) for v in size.lower().split("x"))
         if w == 0 or h == 0:
-            self.window.on_framebuffer_size(self.window.handle, 0, 0)
+            self.window.report_size(0, 0)
             return
         glfw.set_window_size(self.window.handle, w, h)
         deadline = time.monotonic() + RESIZE_TIMEOUT
@@ -105,7 +105,7 @@ class Script:
             time.sleep(0.001)
 
     def _cmd_restore(self) -> None:
-        self.window.on_framebuffer_size(self.window.handle, *self.window.framebuffer_size())
+        self.window.report_size(*self.window.framebuffer_size())
 
     def _cmd_drag(self, button: str, dx: str, dy: str) -> None:
         height = self.window.window_size()[1]
