@@ -65,6 +65,7 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
     """Per-mode frame times through Window + ViewerController, as the viewer draws."""
 
     from app.platforms.glfw_window import Window
+    from app.viewer.commands import SetMode
     from app.viewer.controller import ViewerController
     from app.viewer.hooks import WindowHooks
     from app.viewer.options import ViewerOptions
@@ -72,7 +73,8 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
 
     window = Window("shadelab bench", size, vsync=False)
     try:
-        options = ViewerOptions(size=size, hud=hud, vsync=False)
+        # single-sampled, as every measurement: the window's own draw and the FBO's compare
+        options = ViewerOptions(size=size, hud="full" if hud else "off", vsync=False, samples=0)
         controller = ViewerController(window.ctx, SceneSource(scene), options,
                                       WindowHooks.of(window))
         try:
@@ -82,7 +84,7 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
             timer = FrameTimer(window.ctx, tuple(controller.size))
             try:
                 for mode in MODES:
-                    controller.perform(f"mode {mode}")
+                    controller.perform(SetMode(mode))
                     ms = round_robin(_window_and_fbo(window, controller, timer.fbo), frames, warmup)
                     result["modes"][mode] = _summary(ms["window"])
                     result["modes"][mode]["offscreen_median_ms"] = _summary(ms["fbo"])["median_ms"]
@@ -149,7 +151,8 @@ def format_table(report: dict) -> str:
     win, head = report["window"], report.get("headless")
     w, h = win["framebuffer"]
     lines = [f"shadelab bench viewer: {report['scene']} at {w}x{h}, {report['frames']} frames per "
-             f"mode, vsync off, HUD {'on' if report['hud'] else 'off'}",
+             f"mode, vsync off, HUD {'on' if report['hud'] else 'off'}, single-sampled "
+             "(no multisampling, window and headless)",
              f"window: GLFW/GLX, {win['renderer']}"]
     if head:
         lines.append(f"headless: {head['backend']}, {head['renderer']}")
@@ -179,7 +182,8 @@ def markdown(report: dict, machine: dict) -> str:
     if head:
         lines.append(f"- headless: {head['backend']}, {head['renderer']}")
     lines += ["", f"{report['scene']} at {w}x{h}, median of {report['frames']} frames per mode, "
-              f"vsync off, HUD {'on' if report['hud'] else 'off'}. Window = poll + draw + swap + "
+              f"vsync off, HUD {'on' if report['hud'] else 'off'}, single-sampled (no "
+              "multisampling, window and headless). Window = poll + draw + swap + "
               "glFinish; FBO = the same draw into an offscreen framebuffer of the window's context, "
               "alternating frame by frame; window layer = window - FBO"
               + ("; headless = draw + glFinish in a separate EGL/OSMesa process, run after the "

@@ -21,6 +21,9 @@ MAX_LIGHTS = 16
 # An object's up axis in its file: the object is turned so that axis points along world +Y.
 UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
 MAX_SIZE = 16384
+# Multisampling of a picture when asked for (the viewer's key, a scene's default): every
+# OpenGL 3.3 driver offers 4 samples (GL_MAX_SAMPLES >= 4), llvmpipe's maximum.
+DEFAULT_SAMPLES = 4
 # Every coordinate, scale, direction, near and far: |x| <= MAX_COORDINATE, so float64
 # products of three stay finite and eye-space values fit float32 (docs/numerics.md).
 # Mesh files and built-ins are held to the same limit (defined with the mesh type).

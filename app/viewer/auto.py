@@ -31,6 +31,7 @@ from app.scene.contract import MODES, Camera, Scene
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 from app.viewer.scene_file import Notes
 
+AUTO_OBJECTS = 4             # per-object lines of the HUD's details; more objects are counted
 STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
 TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
 # Of what the rest of a frame (drawing, the HUD, swapping: measured between updates) leaves
@@ -107,6 +108,46 @@ class Target:
     kind: str        # "frame" | "error"
     edits: str
     view: tuple      # the camera and size for "error"; the size only for "frame"
+
+
+@dataclass(frozen=True)
+class AutoText:
+    """What the HUD says of auto quality: `summary`, at most two lines (the budget in force,
+    the choice drawn, the work in progress; a failure), and `details`, a line per object."""
+
+    summary: tuple[str, ...]
+    details: tuple[str, ...] = ()
+
+
+def auto_text(auto: AutoQuality, single_view: bool) -> AutoText:
+    """The HUD's auto lines, written here only (the HUD places them, never rewords them)."""
+    if not single_view:
+        return AutoText(("auto (A): paused (single view only)",))
+    budget = (f"frame budget {auto.frame_budget:g} ms (moving)" if auto.moving
+              else f"FLIP budget {auto.budget:g} (still)")
+    d = auto.decision
+    drawn = f", {d.budget['kind']} choice {d.predicted_frame_ms:.1f} ms" if d else ", no choice yet"
+    if d is not None and auto.deciding:  # the details are the last choice, not this view's
+        drawn = f", drawing the last {d.budget['kind']} choice ({d.predicted_frame_ms:.1f} ms)"
+    work = ""
+    if auto.deciding:
+        last = auto.steps[-1] if auto.steps else None
+        work = f", deciding: step {len(auto.steps)}" + (f" {last.kind} {last.ms:.0f} ms"
+                                                         if last else "")
+    summary = [f"auto (A): {budget}{drawn}{work}"]
+    if auto.message:
+        summary.append("!" + auto.message)  # the HUD's error prefix (app/viewer/text.py)
+    details = [_choice_line(ch) for ch in d.choices[:AUTO_OBJECTS]] if d else []
+    if d is not None and len(d.choices) > AUTO_OBJECTS:
+        details.append(f"  ... {len(d.choices) - AUTO_OBJECTS} more objects")
+    return AutoText(tuple(summary), tuple(details))
+
+
+def _choice_line(ch) -> str:
+    names = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
+    over = "" if ch.within_budget else " over budget"
+    return (f"  {ch.object} {ch.mesh.split('/')[-1]}: {names[ch.mode]}, {ch.lod}, "
+            f"{ch.faces:,} f, FLIP {ch.predicted_error:.3f}, {ch.predicted_ms:.1f} ms{over}")
 
 
 def _budget_text(budget: dict) -> str:

@@ -10,6 +10,7 @@ what a frame is, app/viewer/compose.py; this module owns the scene's life
 import copy
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import moderngl
@@ -17,25 +18,29 @@ import numpy as np
 
 from app.errors import ShadelabError, print_notes
 from app.render.renderer import Renderer
+from app.render.variants import scene_keys
 from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
 from app.viewer import edits, keymap
 from app.viewer.actions import Actions
-from app.viewer.auto import AutoQuality
+from app.viewer.auto import AutoQuality, auto_text
 from app.viewer.camera import OrbitCamera
+from app.viewer.commands import Command
 from app.viewer.compose import FrameComposer
 from app.viewer.glstate import GLRegistry
 from app.viewer.hooks import WindowHooks
 from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
 from app.viewer.options import ViewerOptions
-from app.viewer.overlays import NORMAL_LENGTH, OverlayPrograms
+from app.viewer.overlays import OverlayPrograms
 from app.viewer.scene_file import save_scene
 from app.viewer.scene_source import SceneSource, same_camera
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
 from app.viewer.stats import debug_stats, window_title
-from app.viewer.status import hud_layout
+from app.viewer.status import HudInput, help_rows, hud_layout, screen_modes
+
+OUTLINE_POINTS = 20_000  # scene vertices kept to outline the scene for the light glyphs
 
 
 class ViewerController:
@@ -48,6 +53,7 @@ class ViewerController:
         self.hooks = hooks or WindowHooks()
         self.shader_dir = Path(self.options.shader_dir or default_shader_dir())
         self.state = ViewState(hud=self.options.hud, vsync=self.options.vsync)
+        self.drawn_samples = 0  # the multisampling the last frame's view was drawn with
         self.status = ViewStatus()
         self.actions = Actions(self.state, self.status, self)
         self.size = (0, 0)
@@ -77,6 +83,8 @@ class ViewerController:
     def _load_initial(self) -> None:
         scene = self.source.load()
         self.state.mode = self.options.mode or scene.render.mode
+        self.state.samples = scene.render.samples if self.options.samples is None \
+            else self.options.samples
         self.state.crease_angle = edits.initial_crease_angle(scene)
         self._install(scene, keep_camera=False)
         interval = self.options.poll_interval
@@ -95,14 +103,22 @@ class ViewerController:
         self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera))
         if camera is not None:
             self.orbit.camera = camera
-        lo, hi = self.renderer.world_bounds()
-        self.composer.normal_length = NORMAL_LENGTH * float(np.linalg.norm(hi - lo))
-        self.composer.scene_bounds = (lo, hi)
+        self.composer.object_points = self._outline_points()
+        self.composer.scene_points = np.concatenate(self.composer.object_points)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
         for note in self.renderer.notes:  # what the load dropped or the picture will not show
-            self.status.message = f"note: {note}"
+            self.status.message = f"note: {_short_paths(note, scene)}"
         print_notes(self.renderer.notes, "shadelab view")
+
+    def _outline_points(self) -> list[np.ndarray]:
+        """Per object, up to OUTLINE_POINTS / objects of its world vertices (finite): what
+        the light glyphs keep clear of and a split panel frames."""
+        points = self.renderer.world_points()
+        counts = [len(m.positions) for m in self.renderer.meshes]
+        parts = np.split(points, np.cumsum(counts)[:-1]) if counts else [points]
+        keep = max(1, OUTLINE_POINTS // max(len(parts), 1))
+        return [p[np.isfinite(p).all(axis=1)][::max(1, len(p) // keep)] for p in parts]
 
     # ------------------------------------------------------------ window callbacks
 
@@ -110,7 +126,7 @@ class ViewerController:
         """A key (GLFW token name, e.g. "M", "LEFT_BRACKET") was pressed or auto-repeated."""
         binding = keymap.lookup(key, shift)
         if binding is not None and (binding.repeat or not repeat):
-            self.perform(binding.action)
+            self.perform(binding.command)
 
     def on_drag(self, button: str, dx: float, dy: float, window_height: float) -> None:
         """Mouse moved (window units) with `button` ("left", "right", "middle") held."""
@@ -151,9 +167,9 @@ class ViewerController:
     def has_area(self) -> bool:
         return self.size[0] > 0 and self.size[1] > 0
 
-    def perform(self, action: str) -> None:
-        """Run a key map action, e.g. "mode flat", "shininess -1", "split"."""
-        self.actions.perform(action)
+    def perform(self, command: Command) -> None:
+        """Run a key map command (app/viewer/commands.py), e.g. SetMode("flat")."""
+        self.actions.perform(command)
 
     # ------------------------------------------------------------ what the actions ask (Effects)
 
@@ -214,6 +230,13 @@ class ViewerController:
     def quit(self) -> None:
         self.hooks.close()
 
+    def help_pages(self) -> int:
+        """Pages the key list takes at the window's size (as last placed; 1 before that)."""
+        return max(self.hud.placement.help_pages, 1)
+
+    def scene_samples(self) -> int:
+        return int(self.scene.render.samples)
+
     # ------------------------------------------------------------ messages
 
     def _say(self, text: str) -> None:
@@ -266,8 +289,9 @@ class ViewerController:
         self.timer.tick(now)
         self.status.panels = self._draw_view(screen, now)
         self._maybe_screenshot(screen, "view")
-        if self.state.hud:
-            self.composer.draw_hud(self.renderer, self.state, hud_layout(self, now), self.size,
+        if self.state.hud != "off":
+            self.composer.draw_hud(self.renderer, self.state,
+                                   hud_layout(self.hud_input(now), help_rows()), self.size,
                                    self.orbit.camera)
         self._maybe_screenshot(screen, "hud")
         self.status.frames += 1
@@ -276,12 +300,15 @@ class ViewerController:
 
     def _draw_view(self, screen: moderngl.Framebuffer, now: float) -> list:
         """The 3D view; with auto on (single view), one unit of deciding work first, and the
-        last complete choice drawn (the scene's own mode until there is one)."""
-        if not (self.state.auto and self.state.view == "single"):
+        last complete choice drawn (the scene's own mode until there is one), single-sampled
+        as auto measures it; otherwise with the state's multisampling."""
+        auto = self.state.auto and self.state.view == "single"
+        self.drawn_samples = 0 if auto or self.state.view == "difference" else self.state.samples
+        if not auto:
             if not self.state.auto:
                 self.auto.release()
             return self.composer.draw_view(self.renderer, self.state, screen, self.size,
-                                           self.orbit.camera)
+                                           self.orbit.camera, samples=self.drawn_samples)
         self.auto.update(self.renderer.scene, self.orbit.camera, self.size, now)
         drawn = self.auto.drawing()
         if drawn is None:
@@ -290,6 +317,25 @@ class ViewerController:
         renderer, modes = drawn
         return self.composer.draw_view(renderer, self.state, screen, self.size, self.orbit.camera,
                                        modes)
+
+    def hud_input(self, now: float) -> HudInput:
+        """What the HUD shows this frame, frozen: copies of the state and status, and what
+        the renderer, the timer and auto quality report now."""
+        r, state, status = self.renderer, self.state, self.status
+        ms, fps = self.timer.snapshot(now)
+        panels = tuple(status.panels)
+        keys = [k for m in screen_modes(state, panels)
+                for k in scene_keys(r.scene, r.lights, m, r.options.shaders)]
+        auto = auto_text(self.auto, state.view == "single") if state.auto else None
+        return HudInput(
+            state=replace(state), message=status.message, shader_error=status.shader_error,
+            scene_error=status.scene_error, panels=panels, scene=r.scene,
+            source_name=self.source.path.name, size=self.size, frame_ms=ms, fps=fps,
+            faces=sum(g.face_count for g in r.gpu_meshes),
+            vertices=sum(g.vertex_count for g in r.gpu_meshes),
+            own_normals=tuple(self.own_normals), program_keys=tuple(dict.fromkeys(keys)),
+            shaders=r.options.shaders, programs_live=len(r.programs.programs),
+            compiled=r.programs.compile_count, samples=self.drawn_samples, auto=auto)
 
     def _maybe_screenshot(self, screen: moderngl.Framebuffer, stage: str) -> None:
         if self.shot.stage != stage:
@@ -326,3 +372,13 @@ class ViewerController:
             self.composer.release()
         self.registry.release_all()
         self.renderer.release()
+
+
+def _short_paths(note: str, scene: Scene) -> str:
+    """A note with the scene's mesh paths as their file names (the HUD has little room;
+    stderr keeps the whole note)."""
+    for obj in scene.objects:
+        path = obj.mesh_path()
+        if path is not None:
+            note = note.replace(f"{path}:", f"{path.name}:")
+    return note

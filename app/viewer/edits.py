@@ -9,8 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.geometry.mesh_io import load_mesh_file
 from app.geometry.normals import NO_SPLIT
-from app.scene.contract import Light, Scene
+from app.scene.contract import Light, Scene, SceneObject
 from app.viewer.camera import MIN_POLAR, rotate, unit
 
 SHININESS_STEP = 2 ** 0.25   # four presses double or halve the exponent
@@ -20,16 +21,26 @@ DEFAULT_CREASE = 30.0
 WORLD_UP = np.array([0.0, 1.0, 0.0])
 
 
-@dataclass
+@dataclass(frozen=True)
 class ObjectNormals:
-    """An object's own normal options, restored when the crease override is off."""
+    """An object's own normal options, restored when the crease override is off, and
+    whether they compute its normals (asked to, or `auto` on a file that has none)."""
 
     normals: str
     crease_angle: float
+    computed: bool = False
 
 
 def scene_normals(scene: Scene) -> list[ObjectNormals]:
-    return [ObjectNormals(o.normals, o.crease_angle) for o in scene.objects]
+    """Each object's own options; a mesh file's normals are looked up in its (cached) parse."""
+    return [ObjectNormals(o.normals, o.crease_angle, _computes(o)) for o in scene.objects]
+
+
+def _computes(obj: SceneObject) -> bool:
+    if obj.normals != "auto":
+        return obj.normals == "computed"
+    path = obj.mesh_path()  # a built-in has analytic normals
+    return path is not None and load_mesh_file(path).normals is None
 
 
 def apply_crease(scene: Scene, own: list[ObjectNormals], crease: bool | None,

@@ -2,10 +2,13 @@
 
 A point or spot light is a small ring with a cross at its projected position,
 or an arrow at the view's edge pointing to it when it is outside the view; a
-directional light, which has no position, is an arrow the way its light
-travels, ending short of the scene's centre. Positions are computed on the CPU in
-float64 (the renderer's own Frame), drawn as 1-pixel lines with the overlay
-line program in normalised device coordinates.
+directional light, which has no position, is a short arrow the way its light
+travels on screen, ending just outside the scene: beyond the line that supports
+the projected vertices on the side the light comes from, so it never crosses the
+model's silhouette (unless the model fills the view on that side: then it sits at
+the view's edge). Positions are computed on the CPU in float64 (the renderer's
+own Frame), drawn as 1-pixel lines with the overlay line program in normalised
+device coordinates.
 """
 
 import math
@@ -23,8 +26,11 @@ from app.viewer.overlays import OverlayPrograms, Rect
 
 RING_RADIUS = 6          # pixels
 RING_SEGMENTS = 16
-ARROW_START = 1.0        # the arrow runs from centre - d * (radius * ARROW_START)
-ARROW_END = 0.35         # to centre - d * (radius * ARROW_END)
+ARROW_LENGTH = 36        # pixels: a directional light's arrow
+ARROW_GAP = 6            # pixels between its tip and the scene's supporting line
+MIN_ARROW = 12           # pixels: shorter than this, the arrow moves to the view's edge
+SLIDE_STEP, SLIDES = 24, 6  # pixels: how an arrow slides along the outline off the HUD
+AXIAL = 0.2              # a light travelling within this (sine) of the view axis: from above
 ARROW_HEAD = 7           # pixels
 EDGE_ARROW = 16          # pixels: the arrow at the edge towards a light outside the view
 SELECTED_COLOR = (1.0, 0.85, 0.1, 1.0)
@@ -55,23 +61,19 @@ def project(projection: np.ndarray, eye_point: np.ndarray,
 
 
 def light_glyphs(scene: Scene, camera: Camera, size: tuple[int, int], selected: int,
-                 centre: np.ndarray, radius: float) -> list[Glyph]:
-    """The glyph of each of the scene's lights in a view of `size` pixels; `centre` and
-    `radius` (world) bound the scene, where directional arrows point."""
+                 points: np.ndarray, avoid: tuple[Rect, ...] = ()) -> list[Glyph]:
+    """The glyph of each of the scene's lights in a view of `size` pixels; `points` (world,
+    e.g. a subset of the scene's vertices) outline the scene for the directional arrows,
+    which also keep clear of the `avoid` rects (the HUD's boxes: x, y down, w, h in pixels
+    of the view) where sliding along the outline allows."""
     frame = prepare_frame(scene, camera, size[0] / size[1])
-    eye_centre = (frame.view @ np.append(centre, 1.0))[:3]
+    outline = _projected(frame, points, size)
     glyphs = []
     for i, light in enumerate(scene.lights):
         eye = light_to_eye(light, frame.view, frame.eye_scale)
         color = SELECTED_COLOR if i == selected else LIGHT_COLOR if light.enabled else OFF_COLOR
         if light.type == "directional":
-            reach = radius * frame.eye_scale
-            tail = project(frame.projection,
-                           eye_centre - eye.direction * reach * ARROW_START, size)
-            tip = project(frame.projection,
-                          eye_centre - eye.direction * reach * ARROW_END, size)
-            if tail is not None and tip is not None:
-                glyphs.append(Glyph(i, "arrow", tip, tail, color))
+            glyphs.append(_direction_arrow(i, eye.direction, outline, size, color, avoid))
             continue
         at = project(frame.projection, eye.position, size)
         inset = RING_RADIUS + EDGE_ARROW + 2
@@ -81,6 +83,69 @@ def light_glyphs(scene: Scene, camera: Camera, size: tuple[int, int], selected: 
         elif np.any(eye.position[:2]):  # off the view: an arrow at its edge, pointing to it
             glyphs.append(_edge_arrow(i, eye.position, size, inset, color))
     return glyphs
+
+
+def _projected(frame, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """`points` (world) in pixels of the view (y down), those in front of the eye; the
+    view's centre when none is."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    clip = np.hstack([p, np.ones((len(p), 1))]) @ (frame.projection @ frame.view).T
+    front = clip[:, 3] > 0
+    ndc = clip[front, :2] / clip[front, 3:4]
+    ndc = ndc[np.isfinite(ndc).all(axis=1)]
+    if not len(ndc):
+        return np.array([[size[0] / 2, size[1] / 2]])
+    return np.stack([(ndc[:, 0] + 1) / 2 * size[0], (1 - ndc[:, 1]) / 2 * size[1]], axis=1)
+
+
+def _direction_arrow(i: int, direction: np.ndarray, outline: np.ndarray, size: tuple[int, int],
+                     color: tuple, avoid: tuple[Rect, ...] = ()) -> Glyph:
+    """An arrow along a directional light's on-screen travel, from the side it comes from,
+    its tip ARROW_GAP beyond the outline's supporting line on that side (slid along that
+    line, by up to SLIDES steps either way, to keep clear of `avoid`)."""
+    travel = np.array([direction[0], -direction[1]], dtype=np.float64)  # screen: y down
+    length = float(np.linalg.norm(travel))
+    travel = travel / length if length > AXIAL else np.array([0.0, 1.0])
+    source = -travel  # the side the light comes from
+    centre = (outline.min(axis=0) + outline.max(axis=0)) / 2
+    reach = float((outline @ source).max() - centre @ source)  # to the supporting line
+    base = centre + source * (reach + ARROW_GAP)
+    across = np.array([-source[1], source[0]])
+    first: Glyph | None = None  # the unslid arrow, when nothing is clear
+    for slide in (0, *[k * SLIDE_STEP * sign for k in range(1, SLIDES + 1) for sign in (1, -1)]):
+        tip = base + across * slide
+        room = _room(tip, source, size)
+        if room < MIN_ARROW:
+            continue
+        glyph = Glyph(i, "arrow", tuple(tip), tuple(tip + source * min(ARROW_LENGTH, room)), color)
+        if not any(_meets(glyph, rect) for rect in avoid):
+            return glyph
+        first = first or glyph
+    if first is not None:
+        return first
+    # the scene fills the view on that side: an arrow at its edge
+    middle = np.array(size, dtype=np.float64) / 2
+    tail = middle + source * _room(middle, source, size)
+    return Glyph(i, "arrow", tuple(tail + travel * EDGE_ARROW), tuple(tail), color)
+
+
+def _meets(glyph: Glyph, rect: Rect) -> bool:
+    """Whether the glyph's lines (bounding box, ARROW_HEAD spare) touch a y-down rect."""
+    points = np.array([p for seg in glyph_segments(glyph) for p in seg])
+    (x0, y0), (x1, y1) = points.min(axis=0) - ARROW_HEAD, points.max(axis=0) + ARROW_HEAD
+    rx, ry, rw, rh = rect
+    return x0 < rx + rw and rx < x1 and y0 < ry + rh and ry < y1
+
+
+def _room(start: np.ndarray, direction: np.ndarray, size: tuple[int, int]) -> float:
+    """How far from `start` along `direction` stays inside the view (1 pixel in); negative
+    when `start` is outside it."""
+    lo, hi = np.array([1.0, 1.0]), np.array(size, dtype=np.float64) - 1
+    if not ((start >= lo) & (start <= hi)).all():
+        return -1.0
+    limits = [((hi[k] if direction[k] > 0 else lo[k]) - start[k]) / direction[k]
+              for k in range(2) if abs(direction[k]) > 1e-12]
+    return float(min(limits)) if limits else float("inf")
 
 
 def _edge_arrow(i: int, eye_position: np.ndarray, size: tuple[int, int], inset: float,

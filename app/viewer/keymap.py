@@ -10,49 +10,56 @@ matches with or without it unless a shift binding of the same key exists.
 
 from dataclasses import dataclass
 
+from app.viewer import commands as c
+
 
 @dataclass(frozen=True)
 class Binding:
-    """Keys that trigger one action, and the line shown in the help overlay."""
+    """Keys that trigger one command, and the line shown in the help overlay."""
 
     keys: tuple[str, ...]
-    action: str           # an app/viewer/actions.py action name, optionally "name argument"
+    command: c.Command    # what app/viewer/actions.py performs
     label: str            # how the keys are written for people
     help: str
     repeat: bool = False  # also fires on key auto-repeat (adjustments, not toggles)
 
 
 KEYMAP: tuple[Binding, ...] = (
-    Binding(("1", "KP_1", "F"), "mode flat", "1 / F", "flat shading (lighting once per face)"),
-    Binding(("2", "KP_2", "G"), "mode gouraud", "2 / G", "Gouraud shading (once per vertex)"),
-    Binding(("3", "KP_3", "P"), "mode phong", "3 / P", "Phong shading (once per fragment)"),
-    Binding(("M", "TAB"), "cycle_mode", "M / Tab", "cycle flat -> Gouraud -> Phong"),
-    Binding(("A",), "auto", "A", "auto: per object mode and detail within the frame budget "
+    Binding(("1", "KP_1", "F"), c.SetMode("flat"), "1 / F", "flat shading (lighting once per face)"),
+    Binding(("2", "KP_2", "G"), c.SetMode("gouraud"), "2 / G", "Gouraud shading (once per vertex)"),
+    Binding(("3", "KP_3", "P"), c.SetMode("phong"), "3 / P", "Phong shading (once per fragment)"),
+    Binding(("M", "TAB"), c.CycleMode(), "M / Tab", "cycle flat -> Gouraud -> Phong"),
+    Binding(("A",), c.ToggleAuto(), "A", "auto: per object mode and detail within the frame budget "
             "while moving, the error budget when still"),
-    Binding(("B",), "split", "B", "split view: the three modes side by side"),
-    Binding(("D",), "difference", "D", "difference view: |mode - Phong| as a heat map"),
-    Binding(("N",), "normals", "N", "normals: off / vertex / face / both"),
-    Binding(("W",), "wireframe", "W", "wireframe overlay"),
-    Binding(("C",), "crease", "C", "normals: the file's / split at the crease angle / smooth, no split"),
-    Binding(("LEFT_BRACKET",), "crease_angle -5", "[", "crease angle down 5 degrees (and split at it)", True),
-    Binding(("RIGHT_BRACKET",), "crease_angle 5", "]", "crease angle up 5 degrees (and split at it)", True),
-    Binding(("EQUAL", "KP_ADD"), "shininess 1", "+", "shininess up (all materials)", True),
-    Binding(("MINUS", "KP_SUBTRACT"), "shininess -1", "-", "shininess down", True),
-    Binding(("L",), "next_light", "L", "select the next light"),
-    Binding(("LEFT",), "move_light yaw -1", "Left", "swing the selected light left", True),
-    Binding(("RIGHT",), "move_light yaw 1", "Right", "swing the selected light right", True),
-    Binding(("UP",), "move_light pitch 1", "Up", "swing the selected light up", True),
-    Binding(("DOWN",), "move_light pitch -1", "Down", "swing the selected light down", True),
-    Binding(("O",), "toggle_light", "O", "selected light on / off"),
-    Binding(("S",), "screenshot", "S", "screenshot of the 3D view (no HUD) to a new PNG"),
-    Binding(("shift+S",), "screenshot hud", "Shift+S", "screenshot of the window, HUD included"),
-    Binding(("E",), "save_scene", "E", "save the view (camera, lights, scene) as a new TOML"),
-    Binding(("R",), "reset_camera", "R", "reset the camera"),
-    Binding(("V",), "vsync", "V", "vsync on / off"),
-    Binding(("H", "F1"), "help", "H / F1", "show / hide this help"),
-    Binding(("U",), "hud", "U", "show / hide the HUD"),
-    Binding(("F12",), "debug_stats", "F12", "print debug counters (GL objects, memory) as JSON"),
-    Binding(("ESCAPE", "Q"), "quit", "Esc / Q", "quit"),
+    Binding(("B",), c.ToggleView("split"), "B", "split view: flat, Gouraud and Phong side by side"),
+    Binding(("D",), c.ToggleView("difference"), "D", "difference view: |mode - Phong| as a heat "
+            "map (1 / 2 pick the mode compared)"),
+    Binding(("N",), c.CycleNormals(), "N", "normals: off / vertex / face / both (a spaced subset)"),
+    Binding(("W",), c.ToggleWireframe(), "W", "wireframe overlay"),
+    Binding(("C",), c.CycleCrease(), "C", "normals: the file's / split at the crease angle / "
+            "smooth, no split"),
+    Binding(("LEFT_BRACKET",), c.ChangeCreaseAngle(-5), "[",
+            "crease angle down 5 degrees (and split at it)", True),
+    Binding(("RIGHT_BRACKET",), c.ChangeCreaseAngle(5), "]",
+            "crease angle up 5 degrees (and split at it)", True),
+    Binding(("EQUAL", "KP_ADD"), c.ChangeShininess(1), "+", "shininess up (all materials)", True),
+    Binding(("MINUS", "KP_SUBTRACT"), c.ChangeShininess(-1), "-", "shininess down", True),
+    Binding(("L",), c.NextLight(), "L", "select the next light"),
+    Binding(("LEFT",), c.MoveLight("yaw", -1), "Left", "swing the selected light left", True),
+    Binding(("RIGHT",), c.MoveLight("yaw", 1), "Right", "swing the selected light right", True),
+    Binding(("UP",), c.MoveLight("pitch", 1), "Up", "swing the selected light up", True),
+    Binding(("DOWN",), c.MoveLight("pitch", -1), "Down", "swing the selected light down", True),
+    Binding(("O",), c.ToggleLight(), "O", "selected light on / off"),
+    Binding(("X",), c.ToggleMultisampling(), "X", "anti-aliasing (multisampling) on / off"),
+    Binding(("S",), c.Screenshot(), "S", "screenshot of the 3D view (no HUD) to a new PNG"),
+    Binding(("shift+S",), c.Screenshot(hud=True), "Shift+S", "screenshot of the window, HUD included"),
+    Binding(("E",), c.SaveScene(), "E", "save the view (camera, lights, scene) as a new TOML"),
+    Binding(("R",), c.ResetCamera(), "R", "reset the camera"),
+    Binding(("V",), c.ToggleVsync(), "V", "vsync on / off"),
+    Binding(("H", "F1"), c.Help(), "H / F1", "this help; again: its next page, then hide it"),
+    Binding(("U",), c.CycleHud(), "U", "HUD: compact (one or two lines) / full panel / off"),
+    Binding(("F12",), c.DebugStats(), "F12", "print debug counters (GL objects, memory) as JSON"),
+    Binding(("ESCAPE", "Q"), c.Quit(), "Esc / Q", "quit"),
 )
 
 MOUSE_HELP: tuple[tuple[str, str], ...] = (
@@ -83,9 +90,9 @@ def lookup(key: str, shift: bool = False) -> Binding | None:
 
 
 def help_lines() -> list[str]:
-    """The key and mouse map as "keys<TAB>what" lines (the HUD aligns the columns)."""
-    lines = ["keys\t(H / F1 hides this)"]
-    lines += [f"{b.label}\t{b.help}" for b in KEYMAP]
+    """The key and mouse map as "keys<TAB>what" lines (the HUD aligns the columns and adds
+    a title line with the page)."""
+    lines = [f"{b.label}\t{b.help}" for b in KEYMAP]
     return lines + [""] + [f"{m}\t{h}" for m, h in MOUSE_HELP]
 
 

@@ -11,7 +11,10 @@ from pathlib import Path
 
 from app.adaptive.choose import DEFAULT_BUDGET, check_budget, check_frame_budget
 from app.argparsing import ArgumentParser, size_arg
+from app.errors import ShadelabError
 from app.scene.contract import MODES, UP_AXES
+
+HUD_CHOICES = ("compact", "full", "off")  # app/viewer/state.py HUD_LEVELS, what U cycles
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
 DEFAULT_FRAME_BUDGET = 33.0  # ms: auto's budget while the camera moves (30 fps)
@@ -23,18 +26,21 @@ class ViewerOptions:
     mode: str | None = None               # starting mode (default: the scene's)
     screenshot_dir: Path | None = None    # default: $SHADELAB_SCREENSHOT_DIR, else the cwd
     vsync: bool = True
-    hud: bool = True
+    hud: str = "compact"                  # one of HUD_CHOICES
+    samples: int | None = None            # multisampling of the view (default: the scene's)
     shader_dir: Path | None = None        # default: the bundled shaders/
     script: Path | None = None            # debug: actions to play (see app/viewer/script.py)
     poll_interval: float = 0.25           # seconds between hot-reload checks
-    up: str | None = None                 # a mesh file's up axis (default: y)
+    up: str | None = None                 # a mesh file's up axis (default: its format's)
     budget: float = DEFAULT_BUDGET        # A, camera still: mean ꟻLIP per object
     frame_budget: float = DEFAULT_FRAME_BUDGET  # A, camera moving: milliseconds
 
     def check(self) -> None:
-        """Refuse bad budgets (one-line ShadelabError) before any window opens."""
+        """Refuse bad budgets or HUD levels (one-line ShadelabError) before any window opens."""
         check_budget(self.budget)
         check_frame_budget(self.frame_budget)
+        if self.hud not in HUD_CHOICES:
+            raise ShadelabError(f"--hud: expected one of {', '.join(HUD_CHOICES)}, got {self.hud!r}")
 
     def screenshots(self) -> Path:
         if self.screenshot_dir is not None:
@@ -50,13 +56,20 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"folder for S screenshots (default: ${SCREENSHOT_DIR_ENV} or .)")
     parser.add_argument("--no-vsync", dest="vsync", action="store_false",
                         help="start with vsync off (V toggles it)")
-    parser.add_argument("--hud", action=argparse.BooleanOptionalAction, default=True,
-                        help="show the HUD (U toggles it; default: on)")
+    parser.add_argument("--hud", nargs="?", choices=HUD_CHOICES, const="compact",
+                        default="compact",
+                        help="the HUD to start with: compact (one or two lines, the default), "
+                             "full (the whole panel) or off; U cycles them")
+    parser.add_argument("--no-hud", dest="hud", action="store_const", const="off",
+                        help="start with the HUD off (the same as --hud off)")
+    parser.add_argument("--samples", type=int, choices=(0, 2, 4), metavar="N",
+                        help="multisampling of the view: 0 (off), 2 or 4 (default: the scene's "
+                             "render.samples; X toggles it)")
     parser.add_argument("--shader-dir", type=Path,
                         help="GLSL folder to load and watch (default: the bundled shaders)")
     parser.add_argument("--up", choices=UP_AXES,
-                        help="a mesh file's up axis, turned to point up (default: y; e.g. z for "
-                             "CAD and Blender exports)")
+                        help="a mesh file's up axis, turned to point up (default: the format's "
+                             "convention: z for STL, y for glTF and the others)")
     parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET,
                         help=f"auto (A), camera still: mean ꟻLIP per object (default {DEFAULT_BUDGET:g})")
     parser.add_argument("--frame-budget", type=float, default=DEFAULT_FRAME_BUDGET, metavar="MS",
@@ -68,7 +81,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
 
 def options_from_args(args: argparse.Namespace) -> ViewerOptions:
     return ViewerOptions(size=args.size, mode=args.mode, screenshot_dir=args.screenshot_dir,
-                         vsync=args.vsync, hud=args.hud, shader_dir=args.shader_dir,
+                         vsync=args.vsync, hud=args.hud, samples=args.samples,
+                         shader_dir=args.shader_dir,
                          script=args.script, poll_interval=args.poll_interval,
                          up=args.up, budget=args.budget, frame_budget=args.frame_budget)
 

@@ -46,21 +46,62 @@ Rect = tuple[int, int, int, int]  # x, y (bottom-left, GL window pixels), width,
 
 
 def split_rects(width: int, height: int, gap: int = SPLIT_GAP) -> list[Rect]:
-    """Three side-by-side panels filling the window, `gap` pixels apart.
+    """The split view's three panels (flat, Gouraud, Phong) in a 2 x 2 grid of the window,
+    `gap` pixels apart: flat and Gouraud on top, Phong bottom-left; the fourth cell,
+    bottom-right, is the HUD's (`info_rect`). A cell of the window's own shape shows the
+    window's view at half its size, larger than a third of the width each would.
 
-    Widths differ by at most one pixel; in a window narrower than the gaps
-    the gaps go first, and panels can be 0 wide (the caller skips them).
+    Cells differ by at most one pixel; in a window too small for the gaps they go, and a
+    cell can be 0 wide or high (the caller skips it).
     """
-    if width - 2 * gap < 3:
-        gap = 0
-    usable = max(width - 2 * gap, 0)
-    base, extra = divmod(usable, 3)
-    rects, x = [], 0
-    for i in range(3):
-        w = base + (1 if i < extra else 0)
-        rects.append((x, 0, w, height))
-        x += w + gap
-    return rects
+    return _grid(width, height, gap)[:3]
+
+
+def info_rect(width: int, height: int, gap: int = SPLIT_GAP) -> Rect:
+    """The split view's fourth cell (bottom-right), where its HUD goes."""
+    return _grid(width, height, gap)[3]
+
+
+def _grid(width: int, height: int, gap: int) -> list[Rect]:
+    gx = gap if width - gap >= 2 else 0
+    gy = gap if height - gap >= 2 else 0
+    left, bottom = (max(width - gx, 0) + 1) // 2, max(height - gy, 0) // 2
+    right, top = max(width - gx - left, 0), max(height - gy - bottom, 0)
+    upper = bottom + gy  # GL rects: y from the window's bottom
+    return [(0, upper, left, top), (left + gx, upper, right, top), (0, 0, left, bottom),
+            (left + gx, 0, right, bottom)]
+
+
+class MultisampleTarget:
+    """A multisampled colour + depth framebuffer of the window's size: the 3D view is drawn
+    here and resolved into the window, which stays single-sampled (the HUD's text is drawn
+    after, pixel-exact). Allocated on first use and when the size or sample count changes."""
+
+    def __init__(self, ctx: moderngl.Context, registry: GLRegistry) -> None:
+        self.ctx, self.registry = ctx, registry
+        self.key: tuple | None = None
+        self._objects: list = []
+        self.fbo: moderngl.Framebuffer | None = None
+
+    def bind(self, size: tuple[int, int], samples: int) -> moderngl.Framebuffer:
+        if self.key != (tuple(size), samples):
+            self.release()
+            color = self.registry.track(self.ctx.renderbuffer(size, 4, samples=samples))
+            depth = self.registry.track(self.ctx.depth_renderbuffer(size, samples=samples))
+            self.fbo = self.registry.track(self.ctx.framebuffer([color], depth))
+            self._objects, self.key = [self.fbo, color, depth], (tuple(size), samples)
+        self.fbo.use()
+        return self.fbo
+
+    def resolve(self, screen: moderngl.Framebuffer) -> None:
+        """Average the samples into `screen` (same size) and bind it."""
+        self.ctx.copy_framebuffer(screen, self.fbo)
+        screen.use()
+
+    def release(self) -> None:
+        for obj in self._objects:
+            self.registry.release(obj)
+        self._objects, self.fbo, self.key = [], None, None
 
 
 def overlay_spec(name: str) -> ProgramSpec:

@@ -9,6 +9,9 @@ from dataclasses import dataclass, field
 from app.render.renderer import DrawStats
 from app.viewer import edits
 
+HUD_LEVELS = ("compact", "full", "off")  # what U cycles through
+MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
+
 
 @dataclass
 class ViewState:
@@ -18,8 +21,9 @@ class ViewState:
     view: str = "single"          # single | split | difference
     normals: str = "off"          # one of overlays.NORMALS_MODES
     wireframe: bool = False
-    help: bool = False
-    hud: bool = True
+    help: int = 0                 # the key list's page shown (1, 2, ...); 0: hidden
+    hud: str = "compact"          # one of HUD_LEVELS
+    samples: int = 0              # multisampling of the 3D view (0: single sample)
     crease: bool | None = None    # None: the scene's own normal options
     crease_angle: float = edits.DEFAULT_CREASE
     light: int = 0                # selected light
@@ -31,7 +35,7 @@ class ViewState:
 class ViewStatus:
     """What the viewer reports: messages for the HUD, and the last frame's draws."""
 
-    message: str = ""             # last screenshot path or error
+    message: str = ""             # what happened last: a key's change, a screenshot, a note, an error
     shader_error: str = ""
     scene_error: str = ""
     frames: int = 0

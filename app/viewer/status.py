@@ -1,136 +1,171 @@
-"""The HUD's text: mode, timing, geometry, lighting cost, light, material, messages."""
+"""The HUD's text: what a frame's `HudInput` says, as the compact lines or the full panel.
 
-from dataclasses import replace
-from typing import Any, Protocol
+The controller builds one frozen `HudInput` per frame (`ViewerController.hud_input`);
+everything here is a pure function of it, so the text can be tested without a window.
+"""
+
+from dataclasses import dataclass, replace
 
 from app.geometry.normals import NO_SPLIT
-from app.render.renderer import DrawStats
-from app.render.variants import ProgramKey, scene_keys
+from app.render.request import DrawStats
+from app.render.variants import ProgramKey
+from app.scene.contract import Scene
 from app.viewer import keymap
+from app.viewer.auto import AutoText
 from app.viewer.edits import ObjectNormals
 from app.viewer.hud import count, vec
 from app.viewer.layout import HudLayout
-from app.viewer.overlays import DIFFERENCE_GAIN, split_rects
+from app.viewer.overlays import DIFFERENCE_GAIN, info_rect, split_rects
+from app.viewer.state import MODE_NAMES, ViewState
 from app.viewer.text import ERROR_PREFIX
 
+PHONG_DIFFERENCE = ("|Phong - Phong| is 0 everywhere (black): press 1 (flat) or 2 (Gouraud) "
+                    "to see where that mode differs from Phong")
 
-class HudSource(Protocol):
-    """What the HUD reads from the viewer (the controller), without importing it."""
 
-    state: Any
-    status: Any
-    renderer: Any
-    hud: Any
-    timer: Any
-    source: Any
-    own_normals: list[ObjectNormals]
+@dataclass(frozen=True)
+class HudInput:
+    """Everything the HUD shows in one frame, copied or computed by the controller.
+
+    `state` is a copy of the view state; `scene` is the scene drawn (read only);
+    `program_keys` are those of the modes on screen; `samples` is the multisampling the
+    view was drawn with; `auto` is auto quality's text (app/viewer/auto.py), None when off.
+    """
+
+    state: ViewState
+    message: str
+    shader_error: str
+    scene_error: str
+    panels: tuple[DrawStats, ...]
+    scene: Scene
+    source_name: str
     size: tuple[int, int]
-    auto: Any
+    frame_ms: float
+    fps: float
+    faces: int
+    vertices: int
+    own_normals: tuple[ObjectNormals, ...]
+    program_keys: tuple[ProgramKey, ...]
+    shaders: str
+    programs_live: int
+    compiled: int
+    samples: int
+    auto: AutoText | None = None
 
-MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
-AUTO_OBJECTS = 4  # per-object lines of auto's choice; more objects are counted, not listed
 
-
-def hud_layout(c: HudSource, now: float) -> HudLayout:
+def hud_layout(h: HudInput, help_rows: list[str] | None = None) -> HudLayout:
     """Everything the HUD shows this frame; app/viewer/layout.py places it."""
-    status = status_lines(c, now)
-    brief = [status[0], *auto_lines(c), *message_lines(c.status)]
-    layout = HudLayout(status=status, brief=brief,
-                       help=keymap.help_lines() if c.state.help else None)
-    if c.state.view == "split":
-        layout.labels = [(_panel_label(s), r) for s, r in zip(c.status.panels, split_rects(*c.size),
-                                                              strict=False)]
-    if c.state.view == "difference":
-        layout.legend_text = f"|{c.state.mode} - Phong|: 0 .. {1 / DIFFERENCE_GAIN:g}+"
+    state = h.state
+    brief = compact_lines(h)
+    full = state.hud == "full"
+    layout = HudLayout(status=status_lines(h) if full else brief, brief=brief, compact=not full,
+                       help=help_rows if state.help else None, help_page=state.help)
+    if state.view == "split" and not state.help:  # each panel's mode; the rest in the 4th cell
+        layout.labels = [(MODE_NAMES[s.mode], r) for s, r in zip(h.panels, split_rects(*h.size),
+                                                                 strict=False)]
+        layout.status_area = info_rect(*h.size)
+        layout.split_summary = [_panel_line(s) for s in h.panels]
+    if state.view == "difference":
+        layout.legend_text = (f"|{MODE_NAMES[state.mode]} - Phong| per pixel: "
+                              f"0 .. {1 / DIFFERENCE_GAIN:g}+   (1 / 2 / 3 pick the mode)")
+        if state.mode == "phong":
+            layout.notice = PHONG_DIFFERENCE
     return layout
 
 
-def _panel_label(stats: DrawStats) -> str:
-    return f"{MODE_NAMES[stats.mode]}: {count(stats.evaluations)} per {stats.per}"
+def help_rows() -> list[str]:
+    """The key list the help overlay pages through."""
+    return keymap.help_lines()
 
 
-def status_lines(c: HudSource, now: float) -> list[str]:
-    state, status = c.state, c.status
-    ms, fps = c.timer.snapshot(now)
+def _panel_line(stats: DrawStats) -> str:
+    return f"{MODE_NAMES[stats.mode]}: {count(stats.evaluations)} lighting evaluations, one per {stats.per}"
+
+
+def mode_title(h: HudInput) -> str:
+    """PHONG, AUTO, ... and the view when it is not the single one."""
+    state = h.state
     mode = "AUTO" if state.auto and state.view == "single" else MODE_NAMES[state.mode].upper()
+    return mode if state.view == "single" else f"{mode} {state.view}"
+
+
+def compact_lines(h: HudInput) -> list[str]:
+    """The default HUD: the mode and frame time, and one line of what happened last (an
+    error first, then auto's state while it is on, then the last change or message)."""
+    aa = f"   {h.samples}x AA" if h.samples else ""
+    first = f"{mode_title(h)}   {h.frame_ms:.1f} ms  {h.fps:.0f} fps{aa}   H keys   U more"
+    second = _second_line(h)
+    return [first, second] if second else [first]
+
+
+def _second_line(h: HudInput) -> str:
+    if h.shader_error:
+        return f"{ERROR_PREFIX}shader error (last good kept): {h.shader_error}"
+    if h.scene_error:
+        return f"{ERROR_PREFIX}scene error (last good kept): {h.scene_error}"
+    if h.state.view == "difference" and h.state.mode == "phong":
+        return "difference against Phong: 1 / 2 pick flat or Gouraud"
+    if h.auto is not None:
+        return h.auto.summary[-1] if h.auto.summary[-1].startswith(ERROR_PREFIX) \
+            else h.auto.summary[0]
+    return message_lines(h)[0] if h.message else ""
+
+
+def status_lines(h: HudInput) -> list[str]:
+    """The full panel (U): mode, timing, auto, geometry, lighting cost, light, material,
+    normals, programs, messages."""
+    state = h.state
+    aa = f"{h.samples}x" if h.samples else "off"
     lines = [
-        f"{mode} ({state.view} view)   {ms:.1f} ms/frame (median 1 s)"
-        f"   {fps:.0f} fps   vsync {_on(state.vsync)}   H: keys",
-        *auto_lines(c),
-        _geometry_line(c),
-        _lighting_cost_line(status.panels),
-        _light_line(c),
-        *_material_lines(c.renderer.scene),
-        _normals_line(c),
-        f"{program_key_line(c)}   ({len(c.renderer.programs.programs)} programs live, "
-        f"{c.renderer.programs.compile_count} compiled; mode switches compile nothing)",
+        f"{mode_title(h)} ({state.view} view)   {h.frame_ms:.1f} ms/frame (median 1 s)"
+        f"   {h.fps:.0f} fps   vsync {_on(state.vsync)}   anti-aliasing {aa} (X)   H: keys",
+        *auto_lines(h),
+        _geometry_line(h),
+        _lighting_cost_line(list(h.panels)),
+        _light_line(h),
+        *_material_lines(h.scene),
+        _normals_line(h),
+        f"{program_key_line(h)}   ({h.programs_live} programs live, "
+        f"{h.compiled} compiled; mode switches compile nothing)",
     ]
-    return lines + message_lines(status)
+    return lines + message_lines(h)
 
 
-def auto_lines(c: HudSource) -> list[str]:
-    """With A on: the budget in force, the work in progress, and per object the mode, level,
-    faces, predicted ꟻLIP and predicted ms of the choice drawn (app/viewer/auto.py)."""
-    if not c.state.auto:
+def auto_lines(h: HudInput) -> list[str]:
+    """With A on: auto's summary (two lines at most) and a line per object's choice."""
+    if h.auto is None:
         return []
-    if c.state.view != "single":
-        return ["auto (A): paused (single view only)"]
-    a = c.auto
-    budget = (f"frame budget {a.frame_budget:g} ms (moving)" if a.moving
-              else f"FLIP budget {a.budget:g} (still)")
-    d = a.decision
-    drawn = f", {d.budget['kind']} choice {d.predicted_frame_ms:.1f} ms" if d else ", no choice yet"
-    if d is not None and a.deciding:  # the lines below are the last choice, not this view's
-        drawn = f", drawing the last {d.budget['kind']} choice ({d.predicted_frame_ms:.1f} ms)"
-    work = ""
-    if a.deciding:
-        last = a.steps[-1] if a.steps else None
-        work = f", deciding: step {len(a.steps)}" + (f" {last.kind} {last.ms:.0f} ms" if last else "")
-    lines = [f"auto (A): {budget}{drawn}{work}"]
-    if d is not None:
-        lines += [_choice_line(ch) for ch in d.choices[:AUTO_OBJECTS]]
-        if len(d.choices) > AUTO_OBJECTS:
-            lines.append(f"  ... {len(d.choices) - AUTO_OBJECTS} more objects")
-    if a.message:
-        lines.append(ERROR_PREFIX + a.message)
-    return lines
+    return [*h.auto.summary, *h.auto.details]
 
 
-def _choice_line(ch: Any) -> str:
-    over = "" if ch.within_budget else " over budget"
-    return (f"  {ch.object} {ch.mesh.split('/')[-1]}: {MODE_NAMES[ch.mode]}, {ch.lod}, "
-            f"{count(ch.faces)} f, FLIP {ch.predicted_error:.3f}, {ch.predicted_ms:.1f} ms{over}")
-
-
-def message_lines(status: Any) -> list[str]:
+def message_lines(h: HudInput) -> list[str]:
     """The last message and any shader or scene error (kept when room is short)."""
     lines = []
-    if status.message:
-        lines.append((ERROR_PREFIX if status.message.startswith("error") else "") + status.message)
-    if status.shader_error:
-        lines.append(f"{ERROR_PREFIX}shader error (last good program kept): {status.shader_error}")
-    if status.scene_error:
-        lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {status.scene_error}")
+    if h.message:
+        lines.append((ERROR_PREFIX if h.message.startswith("error") else "") + h.message)
+    if h.shader_error:
+        lines.append(f"{ERROR_PREFIX}shader error (last good program kept): {h.shader_error}")
+    if h.scene_error:
+        lines.append(f"{ERROR_PREFIX}scene error (last good scene kept): {h.scene_error}")
     return lines
 
 
-def program_key_line(c: HudSource) -> str:
-    """The cache key (app/render/variants.py) of each program the view draws with.
-
-    Keys are those of the modes on screen: the current one, all three in the
-    split view, the current one and Phong in the difference view. The label
-    names what the program models: `phong 1d 1p 0s att spec 2-sided float32`.
-    """
-    renderer = c.renderer
-    modes = list(dict.fromkeys(m for s in c.status.panels for m in s.mode.split(","))) \
-        or [c.state.mode]  # an auto draw's stats name its modes "flat,phong"
-    if c.state.view == "difference" and "phong" not in modes:
-        modes.append("phong")
-    keys = [key for mode in modes for key in scene_keys(renderer.scene, renderer.lights, mode,
-                                                          renderer.options.shaders)]
+def program_key_line(h: HudInput) -> str:
+    """The cache key (app/render/variants.py) of each program the view draws with, named
+    for what it models: `phong 1d 1p 0s att spec 2-sided float32`."""
+    keys = list(h.program_keys)
     if len(keys) == 1:
-        return f"program key ({renderer.options.shaders}): {keys[0].label}"
-    return f"program keys ({renderer.options.shaders}): " + " | ".join(_grouped_labels(keys))
+        return f"program key ({h.shaders}): {keys[0].label}"
+    return f"program keys ({h.shaders}): " + " | ".join(_grouped_labels(keys))
+
+
+def screen_modes(state: ViewState, panels: tuple[DrawStats, ...]) -> list[str]:
+    """The modes on screen: the current one, all three in the split view, the current one
+    and Phong in the difference view (an auto draw's stats name its modes "flat,phong")."""
+    modes = list(dict.fromkeys(m for s in panels for m in s.mode.split(","))) or [state.mode]
+    if state.view == "difference" and "phong" not in modes:
+        modes.append("phong")
+    return modes
 
 
 def _grouped_labels(keys: list[ProgramKey]) -> list[str]:
@@ -156,13 +191,11 @@ def _on(flag: bool) -> str:
     return "on" if flag else "off"
 
 
-def _geometry_line(c: HudSource) -> str:
-    faces = sum(g.face_count for g in c.renderer.gpu_meshes)
-    vertices = sum(g.vertex_count for g in c.renderer.gpu_meshes)
-    fragments = max((s.fragments for s in c.status.panels), default=0)
+def _geometry_line(h: HudInput) -> str:
+    fragments = max((s.fragments for s in h.panels), default=0)
     covered = f", {count(fragments)} covered fragments" if fragments else ""
-    return (f"{c.source.path.name}: {len(c.renderer.gpu_meshes)} objects, {count(faces)} faces, "
-            f"{count(vertices)} vertices{covered}")
+    return (f"{h.source_name}: {len(h.scene.objects)} objects, {count(h.faces)} faces, "
+            f"{count(h.vertices)} vertices{covered}")
 
 
 def _lighting_cost_line(panels: list[DrawStats]) -> str:
@@ -176,11 +209,11 @@ def _lighting_cost_line(panels: list[DrawStats]) -> str:
         f"{MODE_NAMES[s.mode]} {count(s.evaluations)}/{s.per}" for s in panels)
 
 
-def _light_line(c: HudSource) -> str:
-    lights = c.renderer.scene.lights
+def _light_line(h: HudInput) -> str:
+    lights = h.scene.lights
     if not lights:
         return "light: headlight (the scene has none)"
-    i = c.state.light % len(lights)
+    i = h.state.light % len(lights)
     light = lights[i]
     where = (f"dir {vec(light.direction)}" if light.type == "directional"
              else f"at {vec(light.position, 1)}")
@@ -188,7 +221,7 @@ def _light_line(c: HudSource) -> str:
             f"({light.space}), diffuse {vec(light.diffuse)}")
 
 
-def _material_lines(scene) -> list[str]:
+def _material_lines(scene: Scene) -> list[str]:
     first = scene.objects[0]
     m = first.material
     shininess = " ".join(f"{o.material.shininess:.0f}" for o in scene.objects[:8])
@@ -198,20 +231,24 @@ def _material_lines(scene) -> list[str]:
             f"shininess n (+/-): {shininess}{more}"]
 
 
-def _normals_line(c: HudSource) -> str:
-    state = c.state
-    return (f"normals (C): {crease_text(state.crease, state.crease_angle, c.own_normals)}   "
-            f"show normals: {state.normals} (N)   wireframe: {_on(state.wireframe)} (W)")
+def _normals_line(h: HudInput) -> str:
+    state = h.state
+    return (f"normals (C): {crease_text(state.crease, state.crease_angle, list(h.own_normals))}"
+            f"   show normals: {state.normals} (N)   wireframe: {_on(state.wireframe)} (W)")
 
 
 def crease_text(crease: bool | None, angle: float, own: list[ObjectNormals]) -> str:
-    """The three states of C in plain words, with the angle in use."""
+    """The three states of C in plain words, with the angle in use. With the scene's own
+    options, normals a file does not have are named as computed, not as the file's."""
     if crease is None:
-        angles = sorted({o.crease_angle for o in own if o.normals == "computed"})
-        if not angles:
+        computed = [o for o in own if o.computed]
+        if not computed:
             return "the file's normals"
+        angles = sorted({o.crease_angle for o in computed})
         split = "smooth" if angles == [NO_SPLIT] else "split at " + "/".join(
             f"{a:g}" for a in angles) + " degrees"
+        if len(computed) == len(own) and not any(o.normals == "computed" for o in own):
+            return f"computed, {split} (the file has none)"
         return f"the file's normals (computed ones {split})"
     if crease:
         return f"split at {angle:g} degrees ([ ] change it)"

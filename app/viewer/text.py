@@ -117,6 +117,23 @@ def wrap(line: str, font_px: int, width: int) -> tuple[str, ...]:
     return tuple(prefix + p for line_ in out for p in _break_word(line_, font_px, room))
 
 
+def ellipsize(line: str, font_px: int, width: int) -> str:
+    """`line` cut at the end, with "...", so that its panel is at most `width` pixels wide
+    (unchanged when it fits; an error stays an error)."""
+    if _panel_size((line,), font_px)[0] <= width:
+        return line
+    prefix = ERROR_PREFIX if line.startswith(ERROR_PREFIX) else ""
+    text = line.removeprefix(prefix)
+    lo, hi = 0, len(text)
+    while lo < hi:  # the longest head that fits with the dots
+        mid = (lo + hi + 1) // 2
+        if _panel_size((prefix + text[:mid].rstrip() + "...",), font_px)[0] <= width:
+            lo = mid
+        else:
+            hi = mid - 1
+    return prefix + text[:lo].rstrip() + "..."
+
+
 def _most_words(words: list[str], indent: str, font_px: int, room: int) -> int:
     """How many leading words fit on one line (at least one: `_break_word` cuts it)."""
     lo, hi = 1, len(words)

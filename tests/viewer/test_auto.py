@@ -24,6 +24,7 @@ from app.render.request import DrawRequest
 from app.scene.parse import load_scene
 from app.viewer import main as viewer_main
 from app.viewer.auto import STILL_AFTER
+from app.viewer.commands import ChangeShininess
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
 from app.viewer.status import status_lines
@@ -254,12 +255,12 @@ def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_pat
     scene = tmp_path / "two.toml"
     scene.write_text(TWO_OBJECTS)
     # a wide slice: the decision in few frames (at 640x480 a frame of units is a ꟻLIP tile)
-    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480), frame_budget=1e9)
+    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480), frame_budget=1e9, hud="full")
     try:
         v.key("A")
         settle(v, "error")
         c = v.controller
-        lines = status_lines(c, v.now)
+        lines = status_lines(c.hud_input(v.now))
         assert lines[0].startswith("AUTO (single view)")
         assert any(line.startswith("auto (A): FLIP budget 0.05 (still), error choice") for line in lines)
         for ch in c.auto.decision.choices:
@@ -276,7 +277,7 @@ def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_pat
             v.frame()
             if c.auto.deciding == "error" and c.auto.decision.budget["kind"] == "error":
                 break
-        header = [x for x in status_lines(c, v.now) if x.startswith("auto (A): ")][0]
+        header = [x for x in status_lines(c.hud_input(v.now)) if x.startswith("auto (A): ")][0]
         assert ", drawing the last error choice (" in header and "deciding: step" in header
     finally:
         v.close()
@@ -299,7 +300,7 @@ def test_a_material_edit_re_decides(viewer):
     viewer.key("A")
     settle(viewer, "error")
     first = c.auto.decision
-    c.perform("shininess 5")
+    c.perform(ChangeShininess(5))
     viewer.frame()
     assert c.auto.deciding == "error"
     settle(viewer, "error")

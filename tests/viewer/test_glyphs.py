@@ -1,6 +1,7 @@
-"""Light glyphs (issue 11): a ring at each point or spot light's projected position, an
+"""Light glyphs (issues 11, 24): a ring at each point or spot light's projected position, an
 arrow at the edge for one outside the view, an arrow the way a directional light
-travels; checked in the read-back pixels against the analytic projection."""
+travels that stops short of the model's silhouette; checked in the read-back pixels
+against the analytic projection, and on real meshes against the drawn silhouette."""
 
 import math
 from pathlib import Path
@@ -9,8 +10,9 @@ import numpy as np
 import pytest
 
 from app.platforms.headless import HeadlessContext
-from app.viewer.glyphs import ARROW_END, ARROW_START, SELECTED_COLOR
+from app.viewer.glyphs import ARROW_GAP, ARROW_HEAD, ARROW_LENGTH, SELECTED_COLOR
 from app.viewer.options import ViewerOptions
+from tests.support.meshes import MESH_DIR
 from tests.support.viewer import HeadlessViewer
 
 SIZE = (320, 240)
@@ -85,7 +87,7 @@ def test_the_glyph_follows_a_moved_light_and_goes_with_the_hud(viewer):
     x, y = pixel(position)
     assert (xs.mean() + 0.5, ys.mean() + 0.5) == (pytest.approx(x, abs=1.0),
                                                    pytest.approx(y, abs=1.0))
-    viewer.key("U")  # no HUD, no glyphs
+    viewer.key("U", "U")  # compact -> full -> off: no HUD, no glyphs
     _, image = viewer.screenshot(hud=True)
     assert not (np.abs(image.astype(float) - np.array(SELECTED_COLOR[:3]) * 255)
                 <= 3).all(axis=2).any()
@@ -96,11 +98,35 @@ def test_lights_outside_the_view_and_directional_lights_get_arrows(viewer):
     ys, xs = selected_pixels(viewer)
     assert xs.min() > SIZE[0] - 50 and xs.max() < SIZE[0]
     assert ys.mean() + 0.5 == pytest.approx(SIZE[1] / 2, abs=4)
-    viewer.key("L")  # straight down onto the sphere: a vertical arrow above it
-    radius = math.sqrt(3) * 0.5  # the sphere's bounding box, half its diagonal
-    _, tail_y = pixel((0.0, radius * ARROW_START, 0.0))
-    _, tip_y = pixel((0.0, radius * ARROW_END, 0.0))
+    viewer.key("L")  # straight down onto the sphere: a vertical arrow above it, outside it
+    # the silhouette of the sphere (radius 0.5, 4 from the eye): its top edge on screen
+    f = SIZE[1] / 2 / math.tan(math.radians(FOV) / 2)
+    top = SIZE[1] / 2 - f * math.tan(math.asin(0.5 / DISTANCE))
     ys, xs = selected_pixels(viewer)
-    assert abs(xs.mean() + 0.5 - SIZE[0] / 2) < 1.0
-    assert ys.min() + 0.5 == pytest.approx(tail_y, abs=1.0)
-    assert ys.max() + 0.5 == pytest.approx(tip_y, abs=1.0)
+    # straight down, above the sphere (slid sideways off the HUD's box, along the sphere's top)
+    assert xs.max() - xs.min() <= 2 * ARROW_HEAD and abs(xs.mean() + 0.5 - SIZE[0] / 2) < top / 2
+    # the tip sits ARROW_GAP above the highest vertex, which lies on or inside the silhouette
+    assert top - ARROW_GAP - 3 <= ys.max() + 0.5 <= top - ARROW_GAP + 1
+    assert ys.max() - ys.min() + 1 == pytest.approx(ARROW_LENGTH, abs=1.5)
+
+
+@pytest.mark.parametrize("mesh", ["bunny.ply", "Duck.glb", "teapot.stl"])
+def test_arrows_of_a_mesh_files_lights_never_cross_its_silhouette(gl_headless, tmp_path, mesh):
+    """At the default window, over the drawn model: every glyph pixel is background."""
+    v = HeadlessViewer(gl_headless, MESH_DIR / mesh, (640, 480),
+                       ViewerOptions(screenshot_dir=tmp_path, samples=0))
+    try:
+        v.frame()
+        _, view = v.screenshot()
+        _, shown = v.screenshot(hud=True)
+        background = np.round(np.array(v.controller.scene.render.background) * 255)
+        covered = (np.abs(view.astype(float) - background) > 3).any(axis=2)
+        glyph = np.zeros(covered.shape, bool)
+        for colour in ((0.9, 0.9, 0.9), SELECTED_COLOR[:3]):
+            glyph |= (np.abs(shown.astype(float) - np.array(colour) * 255) <= 3).all(axis=2)
+        for box in v.controller.hud.boxes:  # text, not glyphs
+            glyph[box.y:box.y + box.h, box.x:box.x + box.w] = False
+        assert glyph.sum() > 40, "no glyphs drawn"
+        assert not (glyph & covered).any(), f"{(glyph & covered).sum()} glyph pixels on the model"
+    finally:
+        v.close()

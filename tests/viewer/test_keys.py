@@ -5,6 +5,7 @@ import sys
 
 from app.platforms.glfw_window import KEY_NAMES
 from app.viewer import keymap
+from app.viewer.commands import CycleMode, Screenshot
 from tests.support.cli import REPO, run
 
 
@@ -13,9 +14,9 @@ def test_every_key_is_a_glfw_key_and_lookup_honours_shift():
     for binding in keymap.KEYMAP:
         for key in binding.keys:
             assert key.removeprefix("shift+") in names, key
-    assert keymap.lookup("S", shift=True).action == "screenshot hud"
-    assert keymap.lookup("S").action == "screenshot"
-    assert keymap.lookup("TAB").action == keymap.lookup("M").action == "cycle_mode"
+    assert keymap.lookup("S", shift=True).command == Screenshot(hud=True)
+    assert keymap.lookup("S").command == Screenshot()
+    assert keymap.lookup("TAB").command == keymap.lookup("M").command == CycleMode()
 
 
 def test_docs_keys_md_is_the_generated_table():

@@ -1,9 +1,11 @@
-"""The HUD fits its window (issue 11): at 640x480 and the default 800x500 every text box
-(status, key list, split labels, legend) lies inside the window, apart from the others,
-and is as large as the text drawn in it; the pixels agree.
+"""The HUD fits its window (issues 11, 24): at 640x480 and the default 800x500 every text
+box (status, key list, split labels and summary, legend, notice) lies inside the window,
+apart from the others, and is as large as the text drawn in it; the pixels agree. The
+default (compact) HUD covers at most 8 % of the window; the key list keeps the HUD's
+font and pages instead of shrinking.
 
-The viewer draws the bundled default scene in a headless window; the boxes are
-the ones the HUD drew (`Hud.boxes`), and the read-back images check that text
+The viewer draws the bundled default scene (or a mesh file) in a headless window; the
+boxes are the ones the HUD drew (`Hud.boxes`), and the read-back images check that text
 was drawn in each box and nothing outside them.
 """
 
@@ -16,14 +18,20 @@ import pytest
 from app.platforms.headless import HeadlessContext
 from app.viewer import keymap
 from app.viewer.glyphs import glyph_segments
+from app.viewer.hud import BASE_FONT_PX
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
 from app.viewer.text import panel_size, render_text, wrap
+from tests.support.meshes import MESH_DIR
 from tests.support.viewer import HeadlessViewer
 
 SIZES = [(640, 480), (800, 500)]
-OVERLAYS = {"hud": [], "help": ["H"], "split": ["B"], "split+help": ["B", "H"],
-            "difference": ["D"], "difference+help": ["D", "H"]}
+OVERLAYS = {"hud": [], "full": ["U"], "help": ["H"], "help page 2": ["H", "H"],
+            "split": ["B"], "split+full": ["B", "U"], "split+help": ["B", "H"],
+            "difference": ["D"], "difference+full": ["D", "U"], "difference+help": ["D", "H"],
+            "difference gouraud": ["D", "2"]}
+UNDO = {"H": [], "U": ["U", "U"], "2": ["3"]}  # what takes each key back (H: state reset)
+HUD_SHARE = 0.08  # of the window: what the default HUD may cover
 
 
 @pytest.fixture(params=SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
@@ -56,16 +64,21 @@ def glyph_mask(viewer: HeadlessViewer, shape: tuple[int, ...]) -> np.ndarray:
 
 def test_every_text_box_fits_the_window_and_no_two_overlap(viewer):
     for overlay, keys in OVERLAYS.items():
-        viewer.window.keys(*keys)
+        for key in keys:
+            viewer.key(key)
         check_fit(viewer, overlay)
-        viewer.window.keys(*keys)  # back to the plain view
+        for key in reversed(keys):  # back to the plain view
+            for undo in UNDO.get(key, [key]):
+                viewer.key(undo)
+        viewer.controller.state.help = 0
 
 
 def check_fit(viewer: HeadlessViewer, overlay: str) -> None:
-    viewer.window.key("U")  # the view without the HUD, then with it
+    state = viewer.controller.state
+    level, state.hud = state.hud, "off"  # the view without the HUD, then with it
     viewer.frame()
     view = viewer.window.read()
-    viewer.window.key("U")
+    state.hud = level
     viewer.frame()
     shown = viewer.window.read()
     placement = viewer.controller.hud.placement
@@ -90,15 +103,58 @@ def check_fit(viewer: HeadlessViewer, overlay: str) -> None:
     assert (changed[outside] == 0).all(), f"{overlay}: the HUD drew outside its boxes"
 
 
-def test_the_key_list_shows_every_key_and_mouse_gesture(viewer):
+def test_the_key_list_pages_show_every_key_once_in_the_huds_font(viewer):
+    c, cells, pages = viewer.controller, [], None
     viewer.key("H")
-    help_text = "\n".join(line for b in viewer.controller.hud.boxes if b.name.startswith("help")
-                          for line in b.lines)
-    cells = [line.split("\t")[0] for line in help_text.splitlines()]
+    while c.state.help:
+        boxes = [b for b in c.hud.boxes if b.name.startswith("help")]
+        assert boxes and all(b.font_px == BASE_FONT_PX for b in boxes)  # never a smaller font
+        assert c.hud.placement.fits
+        pages = pages or c.hud.placement.help_pages
+        title = boxes[0].lines[0]
+        assert title.startswith("keys") and (pages == 1 or f"page {c.state.help} of {pages}" in title)
+        cells += [line.split("\t")[0] for b in boxes for line in b.lines if "\t" in line]
+        viewer.key("H")  # the next page; after the last, hidden
+    assert len([x for x in cells if x]) == len(keymap.KEYMAP) + len(keymap.MOUSE_HELP)
     for binding in keymap.KEYMAP:
-        assert binding.label in cells, binding.label
+        assert cells.count(binding.label) == 1, binding.label
     for gesture, _ in keymap.MOUSE_HELP:
-        assert gesture in cells, gesture
+        assert cells.count(gesture) == 1, gesture
+    if viewer.window.size == (640, 480):
+        assert pages >= 2  # pages, not a smaller font
+
+
+def hud_share(v: HeadlessViewer) -> float:
+    """The share of the window the HUD's text boxes cover."""
+    w, h = v.window.size
+    return sum(b.area for b in v.controller.hud.boxes) / (w * h)
+
+
+@pytest.mark.parametrize("scene, size", [(None, (800, 500)), ("bunny.ply", (640, 480)),
+                                         ("teapot.stl", (640, 480))],
+                         ids=["bundled", "bunny", "teapot"])
+def test_the_default_hud_covers_at_most_8_percent_of_the_default_window(
+        gl_headless, tmp_path, scene, size):
+    """At each scene's own default window, with its load note on the second line, after a
+    key, a long screenshot path and with auto on: one box, at most HUD_SHARE of the window."""
+    v = HeadlessViewer(gl_headless, MESH_DIR / scene if scene else None, size,
+                       ViewerOptions(screenshot_dir=tmp_path / ("x" * 60)))
+    try:
+        v.frame()
+        assert v.window.size == size
+        shares = {"start": hud_share(v)}
+        for key in ("RIGHT", "S", "A"):
+            (tmp_path / ("x" * 60)).mkdir(exist_ok=True)
+            v.key(key)
+            v.frame(3)
+            shares[key] = hud_share(v)
+            assert [b.name for b in v.controller.hud.boxes] == ["status"], key
+            assert len(v.controller.hud.boxes[0].lines) <= 2
+        assert max(shares.values()) <= HUD_SHARE, shares
+        v.key("U")  # the full panel is one key away, and much larger
+        assert hud_share(v) > 2 * max(shares.values())
+    finally:
+        v.close()
 
 
 @pytest.mark.parametrize("width", [120, 300, 640])

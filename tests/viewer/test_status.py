@@ -13,6 +13,7 @@ import pytest
 
 from app.platforms.headless import HeadlessContext
 from app.scene.contract import MODES
+from app.viewer import commands as cmd
 from app.viewer.options import ViewerOptions
 from app.viewer.status import program_key_line, status_lines
 from tests.support.viewer import HeadlessViewer, write_scene
@@ -30,10 +31,15 @@ def viewer(gl_headless: HeadlessContext, tmp_path: Path):
 
     def draw() -> list[str]:
         assert v.frame()
-        return status_lines(c, v.now)
+        return status_lines(c.hud_input(v.now))
 
     yield c, draw
     v.close()
+
+
+def keys_of(c) -> str:
+    """The HUD's program key line for the frame last drawn."""
+    return program_key_line(c.hud_input(0.0))
 
 
 def key_line(lines: list[str]) -> str:
@@ -46,19 +52,19 @@ def key_line(lines: list[str]) -> str:
 def test_the_hud_shows_the_key_of_the_program_that_drew(viewer):
     c, draw = viewer
     for mode in MODES:
-        c.perform(f"mode {mode}")
+        c.perform(cmd.SetMode(mode))
         lines = draw()
         active = c.renderer.active_keys  # what the renderer really drew with
         assert [k.mode for k in active] == [mode]
         assert key_line(lines).startswith(f"program key (specialised): {active[0].label}   (")
-    assert program_key_line(c) == "program key (specialised): phong 0d 1p 0s spec 2-sided float32"
+    assert keys_of(c) == "program key (specialised): phong 0d 1p 0s spec 2-sided float32"
 
 
 def test_the_key_follows_a_structure_change(viewer):
     c, draw = viewer
-    c.perform("mode gouraud")
-    assert "gouraud 0d 1p 0s spec 2-sided float32" in program_key_line(c)
-    c.perform("toggle_light")  # the only light off: no light code at all
+    c.perform(cmd.SetMode("gouraud"))
+    assert "gouraud 0d 1p 0s spec 2-sided float32" in keys_of(c)
+    c.perform(cmd.ToggleLight())  # the only light off: no light code at all
     lines = draw()
     assert c.renderer.active_keys[0].label == "gouraud 0d 0p 0s 2-sided float32"
     assert key_line(lines).startswith("program key (specialised): gouraud 0d 0p 0s 2-sided float32 ")
@@ -66,24 +72,24 @@ def test_the_key_follows_a_structure_change(viewer):
 
 def test_split_and_difference_views_list_every_program_on_screen(viewer):
     c, draw = viewer
-    c.perform("split")
+    c.perform(cmd.ToggleView("split"))
     draw()
     # the three keys differ only in mode (flat reads no normals): one label for all
-    assert program_key_line(c) == ("program keys (specialised): flat/gouraud/phong "
+    assert keys_of(c) == ("program keys (specialised): flat/gouraud/phong "
                                    "0d 1p 0s spec 2-sided, normals float32")
     assert c.renderer.active_keys[0].label == "phong 0d 1p 0s spec 2-sided float32"  # last panel
 
-    c.perform("toggle_light")  # the structure changes for every panel
+    c.perform(cmd.ToggleLight())  # the structure changes for every panel
     draw()
-    assert program_key_line(c) == ("program keys (specialised): flat/gouraud/phong "
+    assert keys_of(c) == ("program keys (specialised): flat/gouraud/phong "
                                    "0d 0p 0s 2-sided, normals float32")
-    c.perform("toggle_light")
+    c.perform(cmd.ToggleLight())
 
-    c.perform("split")
-    c.perform("mode flat")
-    c.perform("difference")
+    c.perform(cmd.ToggleView("split"))
+    c.perform(cmd.SetMode("flat"))
+    c.perform(cmd.ToggleView("difference"))
     draw()
-    assert program_key_line(c) == ("program keys (specialised): flat/phong 0d 1p 0s spec 2-sided, "
+    assert keys_of(c) == ("program keys (specialised): flat/phong 0d 1p 0s spec 2-sided, "
                                    "normals float32")
 
 
@@ -94,15 +100,15 @@ def test_objects_of_different_structure_get_a_label_each(viewer):
                     material=replace(shiny.material, specular=np.zeros(3)))
     c.renderer.scene.objects.append(matte)
     c.renderer.load(c.renderer.scene)
-    c.perform("mode phong")
+    c.perform(cmd.SetMode("phong"))
     draw()
     assert [k.label for k in c.renderer.active_keys] == ["phong 0d 1p 0s spec 2-sided float32",
                                                          "phong 0d 1p 0s 2-sided float32"]
-    assert program_key_line(c) == ("program keys (specialised): phong 0d 1p 0s spec 2-sided float32 | "
+    assert keys_of(c) == ("program keys (specialised): phong 0d 1p 0s spec 2-sided float32 | "
                                    "phong 0d 1p 0s 2-sided float32")
-    c.perform("split")
+    c.perform(cmd.ToggleView("split"))
     draw()
-    assert program_key_line(c) == (
+    assert keys_of(c) == (
         "program keys (specialised): flat/gouraud/phong 0d 1p 0s spec 2-sided, normals float32 | "
         "flat/gouraud/phong 0d 1p 0s 2-sided, normals float32")
 
@@ -124,7 +130,7 @@ def test_the_hud_names_the_program_the_scene_structure_calls_for(viewer):
     for shaders in ("specialised", "uber"):
         c.renderer.options = replace(c.renderer.options, shaders=shaders)
         for mode in MODES:
-            c.perform(f"mode {mode}")
+            c.perform(cmd.SetMode(mode))
             line = key_line(draw())
             assert line.startswith(f"program key ({shaders}): {EXPECTED_KEYS[shaders, mode]}   ("), line
 
@@ -158,10 +164,10 @@ def test_c_shows_the_crease_angle_a_scene_sets(gl_headless: HeadlessContext, tmp
     try:
         assert v.frame()
         c = v.controller
-        assert normals_line(status_lines(c, v.now)).startswith(
+        assert normals_line(status_lines(c.hud_input(v.now))).startswith(
             "the file's normals (computed ones split at 42.5 degrees) ")
         c.on_key("C")  # the override starts at the scene's own angle
         assert v.frame()
-        assert normals_line(status_lines(c, v.now)).startswith("split at 42.5 degrees ")
+        assert normals_line(status_lines(c.hud_input(v.now))).startswith("split at 42.5 degrees ")
     finally:
         v.close()

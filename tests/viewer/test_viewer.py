@@ -9,7 +9,6 @@ real window shows: it opens, real keys and mouse, real resizes, quitting.
 No GL mocks anywhere.
 """
 
-import dataclasses
 import json
 import math
 import shutil
@@ -20,17 +19,19 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from app.platforms.base import IDLE_WAIT
 from app.platforms.headless import HeadlessContext
 from app.render.renderer import Renderer
 from app.render.request import TARGETS, DrawRequest
 from app.scene.contract import MODES
 from app.scene.parse import load_scene
 from app.viewer.camera import OrbitCamera
+from app.viewer.compose import PANEL_RIM
 from app.viewer.glstate import probe_gl_objects
 from app.viewer.hot_reload import FileWatcher
 from app.viewer.hud import FrameTimer
 from app.viewer.options import ViewerOptions
-from app.viewer.overlays import split_rects
+from app.viewer.overlays import info_rect, split_rects
 from tests.support.cli import REPO, shadelab
 from tests.support.viewer import HeadlessViewer, Viewer, XServer, write_scene
 
@@ -136,34 +137,35 @@ def test_three_modes_differ_and_flat_has_one_colour_per_face(viewer, scene_path,
     assert len(np.unique(images["gouraud"][covered], axis=0)) > 5 * n_faces
 
 
-def test_split_view_shows_the_three_modes_side_by_side(viewer, scene_path, gl_ctx):
+def image_rect(rect: tuple[int, int, int, int], height: int) -> tuple[slice, slice]:
+    """A GL rect (y from the bottom) as the rows and columns of a top-first image."""
+    x, y, w, h = rect
+    return slice(height - (y + h), height - y), slice(x, x + w)
+
+
+def test_split_view_shows_the_three_modes_in_a_grid(viewer, scene_path, gl_ctx):
     viewer.key("B")
     path, image = viewer.screenshot()
     assert "split" in path.name
     rects = split_rects(*SIZE)
+    views = dict(viewer.controller.composer.views(viewer.controller.state, SIZE,
+                                                  viewer.controller.orbit.camera))
     renderer = headless(gl_ctx, scene_path)
-    camera = renderer.scene_camera
     try:
-        for mode, (x, _y, w, h) in zip(MODES, rects, strict=True):
-            panel = dataclasses.replace(camera, fov_y=panel_fov(camera.fov_y, SIZE, (w, h)))
-            expected = renderer.render(DrawRequest(mode, (w, h), panel)).color
-            assert differing(image[:, x:x + w], expected) < 0.005, f"{mode} panel"
+        for mode, rect in zip(MODES, rects, strict=True):
+            expected = renderer.render(DrawRequest(mode, rect[2:], views[rect])).color
+            assert differing(image[image_rect(rect, SIZE[1])], expected) < 0.005, f"{mode} panel"
     finally:
         renderer.release()
-    for (x, _, w, _), (nx, _, _, _) in zip(rects, rects[1:], strict=False):
-        assert (image[:, x + w:nx] == 0).all()  # the separators between panels
-    panels = [image[:, x:x + w] for x, _, w, _ in rects]
+    grid = np.zeros(SIZE[::-1], bool)
+    for rect in [*rects, info_rect(*SIZE)]:
+        grid[image_rect(rect, SIZE[1])] = True
+    assert (image[~grid] == 0).all()  # the separators between the cells
+    panels = [image[image_rect(r, SIZE[1])] for r in rects]
+    height = min(p.shape[0] for p in panels)
     width = min(p.shape[1] for p in panels)
-    assert differing(panels[0][:, :width], panels[1][:, :width]) > 0.01
-    assert differing(panels[1][:, :width], panels[2][:, :width]) > 0.01
-
-
-def panel_fov(fov_y: float, window: tuple[int, int], panel: tuple[int, int]) -> float:
-    """The vertical field of view at which a panel sees all of the window's view: the same
-    horizontal extent when the panel is narrower (the window's vertical one otherwise)."""
-    t = math.tan(math.radians(fov_y) / 2)
-    horizontal = t * window[0] / window[1]
-    return math.degrees(2 * math.atan(max(t, horizontal * panel[1] / panel[0])))
+    cut = [p[:height, :width] for p in panels]
+    assert differing(cut[0], cut[1]) > 0.01 and differing(cut[1], cut[2]) > 0.01
 
 
 SMOOTH_SPHERE = """\
@@ -173,6 +175,7 @@ target = [0.0, 0.0, 0.0]
 fov_y = 40.0
 [render]
 background = [0.0, 0.0, 0.0]
+samples = 0
 [[light]]
 type = "point"
 position = [2.0, 2.0, 4.0]
@@ -184,27 +187,27 @@ scale = [{r}, {r}, {r}]
 
 
 @pytest.mark.parametrize("size", [(320, 240), (800, 500)])
-def test_split_panels_each_show_the_whole_sphere_where_geometry_puts_it(open_viewer, tmp_path,
-                                                                         size):
-    radius, distance = 1.2, 4.0  # a sphere filling most of the window's height
+def test_split_panels_each_frame_the_whole_sphere_where_geometry_puts_it(open_viewer, tmp_path,
+                                                                          size):
+    """Each panel is aimed at the sphere from the window's eye and frames its silhouette
+    PANEL_RIM from the panel's border: a centred disc of radius (1 - rim) h / 2."""
     scene = tmp_path / "smooth.toml"
-    scene.write_text(SMOOTH_SPHERE.format(r=radius))
+    scene.write_text(SMOOTH_SPHERE.format(r=0.9))
     viewer = open_viewer(scene, size=size)
     viewer.key("B")
     _, image = viewer.screenshot()
-    # the silhouette of a centred sphere: a circle of angular radius asin(r / d)
-    apparent = math.tan(math.asin(radius / distance))
-    for mode, (x, _y, w, h) in zip(MODES, split_rects(*size), strict=True):
-        panel = image[:, x:x + w].max(axis=2) > 8
+    for mode, rect in zip(MODES, split_rects(*size), strict=True):
+        w, h = rect[2:]
+        panel = image[image_rect(rect, size[1])].max(axis=2) > 8
         ys, xs = np.nonzero(panel)
         assert panel[0].sum() == panel[-1].sum() == 0, f"{mode}: cut at the top or bottom"
         assert panel[:, 0].sum() == panel[:, -1].sum() == 0, f"{mode}: cut at the sides"
-        pixels = apparent / math.tan(math.radians(panel_fov(40.0, size, (w, h))) / 2) * h / 2
-        assert (xs.max() + 1 - xs.min()) / 2 == pytest.approx(pixels, abs=1.5), mode
-        assert (ys.max() + 1 - ys.min()) / 2 == pytest.approx(pixels, abs=1.5), mode
+        radius = (1 - PANEL_RIM) * min(h, w) / 2
+        assert (xs.max() + 1 - xs.min()) / 2 == pytest.approx(radius, abs=1.5), mode
+        assert (ys.max() + 1 - ys.min()) / 2 == pytest.approx(radius, abs=1.5), mode
         assert xs.mean() + 0.5 == pytest.approx(w / 2, abs=1.0)  # the target: panel centre
         assert ys.mean() + 0.5 == pytest.approx(h / 2, abs=1.0)
-        bright = image[:, x:x + w].max(axis=2)
+        bright = image[image_rect(rect, size[1])].max(axis=2)
         hy, hx = np.unravel_index(np.argmax(bright), bright.shape)
         assert hx > w / 2 and hy < h / 2, f"{mode}: the highlight is up and right of centre"
 
@@ -213,6 +216,9 @@ def test_difference_view_is_black_for_phong_and_hot_for_gouraud(viewer):
     viewer.key("3", "D")
     _, phong_diff = viewer.screenshot()
     assert phong_diff.max() <= 2  # |Phong - Phong| = 0 everywhere: heat(0) is black
+    boxes = {b.name: b for b in viewer.controller.hud.boxes}  # ... and the HUD says why
+    assert "press 1 (flat) or 2 (Gouraud)" in " ".join(" ".join(boxes["notice"].lines).split())
+    assert boxes["status"].lines[1].startswith("difference against P")
     viewer.key("2")
     path, gouraud_diff = viewer.screenshot()
     assert "diff-gouraud" in path.name
@@ -305,7 +311,8 @@ def test_hud_is_drawn_and_s_leaves_it_out(viewer):
     viewer.key("H")
     _, with_help = viewer.screenshot(hud=True)
     assert differing(with_hud[:, 200:], with_help[:, 200:]) > 0.05  # the key list
-    viewer.key("H", "U")  # help off, HUD off: what is on screen is the 3D view
+    viewer.controller.state.help = 0
+    viewer.key("U", "U")  # help off, HUD compact -> full -> off: what is on screen is the 3D view
     _, hidden = viewer.screenshot(hud=True)
     assert differing(hidden, view) == 0
 
@@ -541,6 +548,19 @@ def test_bench_viewer_times_every_mode_in_the_window_and_headless(xserver, tmp_p
 # ---------------------------------------------------------------- the controller, headless window
 
 
+def test_a_minimised_window_waits_instead_of_drawing_and_redraws_on_restore(viewer):
+    """The headless window runs the GLFW window's loop pass (WindowBase.step)."""
+    window = viewer.window
+    frames = window.frames
+    window.iconify()
+    assert viewer.frame(3) is False and window.frames == frames
+    assert window.waits[-3:] == [IDLE_WAIT] * 3  # the loop sleeps on events, never spins
+    window.iconify(False)  # the restore reports the size again
+    assert viewer.frame() is True and window.frames == frames + 1 and window.waits[-1] == 0.0
+    window.resize(0, 0)  # some platforms report a 0 x 0 framebuffer instead
+    assert viewer.frame() is False and window.waits[-1] == IDLE_WAIT
+
+
 def test_controller_survives_zero_size_and_resizes(viewer):
     window, c = viewer.window, viewer.controller
     window.resize(0, 0)
@@ -655,13 +675,19 @@ def test_screenshot_png_is_what_the_controller_drew(viewer):
 # ---------------------------------------------------------------- pure parts
 
 
-def test_split_rects_fill_the_width():
-    for width in (1, 2, 3, 7, 8, 320, 1281):
-        rects = split_rects(width, 10)
-        widths = [w for _, _, w, _ in rects]
-        assert max(widths) - min(widths) <= 1
-        assert rects[-1][0] + rects[-1][2] == width
-        assert all(r[0] + r[2] <= n[0] for r, n in zip(rects, rects[1:], strict=False))
+def test_split_cells_tile_the_window_in_a_grid():
+    for width, height in ((1, 1), (2, 3), (3, 3), (7, 5), (8, 8), (320, 240), (1281, 721)):
+        cells = [*split_rects(width, height), info_rect(width, height)]
+        covered = np.zeros((height, width), int)
+        for x, y, w, h in cells:
+            assert w >= 0 and h >= 0 and x + w <= width and y + h <= height
+            covered[y:y + h, x:x + w] += 1
+        assert covered.max() <= 1  # no overlaps
+        widths = {w for _, _, w, _ in cells}
+        heights = {h for _, _, _, h in cells}
+        assert max(widths) - min(widths) <= 1 and max(heights) - min(heights) <= 1
+        if width >= 8 and height >= 8:  # gaps of SPLIT_GAP between the cells, nothing else
+            assert (covered == 0).sum() == 2 * height + 2 * width - 4
 
 
 def test_frame_timer_median_over_the_last_second():
