@@ -25,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"shadelab {__version__}")
     sub = parser.add_subparsers(dest="command")
 
-    render = sub.add_parser("render", help="render a scene or a mesh headless to PNG")
+    render = sub.add_parser("render", help="render a scene or a mesh headless to PNG or JPEG")
     render.add_argument("scene", nargs="?", help=SCENE_HELP)
     render.add_argument("--mode", choices=[*MODES, "all", "auto"],
                         help="shading mode (default: scene's); auto: per object, the cheapest mode and "
@@ -37,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="with --mode auto: measure the final image's error into the sidecar")
     render.add_argument("--size", type=size_arg, help="WxH in pixels (default: scene's)")
     render.add_argument("--out", type=Path,
-                        help="output PNG (default: SCENE-MODE.png here, never replacing a file)")
+                        help="output PNG or JPEG, by its suffix (default: SCENE-MODE.png here, never "
+                             "replacing a file)")
     render.add_argument("--separate", action="store_true",
                         help="with --mode all: one file per mode instead of a labelled strip")
     render.add_argument("--force", action="store_true", help="overwrite an existing output file")
@@ -96,8 +97,8 @@ def _backend_option(p: argparse.ArgumentParser) -> None:
 
 def _up_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--up", choices=UP_AXES,
-                   help="the mesh's up axis, turned to point up in the picture (default: y; "
-                        "e.g. z for CAD and Blender exports)")
+                   help="the mesh's up axis, turned to point up in the picture (default: the "
+                        "format's convention: z for STL, y for glTF, OBJ, PLY and OFF)")
 
 
 def cmd_render(args: argparse.Namespace) -> int:
@@ -140,7 +141,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
 
     from app.adaptive.choose import check_budget, check_frame_budget
     from app.api import shared_context
-    from app.bench.auto import render_auto
+    from app.bench.auto import render_auto, samples_line
     from app.files import write_atomic
     from app.images import image_format, write_image
     from app.scene.object_mesh import scene_notes
@@ -174,6 +175,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
               f"{o['predicted_ms']:.2f} ms alone")
     print(f"frame: {sidecar['measured_frame_ms']:.2f} ms measured, decision "
           f"{sidecar['decision_ms']['total']:.0f} ms")
+    print(samples_line(scene))
     budget = sidecar["budget"]
     if budget["kind"] == "frame" and sidecar["measured_frame_ms"] > budget["ms"]:
         print(f"shadelab: warning: the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "
@@ -246,7 +248,7 @@ def cmd_init(args: argparse.Namespace) -> int:
     from app.scene.from_mesh import scene_toml
 
     out = args.out or Path("scene.toml")
-    text = scene_toml(args.mesh, out, args.up or "y").encode()
+    text = scene_toml(args.mesh, out, args.up).encode()
     if args.out is None:
         written = write_new(out, lambda f: f.write(text))
     else:

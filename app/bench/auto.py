@@ -48,6 +48,20 @@ def frame_timer(ctx: moderngl.Context, size: tuple[int, int], frames: int = DECI
     return timer
 
 
+def samples_used(scene: Scene) -> dict[str, int]:
+    """Which multisampling each part of `--mode auto` uses: frame times are always measured
+    single-sampled (FrameTimer's targets); errors are of the picture as drawn, with the
+    scene's render.samples (app/adaptive/session.py `_as_shown`), and so is the picture."""
+    return {"timing": 0, "errors": int(scene.render.samples), "picture": int(scene.render.samples)}
+
+
+def samples_line(scene: Scene) -> str:
+    """The line `render --mode auto` prints about them."""
+    s = int(scene.render.samples)
+    drawn = f"{s}x multisampling (render.samples)" if s else "single-sampled (render.samples 0)"
+    return f"auto: frame times measured single-sampled; errors and the picture {drawn}"
+
+
 def render_auto(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], budget: float | None,
                 frame_budget: float | None, verify: bool) -> tuple[np.ndarray, dict]:
     """The image drawn with each object's choice, and the sidecar describing it."""
@@ -57,7 +71,7 @@ def render_auto(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], budg
         decision = session.decide(budget, frame_budget)
         image, frame_ms = _draw_choice(ctx, session, decision, size, timer)
         sidecar = {"scene": scene.source, "size": list(size), **decision.as_dict(),
-                   "measured_frame_ms": frame_ms}
+                   "measured_frame_ms": frame_ms, "samples": samples_used(scene)}
         if verify:
             checked = session.verify(decision)
             for obj, measured in zip(sidecar["objects"], checked["objects"], strict=True):

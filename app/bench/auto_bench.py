@@ -28,7 +28,7 @@ from app.bench.auto import frame_timer
 from app.bench.auto_spread import spread, spread_lines
 from app.bench.command import common_options, csv_of, prepare_out, require_optional
 from app.bench.machine import machine_info, machine_lines
-from app.bench.timing import FrameTimer
+from app.bench.timing import FrameTimer, single_sampled
 from app.files import write_atomic
 from app.resources import bundled_meshes
 from app.scene.contract import MODES, Scene
@@ -53,6 +53,7 @@ def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scen
     """One object lit by a point light with the given shininess: a built-in seen from
     `distance`, a mesh file framed by the renderer's framing camera (files differ in size)."""
     data = {
+        "render": {"samples": 0},  # single-sampled, as every measurement
         "light": [{"type": "point", "position": [3.0, 4.0, 5.0]}],
         "object": [{"mesh": mesh, "rotate": [20.0, 30.0, 0.0],
                     "material": {"specular": [0.8, 0.8, 0.8], "shininess": shininess}}],
@@ -123,7 +124,7 @@ def viewer_spreads(ctx, size: tuple[int, int]) -> list[dict]:
     from app.resources import default_scene_path
     from app.scene.parse import load_scene
 
-    scenes = [load_scene(default_scene_path())]
+    scenes = [single_sampled(load_scene(default_scene_path()))]
     scenes.append(auto_scene("bunny.ply", 0.0, 64.0, bundled_meshes()))
     rows = []
     for scene in scenes:

@@ -107,7 +107,8 @@ def bench_scene(rings: int, shininess: float) -> Scene:
     return parse_scene({
         "camera": {"eye": [0.0, 0.9, 3.4], "target": [0.0, 0.0, 0.0], "fov_y": 40.0,
                    "near": 1.0, "far": 10.0},
-        "render": {"background": [0.08, 0.08, 0.11], "two_sided": True},
+        # single-sampled, as every measurement (the contract's default multisamples pictures)
+        "render": {"background": [0.08, 0.08, 0.11], "two_sided": True, "samples": 0},
         "light": [
             {"type": "point", "position": [3.0, 2.5, 4.0], "ambient": [0.04, 0.04, 0.05],
              "diffuse": [0.3, 0.33, 0.4], "specular": [0.9, 0.9, 1.0],

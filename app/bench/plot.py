@@ -42,7 +42,7 @@ def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "obje
         ax.set_xlabel("median frame time (ms, log)")
     for row in axes:
         row[0].set_ylabel(f"mean FLIP {_REGIONS.get(metric, metric)} (log)")
-    axes[0][0].legend(fontsize=8, loc="upper right")
+    axes[0][0].legend(fontsize=8, loc="best")
     write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), overwrite=True)
     return path
 
@@ -70,4 +70,16 @@ def _panel(ax, rows: list[dict], budget: float, metric: str) -> None:
             color="0.3", va="bottom", ha="right")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    _plain_ticks(ax)
     ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
+
+
+def _plain_ticks(ax) -> None:
+    """Log axes labelled 1, 2, 5, 10, ... in plain numbers, minor ticks unlabelled: within a
+    decade matplotlib's own labels (3x10^0 4x10^0) run into each other."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())

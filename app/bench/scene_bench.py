@@ -86,10 +86,11 @@ def scene_command(argv: list[str]) -> int:
             rows += size_rows
             notes[f"{size[0]}x{size[1]}"] = size_notes
     meta = {"machine": machine, "seconds": time.perf_counter() - start, "scene": str(args.scene),
-            "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes}
+            "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes,
+            "samples": int(scene.render.samples)}
     for path in write_outputs(rows, meta, args.out, paths, args.force):
         print(path)
-    print("\n".join(pick_lines(rows, args.budget)))
+    print("\n".join(pick_lines(rows, args.budget, meta["samples"])))
     return 0
 
 
@@ -105,11 +106,22 @@ def picks(rows: list[dict], budget: float) -> list[tuple[str, str, dict | None]]
     return out
 
 
-def pick_lines(rows: list[dict], budget: float) -> list[str]:
-    lines = [f"Cheapest within mean ꟻLIP {budget:g} (measured here):"]
+def pick_lines(rows: list[dict], budget: float, samples: int | None = None) -> list[str]:
+    """The summary: per size and scope, the cheapest (mode, level) within `budget`, with its
+    frame time's spread (two timings of one draw differ by it); `samples`: the scene's
+    multisampling, which the errors are measured with."""
+    drawn = "" if samples is None else (f"; ꟻLIP of the picture as drawn, {samples}x multisampled"
+                                        if samples else "; ꟻLIP of the single-sampled picture")
+    lines = [f"Cheapest within mean ꟻLIP {budget:g} (measured here: object[i] drawn alone; image: "
+             "every object at one rung, rung r = each object's level r of detail, 0 the coarsest; "
+             f"ms: median frame [p25-p75], single-sampled{drawn}):"]
+    objects = len({r["scope"] for r in rows if r["scope"] != "image"})
     for size, scope, r in picks(rows, budget):
+        again = " (one object: the draws of object[0], timed again)" \
+            if scope == "image" and objects == 1 else ""
         lines.append(f"- {size} {scope}: " + (
-            f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms, ꟻLIP {r['object_flip']:.4f}" if r
+            f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms [{r['ms_p25']:.2f}-"
+            f"{r['ms_p75']:.2f}], ꟻLIP {r['object_flip']:.4f}{again}" if r
             else "no mode or level meets it"))
     return lines
 
@@ -217,7 +229,10 @@ def markdown(rows: list[dict], meta: dict) -> str:
              f"Frame time: wall clock of clear + draw + finish, median of {meta['frames']} frames, "
              "every level of a scope interleaved, modes round-robin. Objects are drawn alone "
              "through the scene's camera and lights; *image* is every object at one rung. "
-             "Error: mean ꟻLIP (and 8-bit mean/max abs, PSNR) over the pixels either image covers.",
+             "A rung is one level of detail of every object at once (rung r: each object's level r, "
+             "0 the coarsest). Frames are timed single-sampled. "
+             "Error: mean ꟻLIP (and 8-bit mean/max abs, PSNR) over the pixels either image covers, "
+             f"of the picture as drawn ({meta.get('samples', 0)}x multisampling; 0: single sample).",
              ""]
     for size, notes in meta["references"].items():
         lines.append(f"References at {size}: " + "; ".join(
@@ -225,7 +240,8 @@ def markdown(rows: list[dict], meta: dict) -> str:
                                       f"{n['convergence']['against']}: ꟻLIP "
                                       f"{n['convergence']['flip']:.4f})" if "convergence" in n else "")
             for scope, n in notes.items()))
-    lines += ["", "## Cheapest within the budget", "", *pick_lines(rows, meta["budget"])[1:], "",
+    lines += ["", "## Cheapest within the budget", "",
+              *pick_lines(rows, meta["budget"], meta.get("samples"))[1:], "",
               "## Every mode and level"]
     lines += ["", "| size | scope | mode | level | faces | ms median [p25–p75] | evaluations "
               "| ꟻLIP | mean abs | max abs | PSNR |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Hashable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TypeVar
 
 import moderngl
@@ -27,7 +27,7 @@ import numpy as np
 
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest
-from app.scene.contract import Camera
+from app.scene.contract import Camera, Scene
 
 # Drivers whose timer queries do not cover rasterisation (all CPU rasterisers).
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader", "software rasterizer")
@@ -84,6 +84,12 @@ class FrameStats:
         """`ms_<name>` for each of `names` (default median, quartiles, extremes), and frames."""
         names = names or ("median", "p25", "p75", "min", "max")
         return {**{f"ms_{n}": getattr(self, n) for n in names}, "frames": self.frames}
+
+
+def single_sampled(scene: Scene) -> Scene:
+    """`scene` with one sample per pixel (render.samples 0): how every benchmark draws, so
+    its programs and targets are a single-sampled frame's whatever the scene asks for."""
+    return replace(scene, render=replace(scene.render, samples=0))
 
 
 @dataclass

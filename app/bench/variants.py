@@ -76,7 +76,8 @@ def bench_scene(lights: int, faces: int, size: tuple[int, int], specular: bool =
     ks = [0.5, 0.5, 0.5] if specular else [0.0, 0.0, 0.0]
     return parse_scene({
         "camera": {"eye": [0.0, 0.0, 2.6], "target": [0.0, 0.0, 0.0], "fov_y": 60.0},
-        "render": {"size": list(size), "two_sided": True, "normal_encoding": normal_encoding},
+        "render": {"size": list(size), "two_sided": True, "normal_encoding": normal_encoding,
+                   "samples": 0},  # single-sampled, as every measurement
         "light": mixed_lights(lights),
         "object": [{"mesh": "sphere", "segments": 2 * rings, "rings": rings, "scale": [1.9, 1.05, 1.0],
                     "material": {"diffuse": [0.8, 0.6, 0.5], "specular": ks, "shininess": 32.0}}],

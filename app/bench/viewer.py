@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
+from app.bench.timing import FrameStats, FrameTimer, round_robin, single_sampled, wall_ms
 from app.errors import ShadelabError
 from app.files import write_text_atomic
 from app.scene.contract import MODES
@@ -127,7 +127,7 @@ def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: in
         renderer = Renderer(hc.ctx)
         timer = FrameTimer(hc.ctx, size)
         try:
-            renderer.load(load_scene(scene))
+            renderer.load(single_sampled(load_scene(scene)))
             times = timer.time_modes(renderer, MODES, frames, warmup)
             return {"backend": hc.backend, "renderer": hc.ctx.info["GL_RENDERER"],
                     "modes": {mode: _summary(t.wall_ms) for mode, t in times.items()}}

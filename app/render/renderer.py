@@ -158,12 +158,13 @@ class Renderer:
 
     def render(self, request: DrawRequest) -> Rendered | None:
         """Render offscreen as `request` asks and read back colour, plus coverage or the float
-        targets if asked (both single-sampled). With a part (k, n), part 0 clears, each part
-        draws its run, the last reads back and the others return None: n calls in a row give
-        the whole render. Raises ShadelabError for a size or memory the driver or the budget
-        cannot take."""
+        targets if asked (single-sampled, as is a render that counts fragments). With a part
+        (k, n), part 0 clears, each part draws its run, the last reads back and the others
+        return None: n calls in a row give the whole render. Raises ShadelabError for a size
+        or memory the driver or the budget cannot take."""
         size = self._size(request)
-        single = request.diagnostic or COVERAGE in request.outputs
+        # measurements are single-sampled: a multisampled query counts every covered sample
+        single = request.diagnostic or COVERAGE in request.outputs or request.count_fragments
         samples = 0 if single else (self.scene.render.samples if request.samples is None
                                     else request.samples)
         target = self._offscreen(size, samples, floats=request.diagnostic)

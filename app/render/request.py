@@ -66,7 +66,9 @@ class DrawRequest:
     `part` = (k, n): the k-th of n equal runs of each object's faces, in index order; n
     such draws into one framebuffer, cleared once, give one whole draw's pixels. `count_
     fragments`: an occlusion query per object (DrawStats.fragments). `samples`: a render's
-    multisampling, None for the scene's (coverage and targets are always single-sampled).
+    multisampling, None for the scene's (coverage, targets and a render that counts fragments
+    are always single-sampled: measurements; a draw into a multisampled framebuffer counts
+    its samples).
     Raises ValueError for a bad part or output (a size the driver cannot take is the
     renderer's to refuse).
     """

@@ -48,7 +48,7 @@ class RenderSettings:
     size: tuple[int, int] = (640, 480)
     background: np.ndarray = field(default_factory=lambda: np.array([0.1, 0.1, 0.15]))
     two_sided: bool = True
-    samples: int = 0
+    samples: int = DEFAULT_SAMPLES  # multisampled pictures; measurements ask for 0 themselves
     normal_encoding: str = "float32"  # vertex normal storage: app/geometry/normal_encoding.py
 
 

@@ -23,6 +23,8 @@ NO_LIGHTS = "this scene has no lights: the headlight follows the camera"
 CREASE_CYCLE = {None: True, True: False, False: None}  # ViewState.crease, what C does next
 MODE_COST = {"flat": "lit once per face", "gouraud": "lit once per vertex",
              "phong": "lit once per pixel"}
+VIEW_SAID = {"single": "single view", "split": "flat | Gouraud / Phong from one eye (B: back)",
+             "difference": "|mode - Phong| per pixel (D: back)"}
 
 
 class Effects(Protocol):
@@ -84,7 +86,7 @@ class Actions:
 
     def _view(self, c: cmd.ToggleView) -> None:
         self.state.view = "single" if self.state.view == c.view else c.view
-        self._said(f"{self.state.view} view")
+        self._said(VIEW_SAID[self.state.view])
 
     def _normals(self, _c: cmd.CycleNormals) -> None:
         i = NORMALS_MODES.index(self.state.normals)

@@ -8,7 +8,9 @@ over frames: `update()` runs units of the session's decision (a build, a timed
 frame or part of one, a band of a reference, a part of a probe, a ꟻLIP tile:
 app/adaptive/session.py `Session.steps`) while the next is predicted to fit the
 frame's slice, at least one, and the last complete choice is drawn meanwhile.
-The levels live in one Session per scene; a new scene releases them.
+The levels live in one Session per scene; a new scene releases them. Auto works
+single-sampled: its timings, its probes and the choice the viewer draws (the view's
+multisampling is off while it is on).
 """
 
 from __future__ import annotations
@@ -255,7 +257,10 @@ class AutoQuality:
         self.frame_steps = 1
         if self.session is None:
             try:
-                self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
+                # single-sampled: what auto times, probes and the viewer then draws
+                one_sample = replace(scene.render, samples=0)
+                self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera),
+                                                         render=one_sample),
                                        size, self.timer, timing_frames=TIMING_FRAMES,
                                        shader_dir=self.shader_dir)
             except ShadelabError as exc:

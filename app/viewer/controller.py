@@ -18,12 +18,13 @@ import numpy as np
 
 from app.errors import ShadelabError, print_notes
 from app.render.renderer import Renderer
+from app.render.request import DrawStats
 from app.render.variants import scene_keys
 from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
 from app.viewer import edits, keymap
 from app.viewer.actions import Actions
-from app.viewer.auto import AutoQuality, auto_text
+from app.viewer.auto import STILL_AFTER, AutoQuality, auto_text, view_key
 from app.viewer.camera import OrbitCamera
 from app.viewer.commands import Command
 from app.viewer.compose import FrameComposer
@@ -54,6 +55,8 @@ class ViewerController:
         self.shader_dir = Path(self.options.shader_dir or default_shader_dir())
         self.state = ViewState(hud=self.options.hud, vsync=self.options.vsync)
         self.drawn_samples = 0  # the multisampling the last frame's view was drawn with
+        self._view_key: tuple | None = None  # the camera and size last drawn ...
+        self._moved_at = float("-inf")        # ... and when they last changed
         self.status = ViewStatus()
         self.actions = Actions(self.state, self.status, self)
         self.size = (0, 0)
@@ -83,8 +86,11 @@ class ViewerController:
     def _load_initial(self) -> None:
         scene = self.source.load()
         self.state.mode = self.options.mode or scene.render.mode
-        self.state.samples = scene.render.samples if self.options.samples is None \
-            else self.options.samples
+        wanted = scene.render.samples if self.options.samples is None else self.options.samples
+        self.state.samples = min(wanted, self.ctx.max_samples)  # the view's, not a picture's
+        if self.state.samples < wanted:
+            self.status.message = (f"anti-aliasing {self.state.samples}x: the driver's most "
+                                   f"(the scene asks {wanted})")
         self.state.crease_angle = edits.initial_crease_angle(scene)
         self._install(scene, keep_camera=False)
         interval = self.options.poll_interval
@@ -107,8 +113,10 @@ class ViewerController:
         self.composer.scene_points = np.concatenate(self.composer.object_points)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
-        for note in self.renderer.notes:  # what the load dropped or the picture will not show
-            self.status.message = f"note: {_short_paths(note, scene)}"
+        notes = self.renderer.notes  # what the load dropped or the picture will not show
+        if notes:  # the first on the HUD (an STL's up axis comes first), all on stderr
+            more = f" (+{len(notes) - 1} more on the terminal)" if len(notes) > 1 else ""
+            self.status.message = f"note: {_short_paths(notes[0], scene)}{more}"
         print_notes(self.renderer.notes, "shadelab view")
 
     def _outline_points(self) -> list[np.ndarray]:
@@ -298,12 +306,23 @@ class ViewerController:
         self._update_title()
         return True
 
+    def _camera_moving(self, now: float) -> bool:
+        """Whether the view (camera or size) changed within the last STILL_AFTER seconds."""
+        key = view_key(self.orbit.camera, self.size)
+        if self._view_key is not None and key != self._view_key:
+            self._moved_at = now
+        self._view_key = key
+        return now - self._moved_at < STILL_AFTER
+
     def _draw_view(self, screen: moderngl.Framebuffer, now: float) -> list:
         """The 3D view; with auto on (single view), one unit of deciding work first, and the
         last complete choice drawn (the scene's own mode until there is one), single-sampled
-        as auto measures it; otherwise with the state's multisampling."""
+        as auto measures it; otherwise with the state's multisampling once the camera is
+        still (while it moves, single-sampled: on llvmpipe that halves the frame)."""
         auto = self.state.auto and self.state.view == "single"
-        self.drawn_samples = 0 if auto or self.state.view == "difference" else self.state.samples
+        moving = self._camera_moving(now)
+        self.drawn_samples = 0 if auto or moving or self.state.view == "difference" \
+            else self.state.samples
         if not auto:
             if not self.state.auto:
                 self.auto.release()
@@ -323,7 +342,7 @@ class ViewerController:
         the renderer, the timer and auto quality report now."""
         r, state, status = self.renderer, self.state, self.status
         ms, fps = self.timer.snapshot(now)
-        panels = tuple(status.panels)
+        panels = tuple(per_pixel(p, self.drawn_samples) for p in status.panels)
         keys = [k for m in screen_modes(state, panels)
                 for k in scene_keys(r.scene, r.lights, m, r.options.shaders)]
         auto = auto_text(self.auto, state.view == "single") if state.auto else None
@@ -372,6 +391,17 @@ class ViewerController:
             self.composer.release()
         self.registry.release_all()
         self.renderer.release()
+
+
+def per_pixel(stats: DrawStats, samples: int) -> DrawStats:
+    """A draw's stats with its occlusion query's samples as fragments: a multisampled view
+    counts every covered sample, `samples` to a pixel (about the fragments: an edge pixel
+    shaded for two triangles counts once for each share of it)."""
+    if samples <= 1 or not stats.fragments:
+        return stats
+    fragments = round(stats.fragments / samples)
+    evaluations = fragments if stats.per == "fragment" else stats.evaluations
+    return replace(stats, fragments=fragments, evaluations=evaluations)
 
 
 def _short_paths(note: str, scene: Scene) -> str:

@@ -81,8 +81,31 @@ def light_glyphs(scene: Scene, camera: Camera, size: tuple[int, int], selected: 
                 inset <= at[1] <= size[1] - inset:
             glyphs.append(Glyph(i, "ring", at, None, color))
         elif np.any(eye.position[:2]):  # off the view: an arrow at its edge, pointing to it
-            glyphs.append(_edge_arrow(i, eye.position, size, inset, color))
+            glyphs.append(_clear_of(_edge_arrow(i, eye.position, size, inset, color), size,
+                                    inset, (*avoid, _bounds(outline))))
     return glyphs
+
+
+def _bounds(outline: np.ndarray) -> Rect:
+    """The outline's bounding rect (x, y down, w, h), a pixel spare each side."""
+    (x0, y0), (x1, y1) = outline.min(axis=0) - 1, outline.max(axis=0) + 1
+    return float(x0), float(y0), float(x1 - x0), float(y1 - y0)
+
+
+def _clear_of(glyph: Glyph, size: tuple[int, int], inset: float, avoid: tuple[Rect, ...]) -> Glyph:
+    """An edge arrow slid along the view's edge, by up to SLIDES steps either way, off the
+    `avoid` rects (the HUD's boxes, the scene's bounds); as it is when no place is clear."""
+    tip, tail = np.array(glyph.at), np.array(glyph.tail)
+    along = tip - tail
+    across = np.array([-along[1], along[0]]) / max(float(np.linalg.norm(along)), 1e-9)
+    lo, hi = np.full(2, inset / 2), np.array(size, dtype=np.float64) - inset / 2
+    for slide in (0, *[k * SLIDE_STEP * sign for k in range(1, SLIDES + 1) for sign in (1, -1)]):
+        moved = Glyph(glyph.light, "arrow", tuple(tip + across * slide),
+                      tuple(tail + across * slide), glyph.color)
+        inside = ((tip + across * slide >= lo) & (tip + across * slide <= hi)).all()
+        if inside and not any(_meets(moved, rect) for rect in avoid):
+            return moved
+    return glyph
 
 
 def _projected(frame, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:

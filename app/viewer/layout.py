@@ -18,7 +18,7 @@ Rect = tuple[int, int, int, int]  # x, y, width, height
 MAX_HELP_COLUMNS = 4
 HELP_COLUMN_PX = 280       # window units: narrower columns wrap every description
 LEGEND_BAR = (160, 10)     # window units
-COMPACT_SHARE = 0.06       # of the window's area, at most, for the compact status box ...
+COMPACT_SHARE = 0.07       # of the window's area, at most, for the compact status box ...
 COMPACT_WIDTH = 0.45       # ... unless that is narrower than this share of a small window's width
 NOTICE_SHARE = 0.6         # of the window's width, at most, for a notice
 

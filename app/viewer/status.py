@@ -64,7 +64,7 @@ def hud_layout(h: HudInput, help_rows: list[str] | None = None) -> HudLayout:
         layout.labels = [(MODE_NAMES[s.mode], r) for s, r in zip(h.panels, split_rects(*h.size),
                                                                  strict=False)]
         layout.status_area = info_rect(*h.size)
-        layout.split_summary = [_panel_line(s) for s in h.panels]
+        layout.split_summary = [_panel_line(s, _about(h)) for s in h.panels]
     if state.view == "difference":
         layout.legend_text = (f"|{MODE_NAMES[state.mode]} - Phong| per pixel: "
                               f"0 .. {1 / DIFFERENCE_GAIN:g}+   (1 / 2 / 3 pick the mode)")
@@ -78,8 +78,10 @@ def help_rows() -> list[str]:
     return keymap.help_lines()
 
 
-def _panel_line(stats: DrawStats) -> str:
-    return f"{MODE_NAMES[stats.mode]}: {count(stats.evaluations)} lighting evaluations, one per {stats.per}"
+def _panel_line(stats: DrawStats, about: str = "") -> str:
+    about = about if stats.per == "fragment" else ""
+    return (f"{MODE_NAMES[stats.mode]}: {about}{count(stats.evaluations)} lighting evaluations, "
+            f"one per {stats.per}")
 
 
 def mode_title(h: HudInput) -> str:
@@ -121,7 +123,7 @@ def status_lines(h: HudInput) -> list[str]:
         f"   {h.fps:.0f} fps   vsync {_on(state.vsync)}   anti-aliasing {aa} (X)   H: keys",
         *auto_lines(h),
         _geometry_line(h),
-        _lighting_cost_line(list(h.panels)),
+        _lighting_cost_line(list(h.panels), _about(h)),
         _light_line(h),
         *_material_lines(h.scene),
         _normals_line(h),
@@ -191,22 +193,30 @@ def _on(flag: bool) -> str:
     return "on" if flag else "off"
 
 
+def _about(h: HudInput) -> str:
+    """"~" before fragment counts a multisampled view's samples estimate (controller.per_pixel)."""
+    return "~" if h.samples else ""
+
+
 def _geometry_line(h: HudInput) -> str:
     fragments = max((s.fragments for s in h.panels), default=0)
-    covered = f", {count(fragments)} covered fragments" if fragments else ""
+    covered = f", {_about(h)}{count(fragments)} covered fragments" if fragments else ""
     return (f"{h.source_name}: {len(h.scene.objects)} objects, {count(h.faces)} faces, "
             f"{count(h.vertices)} vertices{covered}")
 
 
-def _lighting_cost_line(panels: list[DrawStats]) -> str:
-    """Lighting evaluations per frame (per light loop): what each mode pays for."""
+def _lighting_cost_line(panels: list[DrawStats], about: str = "") -> str:
+    """Lighting evaluations per frame (per light loop): what each mode pays for; `about`
+    ("~") marks counts of fragments estimated from a multisampled view's samples."""
+    def n(s: DrawStats) -> str:
+        return f"{about if s.per == 'fragment' else ''}{count(s.evaluations)}"
+
     if len(panels) == 1 and panels[0].per == "mixed":  # auto: each object in its own mode
         return f"lighting evaluations/frame: {count(panels[0].evaluations)} (per object's mode)"
     if len(panels) == 1:
-        return f"lighting evaluations/frame: {count(panels[0].evaluations)} " \
-               f"(one per {panels[0].per})"
+        return f"lighting evaluations/frame: {n(panels[0])} (one per {panels[0].per})"
     return "lighting evaluations/frame: " + ",  ".join(
-        f"{MODE_NAMES[s.mode]} {count(s.evaluations)}/{s.per}" for s in panels)
+        f"{MODE_NAMES[s.mode]} {n(s)}/{s.per}" for s in panels)
 
 
 def _light_line(h: HudInput) -> str:

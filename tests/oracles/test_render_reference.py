@@ -112,7 +112,8 @@ def test_phong_matches_reference(renderer, lights, shape):
 def test_gouraud_matches_reference(renderer, gl_ctx, lights, shape):
     scene = make_scene(LIGHTS[lights], shape)
     renderer.load(scene)
-    image = renderer.render(DrawRequest("gouraud")).color
+    # single-sampled, as the oracle rasterises (multisampling blends silhouette pixels)
+    image = renderer.render(DrawRequest("gouraud", samples=0)).color
     of = renderer.frame(None, SIZE[0] / SIZE[1]).objects[0]
     frame = renderer.frame(None, SIZE[0] / SIZE[1])
     mesh, material = renderer.meshes[0], scene.objects[0].material

@@ -19,9 +19,10 @@ POINT = {"type": "point", "position": [1.5, 2.0, 2.5], "attenuation": [0.5, 0.1,
 
 
 def make_scene(lights: list[dict]):
-    """A lit sphere, a little rotated and squashed."""
+    """A lit sphere, a little rotated and squashed, single-sampled (the fast forms are
+    proved for inputs interpolated at pixel centres; multisampling keeps the safe ones)."""
     return parse_scene({"camera": {"eye": [0.0, 1.2, 4.0], "target": [0, 0, 0]},
-                        "render": {"two_sided": True}, "light": lights,
+                        "render": {"two_sided": True, "samples": 0}, "light": lights,
                         "object": [{"mesh": "sphere", "segments": 32, "rings": 16,
                                     "rotate": [20.0, 35.0, 10.0], "scale": [1.2, 0.9, 1.0],
                                     "material": {"specular": [0.6] * 3, "shininess": 30.0}}]})

@@ -88,9 +88,10 @@ def test_the_diagnostic_variant_writes_the_surface_it_lit(renderer, mode):
 
 
 def test_render_counts_fragments_only_when_asked(renderer):
-    renderer.render(DrawRequest("phong", SIZE))
+    renderer.render(DrawRequest("phong", SIZE, samples=0))
     assert renderer.stats.fragments == 0 and renderer.stats.evaluations == 0
-    renderer.render(DrawRequest("phong", SIZE, count_fragments=True))
+    # single-sampled: a multisampled target's query counts every covered sample
+    renderer.render(DrawRequest("phong", SIZE, count_fragments=True, samples=0))
     fragments = renderer.stats.fragments
     # the sphere's disc (radius tan(asin(1/4)) / tan(20 deg) of half the height) passes the
     # depth test once, and some back faces drawn before the front ones over them again

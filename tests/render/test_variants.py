@@ -63,7 +63,8 @@ def make_scene(lights: list[dict], specular=(0.6, 0.6, 0.6), emission=(0.0, 0.0,
     if mesh == "sphere":
         obj.update(segments=32, rings=16)
     return parse_scene({"camera": {"eye": [0.0, 1.2, 4.0], "target": [0, 0, 0]},
-                        "render": {"size": list(SIZE), "two_sided": two_sided},
+                        # single-sampled: the keys name the fast forms a single sample proves
+                        "render": {"size": list(SIZE), "two_sided": two_sided, "samples": 0},
                         "light": lights, "object": [obj]})
 
 

@@ -36,7 +36,7 @@ DOCUMENTED_DEFAULTS = {
     "camera": {"eye": [0.0, 1.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
                "fov_y": 40.0, "near": 0.1, "far": 50.0},
     "render": {"mode": "phong", "size": (640, 480), "background": [0.1, 0.1, 0.15],
-               "two_sided": True, "samples": 0, "normal_encoding": "float32"},
+               "two_sided": True, "samples": 4, "normal_encoding": "float32"},
     "light": {"type": "point", "position": [2.0, 4.0, 4.0], "direction": [-0.4, -0.8, -0.8],
               "ambient": [0.0, 0.0, 0.0], "diffuse": [1.0, 1.0, 1.0], "specular": [1.0, 1.0, 1.0],
               "attenuation": [1.0, 0.0, 0.0], "cutoff": 30.0, "beam_width": 20.0, "space": "world",
