@@ -2,7 +2,10 @@
 
 `shadelab render MESH`, `view MESH` and `init MESH` all start from `mesh_scene`,
 and `scene_toml` writes the same scene as a TOML file that loads back to it
-exactly (floats are written as their shortest round-trip repr).
+exactly (floats are written as their shortest round-trip repr). Without `--up`, the
+file's format names its up axis (`file_up`); the normals follow the mesh's own
+dihedral angles (`mesh_normals`, app/geometry/creases.py): smooth for a scan, split at
+the gap before its feature edges for a CAD part. docs/meshes.md shows both.
 """
 
 import json
@@ -13,6 +16,8 @@ import numpy as np
 
 from app.errors import ShadelabError
 from app.files import SCENE_LIMIT, read_input
+from app.geometry.creases import CreaseChoice, choose_crease, dihedral_angles, smoothed_features
+from app.geometry.mesh import Mesh
 from app.geometry.mesh_io import load_mesh_file
 from app.resources import default_scene_path
 from app.scene.contract import (
@@ -26,9 +31,40 @@ from app.scene.contract import (
 from app.scene.frame import framing_camera
 from app.scene.object_mesh import reoriented
 
-# Computed normals keep edges sharper than this (the auto-smooth default of DCC tools),
-# so CAD parts keep their edges and scanned or subdivided surfaces stay smooth.
-MESH_CREASE_ANGLE = 30.0
+# Each format's up axis when the user gives none: glTF is +Y by its specification; STL,
+# the format of CAD and 3D printing, is +Z by their convention; the others (scans, DCC
+# exports) are +Y.
+UP_CONVENTIONS = {".stl": ("z", "STL convention"), ".gltf": ("y", "glTF specification"),
+                  ".glb": ("y", "glTF specification")}
+# A file's own normals are replaced by computed ones when at least this share of the
+# feature edges its dihedral angles show are smoothed over by them (shared vertices).
+SMOOTHED_FEATURES = 0.5
+
+
+def file_up(path: str | Path) -> tuple[str, str]:
+    """A mesh file's up axis by its format's convention, and why (empty for the default +Y)."""
+    return UP_CONVENTIONS.get(Path(path).suffix.lower(), ("y", ""))
+
+
+def mesh_normals(mesh: Mesh) -> tuple[str, CreaseChoice, str]:
+    """The normals option, crease choice and a note (or "") for a mesh file on its own: the
+    file's normals unless they smooth over most of its feature edges; computed ones split
+    at the crease its dihedral angles call for (app/geometry/creases.py)."""
+    choice = choose_crease(dihedral_angles(mesh.positions, mesh.faces))
+    if mesh.normals is None:  # said when the file had normals of another kind (STL's)
+        how = "smooth (no feature edges: a scan or a smooth surface)" if choice.smooth else \
+            f"{choice.features} feature edges over {choice.angle:g}° kept sharp"
+        note = f"per-face normals only: vertex normals computed, {how}" \
+            if "per-face normals" in mesh.unused else ""
+        return "auto", choice, note
+    if choice.smooth:
+        return "auto", choice, ""
+    shared = smoothed_features(mesh.positions, mesh.faces, choice.angle)
+    if shared < SMOOTHED_FEATURES * choice.features:
+        return "auto", choice, ""
+    return "computed", choice, (f"its normals smooth {shared} of {choice.features} feature edges "
+                                f"over {choice.angle:g}°: normals computed, split there "
+                                f"(normals = \"file\" in a scene keeps the file's)")
 
 
 def _unit(v: list[float]) -> np.ndarray:
@@ -53,35 +89,43 @@ def mesh_material() -> Material:
                     specular=np.full(3, 0.35), shininess=48.0)
 
 
-def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = None) -> Scene:
-    """The default scene for one mesh file, for an image of `size` (default: the contract's)."""
+def mesh_scene(path: str | Path, up: str | None = None,
+               size: tuple[int, int] | None = None) -> Scene:
+    """The default scene for one mesh file, for an image of `size` (default: the contract's),
+    with `up` its up axis (None: the format's, `file_up`). Raises MeshError for a bad file."""
     path = Path(path)
     render = RenderSettings() if size is None else RenderSettings(size=size)
-    obj = SceneObject(mesh=path.name, base_dir=Path(path.absolute().parent), up=up,
-                      crease_angle=MESH_CREASE_ANGLE, material=mesh_material())
-    mesh = reoriented(load_mesh_file(path), up)
+    axis, why = (up, "") if up is not None else file_up(path)
+    raw = load_mesh_file(path)
+    normals, choice, normals_note = mesh_normals(raw)
+    obj = SceneObject(mesh=path.name, base_dir=Path(path.absolute().parent), up=axis,
+                      normals=normals, crease_angle=choice.angle, material=mesh_material())
+    mesh = reoriented(raw, axis)
     camera = framing_camera(mesh.positions, render.size[0] / render.size[1])
+    up_note = [f"{path.name}: {axis.upper()}-up ({why}); --up y to override"] if why and axis != "y" \
+        else []
     return Scene(objects=[obj], lights=mesh_lights(), camera=camera, render=render,
                  source=str(path),
-                 notes=[*mesh.notes, *_notes(path.name, mesh.unused, mesh.normals is None)])
+                 notes=[*mesh.notes, *up_note, *_notes(path.name, mesh.unused, normals_note)])
 
 
-def _notes(name: str, unused: tuple[str, ...], computed: bool) -> list[str]:
-    """One line for what the file has that the picture will not show."""
+def _notes(name: str, unused: tuple[str, ...], normals: str) -> list[str]:
+    """One line for what the file has that the picture will not show, and how its normals
+    were chosen when that is not simply the file's."""
     parts = [f"{what} ignored" for what in unused if what in ("texture", "colours")]
     if "material" in unused:
         parts.append("material from the scene")
-    if "per-face normals" in unused and computed:
-        parts.append(f"per-face normals only: vertex normals computed, edges over "
-                     f"{MESH_CREASE_ANGLE:g}° kept sharp")
+    if normals:
+        parts.append(normals)
     return [f"{name}: {'; '.join(parts)}"] if parts else []
 
 
-def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
+def scene_toml(mesh: Path | None, out: Path, up: str | None = None) -> str:
     """The text of `shadelab init`: `mesh`'s default scene as commented TOML, with the mesh
-    path relative to `out`'s folder; without a mesh, the bundled scene's file as it is."""
+    path relative to `out`'s folder; without a mesh, the bundled scene's file as it is.
+    `up`: the mesh's up axis (None: its format's)."""
     if mesh is None:
-        if up != "y":
+        if up is not None:
             raise ShadelabError("init: --up needs a mesh file")
         return read_input(default_scene_path(), SCENE_LIMIT, "scene file").decode()
     scene = mesh_scene(mesh, up)
@@ -95,8 +139,8 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         f"# `shadelab render {out.name}` or `shadelab view {out.name}`. Every key but",
         "# [[object]] mesh is optional (docs/scene-format.md lists them all).",
         "",
-        "# Framed from the front (+z) and a little above, at the distance where the mesh's",
-        "# bounding sphere just fits the image.",
+        "# Framed from the front (+z) and a little above (about 17 degrees), at the nearest",
+        "# distance where every vertex is inside the image with a 6 % rim (docs/meshes.md).",
         "[camera]",
         f"eye = {_vec(cam.eye)}",
         f"target = {_vec(cam.target)}",
@@ -108,6 +152,7 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         "[render]",
         f'mode = "{r.mode}"  # flat | gouraud | phong',
         f"size = [{r.size[0]}, {r.size[1]}]",
+        f"samples = {r.samples}  # multisampling (anti-aliasing); 0: one sample per pixel",
         f"background = {_vec(r.background)}",
         f"two_sided = {str(r.two_sided).lower()}  # light back faces too (open meshes, soups)",
         "",
@@ -120,9 +165,10 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         "",
         "[[object]]",
         f"mesh = {json.dumps(ref)}",
-        f'up = "{obj.up}"  # the file\'s up axis: {", ".join(UP_AXES)}',
+        f'up = "{obj.up}"  # the file\'s up axis: {", ".join(UP_AXES)} ({_up_comment(mesh, up)})',
         f'normals = "{obj.normals}"  # auto: the file\'s vertex normals if it has them, else computed',
-        f"crease_angle = {obj.crease_angle!r}  # computed normals keep edges sharper than this",
+        f"crease_angle = {obj.crease_angle!r}  # computed normals keep edges sharper than this "
+        "(180: smooth); chosen from the mesh's dihedral angles",
         "[object.material]",
         f"ambient = {_vec(m.ambient)}",
         f"diffuse = {_vec(m.diffuse)}",
@@ -130,6 +176,13 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         f"shininess = {m.shininess!r}",
         "",
     ])
+
+
+def _up_comment(mesh: Path, up: str | None) -> str:
+    if up is not None:
+        return "given with --up"
+    axis, why = file_up(mesh)
+    return f"the {why}" if why else "the default for this format"
 
 
 def _light_lines(light: Light) -> list[str]:

@@ -1,9 +1,12 @@
 """A mesh file on its own: its default scene (app/scene/from_mesh.py), `up`, notes, and init's TOML.
 
-Oracles: the mesh file's own extents (analytic geometry) and the scene's background
-colour; the images come from the real renderer on the session's GL context (the `renderer` fixture).
+Oracles: the mesh file's own extents (analytic geometry), the scene's background colour,
+the formats' own conventions (glTF's specification, STL's CAD and printing use), and the
+geometric face normal each pixel's triangle has; the images come from the real renderer
+on the session's GL context (the `renderer` fixture).
 """
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +15,10 @@ import pytest
 from app.errors import SceneError
 from app.geometry.mesh import Mesh
 from app.geometry.mesh_io import SUPPORTED_SUFFIXES, load_mesh_file
-from app.render.request import DrawRequest
+from app.geometry.normals import NO_SPLIT
+from app.render.request import TARGETS, DrawRequest
 from app.scene.contract import UP_AXES
-from app.scene.from_mesh import MESH_CREASE_ANGLE, mesh_scene, scene_toml
+from app.scene.from_mesh import file_up, mesh_scene, scene_toml
 from app.scene.object_mesh import UP_ROTATIONS, reoriented
 from app.scene.parse import load_scene, load_scene_or_mesh, parse_scene
 
@@ -49,11 +53,12 @@ def test_every_shared_mesh_fills_most_of_the_frame_and_stays_inside(renderer, me
             assert not border.any(), f"{path.name} {size}: cut off at the border"
 
 
-def test_teapot_with_up_z_is_seen_from_the_side_right_way_up(renderer, mesh_dir):
+@pytest.mark.parametrize("up", [None, "z"], ids=["its convention", "--up z"])
+def test_teapot_is_seen_from_the_side_right_way_up(renderer, mesh_dir, up):
     path = mesh_dir / "teapot.stl"
     extent = np.ptp(load_mesh_file(path).positions, axis=0)  # Z-up file: x long, z height
     side, top = extent[2] / extent[0], extent[1] / extent[0]
-    scene = mesh_scene(path, "z", SIZE)
+    scene = mesh_scene(path, up, SIZE)
     cam = scene.camera  # level the camera so the silhouette's ratio is the extents' ratio
     cam.eye = cam.target + np.array([0.0, 0.0, np.linalg.norm(cam.eye - cam.target)])
     mask = silhouette(renderer, scene)
@@ -74,19 +79,81 @@ def test_each_up_axis_is_turned_to_plus_y_without_mirroring(up):
     assert set(UP_ROTATIONS) == set(UP_AXES)
 
 
+# The up axis each format's convention gives (issue 24): glTF's specification says +Y; STL,
+# the format of CAD and 3D printing, is +Z there; the others' scans and exports are +Y.
+CONVENTIONS = {".stl": "z", ".glb": "y", ".gltf": "y", ".obj": "y", ".ply": "y", ".off": "y"}
+
+
+def test_without_up_each_format_gets_its_conventional_up_axis(mesh_dir):
+    assert set(CONVENTIONS) == {s.lower() for s in SUPPORTED_SUFFIXES}
+    for suffix, axis in CONVENTIONS.items():
+        assert file_up(Path(f"part{suffix.upper()}"))[0] == axis, suffix
+    for path in shared_meshes(mesh_dir):
+        assert mesh_scene(path).objects[0].up == CONVENTIONS[path.suffix.lower()], path.name
+    teapot = mesh_scene(mesh_dir / "teapot.stl")
+    assert teapot.notes[0] == "teapot.stl: Z-up (STL convention); --up y to override"
+    assert mesh_scene(mesh_dir / "teapot.stl", "y").objects[0].up == "y"  # --up wins, silently
+    assert not any("-up" in n for n in mesh_scene(mesh_dir / "teapot.stl", "y").notes)
+    assert not any("-up" in n for n in mesh_scene(mesh_dir / "Duck.glb").notes)
+
+
 def test_notes_name_what_the_file_has_and_the_picture_does_not(mesh_dir):
     assert mesh_scene(mesh_dir / "Duck.glb").notes == [
         "Duck.glb: texture ignored; material from the scene"]
-    (stl,) = mesh_scene(mesh_dir / "teapot.stl").notes
-    assert stl.startswith("teapot.stl: per-face normals only") and "30°" in stl
+    _, stl = mesh_scene(mesh_dir / "teapot.stl").notes
+    assert stl.startswith("teapot.stl: per-face normals only: vertex normals computed, ")
+    assert "feature edges over 52.5° kept sharp" in stl
     # the file's own notes (faces dropped on load) come first, in the same channel
     assert mesh_scene(mesh_dir / "bunny.ply").notes == [
         f"{mesh_dir / 'bunny.ply'}: dropped 87 duplicated faces of 16301 (each surface is drawn once)"]
+    (disk,) = mesh_scene(mesh_dir / "fandisk.obj").notes
+    assert disk.startswith("fandisk.obj: its normals smooth 456 of 456 feature edges over 57.5°")
 
 
-def test_normals_from_the_file_else_computed_with_a_30_degree_crease(mesh_dir):
-    (obj,) = mesh_scene(mesh_dir / "fandisk.obj").objects
-    assert (obj.normals, obj.crease_angle) == ("auto", MESH_CREASE_ANGLE) == ("auto", 30.0)
+def face_normal_agreement(renderer, scene, size=(320, 240)) -> float:
+    """The share of covered pixels whose shading normal (Phong's float target) lies within
+    5 degrees of their triangle's own geometric normal (flat's): 1 where every face keeps
+    its plane, low where normals are averaged across edges."""
+    renderer.load(scene)
+    phong = renderer.render(DrawRequest("phong", size, outputs={TARGETS}))
+    flat = renderer.render(DrawRequest("flat", size, outputs={TARGETS}))
+    covered = phong.covered & flat.covered
+    n, f = (t.normal[..., :3][covered].astype(np.float64) for t in (phong, flat))
+    cosine = np.abs(np.einsum("ij,ij->i", n, f)) / np.linalg.norm(n, axis=1) / np.linalg.norm(f, axis=1)
+    return float(np.mean(cosine > np.cos(np.radians(5.0))))
+
+
+def with_normals(scene, normals: str, crease: float):
+    return replace(scene, objects=[replace(scene.objects[0], normals=normals, crease_angle=crease)])
+
+
+def test_the_scanned_bunny_gets_no_seams(renderer, mesh_dir):
+    """Issue 24: at a 30-degree crease the bunny splits along sawtooth seams; by default it is
+    drawn exactly as with smooth normals (crease 180)."""
+    scene = mesh_scene(mesh_dir / "bunny.ply", size=(320, 240))
+    assert (scene.objects[0].normals, scene.objects[0].crease_angle) == ("auto", NO_SPLIT)
+
+    def picture(s) -> np.ndarray:
+        renderer.load(s)
+        return renderer.render(DrawRequest("phong", (320, 240), samples=0)).color.astype(int)
+
+    default, smooth = picture(scene), picture(with_normals(scene, "computed", NO_SPLIT))
+    seams = picture(with_normals(scene, "computed", 30.0))
+    assert (np.abs(default - smooth).max(axis=2) > 2).mean() == 0.0
+    assert (np.abs(seams - smooth).max(axis=2) > 2).mean() > 0.02  # what the old default did
+
+
+@pytest.mark.parametrize("name", ["featuretype.STL", "fandisk.obj"])
+def test_cad_parts_keep_their_edges(renderer, mesh_dir, name):
+    """The CAD parts' faces keep their planes up to the edges: at least 95 % of pixels shade
+    within 5 degrees of their face's normal, where smoothing across the edges (crease 180,
+    or fandisk's own shared-vertex normals) leaves under 75 %."""
+    scene = mesh_scene(mesh_dir / name, size=(320, 240))
+    assert face_normal_agreement(renderer, scene) >= 0.95
+    assert face_normal_agreement(renderer, with_normals(scene, "computed", NO_SPLIT)) < 0.75
+    if name == "fandisk.obj":
+        assert scene.objects[0].normals == "computed"  # the file's smooth over the creases
+        assert face_normal_agreement(renderer, with_normals(scene, "file", NO_SPLIT)) < 0.75
 
 
 def test_init_toml_loads_back_to_the_same_scene(mesh_dir, tmp_path):
@@ -148,7 +215,7 @@ def test_the_viewer_says_a_meshs_dropped_faces_once_per_load_on_the_hud_and_term
     v = HeadlessViewer(gl_headless, mesh_dir / "bunny.ply", (64, 48), ViewerOptions())
     try:
         assert v.frame()
-        assert v.controller.status.message == f"note: {note}"
+        assert v.controller.status.message == f"note: {note.replace(str(mesh_dir) + '/', '')}"
         assert capsys.readouterr().err.count(note) == 1
         v.controller.reload_scene()  # the file is parsed from the cache: the note is said again
         assert capsys.readouterr().err.count(note) == 1
