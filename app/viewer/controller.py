@@ -115,8 +115,7 @@ class ViewerController:
         self.composer.warm_up(self.renderer)
         notes = self.renderer.notes  # what the load dropped or the picture will not show
         if notes:  # the first on the HUD (an STL's up axis comes first), all on stderr
-            more = f" (+{len(notes) - 1} more on the terminal)" if len(notes) > 1 else ""
-            self.status.message = f"note: {_short_paths(notes[0], scene)}{more}"
+            self.status.message = f"note: {_short_paths(notes[0], scene)}"
         print_notes(self.renderer.notes, "shadelab view")
 
     def _outline_points(self) -> list[np.ndarray]:

@@ -117,7 +117,7 @@ def status_lines(h: HudInput) -> list[str]:
     """The full panel (U): mode, timing, auto, geometry, lighting cost, light, material,
     normals, programs, messages."""
     state = h.state
-    aa = f"{h.samples}x" if h.samples else "off"
+    aa = _anti_aliasing(h)
     lines = [
         f"{mode_title(h)} ({state.view} view)   {h.frame_ms:.1f} ms/frame (median 1 s)"
         f"   {h.fps:.0f} fps   vsync {_on(state.vsync)}   anti-aliasing {aa} (X)   H: keys",
@@ -191,6 +191,17 @@ def _grouped_labels(keys: list[ProgramKey]) -> list[str]:
 
 def _on(flag: bool) -> str:
     return "on" if flag else "off"
+
+
+def _anti_aliasing(h: HudInput) -> str:
+    """The multisampling the view was drawn with, and why it is off when the state has it."""
+    if h.samples or not h.state.samples:
+        return f"{h.samples}x" if h.samples else "off"
+    if h.state.auto and h.state.view == "single":
+        return "off in auto (single-sampled)"
+    if h.state.view == "difference":
+        return "off in the difference view"
+    return f"{h.state.samples}x once the camera is still"
 
 
 def _about(h: HudInput) -> str:

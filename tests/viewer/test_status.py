@@ -171,3 +171,19 @@ def test_c_shows_the_crease_angle_a_scene_sets(gl_headless: HeadlessContext, tmp
         assert normals_line(status_lines(c.hud_input(v.now))).startswith("split at 42.5 degrees ")
     finally:
         v.close()
+
+
+def test_an_stls_computed_normals_are_not_called_the_files(gl_headless: HeadlessContext, tmp_path: Path):
+    """Issue 24: an STL has per-face normals only; its vertex normals are computed, and the
+    HUD says so with the crease its load note names."""
+    from tests.support.meshes import MESH_DIR
+
+    v = HeadlessViewer(gl_headless, MESH_DIR / "teapot.stl", SIZE, ViewerOptions(screenshot_dir=tmp_path))
+    try:
+        assert v.frame()
+        line = normals_line(status_lines(v.controller.hud_input(v.now)))
+        assert line.startswith("computed, split at 52.5 degrees (the file has none)"), line
+        assert v.controller.status.message == ("note: teapot.stl: Z-up (STL convention); "
+                                               "--up y to override")
+    finally:
+        v.close()
