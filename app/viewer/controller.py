@@ -57,6 +57,7 @@ class ViewerController:
         self.drawn_samples = 0  # the multisampling the last frame's view was drawn with
         self._view_key: tuple | None = None  # the camera and size last drawn ...
         self._moved_at = float("-inf")        # ... and when they last changed
+        self._message: tuple[str, float] = ("", 0.0)  # the HUD's message and since when
         self.status = ViewStatus()
         self.actions = Actions(self.state, self.status, self)
         self.size = (0, 0)
@@ -345,6 +346,8 @@ class ViewerController:
         keys = [k for m in screen_modes(state, panels)
                 for k in scene_keys(r.scene, r.lights, m, r.options.shaders)]
         auto = auto_text(self.auto, state.view == "single") if state.auto else None
+        if status.message != self._message[0]:
+            self._message = (status.message, now)
         return HudInput(
             state=replace(state), message=status.message, shader_error=status.shader_error,
             scene_error=status.scene_error, panels=panels, scene=r.scene,
@@ -353,7 +356,8 @@ class ViewerController:
             vertices=sum(g.vertex_count for g in r.gpu_meshes),
             own_normals=tuple(self.own_normals), program_keys=tuple(dict.fromkeys(keys)),
             shaders=r.options.shaders, programs_live=len(r.programs.programs),
-            compiled=r.programs.compile_count, samples=self.drawn_samples, auto=auto)
+            compiled=r.programs.compile_count, samples=self.drawn_samples, auto=auto,
+            message_age=now - self._message[1])
 
     def _maybe_screenshot(self, screen: moderngl.Framebuffer, stage: str) -> None:
         if self.shot.stage != stage:

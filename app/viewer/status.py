@@ -19,6 +19,7 @@ from app.viewer.overlays import DIFFERENCE_GAIN, info_rect, split_rects
 from app.viewer.state import MODE_NAMES, ViewState
 from app.viewer.text import ERROR_PREFIX
 
+MESSAGE_SECONDS = 5.0  # how long the compact HUD keeps the last message (errors: until gone)
 PHONG_DIFFERENCE = ("|Phong - Phong| is 0 everywhere (black): press 1 (flat) or 2 (Gouraud) "
                     "to see where that mode differs from Phong")
 
@@ -29,7 +30,8 @@ class HudInput:
 
     `state` is a copy of the view state; `scene` is the scene drawn (read only);
     `program_keys` are those of the modes on screen; `samples` is the multisampling the
-    view was drawn with; `auto` is auto quality's text (app/viewer/auto.py), None when off.
+    view was drawn with; `auto` is auto quality's text (app/viewer/auto.py), None when off;
+    `message_age` how long `message` has been what it is.
     """
 
     state: ViewState
@@ -51,6 +53,7 @@ class HudInput:
     compiled: int
     samples: int
     auto: AutoText | None = None
+    message_age: float = 0.0  # seconds since `message` last changed
 
 
 def hud_layout(h: HudInput, help_rows: list[str] | None = None) -> HudLayout:
@@ -93,7 +96,8 @@ def mode_title(h: HudInput) -> str:
 
 def compact_lines(h: HudInput) -> list[str]:
     """The default HUD: the mode and frame time, and one line of what happened last (an
-    error first, then auto's state while it is on, then the last change or message)."""
+    error first, then auto's state while it is on, then the last change or message for
+    MESSAGE_SECONDS; an error message stays)."""
     aa = f"   {h.samples}x AA" if h.samples else ""
     first = f"{mode_title(h)}   {h.frame_ms:.1f} ms  {h.fps:.0f} fps{aa}   H keys   U more"
     second = _second_line(h)
@@ -110,7 +114,8 @@ def _second_line(h: HudInput) -> str:
     if h.auto is not None:
         return h.auto.summary[-1] if h.auto.summary[-1].startswith(ERROR_PREFIX) \
             else h.auto.summary[0]
-    return message_lines(h)[0] if h.message else ""
+    fresh = h.message_age < MESSAGE_SECONDS or h.message.startswith("error")
+    return message_lines(h)[0] if h.message and fresh else ""
 
 
 def status_lines(h: HudInput) -> list[str]:

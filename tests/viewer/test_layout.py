@@ -167,3 +167,21 @@ def test_wrapped_lines_fit_and_keep_every_word(width):
     assert "".join(p.strip() for p in pieces).replace(" ", "") == line.replace(" ", "")
     error = wrap("!" + line, 13, width)
     assert all(p.startswith("!") for p in error) and len(error) == len(pieces)
+
+
+def test_the_compact_huds_second_line_says_the_last_change_for_a_few_seconds(gl_headless, tmp_path):
+    from app.viewer.status import MESSAGE_SECONDS
+
+    v = HeadlessViewer(gl_headless, None, (800, 500), ViewerOptions(screenshot_dir=tmp_path))
+    try:
+        v.frame()
+        v.key("RIGHT")
+        status = v.controller.hud.boxes[0]
+        assert status.lines[1] == "light 1 moved (spot)"
+        v.frame(int(MESSAGE_SECONDS * 20) + 2, dt=0.05)
+        assert len(v.controller.hud.boxes[0].lines) == 1  # back to one line: the scene shows
+        v.controller.status.message = "error: screenshot: the folder is gone"
+        v.frame(int(MESSAGE_SECONDS * 20) + 2, dt=0.05)
+        assert v.controller.hud.boxes[0].lines[1].startswith("!error")  # errors stay
+    finally:
+        v.close()
