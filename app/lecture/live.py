@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image
 
+from app.geometry.faces import lit_faces
 from app.reference.lighting import shade, to_8bit
 from app.reference.raycast import ANALYTIC_SHAPES, raycast
 from app.render.programs import es_sources, program_spec
@@ -29,7 +30,6 @@ from app.render.request import TARGETS, DrawRequest
 from app.render.variants import group_lights
 from app.scene.contract import MODES, Scene
 from app.scene.frame import LIGHT_CODES, light_products, scene_lights
-from app.geometry.faces import lit_faces
 
 # A demonstration's Phong stages (shaders/lecture/) that a checkbox swaps in: (label, stages),
 # or (label, stages, its own extra defines).
