@@ -170,7 +170,8 @@ class Renderer:
         size = self._size(request)
         frame = self._frame(request.camera, size)
         modes = object_modes(self._modes(request), len(self.scene.objects))
-        return [key for _, key in self._keys(request, frame, modes)]
+        samples = self.scene.render.samples if request.samples is None else request.samples
+        return [key for _, key in self._keys(request, frame, modes, samples > 0)]
 
     def render(self, request: DrawRequest) -> Rendered | None:
         """Render offscreen as `request` asks and read back colour, plus coverage or the float
@@ -228,17 +229,17 @@ class Renderer:
             for gpu in self.gpu_meshes:
                 gpu.forget_all()
             self._generation = self.programs.generation
-        pairs = self._keys(request, frame, modes)
+        pairs = self._keys(request, frame, modes, self._bound_multisampled())
         self.lights = group_lights(frame.lights)  # the order the programs' light loops expect
         self.active_keys = list(dict.fromkeys(key for _, key in pairs))
         return [(s, key, self.programs.get(key.spec)) for s, key in pairs]
 
-    def _keys(self, request: DrawRequest, frame: Frame, modes: list[str]
+    def _keys(self, request: DrawRequest, frame: Frame, modes: list[str], multisampled: bool
               ) -> list[tuple[Structure, ProgramKey]]:
-        """Each object's structure and program key in its mode, this frame, normalising
-        branch-free what the frame proves in range (fast_normalizations)."""
+        """Each object's structure and program key in its mode, this frame (`multisampled`:
+        into a multisampled target), normalising branch-free what the frame proves in range
+        (fast_normalizations)."""
         lights, o = group_lights(frame.lights), self.options
-        multisampled = self.scene.render.samples > 0 or self._bound_multisampled()
         by_mode = {m: object_keys(self.scene, lights, m, o.shaders, request.diagnostic,
                                   o.flat_path, self._fast(m, frame, multisampled))
                    for m in dict.fromkeys(modes)}

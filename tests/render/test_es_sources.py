@@ -47,7 +47,7 @@ def test_the_es_program_draws_the_renderers_pixels(gl_ctx, mode):
     target = OffscreenTarget(gl_ctx, size)
     try:
         r.load(scene)
-        request = DrawRequest(mode, size)
+        request = DrawRequest(mode, size, samples=0)  # the test draws single-sampled too
         expected = r.render(request).color
         keys = r.keys(request)
         frame = r.frame(None, size[0] / size[1])
