@@ -17,7 +17,8 @@ FILL, EDGE, TEXT, ARROW = (232, 240, 252), (60, 90, 150), (20, 20, 30), (120, 12
 
 
 def load_layers() -> list[tuple[str, ...]]:
-    spec = importlib.util.spec_from_file_location("test_layers", ROOT / "tests" / "test_layers.py")
+    test = ROOT / "tests" / "project" / "test_layers.py"
+    spec = importlib.util.spec_from_file_location("test_layers", test)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.LAYERS
