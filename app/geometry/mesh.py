@@ -123,8 +123,8 @@ def _drop_unusable(mesh: Mesh, source: str) -> Mesh:
 
 
 def _any_area(positions: np.ndarray, faces: np.ndarray, block: int = 4096) -> bool:
-    """Whether some face has a non-zero area, a block at a time: the first block nearly always
-    answers, where all faces' normals would cost 10 ms at 65k faces."""
+    """Whether some face has a non-zero area, a block of `block` faces at a time (the first
+    block nearly always answers: all faces' normals are not computed)."""
     return any(np.any(nrm.face_normals(positions, faces[k:k + block])[1] > 0)
                for k in range(0, len(faces), block))
 

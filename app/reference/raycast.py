@@ -66,8 +66,8 @@ def pixel_rays(projection: np.ndarray, size: tuple[int, int],
 
 
 def warm_up() -> None:
-    """Pay numpy's first-call cost of the linear algebra the caster uses (~25 ms on llvmpipe's
-    2-core host) now: a viewer does it in a unit of its own, not in the first band's."""
+    """Pay numpy's first-call cost of the linear algebra the caster uses now, so that the
+    first band of a reference does not (docs/adaptive.md)."""
     np.linalg.inv(np.eye(4))
     np.linalg.eigvals(np.eye(4)[None])
 
