@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from app.adaptive.timing import TimingLoop, round_robin
 from app.argparsing import size_arg
 from app.bench.machine import load_average
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
-from app.bench.timing import FrameTimer, round_robin
 from app.files import read_input
 from app.resources import shader_dir
 
@@ -91,7 +91,7 @@ def time_guards(faces: int, sizes, frames: int, warmup: int, mode: str,
             renderers[name] = Renderer(headless.ctx, shader_dir=d)
             renderers[name].load(bench_scene(rings, 64.0))
         for size in sizes:
-            timer = FrameTimer(headless.ctx, size)
+            timer = TimingLoop(headless.ctx, size)
             runs = {name: (lambda r=r, t=timer: t.wall(mode, r)) for name, r in renderers.items()}
             samples = {k: np.array(v) for k, v in round_robin(runs, frames, warmup).items()}
             base = samples["as shipped"]

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
+from app.adaptive.timing import FrameStats
 from app.argparsing import ArgumentParser
 from app.bench.command import common_options, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces, sphere_faces
 from app.bench.report import faces_label
-from app.bench.timing import FrameStats
 from app.geometry.normals import WEIGHTINGS, angular_error_deg, split_creases, vertex_normals, weld
 from app.geometry.shapes import analytic_normals, make_shape
 

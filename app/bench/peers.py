@@ -39,13 +39,13 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from app.adaptive.timing import FrameStats, round_robin
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import common_options, csv_of, exit_status, prepare_out
 from app.bench.handwritten import KINDS, baseline
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.bench.report import faces_label
-from app.bench.timing import FrameStats, round_robin
 from app.files import write_atomic
 
 PEERS = ("shadelab", "shadelab-msaa4", "shadelab-gouraud", "shadelab-flat", "shadelab-flat-geometry",

@@ -1,7 +1,7 @@
 """Running the matrix: time, render, compare, write; Ctrl-C keeps what is done.
 
 Per image size: every tessellation is uploaded (one Renderer each), then all
-are timed together, interleaved (`FrameTimer.time_interleaved`: rounds that
+are timed together, interleaved (`TimingLoop.time_interleaved`: rounds that
 visit every mesh, modes round-robin within each), so load on a shared
 machine hits every cell of the size alike. Then, mesh by mesh, per shininess
 the reference is ray-cast (once per size and shininess) and every mode is
@@ -18,12 +18,13 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
+from app.adaptive.timing import FrameTimes, TimingLoop
 from app.bench.matrix import Cell, Plan, bench_scene, cells, sphere_faces
 from app.bench.metrics import accuracy
 from app.bench.progress import Progress
 from app.bench.report import faces_label
 from app.bench.strip import StripRow
-from app.bench.timing import FrameTimer, FrameTimes, timer_verdict
+from app.bench.timing import timer_verdict
 from app.reference.raycast import raycast
 from app.render.renderer import Renderer
 from app.render.request import TARGETS, DrawRequest
@@ -98,7 +99,7 @@ def probe_timer(renderer: Renderer, plan: Plan) -> dict:
     queries are frame times here."""
     size = max(plan.sizes, key=lambda s: s[0] * s[1])
     renderer.load(bench_scene(plan.rings[0], plan.shininess[0]))
-    timer = FrameTimer(renderer.ctx, size)
+    timer = TimingLoop(renderer.ctx, size)
     try:
         times = timer.time_modes(renderer, ("phong",), frames=5, warmup=2)["phong"]
     finally:
@@ -176,7 +177,7 @@ def _run_size(ctx: moderngl.Context, run: Run, size: Size, keys: set[StripKey],
 def time_size(renderers: dict[int, Renderer], plan: Plan, size: Size, progress: Progress) -> Timings:
     """Frame times of every (shininess, rings, mode) of one size, all meshes interleaved;
     without `time_each_shininess`, the first shininess's timing stands for all."""
-    timer = FrameTimer(next(iter(renderers.values())).ctx, size)
+    timer = TimingLoop(next(iter(renderers.values())).ctx, size)
     pixels = size[0] * size[1]
 
     def credit(rings: int, frames: int) -> None:

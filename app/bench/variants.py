@@ -31,11 +31,11 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
+from app.adaptive.timing import FrameStats, TimingLoop, round_robin
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import csv_of, one_of, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces
-from app.bench.timing import FrameStats, FrameTimer, round_robin
 from app.files import write_text_atomic
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
 from app.platforms.headless import BACKENDS
@@ -112,7 +112,7 @@ def paired_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
     return float(np.median(numerator / denominator))
 
 
-def _with_shaders(renderer: Renderer, shaders: str, timer: FrameTimer, mode: str) -> Callable[[], float]:
+def _with_shaders(renderer: Renderer, shaders: str, timer: TimingLoop, mode: str) -> Callable[[], float]:
     def run() -> float:
         renderer.options = replace(renderer.options, shaders=shaders)
         return timer.wall(mode, renderer)
@@ -137,7 +137,7 @@ def frame_times(ctx: moderngl.Context, opt: Options) -> list[str]:
     """Specialised against uber, per scene and mode."""
     rows = ["| scene | mode | specialised ms | uber ms | uber / specialised (paired) | covered |",
             "|---|---|---:|---:|---:|---:|"]
-    timer = FrameTimer(ctx, opt.size)
+    timer = TimingLoop(ctx, opt.size)
     for name, scene in scenes(opt.faces, opt.size).items():
         renderer = Renderer(ctx)
         renderer.load(scene)
@@ -170,7 +170,7 @@ def compile_rows(ctx: moderngl.Context, opt: Options, cache: str) -> list[str]:
     """
     rows = []
     size = (64, 64)  # small: the first frame's extra time is compilation, not rasterisation
-    timer = FrameTimer(ctx, size)
+    timer = TimingLoop(ctx, size)
     for kind in ("specialised", "uber"):
         renderer = Renderer(ctx, options=RenderOptions(shaders=kind))
         overhead = 0.0
@@ -225,7 +225,7 @@ def buffer_memory(ctx: moderngl.Context, opt: Options) -> list[str]:
     renderer.load(bench_scene(1, opt.faces, (64, 64)))
     gpu = renderer.gpu_meshes[0]
     after_load = gpu.nbytes
-    timer = FrameTimer(ctx, (64, 64))
+    timer = TimingLoop(ctx, (64, 64))
     timer.wall("phong", renderer)
     smooth = gpu.nbytes
     timer.wall("gouraud", renderer)
@@ -267,7 +267,7 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
     for name in NORMAL_ENCODINGS:
         renderers[name] = Renderer(ctx)
         renderers[name].load(bench_scene(4, opt.faces, opt.size, normal_encoding=name))
-    timer = FrameTimer(ctx, opt.size)
+    timer = TimingLoop(ctx, opt.size)
     times = {}
     for mode in ("gouraud", "phong"):
         runs = {name: (lambda r=r, m=mode: timer.wall(m, r)) for name, r in renderers.items()}

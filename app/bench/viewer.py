@@ -3,7 +3,7 @@
 Each mode is drawn for a number of frames in a GLFW window (vsync off, HUD
 off unless --hud), timing poll + draw + swap + glFinish per frame; the same
 scene is then drawn headless (EGL/OSMesa, FBO of the same size, clear + draw
-+ glFinish, modes round-robin: `timing.FrameTimer`) in a child process — a
++ glFinish, modes round-robin: `app.adaptive.timing.TimingLoop`) in a child process — a
 GLX and an EGL context in one process would share Mesa's dispatch table (see
 app/platforms/headless.py).
 
@@ -23,8 +23,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from app.adaptive.timing import FrameStats, TimingLoop, round_robin, wall_ms
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
 from app.errors import ShadelabError
 from app.files import write_text_atomic
 from app.scene.contract import MODES
@@ -79,7 +79,7 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
             window.attach(controller)
             result = {"framebuffer": list(controller.size),
                       "renderer": window.ctx.info["GL_RENDERER"], "modes": {}}
-            timer = FrameTimer(window.ctx, tuple(controller.size))
+            timer = TimingLoop(window.ctx, tuple(controller.size))
             try:
                 for mode in MODES:
                     controller.perform(f"mode {mode}")
@@ -123,7 +123,7 @@ def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: in
 
     with create_context("auto") as hc:
         renderer = Renderer(hc.ctx)
-        timer = FrameTimer(hc.ctx, size)
+        timer = TimingLoop(hc.ctx, size)
         try:
             renderer.load(load_scene(scene))
             times = timer.time_modes(renderer, MODES, frames, warmup)

@@ -312,11 +312,11 @@ def test_pareto_front_keeps_the_cells_nothing_beats():
 
 def test_timing_interleaves_meshes_in_rounds(monkeypatch):
     """Each mesh's frames are spread over rounds that visit every mesh, modes round-robin within."""
-    from app.bench.timing import FrameTimer
+    from app.adaptive.timing import TimingLoop
 
     drawn = []
-    timer = object.__new__(FrameTimer)  # no GL: frame() is replaced
-    monkeypatch.setattr(FrameTimer, "frame", lambda self, mode, renderer=None, camera=None:
+    timer = object.__new__(TimingLoop)  # no GL: frame() is replaced
+    monkeypatch.setattr(TimingLoop, "frame", lambda self, mode, renderer=None, camera=None:
                         drawn.append((renderer, mode)) or (float(len(drawn)), 0.0))
     blocks = []
     times = timer.time_interleaved({"a": "A", "b": "B"}, ("flat", "phong"), frames=7, warmup=2, rounds=3,
@@ -333,7 +333,7 @@ def test_timing_interleaves_meshes_in_rounds(monkeypatch):
 
 
 def test_round_robin_warms_up_then_calls_each_run_once_a_round():
-    from app.bench.timing import round_robin
+    from app.adaptive.timing import round_robin
 
     calls = []
     runs = {k: (lambda k=k: calls.append(k) or len(calls)) for k in "xyz"}
@@ -343,7 +343,7 @@ def test_round_robin_warms_up_then_calls_each_run_once_a_round():
 
 
 def test_frame_stats_are_the_percentiles_of_the_samples():
-    from app.bench.timing import FrameStats
+    from app.adaptive.timing import FrameStats
 
     stats = FrameStats.of([4.0, 1.0, 3.0, 2.0, 5.0])
     assert (stats.median, stats.p25, stats.p75, stats.min, stats.max) == (3.0, 2.0, 4.0, 1.0, 5.0)
