@@ -1,26 +1,29 @@
-"""The decision, without GL: candidates, a cost model, and the two budgets.
+"""The decision, without GL: candidates, budgets, and the searches over them.
 
-Per object a candidate is a (mode, level of detail). Its cost is predicted by
-a per-mode line in face count, fitted through two timed levels (at a fixed
-view and size a mode's fragment work is nearly fixed, its vertex work grows
-with the faces). Its error is measured by a probe render against the
-reference, at the target view and size, only when needed:
+Per object a candidate is a (mode, level of detail). Its cost is predicted by the
+cost model (app/adaptive/cost.py): arithmetic, so equal inputs give equal orders.
+Its error is measured by a probe render against the reference, at the target view
+and size, only when a search asks for it:
 
-- error budget: probe in order of predicted cost, stop at the first within it;
-- frame budget: probe what fits alone, then the smallest worst-object error
-  whose cheapest picks fit together.
+- error budget: per mode, the lowest level inside the budget, by bisection over the
+  levels cheaper than the best found so far (a mode's error falls as its level
+  rises; its cost rises); the cheapest of those;
+- frame budget: probe what fits alone, then the smallest worst-object error whose
+  cheapest picks fit together.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 from app.errors import ShadelabError
 from app.scene.contract import MODES
 
-DEFAULT_BUDGET = 0.05  # mean ꟻLIP over each object's pixels
+DEFAULT_BUDGET = 0.05        # mean ꟻLIP over each object's pixels
+DEFAULT_LOCAL_BUDGET = 0.1   # its worst tile, above Phong at full detail (app/adaptive/error.py)
+SEARCH_ORDER = ("phong", "gouraud", "flat")  # the mode likeliest to meet a tight budget first
 
 
 @dataclass(frozen=True)
@@ -32,37 +35,17 @@ class Candidate:
     faces: int
 
 
-@dataclass(frozen=True)
-class CostModel:
-    """Predicted frame milliseconds of an object drawn alone: per mode, a + b * faces."""
-
-    lines: dict[str, tuple[float, float]]
-
-    @classmethod
-    def through(cls, samples: dict[str, list[tuple[int, float]]]) -> CostModel:
-        """The line of each mode through its (faces, ms) samples (least squares; one sample:
-        flat)."""
-        lines = {}
-        for mode, points in samples.items():
-            xs, ys = [float(f) for f, _ in points], [ms for _, ms in points]
-            mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
-            var = sum((x - mx) ** 2 for x in xs)
-            slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys, strict=True)) / var if var else 0.0
-            slope = max(slope, 0.0)  # noise must not make more faces cheaper
-            lines[mode] = (my - slope * mx, slope)
-        return cls(lines)
-
-    def predict(self, c: Candidate) -> float:
-        a, b = self.lines[c.mode]
-        return a + b * c.faces
-
-
-def check_budget(budget: float) -> float:
-    """An error budget must be a mean ꟻLIP: finite, above 0, at most 1."""
+def check_budget(budget: float, option: str = "--budget", default: float = DEFAULT_BUDGET) -> float:
+    """An error budget must be a ꟻLIP: finite, above 0, at most 1."""
     if not (isinstance(budget, int | float) and math.isfinite(budget) and 0.0 < budget <= 1.0):
-        raise ShadelabError(f"--budget {_typed(budget)}: must be a finite mean ꟻLIP in (0, 1] "
-                            f"(default {DEFAULT_BUDGET:g})")
+        raise ShadelabError(f"{option} {_typed(budget)}: must be a finite ꟻLIP in (0, 1] "
+                            f"(default {default:g})")
     return float(budget)
+
+
+def check_local_budget(budget: float) -> float:
+    """A local bound is checked as an error budget is."""
+    return check_budget(budget, "--local-budget", DEFAULT_LOCAL_BUDGET)
 
 
 def check_frame_budget(ms: float) -> float:
@@ -77,23 +60,38 @@ def _typed(value: object) -> str:
     return f"{value:g}" if isinstance(value, int | float) else repr(value)
 
 
-def cost_order(candidates: list[Candidate], cost: Callable[[Candidate], float]) -> list[Candidate]:
+def order_key(c: Candidate, cost: Callable[[Candidate], float]) -> tuple[float, int, int]:
     """Cheapest first; ties broken by mode then level, so equal inputs give equal orders."""
-    return sorted(candidates, key=lambda c: (cost(c), MODES.index(c.mode), c.level))
+    return cost(c), MODES.index(c.mode), c.level
 
 
-def cheapest_within(candidates: list[Candidate], cost: Callable[[Candidate], float],
-                    error: Callable[[Candidate], float], budget: float
-                    ) -> tuple[Candidate, bool]:
-    """The cheapest candidate whose error is within `budget`, probing in cost order, and
-    True; or, when none is, the most accurate (every candidate probed) and False."""
-    probed = []
-    for c in cost_order(candidates, cost):
-        e = error(c)
-        if e <= budget:
-            return c, True
-        probed.append((e, cost(c), c))
-    return min(probed, key=lambda t: (t[0], t[1]))[2], False
+def cost_order(candidates: list[Candidate], cost: Callable[[Candidate], float]) -> list[Candidate]:
+    return sorted(candidates, key=lambda c: order_key(c, cost))
+
+
+def lowest_within(candidates: list[Candidate], cost: Callable[[Candidate], float]
+                  ) -> Generator[Candidate, bool, Candidate | None]:
+    """The cheapest candidate inside the budgets: yields the candidates it needs judged and
+    is sent whether each is inside; returns the cheapest found inside, or None.
+
+    Per mode (SEARCH_ORDER), a bisection for the lowest level inside, over that mode's
+    levels cheaper than the best found so far. Exact where a mode's error does not rise
+    with its level; a level probed twice is the caller's to remember."""
+    best: Candidate | None = None
+    for mode in SEARCH_ORDER:
+        bar = order_key(best, cost) if best is not None else (math.inf, 0, 0)
+        levels = sorted((c for c in candidates if c.mode == mode and order_key(c, cost) < bar),
+                        key=lambda c: c.level)
+        lo, hi = 0, len(levels)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if (yield levels[mid]):
+                hi = mid
+            else:
+                lo = mid + 1
+        if lo < len(levels):
+            best = levels[lo]
+    return best
 
 
 def most_accurate_within(options: list[list[tuple[Candidate, float, float]]], frame_budget: float

@@ -1,24 +1,28 @@
-"""Error of an image against its reference: ꟻLIP and the 8-bit statistics.
+"""Error of an image against its reference: ꟻLIP over the object, locally, and 8-bit statistics.
 
-Used at run time by adaptive quality (a probe's error decides a choice) and by
-the benchmarks (app/bench/metrics.py re-exports these). ꟻLIP is NVIDIA's
-flip-evaluator, a dependency of the package: `--mode auto`'s budget is stated in it.
+Used at run time by adaptive quality (a probe's error decides a choice) and by the
+benchmarks (app/bench/metrics.py re-exports these). The object's region is one
+definition, `object_region`: the pixels its reference or its image covers; over an
+empty region every figure is 0 (nothing drawn, nothing wrong) and the 8-bit
+statistics None. The local figure is the worst tile's: per LOCAL_TILE x LOCAL_TILE
+tile holding at least TILE_SHARE of object pixels, the tile's mean ꟻLIP less the same
+tile's for Phong at full detail (what no choice removes: the reference's own aliasing,
+the mesh's silhouette), so Phong at full detail is always inside any local bound
+(docs/adaptive.md, "The local bound"). `flip_map` is flip-evaluator's own ꟻLIP (the
+package the budget is stated in), for benchmarks and `--verify`; decisions use
+app/adaptive/flip.py, which equals it to float32 rounding and reuses the reference's half.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# ꟻLIP's widest filter at 67 ppd reaches about 14 pixels; cropping to the pixels
-# that differ plus this margin gives the full image's map exactly, in half the time.
+# flip-evaluator's widest filter at 67 ppd reaches 10 pixels; cropping to the pixels that
+# differ plus this margin gives the whole image's map, in a fraction of the time.
 _FLIP_MARGIN = 32
-# A tile (a unit of a viewer's decision) is evaluated with _TILE_MARGIN pixels of context:
-# 16 >= that 14-px reach, so its pixels equal the whole map's (tests/adaptive/test_pieces.py),
-# at (80 + 32)^2 / 80^2 = 2x the pixels of one whole evaluation, about 12 ms a tile on llvmpipe's
-# 2-core host when quiet.
-_TILE_MARGIN = 16
-FLIP_TILE = 80
 OFF_BY = 2
+LOCAL_TILE = 16
+TILE_SHARE = 0.5
 
 
 def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None = None
@@ -37,8 +41,55 @@ def error_stats(reference: np.ndarray, test: np.ndarray, mask: np.ndarray | None
             "share_off": float(np.mean(diff.max(axis=1) > OFF_BY))}
 
 
+def object_region(ref_covered: np.ndarray, covered: np.ndarray) -> np.ndarray:
+    """The pixels an object's error is measured over: its reference's or its image's."""
+    return ref_covered | covered
+
+
+def region_mean(values: np.ndarray, region: np.ndarray) -> float:
+    """The mean of `values` over `region`; 0 over an empty one."""
+    picked = values[region]
+    return float(picked.mean()) if picked.size else 0.0
+
+
+def tile_means(flip: np.ndarray, region: np.ndarray, tile: int = LOCAL_TILE) -> np.ndarray:
+    """Per tile x tile tile (the last row and column of tiles may be partial), the mean of
+    `flip` over its `region` pixels where they are at least TILE_SHARE of a full tile; NaN
+    elsewhere."""
+    h, w = flip.shape
+    rows, cols = -(-h // tile), -(-w // tile)
+    pad = ((0, rows * tile - h), (0, cols * tile - w))
+    mask = np.pad(region, pad).reshape(rows, tile, cols, tile)
+    total = np.pad(np.where(region, flip, 0.0), pad).reshape(rows, tile, cols, tile)
+    n = mask.sum(axis=(1, 3))
+    sums = total.sum(axis=(1, 3), dtype=np.float64)
+    return np.where(n >= TILE_SHARE * tile * tile, sums / np.maximum(n, 1), np.nan)
+
+
+def local_error(tiles: np.ndarray, floor: np.ndarray | None) -> float:
+    """The worst tile's mean less `floor`'s same tile (a tile `floor` leaves out counts from
+    0); 0 where no tile holds enough of the object."""
+    if not np.isfinite(tiles).any():
+        return 0.0
+    excess = tiles if floor is None else tiles - np.nan_to_num(floor, nan=0.0)
+    return float(max(0.0, np.nanmax(excess)))
+
+
+def object_errors(ref_color: np.ndarray, region: np.ndarray, color: np.ndarray, flip: np.ndarray,
+                  floor: np.ndarray | None = None) -> tuple[dict[str, float | int | None], np.ndarray]:
+    """The figures of `color` against `ref_color` over `region`, given its ꟻLIP map `flip`:
+    mean ꟻLIP ("flip"), the local figure against the `floor` tiles ("local"), mean/max abs
+    and PSNR; and the image's tile means (a floor for others, where this is Phong at full
+    detail)."""
+    tiles = tile_means(flip, region)
+    stats = error_stats(ref_color, color, region)
+    return ({"flip": region_mean(flip, region), "local": local_error(tiles, floor),
+             "mean_abs": stats["mean_abs"], "max_abs": stats["max_abs"], "psnr": stats["psnr"]},
+            tiles)
+
+
 def flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
-    """The per-pixel ꟻLIP error (H, W) of two 8-bit sRGB images."""
+    """flip-evaluator's per-pixel ꟻLIP error (H, W) of two 8-bit sRGB images."""
     out = np.zeros(reference.shape[:2], dtype=np.float32)
     region = flip_region(reference, test)
     if region is not None:
@@ -57,60 +108,10 @@ def flip_region(reference: np.ndarray, test: np.ndarray) -> tuple[slice, slice] 
             slice(max(xs.min() - _FLIP_MARGIN, 0), min(xs.max() + _FLIP_MARGIN + 1, w)))
 
 
-def flip_tiles(reference: np.ndarray, test: np.ndarray, tile: int = FLIP_TILE
-               ) -> list[tuple[slice, slice]]:
-    """`flip_region` cut into tiles of at most `tile` x `tile` pixels, row by row."""
-    region = flip_region(reference, test)
-    if region is None:
-        return []
-    rows, cols = region
-    return [(slice(r, min(r + tile, rows.stop)), slice(c, min(c + tile, cols.stop)))
-            for r in range(rows.start, rows.stop, tile) for c in range(cols.start, cols.stop, tile)]
-
-
-def flip_tile(reference: np.ndarray, test: np.ndarray, tile: tuple[slice, slice]) -> np.ndarray:
-    """ꟻLIP of the pixels of `tile`, evaluated with _TILE_MARGIN pixels of context on each
-    side: the filters reach no further, so it equals those pixels of `flip_map`."""
-    rows, cols = tile
-    h, w = reference.shape[:2]
-    crop = (slice(max(rows.start - _TILE_MARGIN, 0), min(rows.stop + _TILE_MARGIN, h)),
-            slice(max(cols.start - _TILE_MARGIN, 0), min(cols.stop + _TILE_MARGIN, w)))
-    error = _evaluate(reference[crop], test[crop])
-    return error[rows.start - crop[0].start:rows.stop - crop[0].start,
-                 cols.start - crop[1].start:cols.stop - crop[1].start]
-
-
-def flip_map_tiled(reference: np.ndarray, test: np.ndarray, tile: int = FLIP_TILE) -> np.ndarray:
-    """`flip_map`, one tile at a time (what a viewer spreads over frames)."""
-    out = np.zeros(reference.shape[:2], dtype=np.float32)
-    for t in flip_tiles(reference, test, tile):
-        out[t] = flip_tile(reference, test, t)
-    return out
-
-
 def _evaluate(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
-    """ꟻLIP (LDR) of two 8-bit crops: (h, w) float32."""
+    """ꟻLIP (LDR) of two 8-bit crops by flip-evaluator: (h, w) float32."""
     import flip_evaluator  # imported when first needed: it loads its own native module
 
     error, _, _ = flip_evaluator.evaluate(reference.astype(np.float32) / 255.0,
                                           test.astype(np.float32) / 255.0, "LDR", applyMagma=False)
     return error[..., 0]
-
-
-def warm_up_flip() -> None:
-    """Pay ꟻLIP's first-call cost (~30 ms on llvmpipe's machine, whatever the size) now, on
-    an 8 x 8 image: a viewer does it in the frame that starts a session, so no ꟻLIP tile,
-    a unit of work sized to fit a frame's slice, carries it."""
-    _evaluate(np.zeros((8, 8, 3), np.uint8), np.full((8, 8, 3), 255, np.uint8))
-
-
-def object_errors(ref_color: np.ndarray, ref_covered: np.ndarray, color: np.ndarray,
-                  covered: np.ndarray, flip: np.ndarray | None = None
-                  ) -> dict[str, float | int | None]:
-    """Mean ꟻLIP, mean/max abs, PSNR over the pixels either image covers (the object);
-    `flip` is the ꟻLIP map where it is already known (made by tiles)."""
-    mask = ref_covered | covered
-    flip = (flip_map(ref_color, color) if flip is None else flip)[mask]
-    stats = error_stats(ref_color, color, mask)
-    return {"flip": float(flip.mean()) if flip.size else 0.0, "mean_abs": stats["mean_abs"],
-            "max_abs": stats["max_abs"], "psnr": stats["psnr"]}

@@ -20,7 +20,8 @@ from dataclasses import dataclass, replace
 import moderngl
 import numpy as np
 
-from app.adaptive.error import object_errors
+from app.adaptive.error import flip_map, object_errors, object_region
+from app.reference.lighting import to_8bit
 from app.reference.raycast import ANALYTIC_SHAPES, raycast
 from app.render.renderer import Renderer
 from app.render.request import COVERAGE, DrawRequest
@@ -94,15 +95,31 @@ def convergence(ctx: moderngl.Context, scene: Scene, size: tuple[int, int],
                 k: int = SUPERSAMPLING) -> dict[str, float | int | str | None]:
     """The k x k reference measured against the 2k x 2k one: how far it is from converged."""
     coarse, fine = supersampled(ctx, scene, size, k), supersampled(ctx, scene, size, 2 * k)
-    errors = object_errors(fine.color, fine.covered, coarse.color, coarse.covered)
+    region = object_region(fine.covered, coarse.covered)
+    errors, _ = object_errors(fine.color, region, coarse.color, flip_map(fine.color, coarse.color))
+    errors.pop("local")  # no floor to measure it against
     return {"k": k, "against": 2 * k, **errors}
 
 
+def raycast_object(scene: Scene, size: tuple[int, int], rows: slice) -> RefImage:
+    """The ray cast of `scene` (analytic objects, a camera) cast in `rows` only: the rows
+    outside, which the caller knows its objects do not reach, are the background."""
+    w, h = size
+    band = raycast(scene, size, rows)
+    color = np.empty((h, w, 3), np.uint8)
+    color[:] = to_8bit(np.asarray(scene.render.background, np.float64))
+    covered = np.zeros((h, w), bool)
+    color[rows], covered[rows] = band.color, band.covered
+    return RefImage(color, covered, "raycast")
+
+
 def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSAMPLING,
-                     camera: Camera | None = None) -> Generator[None, None, RefImage]:
+                     camera: Camera | None = None, piece: int = RENDER_PIECE
+                     ) -> Generator[None, None, RefImage]:
     """`reference` of the scene `renderer` has loaded, seen by `camera` (None: the scene's),
-    one band of rows per `next()` (it yields between bands); returns the RefImage. The
-    renderer is the caller's: it stays loaded."""
+    one band of rows per `next()` (it yields between bands; a supersampled band holds at
+    most `piece` samples); returns the RefImage. The renderer is the caller's: it stays
+    loaded."""
     scene = replace(renderer.scene, camera=camera or renderer.scene_camera)
     w, h = size
     if all(is_analytic(obj) for obj in scene.objects):
@@ -114,17 +131,17 @@ def reference_pieces(renderer: Renderer, size: tuple[int, int], k: int = SUPERSA
             band = raycast(scene, size, slice(r0, r0 + step))
             color[r0:r0 + step], covered[r0:r0 + step] = band.color, band.covered
         return RefImage(color, covered, "raycast")
-    return (yield from _supersampled_bands(renderer, size, k, scene.camera))
+    return (yield from _supersampled_bands(renderer, size, k, scene.camera, piece))
 
 
-def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int, camera: Camera
-                        ) -> Generator[None, None, RefImage]:
-    """`supersampled`, a band of output rows at a time (at most RENDER_PIECE samples)."""
+def _supersampled_bands(renderer: Renderer, size: tuple[int, int], k: int, camera: Camera,
+                        piece: int = RENDER_PIECE) -> Generator[None, None, RefImage]:
+    """`supersampled`, a band of output rows at a time (at most `piece` samples)."""
     w, h = size
     full_w, full_h = k * w, k * h
     color = np.zeros((h, w, 3), np.float64)
     covered = np.zeros((h, w), bool)
-    step = max(1, RENDER_PIECE // (full_w * k))  # output rows per band
+    step = max(1, piece // (full_w * k))  # output rows per band
     target = None
     try:
         for r0 in range(0, h, step):

@@ -21,7 +21,7 @@ import numpy as np
 
 # The per-pixel metrics live with adaptive quality, which measures them at run time
 # too; re-exported here, where the benchmarks and their tests import them.
-from app.adaptive.error import OFF_BY, error_stats, flip_map
+from app.adaptive.error import OFF_BY, error_stats, flip_map, object_region, region_mean
 
 __all__ = ["OFF_BY", "accuracy", "error_stats", "flip_map", "interior"]
 
@@ -43,11 +43,13 @@ def accuracy(ref_color: np.ndarray, ref_covered: np.ndarray, color: np.ndarray,
     flip = flip_map(ref_color, color)
     shading = interior(ref_covered, covered)
     row: dict[str, float | int | None] = {}
-    for region, mask in (("total", None), ("object", ref_covered | covered), ("shading", shading)):
+    obj = object_region(ref_covered, covered)
+    for region, mask in (("total", None), ("object", obj), ("shading", shading)):
         for key, value in error_stats(ref_color, color, mask).items():
             row[f"{region}_{key}"] = value
         values = flip if mask is None else flip[mask]
         row[f"{region}_flip"] = float(values.mean()) if values.size else None
+    row["object_flip"] = region_mean(flip, obj)  # the one definition: 0 over no pixels
     row["shading_pixels"] = int(shading.sum())
     # geometry: pixels one image covers and the other does not
     row["coverage_mismatch"] = int(np.sum(ref_covered ^ covered))

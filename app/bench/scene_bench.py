@@ -20,13 +20,13 @@ from pathlib import Path
 from app.adaptive.choose import check_budget
 from app.adaptive.reference import alone, convergence, is_analytic, reference
 from app.adaptive.session import Session
+from app.adaptive.timing import TimingLoop
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import MIN_FRAMES, common_options, csv_of, prepare_out, require_optional
 from app.bench.machine import machine_info, machine_lines
 from app.bench.metrics import accuracy
 from app.bench.plot import pareto_plot
 from app.bench.report import faces_label
-from app.bench.timing import FrameTimer
 from app.errors import print_notes
 from app.files import write_atomic
 from app.render.renderer import Renderer
@@ -123,7 +123,7 @@ def raise_usage(message: str) -> None:
 def bench_size(ctx, scene: Scene, size: tuple[int, int], args: argparse.Namespace
                ) -> tuple[list[dict], dict]:
     """Every row of one size: each object alone at every level, then the whole image."""
-    session = Session(ctx, scene, size, timer=None, k=args.k)
+    session = Session(ctx, scene, size, k=args.k)
     rows, notes = [], {}
     try:
         for i, lad in enumerate(session.ladders):
@@ -170,7 +170,7 @@ def _image_rows(ctx, session: Session, size, args, notes: dict) -> list[dict]:
 
 
 def _time(ctx, size, renderers: dict, args) -> dict:
-    timer = FrameTimer(ctx, size)
+    timer = TimingLoop(ctx, size)
     try:
         return timer.time_interleaved(renderers, MODES, args.frames, args.warmup, args.rounds)
     finally:

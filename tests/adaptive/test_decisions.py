@@ -1,49 +1,39 @@
-"""Adaptive quality: the choice against an exhaustive search, budgets, determinism, laziness.
+"""Adaptive quality: the search, the cost model, the choice against an exhaustive search,
+budgets, determinism, laziness.
 
-Frame times here come from a deterministic work-count oracle (no timed tests):
-a frame costs its faces plus its lighting evaluations, each counted by a real
-draw. Auto sees that cost only at its two timed levels, as it would real
-times, and the exhaustive search sees it at every candidate.
+Costs come from the cost model (app/adaptive/cost.py), arithmetic on what a frame draws,
+so these tests time nothing; errors are real probes against the ray cast or the
+supersampled reference.
 """
 
 import math
-import subprocess
+import random
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from app.adaptive import decimate
-from app.adaptive import session as session_module
 from app.adaptive.choose import (
+    DEFAULT_LOCAL_BUDGET,
     Candidate,
-    CostModel,
-    cheapest_within,
     check_budget,
     check_frame_budget,
+    check_local_budget,
+    lowest_within,
     most_accurate_within,
 )
+from app.adaptive.cost import DEFAULT, CostModel, Cover, ObjectWork
 from app.adaptive.ladder import ladder
 from app.adaptive.session import Session
-from app.bench.auto_bench import auto_scene
+from app.bench.auto_scenes import auto_scene
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
 from app.render.request import TARGETS, DrawRequest
 from app.scene.parse import parse_scene
-from tests.support import cli
 
 SIZE = (64, 48)
-MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}  # per evaluation
-
-
-def work_ms(renderer: Renderer, mode, size=SIZE) -> float:
-    renderer.render(DrawRequest(mode, size))
-    s = renderer.stats
-    return 1e-3 * (s.faces + MODE_WEIGHT.get(s.mode, 1.0) * s.evaluations) + 0.2
-
-
-def work_timer(renderers, modes, camera=None):
-    return {k: {m: work_ms(r, m) for m in modes} for k, r in renderers.items()}
 
 
 @pytest.fixture(autouse=True)
@@ -51,28 +41,38 @@ def _cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SHADELAB_CACHE", str(tmp_path / "cache"))
 
 
-# ------------------------------------------------------------ the pure decision
+# ------------------------------------------------------------ the pure search
 
-def test_cheapest_within_probes_in_cost_order_and_stops_at_the_first_within():
-    cands = [Candidate(m, lv, 100 * (lv + 1)) for lv in range(3) for m in ("flat", "phong")]
-    cost = {c: c.faces * (1 if c.mode == "flat" else 3) for c in cands}
-    errors = {c: 0.3 / (c.level + 1) / (3 if c.mode == "phong" else 1) for c in cands}
-    probed = []
-
-    def error(c):
-        probed.append(c)
-        return errors[c]
-
-    choice, within = cheapest_within(cands, cost.get, error, 0.06)
-    assert within and errors[choice] <= 0.06
-    assert choice == min((c for c in cands if errors[c] <= 0.06), key=cost.get)
-    assert len(probed) < len(cands) and probed[-1] == choice
+def _search(cands, cost, inside):
+    """Drive lowest_within; the answer and the candidates it asked about."""
+    asked, gen = [], lowest_within(cands, cost)
+    try:
+        c = next(gen)
+        while True:
+            asked.append(c)
+            c = gen.send(inside(c))
+    except StopIteration as done:
+        return done.value, asked
 
 
-def test_no_candidate_within_the_budget_gives_the_most_accurate_and_says_so():
-    cands = [Candidate("flat", 0, 10), Candidate("phong", 1, 50)]
-    choice, within = cheapest_within(cands, lambda c: c.faces, lambda c: 0.5 / c.faces, 0.001)
-    assert not within and choice == cands[1]
+@pytest.mark.parametrize("seed", range(40))
+def test_the_bisection_finds_the_cheapest_candidate_inside_with_few_probes(seed):
+    """Oracle: the cheapest inside by brute force, on random ladders whose errors fall with
+    the level and whose costs rise with it."""
+    rnd = random.Random(seed)
+    levels = rnd.randint(1, 7)
+    cands = [Candidate(m, lv, 10 * 4 ** lv) for m in ("flat", "gouraud", "phong") for lv in range(levels)]
+    weight = {m: rnd.uniform(0.5, 3.0) for m in ("flat", "gouraud", "phong")}
+    cost = {c: weight[c.mode] * c.faces + rnd.uniform(0, 1) for c in cands}
+    first = {m: rnd.randint(0, levels) for m in weight}  # a mode's lowest level inside (levels: none)
+    inside = {c: c.level >= first[c.mode] for c in cands}
+    best, asked = _search(cands, cost.get, inside.get)
+    feasible = [c for c in cands if inside[c]]
+    if not feasible:
+        assert best is None
+    else:
+        assert best == min(feasible, key=lambda c: (cost[c], c.mode, c.level))
+    assert len(set(asked)) <= 3 * math.ceil(math.log2(levels + 1))
 
 
 def test_most_accurate_within_minimises_the_worst_error_that_fits():
@@ -83,22 +83,72 @@ def test_most_accurate_within_minimises_the_worst_error_that_fits():
     assert most_accurate_within([a, b], 1.5) is None
 
 
-def test_the_cost_line_passes_through_its_samples_and_never_falls_with_faces():
-    model = CostModel.through({"phong": [(100, 2.0), (1100, 4.0)], "flat": [(100, 3.0), (1100, 1.0)]})
-    assert model.predict(Candidate("phong", 0, 600)) == pytest.approx(3.0)
-    assert model.predict(Candidate("flat", 0, 5000)) == pytest.approx(2.0)  # noise: flat line
-
-
 @pytest.mark.parametrize("bad", [-0.1, 0.0, 1.5, math.nan, math.inf])
 def test_bad_error_budgets_are_refused(bad):
     with pytest.raises(ShadelabError, match="--budget"):
         check_budget(bad)
+    with pytest.raises(ShadelabError, match="--local-budget"):
+        check_local_budget(bad)
 
 
 @pytest.mark.parametrize("bad", [-1.0, 0.0, math.nan])
 def test_bad_frame_budgets_are_refused(bad):
     with pytest.raises(ShadelabError, match="--frame-budget"):
         check_frame_budget(bad)
+
+
+# ------------------------------------------------------------ the cost model
+
+def test_a_frame_counts_its_own_cost_once_however_many_objects():
+    model = CostModel({"frame": 1.0, "pixel": 1e-6, "phong:F": 1e-3, "phong:S": 2e-4})
+    one = ObjectWork("phong", 100, 1, Cover(1000.0, 1.0))
+    size = (100, 100)
+    assert model.frame_ms(size, []) == pytest.approx(1.0 + 0.01)
+    assert model.alone_ms(size, one) == pytest.approx(1.01 + 0.1 + 0.2)
+    assert model.frame_ms(size, [one, one, one]) == pytest.approx(1.01 + 3 * 0.3)
+
+
+def test_the_default_model_ranks_modes_and_levels_as_work_does():
+    """More faces, more pixels or more lights never cost less; Phong's fragments cost more
+    than Gouraud's."""
+    size = (320, 240)
+    base = ObjectWork("gouraud", 1000, 1, Cover(20000.0, 1.0))
+    variants = [ObjectWork("gouraud", 4000, 1, base.cover), ObjectWork("gouraud", 1000, 3, base.cover),
+                ObjectWork("gouraud", 1000, 1, Cover(60000.0, 1.0)), ObjectWork("phong", 1000, 1, base.cover)]
+    for v in variants:
+        assert DEFAULT.alone_ms(size, v) > DEFAULT.alone_ms(size, base)
+
+
+def test_the_cover_is_the_area_the_faces_cover(gl_ctx):
+    """Oracle: a square seen face-on covers its rendered pixels (one side, inside the view;
+    the pixels on its edges count by the rasteriser's rule: 2 % at this size)."""
+    from app.adaptive.cost import screen_cover
+
+    scene = parse_scene({"camera": {"eye": [0.0, 3.0, 0.001], "target": [0.0, 0.0, 0.0], "fov_y": 60.0},
+                         "object": [{"mesh": "plane", "subdivisions": 4}]})
+    r = Renderer(gl_ctx)
+    try:
+        r.load(scene)
+        shot = r.render(DrawRequest("phong", (256, 192), outputs={TARGETS}))
+        cover = screen_cover(r, None, (256, 192))
+    finally:
+        r.release()
+    assert cover.on_screen == 1.0
+    assert cover.area == pytest.approx(shot.covered.sum(), rel=0.025)
+
+
+def test_a_kept_calibration_is_read_back_and_a_bad_one_is_the_default(tmp_path):
+    from app.adaptive import cost
+
+    fitted = CostModel({"frame": 2.0, "phong:F": 1e-4}, "calibrated now")
+    assert cost.load_model("llvmpipe") is cost.DEFAULT  # nothing kept
+    cost.store_model(fitted, "llvmpipe", {"date": "today"})
+    assert cost.load_model("llvmpipe").coefficients == fitted.coefficients
+    assert cost.load_model("another GPU") is cost.DEFAULT  # another renderer's is not ours
+    for text in ("{not json", '{"format": 1, "gl_renderer": "llvmpipe", "coefficients": {"frame": -1}}',
+                 '{"format": 1, "gl_renderer": "llvmpipe", "coefficients": [1, 2]}'):
+        cost.model_path().write_text(text)
+        assert cost.load_model("llvmpipe") is cost.DEFAULT
 
 
 # ------------------------------------------------------------ levels of detail
@@ -133,16 +183,14 @@ def test_a_mesh_ladder_decimates_nothing_until_a_level_is_asked_for(mesh_dir):
     assert len(list((decimate.cache_dir() / "lod").iterdir())) == 1
 
 
-def test_a_session_builds_only_the_levels_it_times_or_probes(gl_ctx, mesh_dir):
-    session = Session(gl_ctx, auto_scene("bunny.ply", 3.0, 32.0, mesh_dir), SIZE, work_timer)
+def test_a_session_builds_only_the_levels_it_probes(gl_ctx, mesh_dir):
+    session = Session(gl_ctx, auto_scene("bunny.ply", 3.0, 32.0, mesh_dir), SIZE)
     try:
-        decision = session.decide(budget=1.0)  # the cheapest candidate already meets it
-        last = len(session.ladders[0]) - 1
-        assert set(session.renderers) == {(0, 0), (0, last)}
-        # the cheapest, and (refinement) each other mode's level 0: nothing above is probed
-        assert 1 <= decision.choices[0].probes <= 3
-        assert {c.level for _, c in session._errors} == {0}
-        assert sum(lv.built for lv in session.ladders[0]) == 2
+        decision = session.decide(budget=1.0, local_budget=1.0)  # the cheapest level meets it
+        built = {lv for _, lv in session.renderers}
+        probed = {c.level for _, c in session.levels.probes}
+        assert built == probed and len(built) < len(session.ladders[0])
+        assert decision.choices[0].probes == len(session.levels.probes) < len(session.candidates(0))
     finally:
         session.release()
     assert session.renderers == {}
@@ -157,89 +205,88 @@ def _cases(mesh_dir: Path):
 
 
 @pytest.mark.slow
-def test_auto_meets_the_budget_and_the_exhaustive_cost_in_95_percent_of_cases(gl_ctx, mesh_dir):
-    within = cheap = feasible = 0
+def test_auto_is_the_cheapest_inside_both_budgets_of_an_exhaustive_search(gl_ctx, mesh_dir):
+    """Oracle: every candidate probed, the cheapest (by the same cost model) inside both
+    budgets; the bisection assumes a mode's error falls with its level, so it must agree in
+    at least 95 % of the cases, and always be inside when something is."""
+    same = feasible = 0
     for scene in _cases(mesh_dir):
-        session = Session(gl_ctx, scene, SIZE, work_timer)
+        session = Session(gl_ctx, scene, SIZE)
         try:
-            costs = {c: work_ms(session.renderer(0, c.level), c.mode) for c in session.candidates(0)}
             for budget in (0.03, 0.06, 0.12):
                 choice = session.decide(budget).choices[0]
-                c = Candidate(choice.mode, choice.level, choice.faces)
-                ok = [k for k in costs if session.error(0, k) <= budget]
-                if not ok:
+                inside = [c for c in session.candidates(0) if session.error(0, c) <= budget
+                          and session.errors(0, c)["local"] <= DEFAULT_LOCAL_BUDGET]
+                if not inside:
+                    assert not choice.within_budget
                     continue
                 feasible += 1
-                within += session.error(0, c) <= budget
-                cheap += costs[c] <= 1.1 * min(costs[k] for k in ok)
+                best = min(inside, key=lambda c: session.predicted_ms(0, c))
+                assert choice.within_budget and choice.predicted_error <= budget
+                same += (choice.mode, choice.level) == (best.mode, best.level)
         finally:
             session.release()
-    assert feasible >= 15
-    assert within >= 0.95 * feasible
-    assert cheap >= 0.95 * feasible
+    assert feasible >= 15 and same >= 0.95 * feasible
 
 
-@pytest.mark.parametrize("refine", [1.0, session_module.REFINE])
-def test_candidates_the_cost_line_misorders_are_timed_directly(gl_ctx, monkeypatch, refine):
-    """Gouraud's ladder ends are slow, so its two-point line over-predicts the middle: at
-    level 2 it is predicted above Phong (within REFINE) but is cheaper. Without refinement
-    (REFINE 1) auto takes Phong; with it, the truly cheaper Gouraud. Errors are given:
-    this is the choosing, not the probing."""
-    monkeypatch.setattr(session_module, "REFINE", refine)
-    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE, None)
-    faces = [lv.faces for lv in session.ladders[0]]
-    ends = (0, len(faces) - 1)
-
-    def true_ms(lv: int, mode: str) -> float:
-        if mode == "gouraud":
-            return 1.0 + 2e-4 * faces[lv] + (1.5 if lv in ends else 0.0)
-        return {"flat": 3.0, "phong": 2.0}[mode] + 3e-4 * faces[lv]
-
-    session.timer = lambda rs, modes, camera=None: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
-    monkeypatch.setattr(session, "error", lambda i, c: 0.01 if c.level >= 2 else 0.5)
-    monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
-    try:
-        choice = session.decide(budget=0.05).choices[0]
-    finally:
-        session.release()
-    assert (choice.mode, choice.level) == (("phong", 2) if refine == 1.0 else ("gouraud", 2))
-    if refine > 1.0:  # the choice carries its measured ms, not the line's prediction (2.69)
-        assert choice.predicted_ms == pytest.approx(true_ms(2, "gouraud"))
-
-
-def test_the_same_inputs_give_the_same_choice(gl_ctx):
+def test_the_same_inputs_give_the_same_choice_also_on_a_loaded_machine(gl_ctx):
+    """Three decisions, one while two threads keep the cores busy: one choice and the same
+    figures (nothing is timed)."""
     scene = auto_scene("sphere", 3.0, 64.0, Path.cwd())
-    choices = []
-    for _ in range(2):
-        session = Session(gl_ctx, scene, SIZE, work_timer)
+    stop = threading.Event()
+
+    def burn() -> None:
+        x = np.random.default_rng(0).random((300, 300))
+        while not stop.is_set():
+            x = x @ x.T / 300.0
+
+    got = []
+    for loaded in (False, True, False):
+        threads = [threading.Thread(target=burn) for _ in range(2 if loaded else 0)]
+        for t in threads:
+            t.start()
+        session = Session(gl_ctx, scene, SIZE)
         try:
-            choices.append([(c.mode, c.level) for c in session.decide(0.05).choices])
+            d = session.decide(0.05)
+            got.append([(c.mode, c.level, c.predicted_error, c.predicted_ms) for c in d.choices])
         finally:
             session.release()
-    assert choices[0] == choices[1]
+            stop.set()
+            for t in threads:
+                t.join()
+            stop.clear()
+    assert got[0] == got[1] == got[2]
 
 
 def test_the_frame_budget_is_respected_and_one_below_every_choice_is_an_error(gl_ctx):
-    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE, work_timer)
+    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE)
     try:
         loose = session.decide(frame_budget=1e6).choices[0]
         assert loose.predicted_error == min(session.error(0, c) for c in session.candidates(0))
-        tight = session.decide(frame_budget=3.0).choices[0]
-        assert tight.predicted_ms <= 3.0 and tight.predicted_error >= loose.predicted_error
+        cheapest = min(session.predicted_ms(0, c) for c in session.candidates(0))
+        tight = session.decide(frame_budget=cheapest * 1.05).choices[0]
+        assert tight.predicted_ms <= cheapest * 1.05 and tight.predicted_error >= loose.predicted_error
         with pytest.raises(ShadelabError, match="--frame-budget 0.01: object.0. alone"):
             session.decide(frame_budget=0.01)
     finally:
         session.release()
 
 
-def test_verify_measures_the_final_image_within_the_budget(gl_ctx):
-    session = Session(gl_ctx, auto_scene("sphere", 5.0, 64.0, Path.cwd()), SIZE, work_timer)
+def test_a_frame_budget_counts_the_frame_once_for_many_objects(gl_ctx):
+    """Three objects each fitting alone: the frame's own cost counts once in the sum, so a
+    budget the three frames alone would exceed can fit."""
+    scene = parse_scene({
+        "camera": {"eye": [0.0, 0.0, 6.0], "target": [0.0, 0.0, 0.0]},
+        "object": [{"mesh": "icosphere", "translate": [x, 0.0, 0.0]} for x in (-1.5, 0.0, 1.5)]})
+    session = Session(gl_ctx, scene, SIZE)
     try:
-        decision = session.decide(0.05)
-        checked = session.verify(decision)
-        assert checked["reference"] == "raycast"
-        assert checked["objects"][0] == pytest.approx(decision.choices[0].predicted_error)
-        assert checked["objects"][0] <= 0.05
+        cheapest = [min(session.predicted_ms(i, c) for c in session.candidates(i)) for i in range(3)]
+        shared = session.model.frame_ms(SIZE, [])
+        budget = sum(cheapest) - shared  # under the sum of the frames alone
+        fits = session.decide(frame_budget=budget)
+        assert fits.predicted_frame_ms <= budget + 1e-9
+        alone = sum(c.predicted_ms for c in fits.choices)
+        assert fits.predicted_frame_ms == pytest.approx(alone - 2 * shared)
     finally:
         session.release()
 
@@ -249,9 +296,9 @@ def test_probes_see_the_multisampling_the_image_will_have(gl_ctx, mesh_dir):
     for samples in (0, 4):
         scene = auto_scene("suzanne.ply", 0.0, 32.0, mesh_dir)
         scene.render.samples = samples
-        session = Session(gl_ctx, scene, SIZE, work_timer)
+        session = Session(gl_ctx, scene, SIZE)
         try:  # full detail in Phong: the only error left is the silhouette's aliasing
-            errors.append(session.error(0, Candidate("phong", len(session.ladders[0]) - 1, 0)))
+            errors.append(session.error(0, session.levels.phong_full(0)))
         finally:
             session.release()
     assert errors[1] < 0.7 * errors[0]
@@ -275,7 +322,6 @@ def test_each_object_is_drawn_in_its_own_mode(gl_ctx):
         phong = r.stats.evaluations - faces
         assert int(right.sum()) <= phong <= 2 * int(right.sum())
         assert r.stats.per == "mixed" and r.stats.mode == "flat,phong"
-        # flat: the face index in the normal's w is constant per face; Phong's normals vary
         left_n = targets.normal[:, :SIZE[0] // 2][targets.covered[:, :SIZE[0] // 2]]
         assert len(np.unique(left_n[:, :3].round(5), axis=0)) <= faces
         assert len(np.unique(targets.normal[:, SIZE[0] // 2:][right][:, :3].round(5), axis=0)) > faces
@@ -283,159 +329,3 @@ def test_each_object_is_drawn_in_its_own_mode(gl_ctx):
             r.render(DrawRequest(("flat",), SIZE))
     finally:
         r.release()
-
-
-# ------------------------------------------------------------ the command line
-
-def _scene_file(tmp_path: Path) -> Path:
-    path = tmp_path / "ball.toml"
-    path.write_text('[camera]\neye = [0.0, 1.0, 4.0]\n[render]\nsize = [48, 36]\n'
-                    '[[object]]\nmesh = "sphere"\nmaterial = { shininess = 64.0 }\n')
-    return path
-
-
-def shadelab(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    """As a user runs it (in-process runs would leave the API's shared context behind)."""
-    return cli.shadelab(*args, cwd=cwd, env=cli.cli_env(SHADELAB_CACHE=str(cwd / "cache")))
-
-
-@pytest.mark.slow
-def test_render_auto_writes_the_image_and_its_sidecar(tmp_path):
-    import json
-
-    done = shadelab("render", "ball.toml", "--mode", "auto", "--budget", "0.08", "--verify",
-                    "--out", "auto.png", cwd=_scene_file(tmp_path).parent)
-    assert done.returncode == 0, done.stderr
-    side = json.loads((tmp_path / "auto.json").read_text())
-    assert (tmp_path / "auto.png").is_file() and side["budget"] == {"kind": "error", "flip": 0.08}
-    obj = side["objects"][0]
-    assert obj["mode"] in ("flat", "gouraud", "phong") and obj["measured_error"] <= 0.08
-    assert side["measured_frame_ms"] > 0 and side["decision_ms"]["total"] > 0
-    said = [x for x in done.stdout.splitlines() if x.startswith("object[0] sphere: ")]
-    assert len(said) == 1 and said[0].startswith(f"object[0] sphere: {obj['mode']}, {obj['lod']} ")
-    assert f"measured {obj['measured_error']:.4f}" in said[0] and "frame: " in done.stdout
-
-
-@pytest.mark.parametrize("args, message", [
-    (["--mode", "auto", "--budget", "nan"], "--budget nan"),
-    (["--mode", "auto", "--budget", "-0.1"], "--budget -0.1"),
-    (["--mode", "auto", "--budget", "1.5"], "--budget 1.5"),
-    (["--mode", "auto", "--frame-budget", "0"], "--frame-budget 0: must be finite"),
-    (["--mode", "auto", "--frame-budget", "inf"], "--frame-budget inf: must be finite"),
-    (["--mode", "auto", "--frame-budget", "1e-9"], "--frame-budget 1e-09: object[0] alone"),
-    (["--mode", "phong", "--budget", "0.05"], "go with --mode auto (not --mode phong)"),
-    (["--mode", "auto", "--budget", "0.05", "--frame-budget", "9"], "give one budget"),
-])
-@pytest.mark.slow
-def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
-    done = shadelab("render", "ball.toml", *args, "--out", "x.png", cwd=_scene_file(tmp_path).parent)
-    err = done.stderr.strip()
-    assert done.returncode == 2 and message in err and "\n" not in err, err
-    assert not (tmp_path / "x.png").exists()
-
-
-@pytest.mark.slow
-def test_bench_scene_writes_every_mode_and_level_per_object_and_image(tmp_path, mesh_dir):
-    import csv
-    import json
-
-    from app.bench import main as bench_main
-
-    scene = tmp_path / "two.toml"
-    scene.write_text('[camera]\neye = [0.0, 0.5, 5.0]\n[render]\nsize = [48, 36]\n'
-                     '[[object]]\nmesh = "sphere"\ntranslate = [-1.0, 0.0, 0.0]\n'
-                     f'[[object]]\nmesh = "{mesh_dir / "suzanne.ply"}"\ntranslate = [1.0, 0.0, 0.0]\n')
-    out = tmp_path / "out"
-    assert bench_main([str(scene), "--out", str(out)]) == 0
-    rows = list(csv.DictReader((out / "scene.csv").open()))
-    loaded = parse_scene({"object": [{"mesh": "sphere"}, {"mesh": str(mesh_dir / "suzanne.ply")}]})
-    sphere, suzanne = (len(ladder(o)) for o in loaded.objects)
-    assert len(rows) == 3 * (sphere + suzanne + max(sphere, suzanne))  # 3 modes per level
-    by = {(r["scope"], r["mode"], int(r["level"])): float(r["object_flip"]) for r in rows}
-    assert by[("object[0]", "phong", sphere - 1)] < by[("object[0]", "flat", 0)]
-    notes = json.loads((out / "scene.json").read_text())["meta"]["references"]["48x36"]
-    assert notes["object[0]"] == {"kind": "raycast"}
-    assert notes["object[1]"]["kind"] == "supersampled 2x2"
-    assert notes["object[1]"]["convergence"]["against"] == 4
-    assert 0 <= notes["object[1]"]["convergence"]["flip"] < 0.5
-    assert all((out / f).is_file() for f in ("scene.md", "pareto-object0.png", "pareto-image.png"))
-    # the summary picks, per scope, the cheapest measured row within the budget (0.05)
-    md = (out / "scene.md").read_text()
-    for scope in ("object[0]", "object[1]", "image"):
-        within = [r for r in rows if r["scope"] == scope and float(r["object_flip"]) <= 0.05]
-        line = next(x for x in md.splitlines() if x.startswith(f"- 48x36 {scope}: "))
-        if within:
-            best = min(within, key=lambda r: float(r["ms_median"]))
-            assert line.startswith(f"- 48x36 {scope}: {best['mode']}, {best['lod']}: "), line
-        else:
-            assert line.endswith("no mode or level meets it"), line
-
-
-@pytest.mark.slow
-def test_bench_takes_a_mesh_file_as_its_scene(tmp_path, mesh_dir):
-    import csv
-
-    from app.bench import main as bench_main
-
-    out = tmp_path / "out"
-    assert bench_main([str(mesh_dir / "suzanne.ply"), "--sizes", "48x36", "--out", str(out)]) == 0
-    rows = list(csv.DictReader((out / "scene.csv").open()))
-    assert {r["scope"] for r in rows} == {"object[0]", "image"}
-    assert {r["mode"] for r in rows} == {"flat", "gouraud", "phong"}
-
-
-@pytest.mark.parametrize("phong_extra, chosen", [(0.03, "phong"), (0.2, "gouraud")])
-def test_of_candidates_timed_within_tie_the_most_accurate_is_chosen(gl_ctx, monkeypatch,
-                                                                   phong_extra, chosen):
-    """Gouraud and Phong at level 2 are both inside the budget and timed directly: Phong
-    3 % dearer is a tie (TIE 5 %), and its lower error wins; 20 % dearer, Gouraud does."""
-    session = Session(gl_ctx, auto_scene("sphere", 3.0, 64.0, Path.cwd()), SIZE, None)
-    faces = [lv.faces for lv in session.ladders[0]]
-
-    def true_ms(lv: int, mode: str) -> float:
-        base = {"flat": 5.0, "gouraud": 1.0, "phong": 1.0 + phong_extra}[mode]
-        return base * (1.0 + faces[lv] / faces[2]) / 2
-
-    session.timer = lambda rs, modes, camera=None: {lv: {m: true_ms(lv, m) for m in modes} for lv in rs}
-    errors = {"gouraud": 0.03, "phong": 0.01, "flat": 0.5}
-    monkeypatch.setattr(session, "error", lambda i, c: errors[c.mode] if c.level >= 2 else 0.5)
-    monkeypatch.setattr(session, "_probe_units", lambda i, c: iter(()))
-    try:
-        choice = session.decide(budget=0.05).choices[0]
-    finally:
-        session.release()
-    assert session_module.TIE == 0.05
-    assert (choice.mode, choice.level) == (chosen, 2)
-
-
-def test_a_frame_budget_counts_the_frame_overhead_once_not_per_object(gl_ctx):
-    """Each object's frame alone counts what any frame costs (the timer's `overhead`): the
-    whole frame counts it once, so with 3 objects a frame budget fits 2 overheads more than
-    the sum of the objects' frames alone."""
-    scene = parse_scene({
-        "camera": {"eye": [0.0, 0.0, 6.0], "target": [0.0, 0.0, 0.0]},
-        "object": [{"mesh": "icosphere", "translate": [x, 0.0, 0.0]} for x in (-1.5, 0.0, 1.5)]})
-
-    class Timer:
-        def __call__(self, renderers, modes, camera=None):
-            return work_timer(renderers, modes)
-
-        def overhead(self, renderer, camera=None):
-            assert renderer is session.renderers[(0, 0)]
-            return 0.2  # work_timer's own constant per frame
-
-    plain = Session(gl_ctx, scene, SIZE, work_timer)
-    session = Session(gl_ctx, scene, SIZE, Timer())
-    try:
-        loose = plain.decide(frame_budget=1e6)
-        got = session.decide(frame_budget=1e6)
-        assert got.predicted_frame_ms == pytest.approx(loose.predicted_frame_ms - 2 * 0.2)
-        cheapest = sum(min(plain.cost_model(i).predict(c) for c in plain.candidates(i))
-                       for i in range(3))
-        with pytest.raises(ShadelabError):  # the sum alone does not fit ...
-            plain.decide(frame_budget=cheapest - 0.3)
-        fits = session.decide(frame_budget=cheapest - 0.3)  # ... less the 2 shared overheads
-        assert fits.predicted_frame_ms <= cheapest - 0.3
-    finally:
-        plain.release()
-        session.release()

@@ -233,7 +233,7 @@ def test_an_adaptive_sessions_levels_share_the_programs(gl_ctx):
     from app.adaptive.session import Session
 
     scene = parse_scene({"object": [{"mesh": "sphere"}], "light": [{"type": "point"}]})
-    session = Session(gl_ctx, scene, (32, 24), timer=None)
+    session = Session(gl_ctx, scene, (32, 24))
     try:
         for lv in range(len(session.ladders[0])):
             session.renderer(0, lv).render(DrawRequest("phong", (32, 24)))
