@@ -31,6 +31,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="shading mode (default: scene's); auto: per object, the cheapest mode and "
                              "level of detail within --budget, or the most accurate within --frame-budget")
     render.add_argument("--budget", type=float, help="with --mode auto: mean ꟻLIP per object (default 0.05)")
+    render.add_argument("--local-budget", type=float, metavar="F",
+                        help="with --mode auto: each object's worst 16x16 tile, its mean ꟻLIP above "
+                             "Phong at full detail's there (default 0.1)")
+    render.add_argument("--no-cache", action="store_true",
+                        help="with --mode auto: decide afresh instead of reusing a cached decision")
     render.add_argument("--frame-budget", type=float, metavar="MS",
                         help="with --mode auto: the most accurate choice whose frame fits MS")
     render.add_argument("--verify", action="store_true",
@@ -108,7 +113,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene_or_mesh(scene_path, args.up, args.size)
     mode = args.mode or scene.render.mode
-    if mode == "auto" or args.budget is not None or args.frame_budget is not None or args.verify:
+    if mode == "auto" or any(v not in (None, False) for v in (
+            args.budget, args.local_budget, args.frame_budget, args.verify, args.no_cache)):
         return _render_auto(args, scene, scene_path)
     modes = MODES if mode == "all" else (mode,)
     if args.out is not None:  # refuse a bad name before the work, not after
@@ -138,20 +144,23 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     """--mode auto: the image and a JSON sidecar beside it (same name, .json)."""
     import json
 
-    from app.adaptive.choose import check_budget, check_frame_budget
+    from app.adaptive.choose import check_budget, check_frame_budget, check_local_budget
+    from app.adaptive.render_auto import render_auto, summary_lines
     from app.api import shared_context
-    from app.bench.auto import render_auto
     from app.files import write_atomic
     from app.images import image_format, write_image
     from app.scene.object_mesh import scene_notes
 
     if args.mode != "auto":
-        raise ShadelabError(f"--budget, --frame-budget and --verify go with --mode auto "
-                            f"(not --mode {args.mode})")
-    if args.budget is not None and args.frame_budget is not None:
-        raise ShadelabError("give one budget: --budget (error) or --frame-budget (ms), not both")
+        raise ShadelabError(f"--budget, --local-budget, --frame-budget, --verify and --no-cache go "
+                            f"with --mode auto (not --mode {args.mode})")
+    if args.frame_budget is not None and (args.budget is not None or args.local_budget is not None):
+        raise ShadelabError("give one budget: --budget and --local-budget (error) or --frame-budget "
+                            "(ms), not both")
     if args.budget is not None:  # refused before any GL work
         check_budget(args.budget)
+    if args.local_budget is not None:
+        check_local_budget(args.local_budget)
     if args.frame_budget is not None:
         check_frame_budget(args.frame_budget)
     path = args.out or _free_pair(Path(f"{scene_path.stem}-auto.png"))
@@ -161,19 +170,14 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
         if os.path.lexists(target) and not args.force:
             raise ShadelabError(f"{target}: already exists (use --force to overwrite)")
     print_notes(scene_notes(scene))  # the meshes' too: the levels of detail read them anyway
-    image, sidecar = render_auto(shared_context(args.backend).ctx, scene,
-                                 tuple(args.size or scene.render.size), args.budget,
-                                 args.frame_budget, args.verify)
+    auto = render_auto(shared_context(args.backend).ctx, scene, tuple(args.size or scene.render.size),
+                       args.budget, args.frame_budget, args.verify, args.local_budget,
+                       use_cache=not args.no_cache)
+    image, sidecar = auto.image, auto.sidecar
     text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
     print(write_image(image, path, args.force))
     print(write_atomic(sidecar_path, lambda f: f.write(text.encode()), args.force))
-    for o in sidecar["objects"]:
-        measured = f", measured {o['measured_error']:.4f}" if "measured_error" in o else ""
-        print(f"object[{o['object']}] {Path(o['mesh']).name}: {o['mode']}, {o['lod']} "
-              f"({o['faces']} faces), predicted ꟻLIP {o['predicted_error']:.4f}{measured}, "
-              f"{o['predicted_ms']:.2f} ms alone")
-    print(f"frame: {sidecar['measured_frame_ms']:.2f} ms measured, decision "
-          f"{sidecar['decision_ms']['total']:.0f} ms")
+    print("\n".join(summary_lines(sidecar)))
     budget = sidecar["budget"]
     if budget["kind"] == "frame" and sidecar["measured_frame_ms"] > budget["ms"]:
         print(f"shadelab: warning: the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "
