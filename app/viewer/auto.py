@@ -1,103 +1,61 @@
 """Auto quality in the viewer (key A): each object's mode and level of detail, chosen as it
 is drawn.
 
-While the camera moves (it changed within the last STILL_AFTER seconds) the
-choice answers the frame-time budget; once it is still, the error budget at the
-view it rests at (VTK's interactive and still update rates). Deciding is spread
-over frames: `update()` runs units of the session's decision (a build, a timed
-frame or part of one, a band of a reference, a part of a probe, a ꟻLIP tile:
-app/adaptive/session.py `Session.steps`) while the next is predicted to fit the
-frame's slice, at least one, and the last complete choice is drawn meanwhile.
-The levels live in one Session per scene; a new scene releases them.
+While the camera moves (it changed within the last STILL_AFTER seconds) the choice
+answers the frame-time budget; once it is still, the error budgets at the view it
+rests at (VTK's interactive and still update rates). Deciding is spread over frames:
+`update()` runs the session's GL units (a build, an upload, a reference band, a part of
+a probe: app/adaptive/plan.py) out of a credit of SHARE of each frame's own time, and
+hands the CPU-only units (ray casts, ꟻLIP, statistics) to a worker thread, so a frame
+never waits for them; the last complete choice is drawn meanwhile. The levels live in
+one Session per scene; a new scene releases them. `status_text` is the HUD's two lines.
 """
 
 from __future__ import annotations
 
 import collections
+import contextlib
 import copy
+import os
 import statistics
+import threading
 import time
-from collections.abc import Hashable
+from collections.abc import Callable
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import moderngl
 
-from app.adaptive.choose import DEFAULT_BUDGET
-from app.adaptive.session import Decision, Session, Step, Timer, Work
+from app.adaptive.choose import DEFAULT_BUDGET, DEFAULT_LOCAL_BUDGET
+from app.adaptive.cost import CostModel, load_model
+from app.adaptive.decision import Decision
+from app.adaptive.plan import Step, Work
+from app.adaptive.session import Session
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
-from app.render.request import DrawRequest
 from app.scene.contract import MODES, Camera, Scene
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 from app.viewer.scene_file import Notes
 
-STILL_AFTER = 0.3            # seconds without a camera change before the error budget applies
-TIMING_FRAMES = 3            # timed frames per (level, mode), each a unit of work of its own
-# Of what the rest of a frame (drawing, the HUD, swapping: measured between updates) leaves
-# of the frame budget, what a frame may spend deciding: half while the camera moves, three
-# quarters once it is still (nobody is steering; the quarter left absorbs a unit that runs
-# past its prediction); never under SLICE_FLOOR of the budget, so deciding goes on when the
-# frame alone fills it.
-SLICE_SHARE = {"moving": 0.5, "still": 0.75}
-SLICE_FLOOR = 0.25
-REST_FRAMES = 5              # the rest of a frame is the median of the last this many
-PREDICT_FROM = 4             # a unit is predicted from the last this many of its kind
+STILL_AFTER = 0.3   # seconds without a camera change before the error budgets apply
+# Deciding's GL units may take, on average, this share of what a frame costs without them
+# (drawing, the HUD, swapping: measured between updates), so the frame rate keeps at least
+# 1 / (1 + SHARE) = 83 % of its value without auto. A unit runs while the credit is
+# positive; one that overruns it is paid back by the next frames.
+SHARE = 0.2
+REST_FRAMES = 5     # the rest of a frame is the median of the last this many
+CREDIT_FRAMES = 3   # the most frames' credit that saves up
+WORKER_NICE = 10    # the worker thread yields its core to the drawing (os.setpriority)
 
 
-class OwnFrames:
-    """A Timer on the viewer's context: each renderer in each mode drawn `frames` times
-    offscreen at `size` (clear, draw, finish); the median wall ms of each. With `part`
-    (Renderer.draw's), one part of one frame: part 0 clears, and the parts of a frame,
-    timed in a row, sum to it. The session warms each renderer up (its first draw in a
-    mode) before timing it."""
+def worker() -> Executor:
+    """The thread the CPU-only units run on: one, at a lower priority than drawing."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="auto-worker", initializer=_nicer)
 
-    def __init__(self, ctx: moderngl.Context, frames: int = 1) -> None:
-        self.ctx, self.frames = ctx, frames
-        self.size = (1, 1)
-        self._fbo: tuple | None = None  # (size, framebuffer, its renderbuffers)
 
-    def __call__(self, renderers: dict[Hashable, Renderer], modes: tuple, camera: Camera | None = None,
-                 part: tuple[int, int] = (0, 1)) -> dict[Hashable, dict[str, float]]:
-        if part != (0, 1) and self.frames != 1:
-            raise ValueError("a part of a frame is timed once: frames must be 1")
-        fbo = self._framebuffer()
-        return {key: {m: self._median(fbo, r, DrawRequest(m, self.size, camera, part=part))
-                      for m in modes}
-                for key, r in renderers.items()}
-
-    def overhead(self, renderer: Renderer, camera: Camera | None = None) -> float:
-        """The median ms of a frame drawing one face of each of `renderer`'s objects at
-        `size`: what every frame costs however little it draws."""
-        faces = max(1, min(g.face_count for g in renderer.gpu_meshes))
-        request = DrawRequest(MODES[0], self.size, camera, part=(0, faces))
-        return self._median(self._framebuffer(), renderer, request, frames=5)
-
-    def _framebuffer(self) -> moderngl.Framebuffer:
-        """One offscreen framebuffer at `size`, kept while the size stays."""
-        if self._fbo is None or self._fbo[0] != self.size:
-            self.release()
-            parts = [self.ctx.renderbuffer(self.size, 4), self.ctx.depth_renderbuffer(self.size)]
-            self._fbo = (self.size, self.ctx.framebuffer([parts[0]], parts[1]), parts)
-        return self._fbo[1]
-
-    def release(self) -> None:
-        if self._fbo is not None:
-            for obj in (self._fbo[1], *self._fbo[2]):
-                obj.release()
-        self._fbo = None
-
-    def _median(self, fbo: moderngl.Framebuffer, r: Renderer, request: DrawRequest,
-                frames: int | None = None) -> float:
-        fbo.use()
-        times = []
-        for _ in range(frames or self.frames):
-            start = time.perf_counter()
-            if request.part[0] == 0:
-                fbo.clear(depth=1.0)
-            r.draw(request)
-            self.ctx.finish()
-            times.append((time.perf_counter() - start) * 1e3)
-        return statistics.median(times)
+def _nicer() -> None:
+    with contextlib.suppress(AttributeError, OSError):  # Linux: a thread's own priority
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), WORKER_NICE)
 
 
 @dataclass(frozen=True)
@@ -107,12 +65,6 @@ class Target:
     kind: str        # "frame" | "error"
     edits: str
     view: tuple      # the camera and size for "error"; the size only for "frame"
-
-
-def _budget_text(budget: dict) -> str:
-    if budget["kind"] == "frame":
-        return f"frame budget {budget['ms']:g} ms, camera moving"
-    return f"error budget: mean FLIP {budget['flip']:g}, camera still"
 
 
 def view_key(camera: Camera, size: tuple[int, int]) -> tuple:
@@ -126,25 +78,29 @@ def edits_key(scene: Scene) -> str:
 
 
 class AutoQuality:
-    """The viewer's side of adaptive quality: the session, the decision in progress (a
-    slice of each frame), and the renderer drawing the last complete decision."""
+    """The viewer's side of adaptive quality: the session, the decision in progress (GL
+    units out of each frame's credit, CPU units on the worker), and the renderer drawing
+    the last complete decision."""
 
     def __init__(self, ctx: moderngl.Context, shader_dir=None, budget: float = DEFAULT_BUDGET,
-                 frame_budget: float = DEFAULT_FRAME_BUDGET) -> None:
+                 frame_budget: float = DEFAULT_FRAME_BUDGET, local_budget: float = DEFAULT_LOCAL_BUDGET,
+                 model: CostModel | None = None, executor: Executor | None = None,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        """`executor` runs the CPU units (None: a worker thread of its own, made when first
+        needed); `clock` (seconds) measures the frame's own time the credit is a share of."""
         self.ctx, self.shader_dir = ctx, shader_dir
-        self.budget, self.frame_budget = budget, frame_budget
-        self.own_timer = OwnFrames(ctx)
-        self.timer: Timer = self.own_timer  # tests give a deterministic one
+        self.budget, self.frame_budget, self.local_budget = budget, frame_budget, local_budget
+        self.model = model or load_model(ctx.info["GL_RENDERER"])
+        self._executor, self._own_executor, self.clock = executor, executor is None, clock
         self.session: Session | None = None
         self.decision: Decision | None = None  # the one drawn
         self.renderer: Renderer | None = None  # draws `decision`
         self.moving = False
         self.message = ""
-        self.steps: list[Step] = []  # of the decision in progress (or the last one)
-        self.frame_steps = 0         # units of work the last update did
+        self.steps: list[Step] = []      # of the decision in progress (or the last one)
+        self.frame_steps = 0             # units of work the last update did
         self.frame_ms: list[float] = []  # deciding ms of each frame of that decision
-        # a unit kind's last PREDICT_FROM costs: the next is predicted at their maximum
-        self._recent: dict[Hashable, collections.deque[float]] = {}  # by kind, (kind, like)
+        self.credit = 0.0                # ms of GL units the next frames may still spend
         self._scene: Scene | None = None
         self._work: Work | None = None
         self._working_for: Target | None = None
@@ -152,7 +108,7 @@ class AutoQuality:
         self._drawn_levels: tuple | None = None
         self._view: tuple | None = None
         self._moved_at = float("-inf")
-        self._last_update: tuple[float, float] | None = None  # (perf_counter, its ms)
+        self._last_update: tuple[float, float] | None = None  # (clock, its ms)
         self._rest_ms: collections.deque[float] = collections.deque(maxlen=REST_FRAMES)
 
     @property
@@ -161,31 +117,36 @@ class AutoQuality:
         return self._working_for.kind if self._work is not None else None
 
     @property
-    def slice_ms(self) -> float:
-        """What a frame may spend deciding: its share of what the rest of the frame leaves of
-        the budget (the share left over absorbs a unit that runs past its prediction), at
-        least SLICE_FLOOR of the budget."""
-        share = SLICE_SHARE["moving" if self.moving else "still"]
-        rest = statistics.median(self._rest_ms) if self._rest_ms else 0.0
-        return max(SLICE_FLOOR * self.frame_budget, share * (self.frame_budget - rest))
+    def waiting(self) -> bool:
+        """Whether the decision in progress waits for the worker."""
+        return self._work is not None and not self._work.ready()
+
+    @property
+    def rest_ms(self) -> float:
+        """What a frame costs besides deciding (median of the last few; the frame budget
+        before one is measured)."""
+        return statistics.median(self._rest_ms) if self._rest_ms else self.frame_budget
+
+    def executor(self) -> Executor:
+        if self._executor is None:
+            self._executor = worker()
+        return self._executor
 
     def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
-        """Before a frame: note camera motion, then do this frame's slice of deciding work
-        (the wall time since the last update, less that update's own, is the rest of a
-        frame: what the slice leaves room for)."""
-        start = time.perf_counter()
+        """Before a frame: note camera motion, then spend this frame's credit on deciding
+        (the clock since the last update, less that update's own, is the rest of a frame)."""
+        start = self.clock()
         if self._last_update is not None:
-            self._rest_ms.append(max(0.0, (start - self._last_update[0]) * 1e3
-                                     - self._last_update[1]))
+            self._rest_ms.append(max(0.0, (start - self._last_update[0]) * 1e3 - self._last_update[1]))
         try:
             self._update(scene, camera, size, now)
         finally:
-            self._last_update = (start, (time.perf_counter() - start) * 1e3)
+            self._last_update = (start, (self.clock() - start) * 1e3)
 
     def _update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
         self.frame_steps = 0
         if scene is not self._scene:
-            self.release()
+            self.release(keep_worker=True)
             self._scene = scene
         view = view_key(camera, size)
         if self._view is not None and view != self._view:
@@ -214,25 +175,31 @@ class AutoQuality:
         self.frame_steps = 1
         if self.session is None:
             try:
-                self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)),
-                                       size, self.timer, timing_frames=TIMING_FRAMES,
-                                       shader_dir=self.shader_dir)
+                self.session = Session(self.ctx, replace(scene, camera=copy.deepcopy(camera)), size,
+                                       self.model, shader_dir=self.shader_dir, parts=True)
             except ShadelabError as exc:
                 self._fail(target, exc)
             return
         self.session.set_view(camera, size)
-        self.own_timer.size = tuple(size)
-        kwargs = {"frame_budget": self.frame_budget} if target.kind == "frame" else \
-            {"budget": self.budget}
-        self._work, self._working_for = self.session.steps(fallback=True, **kwargs), target
+        kwargs = ({"frame_budget": self.frame_budget} if target.kind == "frame" else
+                  {"budget": self.budget, "local_budget": self.local_budget})
+        self._work = self.session.steps(fallback=True, executor=self.executor(), **kwargs)
+        self._working_for = target
         self.steps, self.frame_ms, self.frame_steps = [], [], 0
+        self.credit = SHARE * self.rest_ms
         self._step(target)
 
     def _step(self, target: Target) -> None:
-        """Units of work until the slice is spent (at least one); the decision once done."""
-        start = time.perf_counter()
+        """GL units while the credit lasts and the worker is not busy; the decision once done."""
+        start = self.clock()
+        # waiting for the worker saves up at most a few frames' credit: no burst of units
+        self.credit = min(self.credit + SHARE * self.rest_ms, CREDIT_FRAMES * SHARE * self.rest_ms)
         try:
-            self._slice(start)
+            while self.credit > 0 and self._work.ready():
+                step = next(self._work)
+                self.frame_steps += 1
+                self.steps.append(step)
+                self.credit -= step.ms
         except StopIteration as done:
             self._stop_work()
             for old in [t for t in self._done if t.kind == "error"]:  # one still view kept
@@ -243,33 +210,7 @@ class AutoQuality:
         except ShadelabError as exc:
             self._fail(target, exc)
         finally:
-            self.frame_ms.append((time.perf_counter() - start) * 1e3)
-
-    def _slice(self, start: float) -> None:
-        """Run units while the next one is predicted to fit the slice; the first always runs
-        (StopIteration: the decision is complete, in a frame that did nothing else)."""
-        while True:
-            kind = self._work.peek()
-            if self.frame_steps:
-                left = self.slice_ms - (time.perf_counter() - start) * 1e3
-                if kind is None or self._prediction(kind, self._work.peek_like()) > left:
-                    return
-            step = next(self._work)
-            self.frame_steps += 1
-            self.steps.append(step)
-            for group in {step.kind, (step.kind, step.like)}:
-                self._recent.setdefault(group, collections.deque(maxlen=PREDICT_FROM)
-                                        ).append(step.ms)
-
-    def _prediction(self, kind: str, like) -> float:
-        """What the next unit is predicted to take: the most the last few units alike took
-        (a timed frame: the same object, level and mode's; else its kind's: a band across
-        the object's middle costs more than one above it); unknown before the first."""
-        if like is not None:
-            recent = self._recent.get((kind, like))  # a frame never timed: unknown
-        else:
-            recent = self._recent.get(kind)
-        return max(recent) if recent else float("inf")
+            self.frame_ms.append((self.clock() - start) * 1e3)
 
     def _fail(self, target: Target, exc: ShadelabError) -> None:
         self._stop_work()
@@ -316,8 +257,8 @@ class AutoQuality:
             level = self.session.ladders[c.object][c.level]
             keep = obj.mesh_path() is not None  # decimated copies live in a cache
             objects.append(obj if keep else replace(obj, params=level.object().params))
-            line = f"auto: {c.mode}, level {c.lod!r} ({c.faces} faces), predicted FLIP " \
-                   f"{c.predicted_error:.3f}"
+            line = (f"auto: {c.mode}, level {c.lod!r} ({c.faces} faces), predicted FLIP "
+                    f"{c.predicted_error:.3f}, worst tile {c.predicted_local:.3f}")
             more = ([f"this object was drawn in {c.mode}: the format has one mode per scene"]
                     if c.mode != mode else [])
             if keep and c.level != len(self.session.ladders[c.object]) - 1:
@@ -332,16 +273,66 @@ class AutoQuality:
             return None
         return self.renderer, self.decision.modes
 
-    def release(self) -> None:
-        """Free the levels, references and drawn renderer (the scene changed, or auto is off)."""
+    def release(self, keep_worker: bool = False) -> None:
+        """Free the levels, references and drawn renderer (the scene changed, or auto is off);
+        and, unless `keep_worker`, stop a worker thread of its own."""
         self._stop_work()
         if self.renderer is not None:
             self.renderer.release()
         if self.session is not None:
             self.session.release()
-        self.own_timer.release()
+        if not keep_worker and self._own_executor and self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)  # never block a frame
+            self._executor = None
         self.session, self.renderer, self.decision, self._scene = None, None, None, None
         self._drawn_levels, self._done, self.steps, self.frame_ms = None, {}, [], []
         self._view, self._moved_at, self.moving = None, float("-inf"), False
-        self._last_update = None
+        self._last_update, self.credit = None, 0.0
         self._rest_ms.clear()
+
+
+def _budget_text(budget: dict) -> str:
+    if budget["kind"] == "frame":
+        return f"frame budget {budget['ms']:g} ms, camera moving"
+    return f"error budget: mean FLIP {budget['flip']:g}, worst tile {budget['local']:g}, camera still"
+
+
+SHORT = {"flat": "flat", "gouraud": "Gour", "phong": "Phong"}
+
+
+def status_text(auto: AutoQuality, single_view: bool = True) -> list[str]:
+    """The HUD's auto lines (at most two): the budget in force, what the drawn choice
+    saves against always-Phong at full detail and the work in progress; then each object's
+    mode, faces and predicted mean ꟻLIP (objects past the line's room are counted)."""
+    if not single_view:
+        return ["auto (A): paused (single view only)"]
+    budget = (f"frame {auto.frame_budget:g} ms (moving)" if auto.moving
+              else f"FLIP {auto.budget:g}, tile {auto.local_budget:g} (still)")
+    d = auto.decision
+    head = f"auto (A): {budget}"
+    if d is not None:
+        last = ", last view's" if auto.deciding else ""
+        head += (f"; {d.budget['kind']} choice{last} {d.predicted_frame_ms:.1f} ms, "
+                 f"{d.saving:.1f}x vs Phong full")
+    else:
+        head += "; no choice yet"
+    if auto.deciding:
+        head += f"; deciding {len(auto.steps)}" + (" (worker)" if auto.waiting else "")
+    if auto.message:
+        return [head, auto.message]
+    if d is None:
+        return [head]
+    parts = [f"{c.object} {c.mesh.split('/')[-1]} {SHORT[c.mode]} {_faces(c.faces)} "
+             f"{c.predicted_error:.3f}{'' if c.within_budget else '!'}" for c in d.choices]
+    line, shown = "  ", 0
+    for p in parts:
+        if len(line) + len(p) > 86 and shown:
+            break
+        line, shown = line + ("  " if shown else "") + p, shown + 1
+    if shown < len(parts):
+        line += f"  +{len(parts) - shown} more"
+    return [head, line]
+
+
+def _faces(n: int) -> str:
+    return f"{n / 1000:.1f}k" if n >= 1000 else str(n)

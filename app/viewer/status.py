@@ -7,6 +7,7 @@ from app.geometry.normals import NO_SPLIT
 from app.render.renderer import DrawStats
 from app.render.variants import ProgramKey, scene_keys
 from app.viewer import keymap
+from app.viewer.auto import status_text
 from app.viewer.edits import ObjectNormals
 from app.viewer.hud import count, vec
 from app.viewer.layout import HudLayout
@@ -28,7 +29,6 @@ class HudSource(Protocol):
     auto: Any
 
 MODE_NAMES = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
-AUTO_OBJECTS = 4  # per-object lines of auto's choice; more objects are counted, not listed
 
 
 def hud_layout(c: HudSource, now: float) -> HudLayout:
@@ -69,37 +69,8 @@ def status_lines(c: HudSource, now: float) -> list[str]:
 
 
 def auto_lines(c: HudSource) -> list[str]:
-    """With A on: the budget in force, the work in progress, and per object the mode, level,
-    faces, predicted ꟻLIP and predicted ms of the choice drawn (app/viewer/auto.py)."""
-    if not c.state.auto:
-        return []
-    if c.state.view != "single":
-        return ["auto (A): paused (single view only)"]
-    a = c.auto
-    budget = (f"frame budget {a.frame_budget:g} ms (moving)" if a.moving
-              else f"FLIP budget {a.budget:g} (still)")
-    d = a.decision
-    drawn = f", {d.budget['kind']} choice {d.predicted_frame_ms:.1f} ms" if d else ", no choice yet"
-    if d is not None and a.deciding:  # the lines below are the last choice, not this view's
-        drawn = f", drawing the last {d.budget['kind']} choice ({d.predicted_frame_ms:.1f} ms)"
-    work = ""
-    if a.deciding:
-        last = a.steps[-1] if a.steps else None
-        work = f", deciding: step {len(a.steps)}" + (f" {last.kind} {last.ms:.0f} ms" if last else "")
-    lines = [f"auto (A): {budget}{drawn}{work}"]
-    if d is not None:
-        lines += [_choice_line(ch) for ch in d.choices[:AUTO_OBJECTS]]
-        if len(d.choices) > AUTO_OBJECTS:
-            lines.append(f"  ... {len(d.choices) - AUTO_OBJECTS} more objects")
-    if a.message:
-        lines.append(ERROR_PREFIX + a.message)
-    return lines
-
-
-def _choice_line(ch: Any) -> str:
-    over = "" if ch.within_budget else " over budget"
-    return (f"  {ch.object} {ch.mesh.split('/')[-1]}: {MODE_NAMES[ch.mode]}, {ch.lod}, "
-            f"{count(ch.faces)} f, FLIP {ch.predicted_error:.3f}, {ch.predicted_ms:.1f} ms{over}")
+    """With A on: auto's two lines (app/viewer/auto.py `status_text`)."""
+    return status_text(c.auto, c.state.view == "single") if c.state.auto else []
 
 
 def message_lines(status: Any) -> list[str]:

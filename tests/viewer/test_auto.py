@@ -1,20 +1,23 @@
-"""Auto quality in the viewer (key A, issue 14): headless window, real GL, real probes.
+"""Auto quality in the viewer (key A): headless window, real GL, real probes, a synthetic clock.
 
-Frame times come from a deterministic work-count timer (no timed tests): a
-frame costs its faces plus its weighted lighting evaluations, counted by a real
-draw, as in tests/adaptive/test_decisions.py. The oracle for a still camera is the
-non-interactive `Session.decide` at the same view and size, on a Session of its
-own; for the spreading, the counts of units of work each frame did.
+Costs come from the cost model (no timed tests). The oracle for a still camera is the
+non-interactive `Session.decide` at the same view and size, on a Session of its own; for
+the spreading over frames, the frames drawn while the worker holds a unit, and the credit
+of GL time each frame may spend. The viewer's clock is the test's: a frame's own time is
+the `dt` it is given.
 """
 
 import copy
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from app.adaptive.error import object_errors
+from app.adaptive.error import object_region, region_mean
+from app.adaptive.flip import FlipReference
 from app.adaptive.reference import reference
 from app.adaptive.session import Session
 from app.geometry.shapes import make_shape
@@ -23,34 +26,13 @@ from app.render.renderer import Renderer
 from app.render.request import DrawRequest
 from app.scene.parse import load_scene
 from app.viewer import main as viewer_main
-from app.viewer.auto import STILL_AFTER
+from app.viewer.auto import SHARE, STILL_AFTER, status_text
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
-from app.viewer.status import status_lines
 from tests.support.viewer import LOW_POLY_SCENE, HeadlessViewer, write_scene
 
 SIZE = (64, 48)
-MODE_WEIGHT = {"flat": 1.0, "gouraud": 1.5, "phong": 4.0}
-FRAMES = 400  # enough for any decision here, one unit of work a frame
-
-
-class WorkTimer:
-    """Timer: ms = 1e-3 (faces + weight x evaluations) + 0.2 of a real draw; counts its calls."""
-
-    def __init__(self, size=SIZE) -> None:
-        self.size, self.calls = size, 0
-
-    def __call__(self, renderers, modes, camera=None, part=(0, 1)):
-        """A part (k, n) of a frame (a heavy one is timed in parts) counts 1/n of its work."""
-        self.calls += part[0] == 0
-        out = {}
-        for key, r in renderers.items():
-            out[key] = {}
-            for m in modes:
-                r.render(DrawRequest(m, self.size))
-                s = r.stats
-                out[key][m] = (1e-3 * (s.faces + MODE_WEIGHT[m] * s.evaluations) + 0.2) / part[1]
-        return out
+FRAMES = 600  # enough for any decision here
 
 
 @pytest.fixture(autouse=True)
@@ -60,8 +42,7 @@ def _cache(tmp_path, monkeypatch):
 
 def open_viewer(gl_headless, scene: Path, tmp_path: Path, size=SIZE, **options):
     v = HeadlessViewer(gl_headless, scene, size, ViewerOptions(screenshot_dir=tmp_path, **options))
-    v.timer = WorkTimer(size)
-    v.controller.auto.timer = v.timer
+    v.controller.auto.clock = lambda: v.now  # a frame's own time is its dt
     return v
 
 
@@ -74,7 +55,7 @@ def viewer(gl_headless: HeadlessContext, tmp_path: Path):
 
 def settle(v: HeadlessViewer, kind: str, frames: int = FRAMES) -> list[int]:
     """Frames until a complete `kind` decision is drawn and none is in progress; the units
-    of work each frame did."""
+    of work each frame did (the worker's units run between frames)."""
     auto, work = v.controller.auto, []
     for _ in range(frames):
         v.frame()
@@ -82,6 +63,8 @@ def settle(v: HeadlessViewer, kind: str, frames: int = FRAMES) -> list[int]:
         if auto.decision is not None and auto.decision.budget["kind"] == kind and \
                 auto.deciding is None:
             return work
+        if auto.waiting:
+            auto._work._pending.result()  # the worker's unit done before the next frame
     raise AssertionError(f"no {kind} decision in {frames} frames")
 
 
@@ -89,7 +72,7 @@ def oracle(v: HeadlessViewer, **budget):
     """`decide` on a Session of its own, at the viewer's camera and size now."""
     c = v.controller
     scene = replace(c.renderer.scene, camera=copy.deepcopy(c.orbit.camera))
-    session = Session(c.ctx, scene, c.size, WorkTimer(c.size))
+    session = Session(c.ctx, scene, c.size, c.auto.model)
     try:
         return session.decide(**budget)
     finally:
@@ -118,7 +101,7 @@ def test_a_still_camera_converges_to_the_error_budget_choice_of_decide(viewer):
     viewer.key("A")
     settle(viewer, "error")
     drawn = viewer.controller.auto.decision
-    assert drawn.budget == {"kind": "error", "flip": 0.05}
+    assert drawn.budget == {"kind": "error", "flip": 0.05, "local": 0.1}
     assert picks(drawn) == picks(oracle(viewer, budget=0.05))
     assert all(ch.predicted_error <= 0.05 for ch in drawn.choices if ch.within_budget)
 
@@ -133,7 +116,7 @@ def test_the_still_choice_on_screen_is_within_the_budget_of_the_ray_cast(viewer)
     scene = replace(c.renderer.scene, camera=copy.deepcopy(c.orbit.camera))
     ref = reference(c.ctx, scene, c.size)
     assert ref.kind == "raycast"
-    flip = object_errors(ref.color, ref.covered, shot, ref.covered)["flip"]
+    flip = region_mean(FlipReference(ref.color).error_map(shot), object_region(ref.covered, ref.covered))
     predicted = c.auto.decision.choices[0].predicted_error
     assert flip <= 0.05 and abs(flip - predicted) < 0.01, (flip, predicted)
 
@@ -151,12 +134,14 @@ def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(
             assert auto.moving
             if auto.decision is not None and auto.deciding is None:
                 break
+            if auto.waiting:
+                auto._work._pending.result()
         frame = auto.decision
         assert frame.budget == {"kind": "frame", "ms": 8.0}
         assert frame.predicted_frame_ms <= 8.0
         # the frozen view the decision was probed at is the session's camera
         scene = replace(c.renderer.scene, camera=copy.deepcopy(auto.session.scene.camera))
-        alone = Session(c.ctx, scene, c.size, WorkTimer(c.size))
+        alone = Session(c.ctx, scene, c.size, auto.model)
         try:
             assert picks(frame) == picks(alone.decide(frame_budget=8.0))
         finally:
@@ -172,66 +157,79 @@ def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(
         v.close()
 
 
-def decide_frames(v: HeadlessViewer) -> list[tuple[int, int, int]]:
-    """Press A and run frames until the still decision is drawn; per frame: units of work
-    done, timer calls made and probes measured (the session's own counts)."""
-    auto = v.controller.auto
-    v.key("A")
-    assert auto.frame_steps == 1  # the frame that made the session did only that
-    per_frame, calls, probes = [], v.timer.calls, 0
-    for _ in range(FRAMES):
-        v.frame()
-        now = len(auto.session._errors)
-        per_frame.append((auto.frame_steps, v.timer.calls - calls, now - probes))
-        calls, probes = v.timer.calls, now
-        if auto.decision is not None and auto.deciding is None:
-            return per_frame
-    raise AssertionError(f"no decision in {FRAMES} frames")
+class Gate:
+    """An executor whose units wait for `open()`: the worker held as long as a test likes."""
+
+    def __init__(self) -> None:
+        self.pool, self.opened, self.started = ThreadPoolExecutor(max_workers=1), threading.Event(), 0
+
+    def submit(self, fn, *args):
+        self.started += 1
+
+        def held():
+            self.opened.wait()
+            return fn(*args)
+        return self.pool.submit(held)
+
+    def open(self) -> None:
+        self.opened.set()
+
+    def shutdown(self, wait=True, cancel_futures=False) -> None:
+        self.opened.set()
+        self.pool.shutdown(wait=wait)
 
 
-def test_a_slice_too_small_for_any_unit_does_one_unit_a_frame(gl_headless, tmp_path):
-    """Frame budget 1e-6 ms: every unit overruns the slice, so each frame does exactly one
-    (at least one: the decision still completes), and it is decide()'s decision."""
-    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path,
-                    frame_budget=1e-6)
+def gated(v: HeadlessViewer) -> Gate:
+    gate = Gate()
+    v.controller.auto._executor, v.controller.auto._own_executor = gate, True
+    return gate
+
+
+def test_the_worker_keeps_frames_flowing_while_it_holds_a_unit(viewer):
+    """While the worker holds its unit (a ray cast, a ꟻLIP), every frame is drawn, does no
+    unit on the drawing thread, and shows the last choice or the scene; let go, the decision
+    completes and it is decide()'s."""
+    auto = viewer.controller.auto
+    gate = gated(viewer)
+    viewer.key("A")
+    drawn = 0
+    for _ in range(60):  # the first worker unit is handed over within a few frames, then held
+        drawn += viewer.frame()
+    assert gate.started == 1 and auto.waiting and auto.deciding == "error"
+    before = len(auto.steps)
+    for _ in range(50):
+        drawn += viewer.frame()
+        assert auto.frame_steps == 0 and auto.waiting
+    assert drawn == 110 and len(auto.steps) == before
+    assert viewer.controller.status.panels[0].mode == viewer.controller.state.mode  # the scene's own
+    gate.open()
+    settle(viewer, "error")
+    assert gate.started > 1
+    assert all(s.queued for s in auto.steps if s.kind == "errors")  # never on the drawing thread
+    assert picks(auto.decision) == picks(oracle(viewer, budget=0.05))
+
+
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 240])
+def test_the_gl_units_take_a_share_of_the_frame(gl_headless, tmp_path, dt):
+    """A token bucket: by every frame, the GL units done have taken at most SHARE of the
+    frames' own time so far, plus the first frame's credit and one unit's overrun; so the
+    frame rate keeps 1 / (1 + SHARE) of its value on average. Same decision either way."""
+    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path)
     try:
-        per_frame = decide_frames(v)
         auto = v.controller.auto
-        units = [u for u, _, _ in per_frame]
-        assert units[:-1] == [1] * (len(units) - 1) and units[-1] == 0  # the last only chose
-        assert max(t for _, t, _ in per_frame) == 1 and max(p for _, _, p in per_frame) == 1
-        assert sum(units) == len(auto.steps) == len(auto.frame_ms) - 1
-        kinds = {step.kind for step in auto.steps}
-        assert {"build", "timing", "reference", "probe", "flip"} <= kinds
-        # a timed frame is one unit, or n for a heavy one drawn in parts (its like: ..., n)
-        timed = sum(1 / step.like[-1] for step in auto.steps if step.kind == "timing")
-        assert round(timed, 9) == v.timer.calls == 2 * 3 * 3  # 2 levels x 3 modes x TIMING_FRAMES
-        assert picks(auto.decision) == picks(oracle(v, budget=0.05))
-    finally:
-        v.close()
-
-
-def test_a_wide_slice_packs_units_of_known_kinds_into_a_frame(gl_headless, tmp_path):
-    """A slice no unit fills: a frame goes on until a unit with no prediction (it may not fit)
-    would start: the first of its kind, or where units of a kind differ (`like`: a level's
-    build, a timed frame, a ꟻLIP tile's size), the first like it. So the frames are few;
-    same decision."""
-    v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path,
-                    frame_budget=1e9)
-    try:
-        per_frame = decide_frames(v)
-        auto = v.controller.auto
-        group = [step.kind if step.like is None else (step.kind, step.like)
-                 for step in auto.steps]
-        assert len(per_frame) <= len(set(group)) + 1 < len(auto.steps)
-        # a unit with no prediction starts its frame: a first build, upload, compile, warm-up
-        start, seen = 0, set()
-        for units, _, _ in per_frame:
-            for j in range(start + 1, start + units):
-                assert group[j] in seen or group[j] in group[start:j], auto.steps[j]
-            seen.update(group[start:start + units])
-            start += units
-        assert sum(u for u, _, _ in per_frame) == len(auto.steps)
+        v.key("A")
+        spent, own, worst = 0.0, 0.0, 0.0
+        for _ in range(FRAMES * 4):
+            v.frame(dt=dt)
+            if auto.deciding is None and auto.decision is not None:
+                break
+            if auto.waiting:
+                auto._work._pending.result()
+            gl = [s.ms for s in auto.steps[len(auto.steps) - auto.frame_steps:] if not s.queued]
+            spent, own = spent + sum(gl), own + dt * 1e3
+            worst = max([worst, *gl])
+            assert spent <= SHARE * own + SHARE * auto.frame_budget + worst + 1e-6
+        assert auto.decision is not None
         assert picks(auto.decision) == picks(oracle(v, budget=0.05))
     finally:
         v.close()
@@ -250,34 +248,31 @@ shininess = 90.0
 
 
 @pytest.mark.slow
-def test_the_hud_shows_each_objects_choice_and_fits_640x480(gl_headless, tmp_path):
+def test_the_hud_shows_the_choice_in_two_lines_and_fits_640x480(gl_headless, tmp_path):
     scene = tmp_path / "two.toml"
     scene.write_text(TWO_OBJECTS)
-    # a wide slice: the decision in few frames (at 640x480 a frame of units is a ꟻLIP tile)
-    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480), frame_budget=1e9)
+    v = open_viewer(gl_headless, scene, tmp_path, size=(640, 480))
     try:
         v.key("A")
         settle(v, "error")
         c = v.controller
-        lines = status_lines(c, v.now)
-        assert lines[0].startswith("AUTO (single view)")
-        assert any(line.startswith("auto (A): FLIP budget 0.05 (still), error choice") for line in lines)
+        lines = status_text(c.auto)
+        assert len(lines) == 2
+        assert lines[0].startswith("auto (A): FLIP 0.05, tile 0.1 (still); error choice ")
+        assert f"{c.auto.decision.saving:.1f}x vs Phong full" in lines[0]
         for ch in c.auto.decision.choices:
-            line = [x for x in lines if x.startswith(f"  {ch.object} {ch.mesh}: ")]
-            assert len(line) == 1, lines
-            assert ch.lod in line[0] and f"FLIP {ch.predicted_error:.3f}" in line[0]
-            assert f"{ch.predicted_ms:.1f} ms" in line[0]
+            assert f"{ch.object} {ch.mesh} " in lines[1] and f"{ch.predicted_error:.3f}" in lines[1]
         boxes: list[Box] = c.hud.boxes
         status = [b for b in boxes if b.name == "status"][0]
-        assert any(x.startswith("  1 torus: ") for x in status.lines)  # drawn, not the brief
+        assert lines[1] in status.lines  # drawn, not only made
         assert c.hud.placement.fits and all(b.inside((640, 480)) for b in boxes)
-        v.window.drag("left", 30, 0)  # a new view: while it is decided, the lines say whose
+        v.window.drag("left", 30, 0)  # a new view: while it is decided, the line says whose
         for _ in range(FRAMES):
             v.frame()
-            if c.auto.deciding == "error" and c.auto.decision.budget["kind"] == "error":
+            if c.auto.deciding == "error":
                 break
-        header = [x for x in status_lines(c, v.now) if x.startswith("auto (A): ")][0]
-        assert ", drawing the last error choice (" in header and "deciding: step" in header
+        head = status_text(c.auto)[0]
+        assert ", last view's " in head and "; deciding " in head
     finally:
         v.close()
 
@@ -387,19 +382,16 @@ scale = [0.5, 0.5, 0.5]
         assert (f"drawn in {ch.mode}" in text) == (ch.mode != written.render.mode)
 
 
-def test_the_slice_is_a_share_of_what_the_rest_of_the_frame_leaves(gl_headless):
-    """Deciding takes three quarters (still) or half (moving) of what drawing the frame
-    leaves of the budget, never under a quarter of the budget."""
-    from app.viewer.auto import AutoQuality
+def test_the_credit_is_a_share_of_the_frames_own_time(gl_headless):
+    """Each frame adds SHARE of the frame's own time (median of the last few) to the credit,
+    and no more than a few frames' worth saves up while the worker is busy."""
+    from app.viewer.auto import CREDIT_FRAMES, AutoQuality
 
     auto = AutoQuality(gl_headless.ctx, frame_budget=40.0)
     try:
-        assert auto.slice_ms == 30.0  # nothing measured yet: the frame costs nothing else
+        assert auto.rest_ms == 40.0  # nothing measured yet: the budget
         auto._rest_ms.extend([8.0, 8.0, 9.0])
-        assert auto.slice_ms == 0.75 * 32.0
-        auto.moving = True
-        assert auto.slice_ms == 0.5 * 32.0
-        auto._rest_ms.extend([39.0] * 5)
-        assert auto.slice_ms == 0.25 * 40.0
+        assert auto.rest_ms == 8.0
+        assert CREDIT_FRAMES * SHARE * auto.rest_ms < SHARE * 40.0 * CREDIT_FRAMES
     finally:
         auto.release()
