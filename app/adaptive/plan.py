@@ -1,25 +1,18 @@
-"""A decision as a plan of small units of work, and `Work`, which runs them.
+"""The units of work a decision is made of, as generators over a `Levels` (the caches).
 
 Each unit is one of: building a level (tessellating or decimating, loading), its
 programs compiled, its buffers uploaded, its first draw (where llvmpipe compiles the
 program's variants), a band of a supersampled reference, a part of a probe's render
 (the GL thread's: `cpu` False); or a ray-cast reference, a reference's half of ꟻLIP
-and its screen footprint, a probe's ꟻLIP and statistics (numpy only: `cpu` True). A
-`Work` runs the plan unit by unit; given an executor it hands the CPU units to it (a
-viewer's worker thread) and reports itself not `ready()` until that unit is done, so
-the thread drawing frames never waits on ꟻLIP. Units are generators of `Unit`s over
-a `Levels` (app/adaptive/levels.py); the decision's plan is the session's
-(app/adaptive/session.py). A Unit's `like` groups the units that cost alike, for a
-caller predicting them.
+and its screen footprint, a probe's ꟻLIP and statistics (numpy only: `cpu` True, so
+app/adaptive/work.py may run them on a worker thread). The decision's plan that strings
+them together is the session's (app/adaptive/session.py).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable, Generator, Hashable
-from concurrent.futures import Executor, Future
-from dataclasses import dataclass
+from collections.abc import Callable, Generator
 
 from app.adaptive.choose import Candidate
 from app.adaptive.cost import screen_cover, screen_rows
@@ -35,135 +28,12 @@ from app.adaptive.reference import (
     raycast_object,
     reference_pieces,
 )
+from app.adaptive.work import Unit
 from app.render.request import COVERAGE, DrawRequest
 
-WAITING = "waiting"  # Work.peek() while a unit runs on the executor
 # A viewer draws a probe in parts (Renderer.render's `part`) of about PART_MS predicted
-# CPU milliseconds each, so that no unit outgrows a frame's slice.
+# CPU milliseconds each, so that no unit outgrows a frame's credit.
 PART_MS = 8.0
-
-
-@dataclass(frozen=True)
-class Unit:
-    """One unit of work the plan asks for: `run()` does it; `spent` is the cost it counts as;
-    `cpu` units touch no GL (an executor may run them on another thread)."""
-
-    kind: str
-    object: int
-    run: Callable[[], object]
-    spent: str
-    like: Hashable = None
-    cpu: bool = False
-
-
-@dataclass(frozen=True)
-class Step:
-    """One unit done (or, `queued`, handed to the executor): its kind, object (-1: the
-    session's), the wall ms it took on the calling thread, and the Unit's `like`."""
-
-    kind: str
-    object: int
-    ms: float
-    like: Hashable = None
-    queued: bool = False
-
-
-class Work:
-    """A decision in progress: `next()` does one unit and returns its Step; the last one
-    raises StopIteration with the plan's result. With an `executor`, CPU units are
-    submitted to it instead and the Work is not `ready()` until they are done."""
-
-    def __init__(self, plan: Generator[Unit, None, object], executor: Executor | None = None,
-                 finish: Callable[[object, Work], None] | None = None) -> None:
-        """`finish(result, work)` is called once with the plan's result, before it is returned
-        (a decision takes its cost from the Work there)."""
-        self._plan, self._executor, self._finish = plan, executor, finish
-        self._next: Unit | None = None
-        self._done, self._result = False, None
-        self._pending: Future | None = None
-        self.spent: dict[str, float] = {}
-        self.busy_ms = 0.0      # on the calling thread: units run there and planning
-        self.jobs_ms: list[float] = []  # each unit the executor ran: its wall ms there
-
-    def __iter__(self) -> Work:
-        return self
-
-    def ready(self) -> bool:
-        """False while a unit runs on the executor."""
-        return self._pending is None or self._pending.done()
-
-    def peek(self) -> str | None:
-        """The kind of the next unit; WAITING while one runs on the executor; None where the
-        next `next()` only returns the result (everything is done by then)."""
-        if not self.ready():
-            return WAITING
-        self._collect()
-        if self._next is None and not self._done:
-            start = time.perf_counter()
-            try:
-                self._next = next(self._plan)
-            except StopIteration as done:
-                self._done, self._result = True, done.value
-                if self._finish is not None:
-                    self._finish(done.value, self)
-            finally:
-                self.busy_ms += (time.perf_counter() - start) * 1e3
-        return None if self._next is None else self._next.kind
-
-    def peek_like(self) -> Hashable:
-        """The next unit's `like` (None where it has none, or no unit is next)."""
-        return None if self.peek() in (None, WAITING) else self._next.like
-
-    def __next__(self) -> Step:
-        kind = self.peek()
-        if kind == WAITING:
-            raise RuntimeError("a unit is running on the executor: wait until ready()")
-        if kind is None:
-            raise StopIteration(self._result)
-        unit, self._next = self._next, None
-        if unit.cpu and self._executor is not None:
-            self._pending = self._executor.submit(_timed, unit.run)
-            self._pending.spent = unit.spent  # type: ignore[attr-defined]
-            return Step(unit.kind, unit.object, 0.0, unit.like, queued=True)
-        ms = _timed(unit.run)
-        self._count(unit.spent, ms)
-        self.busy_ms += ms
-        return Step(unit.kind, unit.object, ms, unit.like)
-
-    def _collect(self) -> None:
-        """Take the finished executor unit's time (and raise what it raised)."""
-        if self._pending is not None and self._pending.done():
-            pending, self._pending = self._pending, None
-            ms = pending.result()
-            self.jobs_ms.append(ms)
-            self._count(pending.spent, ms)  # type: ignore[attr-defined]
-
-    def _count(self, spent: str, ms: float) -> None:
-        self.spent[spent] = self.spent.get(spent, 0.0) + ms
-
-    def cost_ms(self) -> dict[str, float]:
-        """Milliseconds spent per kind of cost, and in all (here and on the executor)."""
-        return {**self.spent, "total": self.busy_ms + sum(self.jobs_ms)}
-
-    def close(self) -> None:
-        """Abandon the plan (a unit running on the executor finishes there, unused)."""
-        self._plan.close()
-
-
-def _timed(run: Callable[[], object]) -> float:
-    start = time.perf_counter()
-    run()
-    return (time.perf_counter() - start) * 1e3
-
-
-def run_all(units: Generator[Unit, None, object]) -> object:
-    """Every unit of `units` at once, here; what the generator returns."""
-    work = Work(units)
-    while True:
-        try:
-            next(work)
-        except StopIteration as done:
-            return done.value
 
 
 # ------------------------------------------------------------------ the units

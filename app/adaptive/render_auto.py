@@ -54,8 +54,9 @@ def render_auto(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], budg
                 frame_budget: float | None, verify: bool, local_budget: float | None = None,
                 use_cache: bool = True) -> Auto:
     """Decide `scene` at `size` (or read the decision back from the cache, unless not
-    `use_cache`; a fresh decision is kept either way), draw the choice, time it against Phong at full detail and describe it.
-    Raises ShadelabError for budgets no choice can meet (the frame budget) or bad scenes."""
+    `use_cache`; a fresh decision is kept either way), draw the choice, time it against
+    Phong at full detail and describe it. Raises ShadelabError for budgets no choice can
+    meet (the frame budget) or bad scenes."""
     scene = with_camera(ctx, scene)  # a cached decision is drawn through the same camera
     model = load_model(ctx.info["GL_RENDERER"])
     about = budget_of(budget, local_budget, frame_budget)

@@ -32,9 +32,9 @@ from app.adaptive.choose import (
 from app.adaptive.cost import DEFAULT, CostModel
 from app.adaptive.decision import Choice, Decision
 from app.adaptive.levels import Levels
-from app.adaptive.plan import Unit, part_count, probe_units, reference_units, run_all
-from app.adaptive.plan import Work as Plan
+from app.adaptive.plan import part_count, probe_units, reference_units
 from app.adaptive.reference import SUPERSAMPLING
+from app.adaptive.work import Parallel, Unit, Work, run_all
 from app.errors import ShadelabError
 from app.scene.contract import Camera, Scene
 
@@ -120,31 +120,29 @@ class Session:
 
     def steps(self, budget: float | None = None, local_budget: float | None = None,
               frame_budget: float | None = None, fallback: bool = False,
-              executor: Executor | None = None) -> Plan:
+              executor: Executor | None = None) -> Work:
         """`decide()` one unit of work per `next()` (CPU units on `executor`, if given); the
         last raises StopIteration with the Decision. With `fallback`, a frame budget no
         choice fits gives each object its cheapest candidate (`within_budget` false)
         instead of an error. Budgets are checked on the first `next()` (or `peek()`)."""
-        def cost(decision: Decision, work: Plan) -> None:
+        def cost(decision: Decision, work: Work) -> None:
             decision.cost_ms = work.cost_ms()
 
-        return Plan(self._plan(budget, local_budget, frame_budget, fallback), executor, cost)
+        return Work(self._plan(budget, local_budget, frame_budget, fallback), executor, cost)
 
     def _plan(self, budget, local_budget, frame_budget, fallback: bool
-              ) -> Generator[Unit, None, Decision]:
-        """The decision's units, in order, then the Decision."""
+              ) -> Generator[Unit | Parallel, list, Decision]:
+        """The decision's units, then the Decision: each object's its own lane (its units
+        interleaved with the others', so one renders while another's ꟻLIP runs)."""
         if frame_budget is None:
             budget = check_budget(DEFAULT_BUDGET if budget is None else budget)
             local_budget = check_local_budget(DEFAULT_LOCAL_BUDGET if local_budget is None
                                               else local_budget)
         else:
             frame_budget = check_frame_budget(frame_budget)
-        for i in range(len(self.ladders)):
-            yield from reference_units(self.levels, i, bands=self.parts)
+        objects = range(len(self.ladders))
         if frame_budget is None:
-            choices = []
-            for i in range(len(self.ladders)):
-                choices.append((yield from self._search(i, budget, local_budget)))
+            choices = yield Parallel([self._search(i, budget, local_budget) for i in objects])
             about = {"kind": "error", "flip": budget, "local": local_budget}
         else:
             choices = yield from self._within_frame(frame_budget, fallback)
@@ -175,20 +173,28 @@ class Session:
         most = min(probed, key=lambda c: (self.error(i, c), self.predicted_ms(i, c)))
         return self._choice(i, most, False)
 
-    def _within_frame(self, frame_ms: float, fallback: bool) -> Generator[Unit, None, list[Choice]]:
-        """Per object the candidates whose frame alone fits, each probed; then the picks with
-        the smallest worst error whose frame fits."""
-        fitting = []
-        for i in range(len(self.ladders)):
-            cands = self.candidates(i)
-            fits = [c for c in cands if self.predicted_ms(i, c) <= frame_ms]
-            if not fits and not fallback:
-                cheapest = min(self.predicted_ms(i, c) for c in cands)
-                raise ShadelabError(f"--frame-budget {frame_ms:g}: object[{i}] alone is predicted "
-                                    f"at {cheapest:.2f} ms at best")
-            fitting.append(fits or cost_order(cands, lambda c, i=i: self.predicted_ms(i, c))[:1])
-            for c in fitting[-1]:
-                yield from self._probe(i, c)
+    def _fitting(self, i: int, frame_ms: float, fallback: bool
+                 ) -> Generator[Unit, None, list[Candidate]]:
+        """Object `i`'s candidates whose frame alone fits (with `fallback`, the cheapest where
+        none does), each probed."""
+        yield from reference_units(self.levels, i, bands=self.parts)
+        cands = self.candidates(i)
+        fits = [c for c in cands if self.predicted_ms(i, c) <= frame_ms]
+        if not fits and not fallback:
+            cheapest = min(self.predicted_ms(i, c) for c in cands)
+            raise ShadelabError(f"--frame-budget {frame_ms:g}: object[{i}] alone is predicted "
+                                f"at {cheapest:.2f} ms at best")
+        fits = fits or cost_order(cands, lambda c: self.predicted_ms(i, c))[:1]
+        for c in fits:
+            yield from self._probe(i, c)
+        return fits
+
+    def _within_frame(self, frame_ms: float, fallback: bool
+                      ) -> Generator[Unit | Parallel, list, list[Choice]]:
+        """Per object the candidates whose frame alone fits, each probed (a lane each); then
+        the picks with the smallest worst error whose frame fits."""
+        fitting = yield Parallel([self._fitting(i, frame_ms, fallback)
+                                  for i in range(len(self.ladders))])
         shared = self.model.frame_ms(self.levels.size, [])  # what every frame costs once
         options = [[(c, self.predicted_ms(i, c) - shared, self.error(i, c)) for c in fits]
                    for i, fits in enumerate(fitting)]

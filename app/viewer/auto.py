@@ -22,15 +22,16 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import moderngl
+import numpy as np
 
 from app.adaptive.choose import DEFAULT_BUDGET, DEFAULT_LOCAL_BUDGET
 from app.adaptive.cost import CostModel, load_model
 from app.adaptive.decision import Decision
-from app.adaptive.plan import Step, Work
 from app.adaptive.session import Session
+from app.adaptive.work import Step, Work
 from app.errors import ShadelabError
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Camera, Scene
@@ -40,9 +41,9 @@ from app.viewer.scene_file import Notes
 STILL_AFTER = 0.3   # seconds without a camera change before the error budgets apply
 # Deciding's GL units may take, on average, this share of what a frame costs without them
 # (drawing, the HUD, swapping: measured between updates), so the frame rate keeps at least
-# 1 / (1 + SHARE) = 83 % of its value without auto. A unit runs while the credit is
-# positive; one that overruns it is paid back by the next frames.
-SHARE = 0.2
+# 1 / (1 + SHARE) = 87 % of its value without auto, less what the worker's CPU takes. A
+# unit runs while the credit is positive; one that overruns it is paid back by the next frames.
+SHARE = 0.15
 REST_FRAMES = 5     # the rest of a frame is the median of the last this many
 CREDIT_FRAMES = 3   # the most frames' credit that saves up
 WORKER_NICE = 10    # the worker thread yields its core to the drawing (os.setpriority)
@@ -63,7 +64,7 @@ class Target:
     """What a decision answers: its budget kind, the scene's edits, and (error) the view."""
 
     kind: str        # "frame" | "error"
-    edits: str
+    edits: tuple
     view: tuple      # the camera and size for "error"; the size only for "frame"
 
 
@@ -72,9 +73,15 @@ def view_key(camera: Camera, size: tuple[int, int]) -> tuple:
             camera.near, camera.far, tuple(size))
 
 
-def edits_key(scene: Scene) -> str:
-    """The lights and materials the viewer edits in place (a probe depends on them)."""
-    return repr((scene.lights, [o.material for o in scene.objects]))
+def edits_key(scene: Scene) -> tuple:
+    """The lights and materials the viewer edits in place (a probe depends on them): their
+    fields' values, arrays as bytes (repr of the arrays cost milliseconds every frame)."""
+    return tuple(_values(x) for x in (*scene.lights, *(o.material for o in scene.objects)))
+
+
+def _values(item: object) -> tuple:
+    return tuple(np.asarray(v).tobytes() if isinstance(v, np.ndarray) else v
+                 for v in (getattr(item, f.name) for f in fields(item)))
 
 
 class AutoQuality:

@@ -9,6 +9,7 @@ the `dt` it is given.
 
 import copy
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -64,8 +65,14 @@ def settle(v: HeadlessViewer, kind: str, frames: int = FRAMES) -> list[int]:
                 auto.deciding is None:
             return work
         if auto.waiting:
-            auto._work._pending.result()  # the worker's unit done before the next frame
+            wait_worker(auto)  # the worker's units done before the next frame
     raise AssertionError(f"no {kind} decision in {frames} frames")
+
+
+def wait_worker(auto) -> None:
+    """Until some lane of the decision can go on (the worker has done its unit)."""
+    while auto.waiting:
+        time.sleep(0.001)
 
 
 def oracle(v: HeadlessViewer, **budget):
@@ -135,7 +142,7 @@ def test_a_moving_camera_uses_the_frame_budget_then_stillness_the_error_budget(
             if auto.decision is not None and auto.deciding is None:
                 break
             if auto.waiting:
-                auto._work._pending.result()
+                wait_worker(auto)
         frame = auto.decision
         assert frame.budget == {"kind": "frame", "ms": 8.0}
         assert frame.predicted_frame_ms <= 8.0
@@ -224,7 +231,7 @@ def test_the_gl_units_take_a_share_of_the_frame(gl_headless, tmp_path, dt):
             if auto.deciding is None and auto.decision is not None:
                 break
             if auto.waiting:
-                auto._work._pending.result()
+                wait_worker(auto)
             gl = [s.ms for s in auto.steps[len(auto.steps) - auto.frame_steps:] if not s.queued]
             spent, own = spent + sum(gl), own + dt * 1e3
             worst = max([worst, *gl])
