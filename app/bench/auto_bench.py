@@ -1,45 +1,50 @@
-"""`shadelab bench auto`: the adaptive choice against always-Phong-at-full-detail and
-against the exhaustive optimum, on built-ins at several distances and shininesses
-and on real meshes, at equal error budgets.
+"""`shadelab bench auto`: the adaptive choice against always-Phong-at-full-detail and against
+the exhaustive optimum, on built-ins at several distances and shininesses and on real
+meshes, at equal error budgets.
 
-Per scene and size the exhaustive table times every (level, mode) of the object,
-interleaved (FrameTimer), and measures every error; the optimum at a budget is
-its cheapest entry within it. Auto decides on its own (its two timed levels and
-its probes, a fresh session per scene, so its cost is counted cold), and its
-choice is priced in the same table. The rules: auto's error within the budget in
-at least 95 % of the cases, its frame within 1.1x the optimum's. Then the viewer's
-spreading of a decision over frames (app/bench/auto_spread.py): per-frame deciding
-ms against the frame budget, on the bundled scene and bunny, still and moving.
+First the cost model is fitted to this machine (app/bench/auto_calibrate.py) and kept.
+Per scene and size, `shadelab render --mode auto --no-cache` decides in a child process,
+as a user runs it (its decision's CPU seconds from the sidecar), then again from the
+cache, and `shadelab render --mode phong` is the plain render it is compared with (CPU
+seconds of the whole child). In this process the exhaustive table measures every (level,
+mode): both errors, and its frame time (interleaved); the optimum at a budget is its
+cheapest entry within both bounds, auto's choice is priced in the same table and, where
+they differ, the two are timed head to head. The rules: auto within both budgets in at
+least 95 % of the cases, its frame within 1.1x the optimum's. Then the lecture's failure
+cases against the local bound (app/bench/auto_failures.py) and the viewer's deciding
+spread over frames (app/bench/auto_spread.py). app/bench/auto_report.py writes it up.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from app.adaptive.choose import Candidate
+from app.adaptive.choose import DEFAULT_LOCAL_BUDGET, Candidate
+from app.adaptive.cost import CostModel, load_model, store_model
+from app.adaptive.decimate import cache_dir
 from app.adaptive.session import Session
+from app.adaptive.timing import TimingLoop
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.auto import frame_timer
-from app.bench.auto_spread import spread, spread_lines
+from app.bench import auto_report
+from app.bench.auto_calibrate import calibrate
+from app.bench.auto_failures import failure_rows
+from app.bench.auto_runs import render, toml_text
+from app.bench.auto_scenes import DEFAULT, QUICK, auto_scene, auto_scenes, scene_data
+from app.bench.auto_spread import viewer_spreads
 from app.bench.command import common_options, csv_of, prepare_out, require_optional
-from app.bench.machine import machine_info, machine_lines
-from app.bench.timing import FrameTimer
+from app.bench.machine import machine_info
 from app.files import write_atomic
-from app.resources import bundled_meshes
+from app.resources import bundled_meshes, default_scene_path
 from app.scene.contract import MODES, Scene
-from app.scene.parse import parse_scene
 
 BUDGETS = (0.02, 0.05, 0.1)
-MESHES = ("bunny.ply", "fandisk.obj", "suzanne.ply", "teapot.stl")
-QUICK = {"distances": (3.0, 8.0), "shininess": (8.0, 256.0), "meshes": ("bunny.ply", "suzanne.ply"),
-         "sizes": ((128, 96),), "spread_size": (320, 240)}
-DEFAULT = {"distances": (2.5, 5.0, 10.0), "shininess": (8.0, 64.0, 512.0), "meshes": MESHES,
-           "sizes": ((320, 240),), "spread_size": (640, 480)}
 TABLE_FRAMES = 15
 # Where auto's choice is not the table's optimum, the two are timed again against each other
 # (interleaved, in HEAD_ROUNDS rounds): the table's medians are of separate cells, and two
@@ -49,44 +54,24 @@ HEAD_ROUNDS = 5
 ORBIT = 10.0  # degrees
 
 
-def auto_scene(mesh: str, distance: float, shininess: float, base: Path) -> Scene:
-    """One object lit by a point light with the given shininess: a built-in seen from
-    `distance`, a mesh file framed by the renderer's framing camera (files differ in size)."""
-    data = {
-        "light": [{"type": "point", "position": [3.0, 4.0, 5.0]}],
-        "object": [{"mesh": mesh, "rotate": [20.0, 30.0, 0.0],
-                    "material": {"specular": [0.8, 0.8, 0.8], "shininess": shininess}}],
-    }
-    if "." not in mesh:
-        data["camera"] = {"eye": [0.0, 0.3 * distance, distance], "target": [0.0, 0.0, 0.0],
-                          "fov_y": 40.0, "near": 0.1, "far": 4.0 * distance}
-    where = f"d={distance:g} " if "." not in mesh else ""
-    return parse_scene(data, source=f"<{mesh} {where}n={shininess:g}>", base_dir=base)
-
-
-def auto_scenes(preset: dict) -> list[Scene]:
-    """Built-ins at every distance and shininess, then the preset's real meshes found."""
-    base = bundled_meshes()
-    scenes = [auto_scene(shape, d, n, base) for shape in ("sphere", "torus")
-              for d in preset["distances"] for n in preset["shininess"]]
-    return scenes + [auto_scene(m, 0.0, n, base) for m in preset["meshes"]
-                     for n in preset["shininess"]]
-
-
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="shadelab bench auto", description="--mode auto against "
                        "always-Phong-full-detail and the exhaustive optimum.")
-    p.add_argument("--quick", action="store_true", help="CI-sized: few scenes, small images")
+    p.add_argument("--quick", action="store_true", help="a smoke run: few scenes, small images")
     common_options(p, "out/bench-auto")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240")
     p.add_argument("--budgets", type=csv_of(float), help=f"ꟻLIP budgets (default {BUDGETS})")
     p.add_argument("--spread-size", type=size_arg, help="the viewer's window for the spreading of "
                    "a decision over frames (default 640x480; --quick 320x240)")
+    p.add_argument("--no-calibrate", action="store_true",
+                   help="decide with the cost model kept for this machine (or the default) "
+                        "instead of fitting it first")
     return p
 
 
 def auto_command(argv: list[str]) -> int:
-    """Run every test scene at every budget; write JSON, Markdown and the plot into --out."""
+    """Calibrate, run every test scene at every budget, the failure cases and the viewer's
+    spread; write JSON, Markdown and the plot into --out."""
     from app.platforms.headless import create_context
 
     started = time.perf_counter()
@@ -94,49 +79,85 @@ def auto_command(argv: list[str]) -> int:
     require_optional()
     preset = QUICK if args.quick else DEFAULT
     budgets = args.budgets or BUDGETS
-    paths = {n: args.out / f"auto.{n}" for n in ("json", "md")} | {"png": args.out / "auto.png"}
+    names = ("auto.json", "auto.md", "auto.png", "calibration.json", "failures.png")
+    paths = {n: args.out / n for n in names}
     prepare_out(args.out, list(paths.values()), args.force)
-    rows = []
-    with create_context(args.backend) as headless:
-        machine = machine_info(headless.ctx, headless.backend, ["auto", *argv])
+    with create_context(args.backend) as headless, tempfile.TemporaryDirectory() as tmp:
+        ctx, work = headless.ctx, Path(tmp)
+        machine = machine_info(ctx, headless.backend, ["auto", *argv])
+        model, calibration = _cost_model(ctx, args, paths["calibration.json"])
+        cache = _bench_cache(work)
+        rows = []
         for size in args.sizes or preset["sizes"]:
-            for scene in auto_scenes(preset):
-                rows += compare(headless.ctx, scene, size, budgets)
+            for i, (spec, scene) in enumerate(auto_scenes(preset, specs=True)):
+                scene_file = work / f"scene{i}.toml"
+                scene_file.write_text(toml_text(scene_data(*spec, base=bundled_meshes())))
+                rows += compare(ctx, scene, scene_file, size, budgets, model, work, cache)
                 print(f"{scene.source} {size[0]}x{size[1]}: done", flush=True)
-        spreads = viewer_spreads(headless.ctx, args.spread_size or preset["spread_size"])
-    summary = rules(rows)
+        bundled = bundled_run(work, cache, args.quick)
+        failures = failure_rows(ctx, model, paths["failures.png"])
+        spreads = viewer_spreads(ctx, args.spread_size or preset["spread_size"], model)
+    summary = auto_report.rules(rows, failures, bundled)
     meta = {"machine": machine, "seconds": time.perf_counter() - started, "budgets": list(budgets),
-            "summary": summary, "spread": spreads}
+            "bundled": bundled,
+            "local_budget": DEFAULT_LOCAL_BUDGET, "cost_model": calibration, "summary": summary,
+            "failures": failures, "spread": spreads}
     doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False) + "\n"
-    write_atomic(paths["json"], lambda f: f.write(doc.encode()), args.force)
-    write_atomic(paths["md"], lambda f: f.write(markdown(rows, meta).encode()), args.force)
-    plot(rows, paths["png"])
+    write_atomic(paths["auto.json"], lambda f: f.write(doc.encode()), args.force)
+    md = auto_report.markdown(rows, meta)
+    write_atomic(paths["auto.md"], lambda f: f.write(md.encode()), args.force)
+    auto_report.plot(rows, paths["auto.png"])
     print("\n".join(summary["lines"]))
     for path in paths.values():
         print(path)
     return 0
 
 
-def viewer_spreads(ctx, size: tuple[int, int]) -> list[dict]:
-    """The viewer's decision spread over frames: the bundled scene and the bunny,
-    still and moving, at `size`; a line printed for each."""
-    from app.resources import default_scene_path
-    from app.scene.parse import load_scene
+def _cost_model(ctx, args, out: Path) -> tuple[CostModel, dict]:
+    """The model the run decides with: fitted now and kept for this machine, or (with
+    --no-calibrate) the one kept; its record is also written to `out`."""
+    renderer = ctx.info["GL_RENDERER"]
+    if args.no_calibrate:
+        model = load_model(renderer)
+        about = {"source": model.source, "coefficients": model.coefficients}
+    else:
+        model, fit = calibrate(ctx, auto_scene, bundled_meshes(), quick=args.quick)
+        about = {"source": "calibrated by this run", "gl_renderer": renderer,
+                 "coefficients": model.coefficients, "fit": fit,
+                 "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        store_model(model, renderer, {"date": about["date"], "fit": fit})
+        print(f"cost model fitted to {fit['frames']} frames in {fit['seconds']:.0f} s (predicted over "
+              f"measured CPU ms: median {fit['predicted_over_measured']['median']:.2f}); kept in "
+              f"{cache_dir()}", flush=True)
+    text = json.dumps(about, indent=1, allow_nan=False) + "\n"
+    write_atomic(out, lambda f: f.write(text.encode()), args.force)
+    return model, about
 
-    scenes = [load_scene(default_scene_path())]
-    scenes.append(auto_scene("bunny.ply", 0.0, 64.0, bundled_meshes()))
-    rows = []
-    for scene in scenes:
-        for moving in (False, True):
-            r = spread(ctx, scene, size, moving)
-            rows.append(r)
-            print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: {r['units']} units over "
-                  f"{r['frames']} frames, deciding median {r['deciding_ms_median']:.1f} ms, max "
-                  f"{r['deciding_ms_max']:.1f} ms a frame (frame budget {r['frame_budget_ms']:g} "
-                  f"ms, {r['frames_over_budget']} frames over it); whole frames median "
-                  f"{r['frame_ms_median']:.1f} ms, max {r['frame_ms_max']:.1f}, "
-                  f"{r['whole_frames_over_budget']} over", flush=True)
-    return rows
+
+def _bench_cache(work: Path) -> Path:
+    """A cache folder of the run's own for the child processes (their decisions must not
+    come from a cache the user has), holding this machine's cost model."""
+    cache = work / "cache"
+    cache.mkdir()
+    model = cache_dir() / "cost-model.json"
+    if model.is_file():
+        shutil.copy(model, cache / "cost-model.json")
+    return cache
+
+
+def bundled_run(work: Path, cache: Path, quick: bool) -> dict:
+    """The bundled scene decided at 640x480 (320x240 with --quick) in a child, uncached, and
+    its plain render."""
+    size = (320, 240) if quick else (640, 480)
+    scene = default_scene_path()
+    fresh = render(scene, size, work / "bundled-auto.png", ["--mode", "auto", "--no-cache"], cache)
+    plain = render(scene, size, work / "bundled-plain.png", ["--mode", "phong"], cache)
+    return {"size": list(size), "decision_cpu_s": fresh.sidecar["decision_cpu_s"],
+            "decision_wall_s": fresh.sidecar["decision_ms"]["total"] / 1e3,
+            "auto_run": {"cpu_s": fresh.cpu_s, "wall_s": fresh.wall_s},
+            "plain_run": {"cpu_s": plain.cpu_s, "wall_s": plain.wall_s},
+            "choices": [f"{o['mode']}, {o['lod']}" for o in fresh.sidecar["objects"]],
+            "saving": fresh.sidecar["measured_saving"]}
 
 
 def orbited(scene: Scene, degrees: float) -> Scene:
@@ -147,33 +168,54 @@ def orbited(scene: Scene, degrees: float) -> Scene:
     return replace(scene, camera=replace(cam, eye=cam.target + turn @ (cam.eye - cam.target)))
 
 
-def compare(ctx, scene: Scene, size: tuple[int, int], budgets) -> list[dict]:
-    """One scene: auto at each budget (a fresh session, cold), then the exhaustive table, and
-    each choice's error once the camera has orbited ORBIT degrees (what a viewer holding a
+def compare(ctx, scene: Scene, scene_file: Path, size: tuple[int, int], budgets, model: CostModel,
+            work: Path, cache: Path) -> list[dict]:
+    """One scene: the exhaustive table, the plain render, then per budget auto decided in a
+    child (no cache) and read back from the cache in another; each choice priced in the
+    table, and its errors once the camera has orbited ORBIT degrees (what a viewer holding a
     decision while the camera moves would show)."""
     rows = []
-    session = Session(ctx, scene, size, frame_timer(ctx, size))
-    moved = Session(ctx, orbited(session.scene, ORBIT), size, timer=None)
+    session = Session(ctx, scene, size, model)
+    moved = Session(ctx, orbited(session.scene, ORBIT), size, model)
     try:
-        decisions = [session.decide(b) for b in budgets]
         table = exhaustive(ctx, session, size)
         full = table[(len(session.ladders[0]) - 1, "phong")]
-        for b, d in zip(budgets, decisions, strict=True):
-            c = d.choices[0]
-            auto = table[(c.level, c.mode)]
-            within = [t for t in table.values() if t["error"] <= b]
+        plain = render(scene_file, size, work / "plain.png", ["--mode", "phong"], cache)
+        for b in budgets:
+            fresh = render(scene_file, size, work / "auto.png",
+                           ["--mode", "auto", "--budget", f"{b!r}", "--no-cache"], cache)
+            again = render(scene_file, size, work / "auto.png", ["--mode", "auto", "--budget", f"{b!r}"],
+                           cache)
+            side = fresh.sidecar
+            c = side["objects"][0]
+            auto = table[(c["level"], c["mode"])]
+            within = [t for t in table.values() if _inside(t, b)]
             best = min(within, key=lambda t: t["ms"]) if within else None
+            orbit = moved.errors(0, Candidate(c["mode"], c["level"], c["faces"]))
             rows.append({"scene": scene.source, "width": size[0], "height": size[1], "budget": b,
-                         "auto": auto, "optimum": best, "phong_full": full,
-                         "predicted_error": c.predicted_error, "predicted_ms": c.predicted_ms,
-                         "decision_ms": d.cost_ms, "probes": c.probes,
-                         "within_budget": auto["error"] <= b,
-                         "orbit_error": moved.error(0, Candidate(c.mode, c.level, c.faces)),
+                         "local_budget": side["budget"]["local"], "auto": auto, "optimum": best,
+                         "phong_full": full, "predicted_error": c["predicted_error"],
+                         "predicted_local": c["predicted_local"], "predicted_ms": c["predicted_ms"],
+                         "predicted_saving": c["predicted_saving"],
+                         "measured_saving": side["measured_saving"], "probes": c["probes"],
+                         "decision_cpu_s": side["decision_cpu_s"], "decision_ms": side["decision_ms"],
+                         "auto_run": {"cpu_s": fresh.cpu_s, "wall_s": fresh.wall_s},
+                         "plain_run": {"cpu_s": plain.cpu_s, "wall_s": plain.wall_s},
+                         "cache_run": {"cpu_s": again.cpu_s, "wall_s": again.wall_s,
+                                       "hit": again.sidecar["cache"]["hit"],
+                                       "same": again.sidecar["objects"][0]["mode"] == c["mode"]
+                                       and again.sidecar["objects"][0]["level"] == c["level"]},
+                         "within_budget": _inside(auto, b),
+                         "orbit_error": orbit["flip"], "orbit_local": orbit["local"],
                          "cost_ratio": head_to_head(ctx, session, size, auto, best)})
     finally:
         session.release()
         moved.release()
     return rows
+
+
+def _inside(entry: dict, budget: float) -> bool:
+    return entry["error"] <= budget and entry["local"] <= DEFAULT_LOCAL_BUDGET
 
 
 def head_to_head(ctx, session: Session, size, auto: dict, best: dict | None) -> float | None:
@@ -185,103 +227,30 @@ def head_to_head(ctx, session: Session, size, auto: dict, best: dict | None) -> 
         return 1.0
     pair = {"auto": (session.renderer(0, auto["level"]), auto["mode"]),
             "optimum": (session.renderer(0, best["level"]), best["mode"])}
-    timer = FrameTimer(ctx, size)
+    loop = TimingLoop(ctx, size)
     try:  # both renderers interleaved, each in both modes (round-robin)
-        got = timer.time_interleaved({k: r for k, (r, _) in pair.items()},
-                                     tuple(dict.fromkeys(m for _, m in pair.values())),
-                                     HEAD_FRAMES, 2, HEAD_ROUNDS)
-        return (got["auto"][auto["mode"]].summary()["ms_median"]
-                / got["optimum"][best["mode"]].summary()["ms_median"])
+        got = loop.time_interleaved({k: r for k, (r, _) in pair.items()},
+                                    tuple(dict.fromkeys(m for _, m in pair.values())),
+                                    HEAD_FRAMES, 2, HEAD_ROUNDS, camera=session.scene.camera)
+        return got["auto"][auto["mode"]].median / got["optimum"][best["mode"]].median
     finally:
-        timer.release()
+        loop.release()
 
 
 def exhaustive(ctx, session: Session, size) -> dict:
-    """Every (level, mode) of the object: median ms (interleaved) and ꟻLIP."""
+    """Every (level, mode) of the object: median wall and CPU ms (interleaved), both errors."""
     lad = session.ladders[0]
     renderers = {lv.index: session.renderer(0, lv.index) for lv in lad}
-    timer = FrameTimer(ctx, size)
+    loop = TimingLoop(ctx, size)
     try:
-        times = timer.time_interleaved(renderers, MODES, TABLE_FRAMES, 2, 3)
+        times = loop.time_interleaved(renderers, MODES, TABLE_FRAMES, 2, 3, camera=session.scene.camera)
     finally:
-        timer.release()
+        loop.release()
     table = {}
     for c in session.candidates(0):
+        t, e = times[c.level][c.mode], session.errors(0, c)
         table[(c.level, c.mode)] = {"mode": c.mode, "level": c.level, "lod": lad[c.level].label,
-                                    "faces": c.faces, "ms": times[c.level][c.mode].summary()["ms_median"],
-                                    "error": session.error(0, c)}
+                                    "faces": c.faces, "ms": t.median,
+                                    "cpu_ms": float(np.median(t.cpu_ms)), "error": e["flip"],
+                                    "local": e["local"], "predicted_ms": session.predicted_ms(0, c)}
     return table
-
-
-def rules(rows: list[dict]) -> dict:
-    """The 95 % within-budget and 1.1x cost rules over the cases an optimum exists for."""
-    feasible = [r for r in rows if r["optimum"] is not None]
-    within = sum(r["within_budget"] for r in feasible)
-    cheap = sum(r["cost_ratio"] <= 1.1 for r in feasible)
-    n = max(len(feasible), 1)
-    decision = sorted(r["decision_ms"]["total"] for r in rows)
-    orbit = sum(r["orbit_error"] <= r["budget"] for r in feasible)
-    lines = [f"- auto within the budget: {within}/{len(feasible)} cases ({within / n:.0%}; rule: 95 %)",
-             f"- auto's frame within 1.1x the exhaustive optimum: {cheap}/{len(feasible)} "
-             f"({cheap / n:.0%})",
-             f"- cases no candidate meets: {len(rows) - len(feasible)}",
-             f"- the choice kept after a {ORBIT:g}° orbit still within the budget: {orbit}/"
-             f"{len(feasible)} ({orbit / n:.0%})",
-             f"- decision cost: median {decision[len(decision) // 2]:.0f} ms (the first budget of a "
-             f"scene pays its reference; later ones reuse it)"]
-    return {"cases": len(rows), "feasible": len(feasible), "within": within, "within_1_1x": cheap,
-            "orbit_within": orbit,
-            "lines": lines}
-
-
-def markdown(rows: list[dict], meta: dict) -> str:
-    lines = ["# shadelab bench auto", "", *machine_lines(meta["machine"]), "",
-             *meta["summary"]["lines"], "",
-             f"Frame times: the exhaustive table's medians ({TABLE_FRAMES} frames a candidate). "
-             f"The ratio: where auto's choice is not the optimum, the two timed against each other "
-             f"({HEAD_FRAMES} frames each, interleaved in {HEAD_ROUNDS} rounds).", "",
-             "| scene | size | budget | auto (mode, level) | auto ms | auto ꟻLIP | optimum (mode, level) "
-             "| optimum ms | ratio, head to head | Phong full ms | Phong full ꟻLIP | ꟻLIP after orbit "
-             "| probes | decision ms |",
-             "|---|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        a, o, p = r["auto"], r["optimum"], r["phong_full"]
-        opt = f"{o['mode']}, {o['lod']} | {o['ms']:.2f}" if o else "none | –"
-        ratio = f"{r['cost_ratio']:.2f}" if r["cost_ratio"] else "–"
-        lines.append(f"| {r['scene']} | {r['width']}x{r['height']} | {r['budget']:g} | {a['mode']}, "
-                     f"{a['lod']} | {a['ms']:.2f} | {a['error']:.4f} | {opt} | {ratio} | {p['ms']:.2f} "
-                     f"| {p['error']:.4f} | {r['orbit_error']:.4f} | {r['probes']} "
-                     f"| {r['decision_ms']['total']:.0f} |")
-    if meta.get("spread"):
-        lines += ["", "## The viewer: one decision spread over frames", "",
-                  "What `update()` adds to each frame from `A` to the choice drawn (its units "
-                  "of work, at most the slice unless one unit alone overruns it).", "",
-                  *spread_lines(meta["spread"])]
-    return "\n".join(lines) + "\n"
-
-
-def plot(rows: list[dict], path: Path) -> Path:
-    """Auto's frame time against the optimum's (and Phong-full's), one point per case."""
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import NullFormatter
-
-    fig = Figure(figsize=(5.5, 4.5), layout="constrained")
-    ax = fig.subplots()
-    done = [r for r in rows if r["optimum"]]
-    ax.scatter([r["optimum"]["ms"] for r in done], [r["auto"]["ms"] for r in done], s=14,
-               label="auto", color="#d62728")
-    ax.scatter([r["optimum"]["ms"] for r in done], [r["phong_full"]["ms"] for r in done], s=14,
-               label="always Phong, full detail", color="0.5", marker="x")
-    lo = min([r["optimum"]["ms"] for r in done] or [1.0])
-    hi = max([max(r["auto"]["ms"], r["phong_full"]["ms"]) for r in done] or [10.0])
-    ax.plot([lo, hi], [lo, hi], "k-", linewidth=0.8, label="= optimum")
-    ax.plot([lo, hi], [1.1 * lo, 1.1 * hi], "k--", linewidth=0.6, label="1.1x optimum")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.set_minor_formatter(NullFormatter())  # log minor labels overlap on a short range
-    ax.set_xlabel("exhaustive optimum's frame (ms)")
-    ax.set_ylabel("frame (ms)")
-    ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
-    return path

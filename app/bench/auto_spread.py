@@ -1,13 +1,12 @@
 """How the viewer's auto quality spreads a decision over frames (a section of `bench auto`).
 
-AutoQuality (app/viewer/auto.py) is driven as the viewer drives it, one `update()`
-per frame on a headless context, with its own frame timer: still (the error
-budget) and moving (the camera turns a little every frame: the frame budget).
-Per frame, the wall ms `update()` took (what re-deciding adds to that frame:
-its units of work, making the session, loading the chosen levels), and the whole
-frame's (then the view drawn offscreen as the viewer draws it), against the
-frame budget; the number of frames the decision is spread over; and per kind of
-unit, how many and what they cost.
+AutoQuality (app/viewer/auto.py) is driven as the viewer drives it, one `update()` per
+frame on a headless context, then the view drawn offscreen as the viewer draws it:
+still (the error budgets) and moving (the camera turns a little every frame: the
+frame budget). Per frame: the wall ms `update()` took (its GL units of work; the CPU
+units run on the worker thread meanwhile), the whole frame's, and the frame rate
+against the same view drawn as many frames without auto, interleaved in blocks; and
+the wall time from `A` to the choice drawn.
 """
 
 from __future__ import annotations
@@ -19,64 +18,100 @@ import time
 import moderngl
 import numpy as np
 
+from app.adaptive.cost import CostModel
 from app.adaptive.reference import with_camera
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest
+from app.resources import bundled_meshes, default_scene_path
 from app.scene.contract import Scene
+from app.scene.parse import load_scene
 from app.viewer.auto import AutoQuality
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 
 MAX_FRAMES = 5000
-FRAME_S = 1 / 60  # the clock between frames (the viewer's STILL_AFTER counts in it)
+FRAME_S = 1 / 60  # the synthetic clock between frames (the viewer's STILL_AFTER counts in it)
+BLOCK = 10        # frames with auto, then as many without, in turn
+
+
+def viewer_spreads(ctx, size: tuple[int, int], model: CostModel | None = None) -> list[dict]:
+    """The viewer's decision spread over frames: the bundled scene and the bunny, still and
+    moving, at `size`; a line printed for each."""
+    from app.bench.auto_scenes import auto_scene
+
+    scenes = [load_scene(default_scene_path()), auto_scene("bunny.ply", 0.0, 64.0, bundled_meshes())]
+    rows = []
+    for scene in scenes:
+        for moving in (False, True):
+            r = spread(ctx, scene, size, moving, model=model)
+            rows.append(r)
+            print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: choice drawn after "
+                  f"{r['seconds']:.1f} s, {r['frames']} frames; frame rate {r['fps_ratio']:.0%} of the "
+                  f"view's without auto (frames median {r['frame_ms_median']:.1f} ms against "
+                  f"{r['view_ms_median']:.1f}); deciding max {r['deciding_ms_max']:.1f} ms a frame",
+                  flush=True)
+    return rows
 
 
 def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: bool,
-           frame_budget: float = DEFAULT_FRAME_BUDGET) -> dict:
+           frame_budget: float = DEFAULT_FRAME_BUDGET, model: CostModel | None = None) -> dict:
     """One decision from `A` to drawn: per frame, the deciding ms and the whole frame's
     (deciding, then the view drawn as the viewer draws it: the scene in its own mode until
-    a choice is complete, then the choice), and what the units cost."""
+    a choice is complete, then the choice), frames without auto between, and what the
+    units cost."""
     scene = with_camera(ctx, scene)
     camera = copy.deepcopy(scene.camera)
-    auto = AutoQuality(ctx, frame_budget=frame_budget)
+    auto = AutoQuality(ctx, frame_budget=frame_budget, model=model)
     own = Renderer(ctx)
     screen = ctx.simple_framebuffer(size)
-    deciding, whole, slices = [], [], []
+    deciding, whole, view = [], [], []
+    seconds = 0.0  # wall time of the frames with auto: from `A` to the choice drawn
     try:
         own.load(scene)
-        for frame in range(MAX_FRAMES):
-            if moving:
-                camera.eye = camera.eye + np.array([1e-3, 0.0, 0.0])
-            start = time.perf_counter()
-            auto.update(scene, camera, size, frame * FRAME_S)
-            deciding.append((time.perf_counter() - start) * 1e3)
-            slices.append(auto.slice_ms)
-            _draw_view(ctx, screen, own, auto, camera, size)
-            whole.append((time.perf_counter() - start) * 1e3)
-            if auto.decision is not None and auto.deciding is None:
-                break
+        frame = 0
+        while frame < MAX_FRAMES and not (auto.decision is not None and auto.deciding is None):
+            block = time.perf_counter()
+            for _ in range(BLOCK):
+                if moving:
+                    camera.eye = camera.eye + np.array([1e-3, 0.0, 0.0])
+                t0 = time.perf_counter()
+                auto.update(scene, camera, size, frame * FRAME_S)
+                deciding.append((time.perf_counter() - t0) * 1e3)
+                _draw_view(ctx, screen, own, auto, camera, size)
+                whole.append((time.perf_counter() - t0) * 1e3)
+                frame += 1
+                if auto.decision is not None and auto.deciding is None:
+                    break
+            seconds += time.perf_counter() - block
+            for _ in range(BLOCK):  # the same view without auto: what the frame rate would be
+                t0 = time.perf_counter()
+                _draw_view(ctx, screen, own, None, camera, size)
+                view.append((time.perf_counter() - t0) * 1e3)
         steps, message = list(auto.steps), auto.message
+        cost = dict(auto.decision.cost_ms) if auto.decision is not None else {}
     finally:
         auto.release()
         own.release()
         screen.release()
     kinds = {}
     for kind in dict.fromkeys(s.kind for s in steps):
-        ms = [s.ms for s in steps if s.kind == kind]
-        kinds[kind] = {"units": len(ms), "median_ms": statistics.median(ms), "max_ms": max(ms)}
+        ms = [s.ms for s in steps if s.kind == kind and not s.queued]
+        kinds[kind] = {"units": sum(s.kind == kind for s in steps),
+                       "median_ms": statistics.median(ms) if ms else 0.0, "max_ms": max(ms, default=0.0)}
     return {"scene": scene.source, "size": list(size), "camera": "moving" if moving else "still",
-            "frame_budget_ms": frame_budget, "slice_ms": statistics.median(slices),
-            "frames": len(deciding), "units": len(steps),
+            "frame_budget_ms": frame_budget, "seconds": seconds, "frames": len(deciding),
+            "units": len(steps), "worker_units": sum(s.queued for s in steps),
             "deciding_ms_median": statistics.median(deciding), "deciding_ms_max": max(deciding),
             "frames_over_budget": sum(ms > frame_budget for ms in deciding),
             "frame_ms_median": statistics.median(whole), "frame_ms_max": max(whole),
-            "whole_frames_over_budget": sum(ms > frame_budget for ms in whole),
-            "kinds": kinds, "message": message}
+            "view_ms_median": statistics.median(view),
+            "fps_ratio": statistics.median(view) / statistics.median(whole),
+            "kinds": kinds, "message": message, "decision_ms": cost}
 
 
 def _draw_view(ctx: moderngl.Context, screen: moderngl.Framebuffer, own: Renderer,
-               auto: AutoQuality, camera, size: tuple[int, int]) -> None:
+               auto: AutoQuality | None, camera, size: tuple[int, int]) -> None:
     """The viewer's view: the last complete choice, else the scene in its own mode."""
-    drawn = auto.drawing()
+    drawn = auto.drawing() if auto is not None else None
     renderer, modes = drawn if drawn is not None else (own, own.scene.render.mode)
     screen.use()
     screen.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -86,17 +121,16 @@ def _draw_view(ctx: moderngl.Context, screen: moderngl.Framebuffer, own: Rendere
 
 def spread_lines(rows: list[dict]) -> list[str]:
     """The Markdown table of `spread` rows."""
-    lines = ["| scene | size | camera | frames | units | deciding ms a frame: median | max "
-             "| frames deciding over the budget | whole frame ms: median | max | whole frames "
-             "over the budget | units: kind n median/max ms |",
+    lines = ["| scene | size | camera | choice drawn after s | frames | frame rate, share of the view's "
+             "without auto | frame ms: median (view alone) | max | deciding ms a frame: median | max "
+             "| units (on the worker) | units: kind n median/max ms on the drawing thread |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         kinds = ", ".join(f"{k} {v['units']} {v['median_ms']:.1f}/{v['max_ms']:.1f}"
                           for k, v in r["kinds"].items())
         lines.append(f"| {r['scene']} | {r['size'][0]}x{r['size'][1]} | {r['camera']} "
-                     f"| {r['frames']} | {r['units']} | {r['deciding_ms_median']:.1f} "
-                     f"| {r['deciding_ms_max']:.1f} | {r['frames_over_budget']} "
-                     f"(budget {r['frame_budget_ms']:g}, slice {r['slice_ms']:.1f}) "
-                     f"| {r['frame_ms_median']:.1f} | {r['frame_ms_max']:.1f} "
-                     f"| {r['whole_frames_over_budget']} | {kinds} |")
+                     f"| {r['seconds']:.1f} | {r['frames']} | {r['fps_ratio']:.0%} "
+                     f"| {r['frame_ms_median']:.1f} ({r['view_ms_median']:.1f}) | {r['frame_ms_max']:.1f} "
+                     f"| {r['deciding_ms_median']:.1f} | {r['deciding_ms_max']:.1f} "
+                     f"| {r['units']} ({r['worker_units']}) | {kinds} |")
     return lines
