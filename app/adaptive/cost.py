@@ -103,15 +103,13 @@ class CostModel:
 
 
 # CPU ms per unit of each feature, fitted by app/bench/auto_calibrate.py on the docs' 2-core
-# llvmpipe machine (the mean of two calibrations; docs/adaptive.md, "The cost model").
+# llvmpipe machine (docs/results/auto/default-cost-model.json; docs/adaptive.md, "The cost model").
 DEFAULT = CostModel({
-    "frame": 1.35, "pixel": 4.56e-07,
-    "flat:F": 1.73e-04, "flat:FL": 0.0, "flat:S": 3.34e-06, "flat:SL": 5.85e-07,
-    "flat:Q": 1.43e-04, "flat:QL": 4.41e-06,
-    "gouraud:F": 2.0e-04, "gouraud:FL": 0.0, "gouraud:S": 3.36e-06, "gouraud:SL": 6.93e-07,
-    "gouraud:Q": 1.5e-04, "gouraud:QL": 4.14e-06,
-    "phong:F": 1.4e-04, "phong:FL": 0.0, "phong:S": 3.01e-06, "phong:SL": 1.17e-05,
-    "phong:Q": 1.77e-04, "phong:QL": 8.06e-05,
+    "frame": 1.07, "pixel": 4.07e-07, "flat:F": 0.000147, "flat:FL": 0, "flat:S": 2.94e-06,
+    "flat:SL": 4.63e-07, "flat:Q": 0.000126, "flat:QL": 0, "gouraud:F": 0.00018, "gouraud:FL": 0,
+    "gouraud:S": 3.15e-06, "gouraud:SL": 4.95e-07, "gouraud:Q": 0.000125, "gouraud:QL": 0,
+    "phong:F": 0.000128, "phong:FL": 0, "phong:S": 3.65e-06, "phong:SL": 8.91e-06,
+    "phong:Q": 0.000148, "phong:QL": 6.02e-05,
 }, "default")
 
 

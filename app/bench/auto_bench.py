@@ -35,6 +35,7 @@ from app.argparsing import ArgumentParser, size_arg
 from app.bench import auto_report
 from app.bench.auto_calibrate import calibrate
 from app.bench.auto_failures import failure_rows
+from app.bench.auto_flip import flip_cpu
 from app.bench.auto_runs import render, toml_text
 from app.bench.auto_scenes import DEFAULT, QUICK, auto_scene, auto_scenes, scene_data
 from app.bench.auto_spread import viewer_spreads
@@ -95,11 +96,12 @@ def auto_command(argv: list[str]) -> int:
                 rows += compare(ctx, scene, scene_file, size, budgets, model, work, cache)
                 print(f"{scene.source} {size[0]}x{size[1]}: done", flush=True)
         bundled = bundled_run(work, cache, args.quick)
+        flip = flip_cpu(ctx)
         failures = failure_rows(ctx, model, paths["failures.png"])
         spreads = viewer_spreads(ctx, args.spread_size or preset["spread_size"], model)
     summary = auto_report.rules(rows, failures, bundled)
     meta = {"machine": machine, "seconds": time.perf_counter() - started, "budgets": list(budgets),
-            "bundled": bundled,
+            "bundled": bundled, "flip_cpu_ms": flip,
             "local_budget": DEFAULT_LOCAL_BUDGET, "cost_model": calibration, "summary": summary,
             "failures": failures, "spread": spreads}
     doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False) + "\n"

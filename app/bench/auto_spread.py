@@ -67,6 +67,7 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
     seconds = 0.0  # wall time of the frames with auto: from `A` to the choice drawn
     try:
         own.load(scene)
+        _draw_view(ctx, screen, own, None, camera, size)  # its programs' first draw: not auto's
         frame = 0
         while frame < MAX_FRAMES and not (auto.decision is not None and auto.deciding is None):
             block = time.perf_counter()

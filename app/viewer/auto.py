@@ -14,11 +14,8 @@ one Session per scene; a new scene releases them. `status_text` is the HUD's two
 from __future__ import annotations
 
 import collections
-import contextlib
 import copy
-import os
 import statistics
-import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ThreadPoolExecutor
@@ -46,17 +43,12 @@ STILL_AFTER = 0.3   # seconds without a camera change before the error budgets a
 SHARE = 0.15
 REST_FRAMES = 5     # the rest of a frame is the median of the last this many
 CREDIT_FRAMES = 3   # the most frames' credit that saves up
-WORKER_NICE = 10    # the worker thread yields its core to the drawing (os.setpriority)
 
 
 def worker() -> Executor:
-    """The thread the CPU-only units run on: one, at a lower priority than drawing."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="auto-worker", initializer=_nicer)
-
-
-def _nicer() -> None:
-    with contextlib.suppress(AttributeError, OSError):  # Linux: a thread's own priority
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), WORKER_NICE)
+    """The thread the CPU-only units run on: one, at the drawing's priority (a lower one
+    kept the frame rate no better and let a loaded machine starve it: docs/adaptive.md)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="auto-worker")
 
 
 @dataclass(frozen=True)
