@@ -180,14 +180,17 @@ def summary_lines(sidecar: dict) -> list[str]:
     and measured), the frame, and where the decision came from."""
     lines = []
     for o in sidecar["objects"]:
+        full = o["mode"] == "phong" and o["predicted_ms"] >= o["phong_full_ms"]
+        saving = ("Phong at full detail itself" if full else
+                  f"{o['predicted_saving']:.1f}x faster than Phong at full detail")
         lines.append(f"object[{o['object']}] {Path(o['mesh']).name}: {o['mode']}, {o['lod']} "
-                     f"({o['faces']} faces): {o['predicted_saving']:.1f}x faster than Phong at full "
-                     f"detail; mean ꟻLIP {o['predicted_error']:.4f} (measured {o['measured_error']:.4f}), "
-                     f"worst tile {o['predicted_local']:.3f} (measured {o['measured_local']:.3f})")
+                     f"({o['faces']} faces): {saving}; mean ꟻLIP {o['predicted_error']:.4f} (measured "
+                     f"{o['measured_error']:.4f}), worst tile {o['predicted_local']:.3f} (measured "
+                     f"{o['measured_local']:.3f})")
+    full_ms = sidecar["phong_full_measured_frame_ms"]
     lines.append(f"frame: {sidecar['measured_frame_ms']:.2f} ms measured (predicted "
-                 f"{sidecar['predicted_frame_ms']:.2f}), {sidecar['measured_saving']:.1f}x faster than "
-                 f"Phong at full detail ({sidecar['phong_full_measured_frame_ms']:.2f} ms measured; "
-                 f"predicted {sidecar['predicted_saving']:.1f}x)")
+                 f"{sidecar['predicted_frame_ms']:.2f}) against {full_ms:.2f} ms for Phong at full "
+                 f"detail: {sidecar['measured_saving']:.1f}x (predicted {sidecar['predicted_saving']:.1f}x)")
     cache = sidecar["cache"]
     if cache["hit"]:
         lines.append(f"decision: reused from the cache ({cache['file']}; it took "

@@ -297,6 +297,7 @@ def _budget_text(budget: dict) -> str:
 
 
 SHORT = {"flat": "flat", "gouraud": "Gour", "phong": "Phong"}
+LINE_ROOM = 110  # characters of the per-object line (the HUD's other lines are as long)
 
 
 def status_text(auto: AutoQuality, single_view: bool = True) -> list[str]:
@@ -325,7 +326,7 @@ def status_text(auto: AutoQuality, single_view: bool = True) -> list[str]:
              f"{c.predicted_error:.3f}{'' if c.within_budget else '!'}" for c in d.choices]
     line, shown = "  ", 0
     for p in parts:
-        if len(line) + len(p) > 86 and shown:
+        if len(line) + len(p) > LINE_ROOM and shown:
             break
         line, shown = line + ("  " if shown else "") + p, shown + 1
     if shown < len(parts):

@@ -4,6 +4,7 @@ Oracles: the one-shot ray cast and supersampled render; `decide()` drawing every
 whole and on this thread.
 """
 
+import math
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -143,7 +144,7 @@ def test_a_heavy_probe_drawn_in_parts_measures_what_one_draw_does(gl_ctx):
     try:
         c = parts.levels.phong_full(0)
         n = parts._parts(0, c)
-        assert parts.predicted_ms(0, c) > 2 * PART_MS and n >= 3
+        assert parts.predicted_ms(0, c) > PART_MS and n == math.ceil(parts.predicted_ms(0, c) / PART_MS)
         kinds = [u.kind for u in _run(parts._probe(0, c))]
         assert kinds.count("probe") == n
         assert parts.errors(0, c) == whole.errors(0, c)

@@ -39,10 +39,11 @@ def test_render_auto_writes_the_image_and_its_sidecar_and_says_what_it_saved(tmp
     assert side["phong_full_frame_ms"] >= side["predicted_frame_ms"]
     said = [x for x in done.stdout.splitlines() if x.startswith("object[0] sphere: ")]
     assert len(said) == 1 and said[0].startswith(f"object[0] sphere: {obj['mode']}, {obj['lod']} ")
-    assert f"{obj['predicted_saving']:.1f}x faster than Phong at full detail" in said[0]
+    assert (f"{obj['predicted_saving']:.1f}x faster than Phong at full detail" in said[0]
+            or "Phong at full detail itself" in said[0])
     assert f"mean ꟻLIP {obj['predicted_error']:.4f} (measured {obj['measured_error']:.4f})" in said[0]
     assert f"worst tile {obj['predicted_local']:.3f} (measured {obj['measured_local']:.3f})" in said[0]
-    assert any(x.startswith("frame: ") and "faster than Phong at full detail" in x
+    assert any(x.startswith("frame: ") and "ms for Phong at full detail: " in x
                for x in done.stdout.splitlines())
     assert side["cache"]["hit"] is False and Path(side["cache"]["file"]).is_file()
 
