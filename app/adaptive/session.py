@@ -4,7 +4,7 @@ A Session holds one scene at one image size: its caches (app/adaptive/levels.py)
 the cost model its costs come from (app/adaptive/cost.py: no frame is timed while
 deciding, so the same inputs give the same choice on a loaded machine), and the
 decision's plan. `decide()` runs the decision at once; `steps()` is the same plan
-as a `Work` (app/adaptive/plan.py) that does one unit per `next()`, so a viewer can
+as a `Work` (app/adaptive/work.py) that does one unit per `next()`, so a viewer can
 spread it over frames and hand its CPU units to a worker thread. `set_view()` moves
 the camera (or resizes) and keeps the levels. docs/adaptive.md has the rationale.
 """
