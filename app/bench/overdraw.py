@@ -17,11 +17,11 @@ import json
 
 import numpy as np
 
+from app.adaptive.timing import TimingLoop, round_robin
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import common_options, csv_of, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene
-from app.bench.timing import FrameTimer, round_robin
 from app.files import write_atomic
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest, RenderOptions
@@ -55,7 +55,7 @@ def scenes() -> dict[str, Scene]:
 def measure(ctx, scene: Scene, size: tuple[int, int], frames: int, warmup: int,
             mode: str = "phong") -> dict:
     """One scene's row: each way's overdraw and frame times, and the paired ratios."""
-    timer = FrameTimer(ctx, size)
+    timer = TimingLoop(ctx, size)
     renderers = {}
     try:
         for way, options in WAYS.items():

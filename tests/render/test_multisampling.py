@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.adaptive.timing import single_sampled
 from app.bench import auto_bench, matrix, variants
-from app.bench.timing import single_sampled
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest
 from app.scene.contract import DEFAULT_SAMPLES, RenderSettings
