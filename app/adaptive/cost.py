@@ -24,6 +24,7 @@ import numpy as np
 
 from app.adaptive.decimate import cache_dir
 from app.files import write_atomic
+from app.render.culling import cull_side, near_plane
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Camera
 
@@ -115,10 +116,14 @@ DEFAULT = CostModel({
 
 def screen_cover(renderer: Renderer, camera: Camera | None, size: tuple[int, int]) -> Cover:
     """The footprint of `renderer`'s first object (loaded alone, at full detail) through
-    `camera` at `size`: its faces' projected area summed and their share on screen."""
+    `camera` at `size`: its drawn faces' projected area summed (where the renderer culls the
+    faces that face away, app/render/culling.py, only the others) and their share on screen."""
     w, h = size
     frame = renderer.frame(camera, w / h)
     mesh, mvp = renderer.meshes[0], frame.objects[0].mvp
+    gpu, of = renderer.gpu_meshes[0], frame.objects[0]
+    culled = renderer.options.cull and cull_side(gpu.orientation, of, gpu.bounds,
+                                                 near_plane(frame.projection))
     clip = np.c_[mesh.positions, np.ones(len(mesh.positions))] @ mvp.T
     wc = clip[:, 3]
     ahead = (wc[mesh.faces] > 1e-12).all(axis=1)
@@ -128,7 +133,11 @@ def screen_cover(renderer: Renderer, camera: Camera | None, size: tuple[int, int
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     inside = (hi[:, 0] >= 0) & (lo[:, 0] < w) & (hi[:, 1] >= 0) & (lo[:, 1] < h)
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    signed = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])  # > 0: counter-clockwise on screen
+    area = np.abs(signed)
+    if culled:  # what GL keeps: its front faces (clockwise under a mirror), or the back ones
+        front = (signed > 0) != of.mirrored
+        area = np.where(front == (culled == "back"), area, 0.0)
     clipped = np.clip(hi, 0, [w, h]) - np.clip(lo, 0, [w, h])
     share = np.where(inside, np.minimum(1.0, clipped.prod(axis=1) / np.maximum(
         (hi - lo).prod(axis=1), 1e-12)), 0.0)  # a face half out of the view covers half

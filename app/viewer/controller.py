@@ -18,7 +18,6 @@ import numpy as np
 
 from app.errors import ShadelabError, print_notes
 from app.render.renderer import Renderer
-from app.render.request import DrawStats
 from app.render.variants import scene_keys
 from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
@@ -39,7 +38,7 @@ from app.viewer.scene_source import SceneSource, same_camera
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
 from app.viewer.stats import debug_stats, window_title
-from app.viewer.status import HudInput, help_rows, hud_layout, screen_modes
+from app.viewer.status import HudInput, help_rows, hud_layout, per_pixel, screen_modes, short_paths
 
 OUTLINE_POINTS = 20_000  # scene vertices kept to outline the scene for the light glyphs
 
@@ -116,7 +115,7 @@ class ViewerController:
         self.composer.warm_up(self.renderer)
         notes = self.renderer.notes  # what the load dropped or the picture will not show
         if notes:  # the first on the HUD (an STL's up axis comes first), all on stderr
-            self.status.message = f"note: {_short_paths(notes[0], scene)}"
+            self.status.message = f"note: {short_paths(notes[0], scene)}"
         print_notes(self.renderer.notes, "shadelab view")
 
     def _outline_points(self) -> list[np.ndarray]:
@@ -395,23 +394,3 @@ class ViewerController:
         self.registry.release_all()
         self.renderer.release()
 
-
-def per_pixel(stats: DrawStats, samples: int) -> DrawStats:
-    """A draw's stats with its occlusion query's samples as fragments: a multisampled view
-    counts every covered sample, `samples` to a pixel (about the fragments: an edge pixel
-    shaded for two triangles counts once for each share of it)."""
-    if samples <= 1 or not stats.fragments:
-        return stats
-    fragments = round(stats.fragments / samples)
-    evaluations = fragments if stats.per == "fragment" else stats.evaluations
-    return replace(stats, fragments=fragments, evaluations=evaluations)
-
-
-def _short_paths(note: str, scene: Scene) -> str:
-    """A note with the scene's mesh paths as their file names (the HUD has little room;
-    stderr keeps the whole note)."""
-    for obj in scene.objects:
-        path = obj.mesh_path()
-        if path is not None:
-            note = note.replace(f"{path}:", f"{path.name}:")
-    return note

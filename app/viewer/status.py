@@ -210,7 +210,7 @@ def _anti_aliasing(h: HudInput) -> str:
 
 
 def _about(h: HudInput) -> str:
-    """"~" before fragment counts a multisampled view's samples estimate (controller.per_pixel)."""
+    """"~" before fragment counts a multisampled view's samples estimate (per_pixel)."""
     return "~" if h.samples else ""
 
 
@@ -279,3 +279,24 @@ def crease_text(crease: bool | None, angle: float, own: list[ObjectNormals]) -> 
     if crease:
         return f"split at {angle:g} degrees ([ ] change it)"
     return "smooth, no split"
+
+
+def per_pixel(stats: DrawStats, samples: int) -> DrawStats:
+    """A draw's stats with its occlusion query's samples as fragments: a multisampled view
+    counts every covered sample, `samples` to a pixel (about the fragments: an edge pixel
+    shaded for two triangles counts once for each share of it)."""
+    if samples <= 1 or not stats.fragments:
+        return stats
+    fragments = round(stats.fragments / samples)
+    evaluations = fragments if stats.per == "fragment" else stats.evaluations
+    return replace(stats, fragments=fragments, evaluations=evaluations)
+
+
+def short_paths(note: str, scene: Scene) -> str:
+    """A note with the scene's mesh paths as their file names (the HUD has little room;
+    stderr keeps the whole note)."""
+    for obj in scene.objects:
+        path = obj.mesh_path()
+        if path is not None:
+            note = note.replace(f"{path}:", f"{path.name}:")
+    return note

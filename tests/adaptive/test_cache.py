@@ -58,7 +58,7 @@ def test_the_same_inputs_give_the_same_key_and_any_change_another(tmp_path, mesh
         "light": key(scene_with(renamed, light=[{"type": "point", "position": [2.0, 3.0, 5.0]}])),
         "material": key(scene_with(renamed, shininess=65.0)),
         "camera": key(scene_with(renamed, camera={"eye": [0.0, 1.0, 4.5]})),
-        "render": key(scene_with(renamed, render={"samples": 4})),
+        "render": key(scene_with(renamed, render={"samples": 2})),  # the default is 4
         "size": dc.decision_key(scene_with(renamed), (65, 48), BUDGET, "m1", GL),
         "budget": dc.decision_key(scene_with(renamed), SIZE, {**BUDGET, "flip": 0.02}, "m1", GL),
         "local budget": dc.decision_key(scene_with(renamed), SIZE, {**BUDGET, "local": 0.2}, "m1", GL),

@@ -24,7 +24,6 @@ CASES = dict(cases())
 @pytest.mark.parametrize("case, mode, level", [
     ("highlight n=512", "gouraud", 3),      # the highlight smeared across faces: lost
     ("highlight n=512", "gouraud", 4),      # a blocky highlight
-    ("facets, point light", "flat", 2),     # the floor's facets under a close point light
     ("facets, spot light", "flat", 2),      # the bundled scene's floor under its spot
 ])
 def test_the_default_local_bound_rejects_what_the_mean_accepts(gl_ctx, case, mode, level):
@@ -41,6 +40,20 @@ def test_the_default_local_bound_rejects_what_the_mean_accepts(gl_ctx, case, mod
             lifted = session.decide(local_budget=1.0).choices[0]
             assert lifted.predicted_local > DEFAULT_LOCAL_BUDGET  # without it, a failing one is drawn
             assert lifted.predicted_ms < chosen.predicted_ms
+    finally:
+        session.release()
+
+
+def test_the_floors_facets_under_a_close_point_light_are_rejected(gl_ctx):
+    """Flat lights each of the floor's quads once (app/geometry/faces.py), so at 256 quads
+    the facets are plain enough for the mean to refuse them, and the local bound with it."""
+    session = Session(gl_ctx, CASES["facets, point light"], SIZE)
+    try:
+        failing = Candidate("flat", 2, session.ladders[0][2].faces)
+        errors = session.errors(0, failing)
+        assert errors["flip"] > DEFAULT_BUDGET and errors["local"] > DEFAULT_LOCAL_BUDGET
+        chosen = session.decide().choices[0]
+        assert (chosen.mode, chosen.level) != ("flat", 2) and chosen.within_budget
     finally:
         session.release()
 

@@ -622,7 +622,7 @@ def test_guards_bench_times_each_guard_plain_against_the_shipped_equation(capsys
 
 
 def test_the_flat_crossover_is_the_fewest_faces_from_which_the_vertex_path_keeps_winning():
-    from app.bench.peers import FLAT_PATHS_RATIO, flat_crossover
+    from app.bench.peers_report import FLAT_PATHS_RATIO, flat_crossover
 
     def cell(size, faces, median):
         return {"size": size, "faces": faces, FLAT_PATHS_RATIO: {"median": median}}
