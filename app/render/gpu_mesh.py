@@ -40,7 +40,7 @@ class GpuMesh:
         self.buffer_writes = 0  # buffers created or written since construction
         self._vbo: moderngl.Buffer | None = None
         self._ibo: moderngl.Buffer | None = None
-        self._vaos: dict[int, moderngl.VertexArray] = {}
+        self._vaos: dict[tuple[int, str], moderngl.VertexArray] = {}  # (program, layout)
         self._flat: tuple[moderngl.Buffer, moderngl.Buffer] | None = None
         self._adjacency: moderngl.Buffer | None = None  # flat's geometry path (6 per face)
         self._interpolation_floor: float | None = None
@@ -138,11 +138,13 @@ class GpuMesh:
     def vao(self, program: moderngl.Program, layout: str = "shared") -> moderngl.VertexArray:
         """The vertex array binding `layout`'s buffers to `program` (built once): "flat" for
         flat's vertex path (ProgramKey.layout), else "shared"."""
-        if program.glo not in self._vaos:
+        # Keyed by layout too: one program (the depth pre-pass) draws every layout.
+        key = (program.glo, layout)
+        if key not in self._vaos:
             content, ibo = self._content(program, layout)
-            self._vaos[program.glo] = self.ctx.vertex_array(program, content, index_buffer=ibo,
-                                                            index_element_size=4)
-        return self._vaos[program.glo]
+            self._vaos[key] = self.ctx.vertex_array(program, content, index_buffer=ibo,
+                                                    index_element_size=4)
+        return self._vaos[key]
 
     def subset_vao(self, program: moderngl.Program, layout: str, indices: np.ndarray
                    ) -> tuple[moderngl.VertexArray, moderngl.Buffer]:
@@ -181,10 +183,9 @@ class GpuMesh:
             self.vao(program, layout).render(mode, vertices=per * (last - first), first=per * first)
 
     def forget(self, program: moderngl.Program) -> None:
-        """Drop the vertex array of a program that is being released."""
-        vao = self._vaos.pop(program.glo, None)
-        if vao is not None:
-            vao.release()
+        """Drop the vertex arrays (every layout) of a program that is being released."""
+        for key in [key for key in self._vaos if key[0] == program.glo]:
+            self._vaos.pop(key).release()
 
     def forget_all(self) -> None:
         """Drop every vertex array (their programs were replaced by a reload)."""

@@ -129,6 +129,7 @@ def status_lines(h: HudInput) -> list[str]:
         *auto_lines(h),
         _geometry_line(h),
         _lighting_cost_line(list(h.panels), _about(h)),
+        *[line for line in [overdraw_line(list(h.panels))] if line],
         _light_line(h),
         *_material_lines(h.scene),
         _normals_line(h),
@@ -235,6 +236,19 @@ def _lighting_cost_line(panels: list[DrawStats], about: str = "") -> str:
         f"{MODE_NAMES[s.mode]} {n(s)}/{s.per}" for s in panels)
 
 
+def overdraw_line(panels: list[DrawStats]) -> str:
+    """Fragments shaded per visible sample, per mode on screen, and how many objects were
+    culled or pre-passed (docs/performance.md#culling-draw-order-and-the-depth-pre-pass);
+    "" where nothing was counted."""
+    counted = [s for s in panels if s.overdraw is not None]
+    if not counted:
+        return ""
+    per = ",  ".join(f"{MODE_NAMES.get(s.mode, s.mode)} {s.overdraw:.2f}" for s in counted)
+    s = counted[0]
+    return (f"fragments per visible sample: {per}  (culled {s.culled}, "
+            f"pre-pass {s.prepassed} of the objects)")
+
+
 def _light_line(h: HudInput) -> str:
     lights = h.scene.lights
     if not lights:
@@ -289,7 +303,8 @@ def per_pixel(stats: DrawStats, samples: int) -> DrawStats:
         return stats
     fragments = round(stats.fragments / samples)
     evaluations = fragments if stats.per == "fragment" else stats.evaluations
-    return replace(stats, fragments=fragments, evaluations=evaluations)
+    return replace(stats, fragments=fragments, evaluations=evaluations,
+                   visible=round(stats.visible / samples))
 
 
 def short_paths(note: str, scene: Scene) -> str:

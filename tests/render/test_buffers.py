@@ -140,3 +140,18 @@ def test_a_new_scene_releases_the_old_buffers(renderer):
     old = renderer.gpu_meshes[0]
     renderer.load(make_scene({"mesh": "cube"}))
     assert not old.uploaded and renderer.gpu_meshes[0] is not old
+
+
+def test_one_program_drawing_two_layouts_gets_a_vertex_array_per_layout(renderer):
+    """The depth pre-pass draws flat's layout and the shared one with the same program: each
+    layout keeps its own vertex array (index buffer), and releasing the program drops both."""
+    renderer.load(make_scene({"mesh": "sphere", "segments": 16, "rings": 8}))
+    gpu = renderer.gpu_meshes[0]
+    program = renderer.programs.get(renderer.keys(DrawRequest("phong"))[0].spec)
+    flat, shared = gpu.vao(program, "flat"), gpu.vao(program, "shared")
+    assert flat is not shared
+    assert flat.index_buffer.glo != gpu.ibo.glo
+    assert shared.index_buffer.glo == gpu.ibo.glo
+    assert gpu.vao(program, "shared") is shared
+    gpu.forget(program)
+    assert gpu.vao(program, "shared") is not shared

@@ -187,3 +187,15 @@ def test_an_stls_computed_normals_are_not_called_the_files(gl_headless: Headless
                                                "--up y to override")
     finally:
         v.close()
+
+
+def test_the_full_panel_says_the_fragments_per_visible_sample_per_mode(viewer):
+    """The low-poly sphere is closed and seen from outside: culled, one fragment a visible
+    sample in every mode of the split view (issue #22: the HUD shows the overdraw per mode)."""
+    c, draw = viewer
+    c.perform(cmd.ToggleView("split"))
+    lines = draw()
+    line = next(x for x in lines if x.startswith("fragments per visible sample: "))
+    for mode in ("flat", "Gouraud", "Phong"):
+        assert f"{mode} 1.00" in line, line
+    assert "culled 1," in line
