@@ -4,14 +4,19 @@
     >>> image = render("assets/scenes/default.toml", mode="gouraud")   # (H, W, 3) uint8
 """
 
+from __future__ import annotations
+
 import atexit
+import contextlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from app.platforms.headless import HeadlessContext, create_context
+from app.platforms.headless import HeadlessContext, create_context, current_context
+from app.render.programs import ProgramCache
 from app.render.renderer import Renderer
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
@@ -20,34 +25,78 @@ from app.scene.parse import load_scene, load_scene_or_mesh
 __all__ = ["load_scene", "load_scene_or_mesh", "render", "render_modes", "default_scene_path"]
 
 
-class _Contexts(threading.local):
-    """One headless context per backend and thread, kept for the process's lifetime.
+@dataclass
+class _Pooled:
+    """A headless context and its program cache, held between calls so that a render
+    compiles only the programs it has not seen (each compile left ~1-5 KB behind in the
+    driver and moderngl: the single-thread growth per call)."""
 
-    Creating and destroying a context per call leaked about 40 KB a call inside
-    Mesa (EGL and OSMesa alike); reusing one costs nothing and leaks nothing.
+    headless: HeadlessContext
+    programs: ProgramCache
+
+
+class _Pool:
+    """Headless contexts per backend, lent to one call at a time, whatever its thread.
+
+    Creating and destroying a context per call leaked about 40 KB a call inside Mesa;
+    one context per thread (the earlier design) was never released when its thread
+    ended, about 5 MB per thread. The pool holds as many contexts as calls ran at once,
+    each unbound between calls so that another thread can make it current.
     """
 
     def __init__(self) -> None:
-        self.by_backend: dict[str, HeadlessContext] = {}
+        self._lock = threading.Lock()
+        self._idle: dict[str, list[_Pooled]] = {}
+        self._all: list[_Pooled] = []
+
+    def take(self, backend: str) -> _Pooled:
+        with self._lock:
+            idle = self._idle.setdefault(backend, [])
+            while idle:
+                pooled = idle.pop()
+                if not pooled.headless.released:
+                    return pooled
+        headless = create_context(backend)  # outside the lock: it takes a while
+        pooled = _Pooled(headless, ProgramCache.shared(headless.ctx))
+        with self._lock:
+            self._all.append(pooled)
+        return pooled
+
+    def give(self, backend: str, pooled: _Pooled) -> None:
+        with self._lock:
+            self._idle.setdefault(backend, []).append(pooled)
+
+    def release(self) -> None:
+        with self._lock:
+            held, self._all, self._idle = self._all, [], {}
+        for pooled in held:
+            if not pooled.headless.released:
+                pooled.headless.make_current()
+                pooled.programs.let_go()
+                pooled.headless.release()
 
 
-_contexts = _Contexts()
+_pool = _Pool()
+atexit.register(_pool.release)
 
 
-def shared_context(backend: str = "auto") -> HeadlessContext:
-    """This thread's context for `backend`, created on first use, made current."""
-    headless = _contexts.by_backend.get(backend)
-    if headless is None or headless.released:
-        headless = _contexts.by_backend[backend] = create_context(backend)
-    headless.make_current()
-    return headless
-
-
-@atexit.register
-def _release_contexts() -> None:
-    for headless in _contexts.by_backend.values():
-        headless.release()
-    _contexts.by_backend.clear()
+@contextlib.contextmanager
+def headless_context(backend: str = "auto") -> Iterator[HeadlessContext]:
+    """A pooled headless context for `backend`, current on this thread for the block; then
+    unbound (and whatever was current before made current again) and back in the pool."""
+    pooled = _pool.take(backend)
+    previous = current_context()
+    try:
+        pooled.headless.make_current()
+        yield pooled.headless
+    finally:
+        try:
+            pooled.headless.gc()
+            pooled.headless.unbind()
+            if previous is not None and previous is not pooled.headless and not previous.released:
+                previous.make_current()
+        finally:
+            _pool.give(backend, pooled)
 
 
 def _as_scene(scene: Scene | str | Path | None) -> Scene:
@@ -72,19 +121,18 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
     gets the load's notes (faces dropped, a texture ignored) once the scene is loaded.
     """
     scene = _as_scene(scene)
-    headless = shared_context(backend)
-    renderer = Renderer(headless.ctx, shaders=shaders, max_memory=max_memory)
-    try:
-        renderer.load(scene)
-        if notes is not None:
-            notes(renderer.notes)
-        images = {mode: renderer.render(mode, size) for mode in modes}
-        if after is not None:
-            after(renderer)
-        return images
-    finally:
-        renderer.release()
-        headless.gc()
+    with headless_context(backend) as headless:
+        renderer = Renderer(headless.ctx, shaders=shaders, max_memory=max_memory)
+        try:
+            renderer.load(scene)
+            if notes is not None:
+                notes(renderer.notes)
+            images = {mode: renderer.render(mode, size) for mode in modes}
+            if after is not None:
+                after(renderer)
+            return images
+        finally:
+            renderer.release()
 
 
 def render(scene: Scene | str | Path | None = None, mode: str | None = None,

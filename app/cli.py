@@ -139,7 +139,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     import json
 
     from app.adaptive.choose import check_budget, check_frame_budget
-    from app.api import shared_context
+    from app.api import headless_context
     from app.bench.auto import render_auto
     from app.files import write_atomic
     from app.images import image_format, write_image
@@ -161,9 +161,9 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
         if os.path.lexists(target) and not args.force:
             raise ShadelabError(f"{target}: already exists (use --force to overwrite)")
     print_notes(scene_notes(scene))  # the meshes' too: the levels of detail read them anyway
-    image, sidecar = render_auto(shared_context(args.backend).ctx, scene,
-                                 tuple(args.size or scene.render.size), args.budget,
-                                 args.frame_budget, args.verify)
+    with headless_context(args.backend) as headless:
+        image, sidecar = render_auto(headless.ctx, scene, tuple(args.size or scene.render.size),
+                                     args.budget, args.frame_budget, args.verify)
     text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
     print(write_image(image, path, args.force))
     print(write_atomic(sidecar_path, lambda f: f.write(text.encode()), args.force))

@@ -30,7 +30,9 @@ because it still believes it is current. Hence:
   survived (EGL's unbind-then-bind), but the module no longer knows what is
   current until the next ``make_current()``.
 
-Contexts are current per thread: use one on the thread that created it.
+Contexts are current per thread. A context may move to another thread once it is
+unbound (``unbind()``) on the thread that had it: the API's pool lends its contexts
+to whichever thread calls.
 
 Garbage collection
 ------------------
@@ -93,6 +95,7 @@ class HeadlessContext:
         self.backend: str = impl.name
         self.ctx.gc_mode = "context_gc"
         self._released = False
+        self._live = _state.live  # the creating thread's list (release may run elsewhere)
         _state.live.append(self)
         _state.current = self  # backends create their context current
 
@@ -119,6 +122,18 @@ class HeadlessContext:
         _unbind_other(self)
         self._impl.make_current()
         _state.current = self
+        if self not in _state.live:  # lent to this thread (unbind): it returns to it
+            self._live = _state.live
+            _state.live.append(self)
+
+    def unbind(self) -> None:
+        """Leave this context current on no thread (if the calling thread has it), so that
+        another thread may make it current."""
+        if _state.current is self:
+            self._impl.unbind()
+            _state.current = None
+        if self in self._live:  # no thread's to go back to until made current again
+            self._live.remove(self)
 
     def gc(self) -> int:
         """Delete the GL objects of moderngl objects dropped since the last call; how many.
@@ -148,8 +163,14 @@ class HeadlessContext:
             _state.current = None
             self._impl.release()
             self._released = True
-            _state.live.remove(self)
+            if self in self._live:
+                self._live.remove(self)
             _restore(previous)
+
+
+def current_context() -> HeadlessContext | None:
+    """The calling thread's current context (made current through this module), if any."""
+    return _state.current
 
 
 def _unbind_other(context: HeadlessContext) -> None:

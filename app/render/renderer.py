@@ -107,7 +107,9 @@ class Renderer:
         self.max_memory = default_limit() if max_memory is None else max_memory
         self._mesh_bytes = 0
         self._target: OffscreenTarget | None = None
-        self._query = ctx.query(samples=True)
+        # made on the first counted draw: moderngl cannot release a query, so one per
+        # Renderer leaked ~100 B a call of the API, which makes a renderer per call
+        self._query: moderngl.Query | None = None
         # objects the float32 pipeline cannot carry this frame (narrow views): app/render/clip.py
         self.eye_draw = EyeDraw(ctx, self.programs)
 
@@ -271,6 +273,7 @@ class Renderer:
             _set_object_uniforms(program, s, of, obj.material, lights)
             self.ctx.front_face = "cw" if of.mirrored else "ccw"
             if count_fragments:  # per object: a Phong object's evaluations are its fragments
+                self._query = self._query or self.ctx.query(samples=True)
                 with self._query:
                     self._draw_object(gpu, of, frame, key, program, (s, obj.material, lights),
                                       part)

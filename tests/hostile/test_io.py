@@ -163,22 +163,36 @@ def test_jpeg_by_suffix_and_unknown_suffixes_refused_before_rendering(tmp_path):
 # ------------------------------------------------------------------ leaks
 
 LEAK_PROBE = """
-import sys
+import sys, threading
 from app.api import render
-def rss():
-    return int(open('/proc/self/statm').read().split()[1]) * 4096
-for _ in range(30):
-    render(size=(32, 24), backend=sys.argv[1])
-before = rss()
-for _ in range(200):
-    render(size=(32, 24), backend=sys.argv[1])
-print(rss() - before)
+from tests.support.memory import growth_per_call
+backend, threads = sys.argv[1], sys.argv[2] == "threads"
+def call():
+    render("assets/scenes/default.toml", size=(32, 24), backend=backend)
+def in_a_new_thread():
+    t = threading.Thread(target=call)
+    t.start()
+    t.join()
+print(growth_per_call(in_a_new_thread, blocks=6, per_block=10) if threads else
+      growth_per_call(call, blocks=10, per_block=50))
 """
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["egl", "osmesa"])
-def test_200_api_renders_grow_memory_by_less_than_4_mb(backend):
-    r = python(LEAK_PROBE, backend, cwd=REPO)
+def test_api_renders_grow_memory_by_less_than_2_kb_a_call(backend):
+    """The slope of resident memory over ten blocks of calls (tests/support/memory.py).
+    Measured: about 1.0 KB a call (EGL) and 1.3 KB (OSMesa), in the driver's draws; each
+    call compiling its programs anew, as the API did before its pool held them, 3.6 KB."""
+    r = python(LEAK_PROBE, backend, "one", cwd=REPO)
     assert r.returncode == 0, r.stderr
-    assert int(r.stdout) < 4 << 20
+    assert float(r.stdout) < 2048, f"{float(r.stdout):.0f} B a call"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_api_renders_each_from_a_new_thread_do_not_keep_a_context_each(backend):
+    """One context per thread, never released when the thread ended, grew 5-6 MB a call."""
+    r = python(LEAK_PROBE, backend, "threads", cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    assert float(r.stdout) < 100 << 10, f"{float(r.stdout) / 1024:.0f} KB a call"

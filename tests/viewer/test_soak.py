@@ -5,19 +5,24 @@ the viewer's own key and resize paths, no X server); a smaller sample goes
 through a real window with real X input (xdotool). Both compare the debug
 counters taken before and after: live GL objects as the driver reports them
 (glIs*), the viewer's own GL object registry, program count and compile
-count, and the process's resident memory.
+count; and the process's resident memory, sampled after each block of the run, as a
+slope per frame (tests/support/memory.py: a total moves with the allocator).
 """
 
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.platforms.headless import HeadlessContext
 from app.viewer.options import ViewerOptions
 from tests.support.viewer import HeadlessViewer, Viewer, XServer
 
-MAX_RSS_GROWTH = 20 * 1024 * 1024
+# Resident memory a frame may add, as the least-squares slope over the run's blocks: a
+# leak of one texture a frame (320x240 RGBA, 300 KB) or of a program (tens of KB) is far
+# above it; the allocator's steps, which a before/after total would count, are not a slope.
+MAX_RSS_SLOPE = 4096
 SIZE = (320, 240)
 
 # Every view, overlay and size path once before the first count, so objects
@@ -33,13 +38,17 @@ resize 300x200; frame; resize 320x240; frame
 """
 
 
-def _assert_no_growth(before: dict, after: dict) -> None:
+def _assert_no_growth(samples: list[dict]) -> None:
+    """The counters of the first and last samples equal; resident memory's slope per frame
+    over all of them under MAX_RSS_SLOPE."""
+    before, after = samples[0], samples[-1]
     assert after["gl"] == before["gl"], "live GL objects changed"
     assert after["registry"] == before["registry"], after["registry_kinds"]
     assert after["programs"] == before["programs"]
     assert after["compile_count"] == before["compile_count"]  # switching compiles nothing
-    growth = after["rss_bytes"] - before["rss_bytes"]
-    assert growth < MAX_RSS_GROWTH, f"resident memory grew by {growth / 2**20:.1f} MB"
+    frames = [s["frames"] for s in samples]
+    slope = float(np.polyfit(frames, [s["rss_bytes"] for s in samples], 1)[0])
+    assert slope < MAX_RSS_SLOPE, f"resident memory grows {slope:.0f} B a frame"
 
 
 def _warm_up(v: HeadlessViewer) -> None:
@@ -51,10 +60,11 @@ def _warm_up(v: HeadlessViewer) -> None:
         v.frame()
 
 
-def _mode_switches(v: HeadlessViewer) -> None:
-    """1,000 mode switches, one frame each; one in ten in the split, one in the difference view."""
+def _mode_switches(v: HeadlessViewer, rounds: int = 100) -> None:
+    """10 x `rounds` mode switches, one frame each; one in ten in the split, one in the
+    difference view."""
     window = v.window
-    for _ in range(100):
+    for _ in range(rounds):
         v.key(*["M"] * 8)
         window.keys("B", "M")
         v.frame()
@@ -88,16 +98,19 @@ def test_soak_1000_mode_switches_and_100_resizes(gl_headless: HeadlessContext, t
     v = HeadlessViewer(gl_headless, None, SIZE, ViewerOptions(screenshot_dir=tmp_path, vsync=False))
     try:
         _warm_up(v)
-        before = v.stats()
-        _mode_switches(v)
+        samples = [v.stats()]
+        for _ in range(10):  # 1,000 switches in ten blocks, a sample after each
+            _mode_switches(v, rounds=10)
+            samples.append(v.stats())
         _resizes(v)
-        after = v.stats()
+        samples.append(v.stats())
     finally:
         v.close()
+    before, after = samples[0], samples[-1]
     assert sum(before["gl"].values()) > 10  # the probe sees the renderer's objects at all
     assert after["frames"] - before["frames"] >= 1000 + 75
     assert after["size"] == list(SIZE)
-    _assert_no_growth(before, after)
+    _assert_no_growth(samples)
 
 
 @pytest.fixture(scope="module")
@@ -120,16 +133,18 @@ def test_soak_sample_through_real_x_input(xserver: XServer, tmp_path: Path):
                               "--screenshot-dir", str(tmp_path)], cwd=tmp_path)
     try:
         _stats(viewer, "warm")
-        before = viewer.stats()
+        samples = [viewer.stats()]
         for _ in range(3):
             viewer.key(*["m"] * 20, "b", "m", "b", "d", "m", "d")
+            samples.append(viewer.stats())
         for w, h in [(300, 200), (320, 240)] * 5:
             viewer.resize(w, h)
             viewer.key("m")
-        after = viewer.stats()
+        samples.append(viewer.stats())
+        before, after = samples[0], samples[-1]
         viewer.key("Escape")
         assert viewer.wait_exit() == 0
     finally:
         viewer.close()
     assert after["frames"] > before["frames"] + 20
-    _assert_no_growth(before, after)
+    _assert_no_growth(samples)
