@@ -21,6 +21,7 @@ from app.render.renderer import Renderer
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
 from app.scene.parse import load_scene, load_scene_or_mesh
+from app.scene.visibility import is_background, why_nothing_is_visible
 
 __all__ = ["load_scene", "load_scene_or_mesh", "render", "render_modes", "default_scene_path"]
 
@@ -110,7 +111,8 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
                  backend: str = "auto", shaders: str = "specialised",
                  after: Callable[[Renderer], None] | None = None,
                  max_memory: int | None = None,
-                 notes: Callable[[list[str]], None] | None = None) -> dict[str, np.ndarray]:
+                 notes: Callable[[list[str]], None] | None = None,
+                 warnings: Callable[[list[str]], None] | None = None) -> dict[str, np.ndarray]:
     """Render a scene (a Scene, a TOML file or a mesh file; default: the bundled scene)
     headless in each mode.
 
@@ -118,7 +120,9 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
     `after(renderer)` runs once the modes are rendered, before the context goes
     (the CLI dumps the programs' GLSL there). `max_memory`: the memory budget in
     bytes (app/scene/budget.py; default half the available memory). `notes(lines)`
-    gets the load's notes (faces dropped, a texture ignored) once the scene is loaded.
+    gets the load's notes (faces dropped, a texture ignored) once the scene is loaded;
+    `warnings(lines)` gets one line when every image shows only the background, saying
+    why (app/scene/visibility.py).
     """
     scene = _as_scene(scene)
     with headless_context(backend) as headless:
@@ -128,11 +132,22 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
             if notes is not None:
                 notes(renderer.notes)
             images = {mode: renderer.render(mode, size) for mode in modes}
+            if warnings is not None:
+                warnings(_blank_warning(renderer, images, size or scene.render.size))
             if after is not None:
                 after(renderer)
             return images
         finally:
             renderer.release()
+
+
+def _blank_warning(renderer: Renderer, images: dict[str, np.ndarray],
+                   size: tuple[int, int]) -> list[str]:
+    """One line saying why, where every image is the background colour alone."""
+    scene = renderer.scene
+    if not all(is_background(img, scene.render.background) for img in images.values()):
+        return []
+    return [why_nothing_is_visible(scene, renderer.meshes, renderer.camera, tuple(size))]
 
 
 def render(scene: Scene | str | Path | None = None, mode: str | None = None,

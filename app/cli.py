@@ -11,7 +11,7 @@ from pathlib import Path
 
 from app import __version__
 from app.argparsing import ArgumentParser, memory_arg, size_arg
-from app.errors import SceneError, ShadelabError, one_line, print_notes
+from app.errors import SceneError, ShadelabError, one_line, print_notes, print_warnings
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES, UP_AXES
 
@@ -120,7 +120,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
                           after=dump if args.dump_shaders else None, max_memory=args.max_memory,
-                          notes=print_notes)
+                          notes=print_notes, warnings=print_warnings)
     names = _output_names(args, scene_path.stem, modes, images)
     for path, _ in names:  # check every target before writing any (and its image type)
         image_format(path)

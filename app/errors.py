@@ -24,6 +24,14 @@ def print_notes(notes: Iterable[str], program: str = "shadelab") -> None:
         print(f"{program}: note: {one_line(note)}", file=sys.stderr, flush=True)
 
 
+def print_warnings(warnings: Iterable[str], program: str = "shadelab") -> None:
+    """The one way warnings reach the terminal: `shadelab: warning: ...` on stderr, one line
+    each (what was done is not what the user is likely to want: nothing visible, a budget
+    missed)."""
+    for warning in warnings:
+        print(f"{program}: warning: {one_line(warning)}", file=sys.stderr, flush=True)
+
+
 class ShadelabError(Exception):
     """A problem with the user's input (scene, mesh, option) or environment."""
 

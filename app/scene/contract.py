@@ -27,6 +27,10 @@ MAX_SIZE = 16384
 # Colours, intensities and attenuation constants: <= MAX_INTENSITY, so the shader's
 # products (Is·ks, Ia·ka, ...) summed over 16 lights stay below float32's 3.4e38.
 MAX_INTENSITY = 1e18
+# The narrowest camera.fov_y (degrees), the narrowest the suite checks exact (narrow views:
+# docs/robustness.md). Narrower, a pixel is finer than float64 resolves directions (its
+# eps, 2.2e-16, is 1e-10° across 8,000 rows), and llvmpipe draws nothing from ~1e-18°.
+MIN_FOV_Y = 1e-10
 
 
 @dataclass

@@ -180,7 +180,7 @@ def frame_camera(bounds_min: np.ndarray, bounds_max: np.ndarray) -> Camera:
     looking down -z from slightly above."""
     camera = Camera()
     centre = (bounds_min + bounds_max) / 2
-    radius = float(np.linalg.norm(bounds_max - bounds_min)) / 2
+    radius = _norm(bounds_max - bounds_min) / 2  # scaled: a 1e-300 box must not square to 0
     if not radius > 0:  # a point (every axis scaled by 0): any distance the eye can stand off by
         radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
     distance = radius / np.sin(np.radians(camera.fov_y) / 2) * 1.1

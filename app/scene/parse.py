@@ -25,6 +25,7 @@ from app.scene.contract import (
     MAX_INTENSITY,
     MAX_LIGHTS,
     MAX_SIZE,
+    MIN_FOV_Y,
     MODES,
     UP_AXES,
     Camera,
@@ -110,6 +111,9 @@ def _camera(r: "_Reader", t: Any) -> Camera:
     )
     if cam.far <= cam.near:
         raise SceneError(r.source, "camera.far", f"must be greater than near ({cam.near:g})")
+    if cam.fov_y < MIN_FOV_Y:
+        raise SceneError(r.source, "camera.fov_y", f"must be >= {MIN_FOV_Y:g} degrees, the narrowest "
+                         f"view drawn exactly (finer pixels than float64 resolves), got {cam.fov_y!r}")
     check_camera(cam, r.source)
     return cam
 
