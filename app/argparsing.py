@@ -5,6 +5,9 @@ input (argparse's default prints the whole usage block first).
 """
 
 import argparse
+import contextlib
+import os
+import sys
 
 from app.errors import one_line
 from app.scene.contract import MAX_SIZE
@@ -15,6 +18,26 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+    def _print_message(self, message: str, file=None) -> None:  # type: ignore[override]
+        # argparse swallows a write error here, so `--help > /dev/full` would exit 0 having
+        # printed nothing: say so in one line on stderr and exit 2 instead.
+        if not message:
+            return
+        file = file or sys.stderr
+        try:
+            file.write(message)
+            file.flush()
+        except (OSError, ValueError, AttributeError) as exc:
+            if file is sys.stderr:
+                raise SystemExit(2) from None
+            with contextlib.suppress(OSError):  # the interpreter's last flush must not fail too
+                os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else "closed"
+            with contextlib.suppress(OSError, ValueError):
+                print(f"{self.prog}: error: cannot write to standard output: {reason}",
+                      file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
 
     def _parse_optional(self, arg_string: str):  # type: ignore[override]
         # `--size -1x5` is a bad value, not an unknown option "-1x5" ("expected one
@@ -43,3 +66,16 @@ def memory_arg(text: str) -> int:
         return parse_memory(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def int_in(lo: int, hi: int):
+    """argparse type: an integer in lo..hi, the error naming what was typed."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be in {lo:,}..{hi:,}, got {text!r}")
+        return value
+    return parse

@@ -102,7 +102,8 @@ def _up_option(p: argparse.ArgumentParser) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
-    from app.images import image_format, write_image, write_new_image
+    from app.files import claim_outputs
+    from app.images import image_format, image_writer, labelled_strip
     from app.scene.parse import load_scene_or_mesh
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
@@ -111,27 +112,39 @@ def cmd_render(args: argparse.Namespace) -> int:
     if mode == "auto" or args.budget is not None or args.frame_budget is not None or args.verify:
         return _render_auto(args, scene, scene_path)
     modes = MODES if mode == "all" else (mode,)
-    if args.out is not None:  # refuse a bad name before the work, not after
-        image_format(args.out)
-    dumped: list[Path] = []
-
-    def dump(renderer) -> None:  # before any PNG is written, so a refused dump writes nothing
-        dumped.extend(renderer.programs.dump(args.dump_shaders, overwrite=args.force))
-
-    images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
-                          after=dump if args.dump_shaders else None, max_memory=args.max_memory,
-                          notes=print_notes, warnings=print_warnings)
-    names = _output_names(args, scene_path.stem, modes, images)
-    for path, _ in names:  # check every target before writing any (and its image type)
+    strip = len(modes) > 1 and not args.separate
+    names = _output_names(args, scene_path.stem, modes, strip)
+    for path in names:  # refuse a bad name before the work, not after
         image_format(path)
-        if args.out is not None and os.path.lexists(path) and not args.force:
-            raise ShadelabError(f"{path}: already exists (use --force to overwrite)")
-    for path, img in names:
-        written = write_image(img, path, args.force) if args.out else write_new_image(img, path)
-        print(written)
-    for path in dumped:
-        print(path)
+    folders = [args.dump_shaders] if args.dump_shaders else []
+    dumped: list[Path] = []
+    with claim_outputs(names, overwrite=args.force, free_name=args.out is None,
+                       folders=folders) as group:
+        targets = group.paths  # the free `-N` names, claimed before the work
+        images = render_modes(scene, modes, args.size, args.backend, shaders=args.shaders,
+                              after=_dumper(group, args.dump_shaders, dumped),
+                              max_memory=args.max_memory, notes=print_notes,
+                              warnings=print_warnings)
+        shown = [labelled_strip(images)] if strip else [images[m] for m in modes]
+        for path, image in zip(targets, shown, strict=True):
+            group.write(path, image_writer(image, path))
+    for path in [*targets, *dumped]:
+        say_path(path)
     return 0
+
+
+def _dumper(group, folder: Path | None, dumped: list[Path]):
+    """With --dump-shaders, what puts each program's GLSL into the output group, once the
+    modes are drawn (the names come from the programs used)."""
+    if folder is None:
+        return None
+
+    def dump(renderer) -> None:
+        for path, text in renderer.programs.dump_files(folder).items():
+            group.add(path)
+            group.write_bytes(path, text.encode("utf-8"))
+            dumped.append(path)
+    return dump
 
 
 def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
@@ -141,8 +154,8 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     from app.adaptive.choose import check_budget, check_frame_budget
     from app.api import headless_context
     from app.bench.auto import render_auto
-    from app.files import write_atomic
-    from app.images import image_format, write_image
+    from app.files import claim_outputs
+    from app.images import image_format, image_writer
     from app.scene.object_mesh import scene_notes
 
     if args.mode != "auto":
@@ -154,19 +167,26 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
         check_budget(args.budget)
     if args.frame_budget is not None:
         check_frame_budget(args.frame_budget)
-    path = args.out or _free_pair(Path(f"{scene_path.stem}-auto.png"))
+    path = args.out or Path(f"{scene_path.stem}-auto.png")
     image_format(path)
-    sidecar_path = path.with_suffix(".json")
-    for target in (path, sidecar_path):
-        if os.path.lexists(target) and not args.force:
-            raise ShadelabError(f"{target}: already exists (use --force to overwrite)")
-    print_notes(scene_notes(scene))  # the meshes' too: the levels of detail read them anyway
-    with headless_context(args.backend) as headless:
-        image, sidecar = render_auto(headless.ctx, scene, tuple(args.size or scene.render.size),
-                                     args.budget, args.frame_budget, args.verify)
-    text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
-    print(write_image(image, path, args.force))
-    print(write_atomic(sidecar_path, lambda f: f.write(text.encode()), args.force))
+    with claim_outputs([path, path.with_suffix(".json")], overwrite=args.force,
+                       free_name=args.out is None) as group:
+        print_notes(scene_notes(scene))  # the meshes' too: the levels of detail read them anyway
+        with headless_context(args.backend) as headless:
+            image, sidecar = render_auto(headless.ctx, scene, tuple(args.size or scene.render.size),
+                                         args.budget, args.frame_budget, args.verify)
+        text = json.dumps(sidecar, indent=1, allow_nan=False, default=float) + "\n"
+        path, sidecar_path = group.paths
+        group.write(path, image_writer(image, path))
+        group.write_bytes(sidecar_path, text.encode())
+    say_path(path)
+    say_path(sidecar_path)
+    _describe_auto(sidecar)
+    return 0
+
+
+def _describe_auto(sidecar: dict) -> None:
+    """Each object's choice on stdout; a missed budget on stderr."""
     for o in sidecar["objects"]:
         measured = f", measured {o['measured_error']:.4f}" if "measured_error" in o else ""
         print(f"object[{o['object']}] {Path(o['mesh']).name}: {o['mode']}, {o['lod']} "
@@ -176,44 +196,27 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
           f"{sidecar['decision_ms']['total']:.0f} ms")
     budget = sidecar["budget"]
     if budget["kind"] == "frame" and sidecar["measured_frame_ms"] > budget["ms"]:
-        print(f"shadelab: warning: the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "
-              f"--frame-budget {budget['ms']:g} (predicted {sidecar['predicted_frame_ms']:.2f} ms "
-              f"from each object's cost line)", file=sys.stderr)
+        print_warnings([f"the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "
+                        f"--frame-budget {budget['ms']:g} (predicted "
+                        f"{sidecar['predicted_frame_ms']:.2f} ms from each object's cost line)"])
     missed = [f"object[{o['object']}] ({Path(o['mesh']).name})" for o in sidecar["objects"]
               if not o["within_budget"]]
     if missed:
-        print(f"shadelab: warning: no choice meets the budget for {', '.join(missed)}; drawn with "
-              "the most accurate choice (see the sidecar)", file=sys.stderr)
-    return 0
-
-
-def _free_pair(path: Path) -> Path:
-    """The first of path, path-1, ... free together with its .json sidecar."""
-    for n in range(10_000):
-        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}") if n else path
-        if not (os.path.lexists(candidate) or os.path.lexists(candidate.with_suffix(".json"))):
-            return candidate
-    raise ShadelabError(f"{path}: no free output name")
+        print_warnings([f"no choice meets the budget for {', '.join(missed)}; drawn with "
+                        "the most accurate choice (see the sidecar)"])
 
 
 def _output_names(args: argparse.Namespace, stem: str, modes: tuple[str, ...],
-                  images: dict) -> list[tuple[Path, object]]:
-    """(path, image) for each file to write; default names share one free `-N` suffix."""
-    from app.images import labelled_strip, unique_path
-
-    if len(modes) > 1 and not args.separate:
-        return [(args.out or Path(f"{stem}-all.png"), labelled_strip(images))]
-    if args.out is not None:
-        if len(modes) == 1:
-            return [(args.out, images[modes[0]])]
-        return [(args.out.with_name(f"{args.out.stem}-{m}{args.out.suffix or '.png'}"), images[m])
-                for m in modes]
-    for n in range(10_000):
-        tail = f"-{n}" if n else ""
-        paths = [Path(f"{stem}-{m}{tail}.png") for m in modes]
-        if all(unique_path(p) == p for p in paths):
-            return list(zip(paths, (images[m] for m in modes), strict=True))
-    raise ShadelabError(f"{stem}-*.png: no free output name")
+                  strip: bool) -> list[Path]:
+    """The files to write: one strip or one per mode; default names (without --out) get
+    one shared free `-N` suffix when the group is claimed."""
+    if strip:
+        return [args.out or Path(f"{stem}-all.png")]
+    if args.out is None:
+        return [Path(f"{stem}-{m}.png") for m in modes]
+    if len(modes) == 1:
+        return [args.out]
+    return [args.out.with_name(f"{args.out.stem}-{m}{args.out.suffix or '.png'}") for m in modes]
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -242,20 +245,15 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_init(args: argparse.Namespace) -> int:
-    from app.files import write_atomic, write_new
+    from app.files import claim_outputs
     from app.scene.from_mesh import scene_toml
 
     out = args.out or Path("scene.toml")
-    text = scene_toml(args.mesh, out, args.up or "y").encode()
-    if args.out is None:
-        written = write_new(out, lambda f: f.write(text))
-    else:
-        try:
-            written = write_atomic(out, lambda f: f.write(text))
-        except ShadelabError as exc:  # init has no --force: say so without suggesting one
-            raise ShadelabError(str(exc).replace(" (use --force to overwrite)",
-                                                 "; init never replaces a file")) from None
-    print(written)
+    with claim_outputs([out], free_name=args.out is None,
+                       exists="already exists; init never replaces a file") as group:
+        out = group.paths[0]
+        group.write_bytes(out, scene_toml(args.mesh, out, args.up or "y").encode("utf-8"))
+    say_path(out)
     return 0
 
 
@@ -270,7 +268,7 @@ def cmd_lecture(args: argparse.Namespace) -> int:
     from app.lecture.registry import parse_only
 
     figures = parse_only(args.only) if args.only else None
-    print(run_lecture(args.out, args.size, args.force, figures, args.backend))
+    say_path(run_lecture(args.out, args.size, args.force, figures, args.backend))
     return 0
 
 
@@ -280,35 +278,79 @@ def _has_display() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `shadelab` console script and `python -m app`."""
-    args = build_parser().parse_args(argv)
-    if args.command is None:  # plain `shadelab`: the viewer, or headless without a display
-        if _has_display():
-            args = build_parser().parse_args(["view"])
-        else:
-            print("shadelab: no display found; rendering the default scene headless instead",
-                  file=sys.stderr)
-            args = build_parser().parse_args(["render", "--mode", "all"])
-    handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
-               "bench": cmd_bench, "lecture": cmd_lecture}
+    closed = _reserve_standard_fds()
+    if 1 in closed:  # `>&-`: the names of what was written could not be said
+        return _fail("standard output is closed (nothing was done)")
     install_signal_exit()
     try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:  # plain `shadelab`: the viewer, or headless without a display
+            if _has_display():
+                args = build_parser().parse_args(["view"])
+            else:
+                print("shadelab: no display found; rendering the default scene headless instead",
+                      file=sys.stderr)
+                args = build_parser().parse_args(["render", "--mode", "all"])
+        handler = {"render": cmd_render, "info": cmd_info, "view": cmd_view, "init": cmd_init,
+                   "bench": cmd_bench, "lecture": cmd_lecture}
         status = handler[args.command](args)
         sys.stdout.flush()  # a full or closed stdout fails here, inside the handler below
         return status
     except (ShadelabError, SceneError) as exc:
-        print(f"shadelab: error: {one_line(str(exc))}", file=sys.stderr)
-        return EXIT_USAGE
+        return _fail(one_line(str(exc)))
     except KeyboardInterrupt:
-        print("shadelab: interrupted", file=sys.stderr)
+        _say_to_stderr("shadelab: interrupted")
         return 130
     except OSError as exc:  # only stdout/stderr get here: every file path has its own message
-        _quiet_stdout()
-        print(f"shadelab: error: cannot write to standard output: {describe_os_error(exc)}",
-              file=sys.stderr)
-        return EXIT_USAGE
+        _quiet(1)
+        return _fail(f"cannot write to standard output: {describe_os_error(exc)}")
 
 
-def _quiet_stdout() -> None:
-    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+def say_path(path: Path | str) -> None:
+    """A written file's name on its own line of stdout, byte for byte as the file system
+    has it (a name that is not UTF-8 is printed as its bytes, as `ls` does)."""
+    sys.stdout.flush()
+    buffer = getattr(sys.stdout, "buffer", None)
+    if buffer is None:  # a text-only stream (tests): the name with undecodable bytes escaped
+        print(str(path).encode("utf-8", "backslashreplace").decode("utf-8"))
+        return
+    buffer.write(os.fsencode(path) + b"\n")
+    buffer.flush()
+
+
+def _fail(message: str) -> int:
+    _say_to_stderr(f"shadelab: error: {message}")
+    return EXIT_USAGE
+
+
+def _say_to_stderr(line: str) -> None:
+    """One line on stderr; if stderr itself is full or closed, nothing (the exit code still
+    says it), and the interpreter's final flush must not fail either."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError, AttributeError):
+        _quiet(2)
+
+
+def _reserve_standard_fds() -> set[int]:
+    """Open /dev/null on any of fds 0-2 that is closed, so that no file this process opens
+    gets their numbers (a child's output would land in it); which were closed."""
+    closed = set()
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            closed.add(fd)
+            _quiet(fd)
+    if sys.stderr is None:  # Python found fd 2 closed: print(file=None) would go to stdout
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115  (for the process's lifetime)
+    return closed
+
+
+def _quiet(fd: int) -> None:
+    """Point fd (1 or 2) at /dev/null so the interpreter's final flush does not fail again."""
     with contextlib.suppress(OSError):
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        null = os.open(os.devnull, os.O_RDWR)
+        if null != fd:
+            os.dup2(null, fd)
+            os.close(null)

@@ -1,7 +1,8 @@
 """Writing images: labelled strips, and PNGs that never clobber the user's files."""
 
-import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -28,15 +29,6 @@ def labelled_strip(images: dict[str, np.ndarray], gap: int = 4) -> np.ndarray:
 IMAGE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG"}
 
 
-def unique_path(path: Path) -> Path:
-    """`path` if free, else the first free `stem-N.suffix` beside it (a hint: see files.write_new)."""
-    candidate, n = path, 1
-    while os.path.lexists(candidate):
-        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
-        n += 1
-    return candidate
-
-
 def image_format(path: Path) -> str:
     """The Pillow format for an output name, from its suffix; other suffixes are refused."""
     fmt = IMAGE_FORMATS.get(Path(path).suffix.lower())
@@ -46,10 +38,16 @@ def image_format(path: Path) -> str:
     return fmt
 
 
-def _encoder(image: np.ndarray, fmt: str):
-    def write(f) -> None:
+def _encoder(image: np.ndarray, fmt: str) -> Callable[[BinaryIO], None]:
+    def write(f: BinaryIO) -> None:
         Image.fromarray(image).save(f, format=fmt, **({"quality": 95} if fmt == "JPEG" else {}))
     return write
+
+
+def image_writer(image: np.ndarray, path: Path) -> Callable[[BinaryIO], None]:
+    """What writes `image` to a file named `path` (PNG or JPEG by its suffix), for
+    an output group (app.files.claim_outputs)."""
+    return _encoder(image, image_format(path))
 
 
 def write_image(image: np.ndarray, path: Path, overwrite: bool = False) -> Path:

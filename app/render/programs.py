@@ -14,7 +14,6 @@ releases its programs, and a later renderer starts a fresh one. A hot reload
 """
 
 import json
-import os
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -22,8 +21,7 @@ from pathlib import Path
 
 import moderngl
 
-from app.errors import ShadelabError
-from app.files import describe_os_error, write_text_atomic
+from app.files import claim_outputs
 from app.render.shader_source import ShaderCompileError, ShaderSource, load_source
 from app.resources import shader_dir as default_shader_dir
 
@@ -149,12 +147,18 @@ class ProgramCache:
         self.sources.clear()
 
     def dump(self, directory: Path, overwrite: bool = False) -> list[Path]:
-        """Write the final GLSL of every compiled program, each headed by its spec's `about`.
+        """Write `dump_files` into `directory`, all or none (app.files.claim_outputs):
+        existing files are refused unless `overwrite`, before anything is written."""
+        files = self.dump_files(directory)
+        with claim_outputs(files, overwrite=overwrite, folders=[directory]) as group:
+            for path, text in files.items():
+                group.write_bytes(path, text.encode("utf-8"))
+        return list(files)
 
-        One file per stage (`phong-1d-0p-0s-spec-2-sided-float32.frag`) and an
-        `index.json` mapping each program's key to its files. Existing files are
-        refused unless `overwrite`, before anything is written.
-        """
+    def dump_files(self, directory: Path) -> dict[Path, str]:
+        """The final GLSL of every compiled program, each headed by its spec's `about`:
+        one file per stage (`phong-1d-0p-0s-spec-2-sided-float32.frag`) and an
+        `index.json` mapping each program's key to its files, by path in `directory`."""
         directory = Path(directory)
         files: dict[Path, str] = {}
         index = []
@@ -169,17 +173,7 @@ class ProgramCache:
             index.append({"key": about, "mode": spec.kind, "defines": dict(spec.defines),
                           "files": names})
         files[directory / "index.json"] = json.dumps(index, indent=2) + "\n"
-        clash = [str(p) for p in files if os.path.lexists(p)] if not overwrite else []
-        if clash:
-            raise ShadelabError(f"{clash[0]}: already exists (use --force to overwrite)")
-        try:
-            directory.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ShadelabError(f"{directory}: cannot create the folder: "
-                                f"{describe_os_error(exc)}") from None
-        for path, text in files.items():  # each file atomic: complete or untouched
-            write_text_atomic(path, text, overwrite)
-        return list(files)
+        return files
 
 
 # Each context's shared caches by resolved shader folder; an entry goes with its context.

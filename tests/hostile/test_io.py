@@ -7,13 +7,13 @@ on stderr with exit code 2, nothing of the user's changed, nothing left behind.
 
 import os
 import signal
-import time
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tests.support.cli import REPO, finish, python, shadelab, start
+from app.files import DEBUG_PAUSE_ENV
+from tests.support.cli import REPO, cli_env, finish, python, shadelab, start, wait_until
 from tests.support.hostile import (
     SMALL,
     assert_one_line_error,
@@ -121,15 +121,45 @@ def test_a_full_stdout_after_the_image_is_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_while_encoding_removes_the_temporary_file(tmp_path):
-    proc = start("render", "--size", "4096x4096", "--out", "big.png", cwd=tmp_path)
-    deadline = time.monotonic() + 120
-    while not leftovers(tmp_path) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    assert leftovers(tmp_path), "the temporary file never appeared"
+    """The write pauses with its content in the temporary file (SHADELAB_DEBUG_PAUSE_WRITING,
+    app/files.py): the signal lands while it is there, whatever the machine's load."""
+    proc = start("render", *SMALL, "--out", "big.png", cwd=tmp_path,
+                 env=cli_env(**{DEBUG_PAUSE_ENV: "1"}))
+    wait_until(proc, lambda: leftovers(tmp_path) != [])
     proc.send_signal(signal.SIGTERM)
     finish(proc)
     assert proc.returncode == 128 + signal.SIGTERM
-    assert leftovers(tmp_path) == [] and not (tmp_path / "big.png").exists()
+    assert list(tmp_path.iterdir()) == []  # neither the temporary file nor a placeholder
+
+
+SWALLOWS_EVERYTHING = """
+import os, signal, time
+from app.files import install_signal_exit
+install_signal_exit()
+try:  # as trimesh's import guards and readers do
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(5)
+except BaseException:
+    pass
+print("carried on")
+"""
+
+
+def test_sigterm_is_not_swallowed_by_code_that_catches_baseexception(tmp_path):
+    """SIGTERM during `render --mode auto` once went on working: the handler raised
+    SystemExit inside trimesh's `except BaseException` import guards. It now exits."""
+    r = python(SWALLOWS_EVERYTHING, cwd=tmp_path)
+    assert r.returncode == 128 + signal.SIGTERM and "carried on" not in r.stdout
+
+
+@pytest.mark.slow
+def test_sigterm_during_an_auto_render_exits_and_leaves_nothing(tmp_path):
+    proc = start("render", "--size", "64x48", "--mode", "auto", cwd=tmp_path)
+    wait_until(proc, lambda: (tmp_path / "default-auto.json").exists())  # claimed: working
+    proc.send_signal(signal.SIGTERM)
+    finish(proc)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.slow

@@ -98,6 +98,27 @@ def finish(proc: subprocess.Popen, input: str | None = None, idle_s: float = IDL
                        f"stdout: {(out or '')[-2000:]}\nstderr: {(err or '')[-2000:]}")
 
 
+def wait_until(proc: subprocess.Popen, condition, idle_s: float = IDLE_S,
+               cpu_s: float = CPU_S) -> None:
+    """Poll `condition()` while `proc` runs and makes progress (as `finish` judges it);
+    return once it holds. Raises AssertionError if `proc` ends first, Hung if it stalls
+    or spins with the condition still false."""
+    last_cpu, last_change = -1.0, time.monotonic()
+    while not condition():
+        if proc.poll() is not None:
+            out, err = proc.communicate()
+            raise AssertionError(f"the command ended ({proc.returncode}) before the condition "
+                                 f"held\nstdout: {(out or '')[-2000:]}\nstderr: {(err or '')[-2000:]}")
+        used, now = tree_cpu_seconds(proc.pid), time.monotonic()
+        if used != last_cpu:
+            last_cpu, last_change = used, now
+        if now - last_change > idle_s or used > cpu_s:
+            kill_tree(proc)
+            proc.communicate()
+            raise Hung(f"{' '.join(map(str, proc.args[1:]))[:300]}: killed waiting for a condition")
+        time.sleep(0.01)
+
+
 def tree_cpu_seconds(pid: int) -> float:
     """CPU seconds (user + system, every thread) of `pid` and its live descendants,
     plus what their finished children used."""
