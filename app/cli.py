@@ -107,7 +107,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from app.scene.parse import load_scene_or_mesh
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
-    scene = load_scene_or_mesh(scene_path, args.up, args.size)
+    scene = load_scene_or_mesh(scene_path, args.up, args.size, args.max_memory)
     mode = args.mode or scene.render.mode
     if mode == "auto" or args.budget is not None or args.frame_budget is not None or args.verify:
         return _render_auto(args, scene, scene_path)

@@ -21,11 +21,17 @@ import numpy as np
 import trimesh
 
 from app.errors import MeshError, ShadelabError
-from app.files import MESH_LIMIT, read_input
+from app.files import MESH_LIMIT, SCENE_LIMIT, read_input
 from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
+from app.geometry.mesh_check import StructureError, check_structure
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")
+# What a file may refer to: an OBJ's material library (text, small), a glTF's buffers.
+MATERIAL_LIMIT = SCENE_LIMIT
+# Images a file names are never read: shadelab draws no texture (it says it ignores them).
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tga", ".gif", ".tif", ".tiff", ".webp",
+                   ".ktx", ".ktx2", ".dds", ".exr", ".hdr")
 
 
 def load_mesh_file(path: Path) -> Mesh:
@@ -73,22 +79,72 @@ def _read_mesh_file(path: Path) -> Mesh:
     if not data:
         raise MeshError(source, "file is empty")
     try:
-        scene = _load_scene(path, data, suffix[1:])
+        check_structure(path, data, suffix)
+    except StructureError as exc:
+        raise MeshError(source, str(exc)) from None
+    resolver = ReferenceResolver(path)
+    try:
+        scene = _load_scene(data, suffix[1:], resolver)
+        resolver.raise_refused(source)
         positions, faces, normals = _flatten(scene)
-        unused = unused_content(scene, suffix)
+        unused = unused_content(scene, suffix, resolver.textures)
     except MeshError as exc:  # raised by _flatten, which does not know the path
         raise MeshError(source, exc.message) from None
     except Exception as exc:  # trimesh raises many types (ValueError, IndexError, KeyError...)
+        resolver.raise_refused(source)
         raise MeshError(source, f"cannot read {suffix[1:].upper()} file: {_describe(exc)}") from exc
     _check(source, positions, faces)
     faces, notes = _drop_repeats(source, positions, faces)
     return Mesh(positions, faces, normals, path.stem, unused, notes)
 
 
-def unused_content(scene: trimesh.Scene, suffix: str) -> tuple[str, ...]:
-    """What the file carries that shadelab ignores, in a fixed order: textures, materials,
-    colours (shading uses the scene's material), and STL's per-face normals."""
-    found = set()
+class ReferenceResolver(trimesh.resolvers.FilePathResolver):
+    """trimesh's resolver for what a mesh file names (an OBJ's .mtl, a glTF's buffers),
+    reading only through app.files: regular files, size-limited, opened non-blocking, so
+    a FIFO or a 3 GiB sparse file named as a material library neither hangs nor floods
+    memory. Images are never read (shadelab draws no texture): their names are kept in
+    `textures` for the note. trimesh catches every exception its resolver raises, so a
+    refusal is kept in `refused` and raised after the load (`raise_refused`)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(str(path))
+        self.textures: list[str] = []
+        self.refused: list[str] = []
+
+    def get(self, name: str) -> bytes:
+        if Path(name.strip()).suffix.lower() in _IMAGE_SUFFIXES:
+            self.textures.append(name)
+            raise FileNotFoundError(name)
+        for candidate in dict.fromkeys((name.strip(), name.strip().lstrip("/"),
+                                        os.path.split(name)[-1])):
+            try:
+                path = self.absolute(candidate)
+            except ValueError:
+                continue
+            if os.path.lexists(path):
+                return self._read(name, path)
+        self.absolute(name)  # a name outside the folder raises trimesh's own message
+        raise FileNotFoundError(name)
+
+    def _read(self, name: str, path: Path) -> bytes:
+        is_material = path.suffix.lower() == ".mtl"
+        limit, what = (MATERIAL_LIMIT, "material library") if is_material else (MESH_LIMIT, "mesh file")
+        try:
+            return read_input(path, limit, what)
+        except ShadelabError as exc:
+            self.refused.append(f"refers to {name}: {str(exc).removeprefix(f'{path}: ')}")
+            raise
+
+    def raise_refused(self, source: str) -> None:
+        if self.refused:
+            raise MeshError(source, self.refused[0])
+
+
+def unused_content(scene: trimesh.Scene, suffix: str, textures: list[str] = ()) -> tuple[str, ...]:
+    """What the file carries that shadelab ignores, in a fixed order: textures (loaded, or
+    named and not read), materials, colours (shading uses the scene's material), and STL's
+    per-face normals."""
+    found = {"texture", "material"} if textures else set()
     for geometry in scene.geometry.values():
         visual = getattr(geometry, "visual", None)
         material = getattr(visual, "material", None)
@@ -115,7 +171,7 @@ def _drop_repeats(source: str, positions: np.ndarray, faces: np.ndarray
                          "(each surface is drawn once)",)
 
 
-def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:
+def _load_scene(data: bytes, file_type: str, resolver: trimesh.resolvers.Resolver) -> trimesh.Scene:
     """trimesh.load_scene from bytes already read, without processing.
 
     Text formats that are not UTF-8 are read as Latin-1: trimesh guesses the
@@ -130,7 +186,6 @@ def _load_scene(path: Path, data: bytes, file_type: str) -> trimesh.Scene:
             data.decode("utf-8")
         except UnicodeDecodeError:
             data = data.decode("latin-1").encode("utf-8")
-    resolver = trimesh.resolvers.FilePathResolver(str(path))
     return trimesh.load_scene(io.BytesIO(data), file_type=file_type, resolver=resolver,
                               process=False)
 
@@ -190,6 +245,9 @@ def _transformed(
     geometry: trimesh.Trimesh, transform: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     positions = np.asarray(geometry.vertices, dtype=np.float64)
+    if positions.ndim != 2 or positions.shape[1] != 3:  # an OBJ's `v x y` lines
+        width = positions.shape[1] if positions.ndim == 2 else 0
+        raise MeshError("", f"its vertices have {width} coordinates, not 3 (x y z)")
     faces = np.asarray(geometry.faces, dtype=np.int64)
     normals = file_vertex_normals(geometry)
     if np.allclose(transform, np.eye(4)):

@@ -2,9 +2,10 @@
 
 A few max-tessellation spheres, or one huge image, would otherwise grow until
 the machine runs out of memory. `check_budget` adds up, per object, the
-vertices and faces its mesh will have (from the built-in's parameters, or from
-a mesh file's size) and, per image, the offscreen target and its readbacks,
-and refuses in one line, with the estimate and the limit, what does not fit.
+vertices and faces its mesh will have (from the built-in's parameters, from a
+glTF's scene graph, or from a mesh file's size) and, per image, the offscreen
+target and its readbacks, and refuses in one line, with the estimate and the
+limit, what does not fit.
 
 The byte costs are upper bounds measured on the pipeline (float64 positions and
 normals on the CPU with their working copies, the interleaved float32 upload,
@@ -31,6 +32,10 @@ COMPUTED_NORMALS_FACE_BYTES = 200  # weld + crease split work arrays, when norma
 # vertices; OBJ/OFF "f 1 2 3" lines). Computed normals can split each face's corners,
 # so as many vertices as faces is assumed.
 MESH_FILE_BYTES_PER_FACE = {".stl": 50, ".ply": 15}
+# A glTF node instance is flattened into copies of its mesh: transformed positions and
+# normals, then concatenated (two float64 copies of each), and its faces twice (int64).
+INSTANCE_VERTEX_BYTES = 96
+INSTANCE_FACE_BYTES = 48
 MIN_BYTES_PER_FACE = 9
 # Per pixel of an image: colour + depth per sample, the resolved copy, and the
 # readback with its flipped copy and the encoder's buffer.
@@ -72,27 +77,55 @@ def shape_counts(name: str, params: dict) -> tuple[int, int]:
 def object_bytes(obj: SceneObject) -> int:
     """Upper bound of the memory building and uploading `obj`'s mesh takes."""
     path = obj.mesh_path()
+    data = 0
     if path is None:
         vertices, faces = shape_counts(obj.mesh, obj.params)
         computed = obj.normals == "computed"
+    elif path.suffix.lower() in (".gltf", ".glb") and (counts := _gltf(path)) is not None:
+        # a glTF's size says nothing of its instances: one mesh drawn by 3,000 nodes is
+        # 3,000 copies once flattened, and its buffers are files of their own
+        vertices, faces = counts.vertices, counts.faces
+        data = (counts.data_bytes + vertices * INSTANCE_VERTEX_BYTES
+                + faces * INSTANCE_FACE_BYTES)
+        computed = obj.normals == "computed" or not counts.normals
     else:
-        try:
-            size = os.stat(path).st_size
-        except OSError:
-            size = 0  # the loader reports the file itself
-        if size > MESH_LIMIT:
-            size = 0  # the loader refuses it, naming its own limit
-        per_face = MESH_FILE_BYTES_PER_FACE.get(path.suffix.lower(), MIN_BYTES_PER_FACE)
-        faces = vertices = size // per_face + 1
+        vertices = faces = _file_faces(path)
         computed = True
     per_face = FACE_BYTES + (COMPUTED_NORMALS_FACE_BYTES if computed else 0)
-    return vertices * VERTEX_BYTES + faces * per_face
+    return vertices * VERTEX_BYTES + faces * per_face + data
+
+
+def _file_faces(path) -> int:
+    """The most faces a mesh file of this size can hold (each format's smallest face)."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        size = 0  # the loader reports the file itself
+    if size > MESH_LIMIT:
+        size = 0  # the loader refuses it, naming its own limit
+    return size // MESH_FILE_BYTES_PER_FACE.get(path.suffix.lower(), MIN_BYTES_PER_FACE) + 1
+
+
+def _gltf(path):
+    """The glTF's counts from its scene graph, or None where it cannot be read (the loader
+    then says why)."""
+    from app.geometry.mesh_check import StructureError, gltf_counts
+
+    try:
+        return gltf_counts(path)
+    except (StructureError, ShadelabError):
+        return None
 
 
 def image_bytes(size: tuple[int, int], samples: int) -> int:
     """An offscreen target of `size` with `samples`, and its readback."""
     pixels = int(size[0]) * int(size[1])
     return pixels * (TARGET_BYTES_PER_SAMPLE * max(1, samples) + IMAGE_BYTES_PER_PIXEL)
+
+
+def check_mesh_file(obj: SceneObject, limit: int | None, what: str) -> None:
+    """Before a mesh file is parsed on its own (framed as a scene): its estimate must fit."""
+    check_budget(Estimate(object_bytes(obj), 0), default_limit() if limit is None else limit, what)
 
 
 def estimate(scene: Scene, size: tuple[int, int] | None = None) -> Estimate:

@@ -15,6 +15,7 @@ from app.errors import ShadelabError
 from app.files import SCENE_LIMIT, read_input
 from app.geometry.mesh_io import load_mesh_file
 from app.resources import default_scene_path
+from app.scene.budget import check_mesh_file
 from app.scene.contract import (
     UP_AXES,
     Camera,
@@ -88,12 +89,16 @@ def framing_camera(positions: np.ndarray, size: tuple[int, int]) -> Camera:
     return camera
 
 
-def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = None) -> Scene:
-    """The default scene for one mesh file, for an image of `size` (default: the contract's)."""
+def mesh_scene(path: str | Path, up: str = "y", size: tuple[int, int] | None = None,
+               max_memory: int | None = None) -> Scene:
+    """The default scene for one mesh file, for an image of `size` (default: the contract's).
+    The file is framed from its vertices, so it is loaded here: first its memory estimate
+    must fit `max_memory` (app/scene/budget.py; default half the available memory)."""
     path = Path(path)
     render = RenderSettings() if size is None else RenderSettings(size=size)
     obj = SceneObject(mesh=path.name, base_dir=Path(path.absolute().parent), up=up,
                       crease_angle=MESH_CREASE_ANGLE, material=mesh_material())
+    check_mesh_file(obj, max_memory, str(path))
     mesh = reoriented(load_mesh_file(path), up)
     camera = framing_camera(mesh.positions, render.size)
     return Scene(objects=[obj], lights=mesh_lights(), camera=camera, render=render,

@@ -38,11 +38,12 @@ from app.scene.contract import (
 
 
 def load_scene_or_mesh(path: str | Path, up: str | None = None,
-                       size: tuple[int, int] | None = None) -> Scene:
+                       size: tuple[int, int] | None = None, max_memory: int | None = None) -> Scene:
     """A scene TOML, or a mesh file (any other suffix) in its default scene (app/scene/from_mesh.py).
 
     `up` (one of UP_AXES) and `size` shape a mesh's default scene; a scene file sets
-    them itself (`[[object]] up`, `[render] size`), so `up` is refused for one.
+    them itself (`[[object]] up`, `[render] size`), so `up` is refused for one. A mesh is
+    loaded to be framed, after its memory estimate is checked against `max_memory`.
     """
     path = Path(path)
     if path.suffix.lower() != ".toml":
@@ -56,7 +57,7 @@ def load_scene_or_mesh(path: str | Path, up: str | None = None,
         if path.suffix.lower() not in SUPPORTED_SUFFIXES:
             raise SceneError(str(path), None, f"neither a scene (.toml) nor a mesh file "
                              f"({', '.join(SUPPORTED_SUFFIXES)})")
-        return mesh_scene(path, up or "y", size)
+        return mesh_scene(path, up or "y", size, max_memory)
     if up is not None:
         raise SceneError(str(path), None, "--up applies to a mesh file; a scene sets `up` "
                          "in each [[object]]")

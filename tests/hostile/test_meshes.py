@@ -167,7 +167,7 @@ def test_extreme_values_raise_no_numpy_warning(tmp_path, obj, keys):
 @pytest.mark.parametrize("content, words", [
     (b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n"
      b"property float y\nproperty float z\nelement face 50\nproperty list uchar int vertex_indices\n"
-     b"end_header\n" + b"\0" * 40, ("bad.ply", "cannot read PLY")),
+     b"end_header\n" + b"\0" * 40, ("bad.ply", "count of 100 needs 1,200 bytes", "truncated")),
 ])
 def test_malformed_files_say_what_is_wrong_not_the_library_internals(tmp_path, content, words):
     (tmp_path / "bad.ply").write_bytes(content)
