@@ -14,7 +14,9 @@ ms against the frame budget, on the bundled scene and bunny, still and moving.
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -73,13 +75,24 @@ def auto_scenes(preset: dict) -> list[Scene]:
                      for n in preset["shininess"]]
 
 
+def _budget(text: str) -> float:
+    """argparse item type: a mean ꟻLIP in (0, 1], as --budget takes."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise argparse.ArgumentTypeError(f"a budget is a mean ꟻLIP in (0, 1], got {text!r}")
+    return value
+
+
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="shadelab bench auto", description="--mode auto against "
                        "always-Phong-full-detail and the exhaustive optimum.")
     p.add_argument("--quick", action="store_true", help="CI-sized: few scenes, small images")
     common_options(p, "out/bench-auto")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240")
-    p.add_argument("--budgets", type=csv_of(float), help=f"ꟻLIP budgets (default {BUDGETS})")
+    p.add_argument("--budgets", type=csv_of(_budget), help=f"ꟻLIP budgets (default {BUDGETS})")
     p.add_argument("--spread-size", type=size_arg, help="the viewer's window for the spreading of "
                    "a decision over frames (default 640x480; --quick 320x240)")
     return p

@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.argparsing import ArgumentParser, memory_arg, size_arg
+from app.argparsing import ArgumentParser, int_in, memory_arg, size_arg
 from app.bench.machine import cell_columns, machine_info
 from app.bench.matrix import PRESETS, Plan, bench_scene, cells, rings_for_faces, sphere_faces, with_overrides
 from app.bench.progress import Progress, clock
@@ -25,6 +25,11 @@ from app.scene.budget import Estimate, check_budget, default_limit, estimate, im
 from app.scene.contract import MODES
 
 MIN_FRAMES = 30
+# Upper bounds on every count option, far above any real run (a cell of 10,000 frames
+# at 20 ms takes 3 minutes): an absurd value is refused, never run for days.
+MAX_FRAMES = 10_000
+MAX_WARMUP = 1_000
+MAX_ROUNDS = 100
 METRICS = ("object_flip", "total_flip", "shading_flip")
 EXIT_INTERRUPTED = 130
 MAX_RINGS = 2048  # segments = 2 x rings, and the built-in sphere allows 4096 segments
@@ -114,15 +119,15 @@ def parser() -> argparse.ArgumentParser:
 def build_plan(args: argparse.Namespace) -> Plan:
     """The preset with the command line's overrides."""
     plan = PRESETS["quick" if args.quick else "full" if args.full else "default"]
-    if args.frames is not None and args.frames < MIN_FRAMES:
+    if args.frames is not None and not MIN_FRAMES <= args.frames <= MAX_FRAMES:
         raise ShadelabError(f"bench: --frames must be at least {MIN_FRAMES} (a median and spread "
-                            f"need them), got {args.frames}")
+                            f"need them) and at most {MAX_FRAMES:,}, got {args.frames}")
     _check_values(args)
     rings = tuple(sorted({rings_for_faces(f) for f in args.faces})) if args.faces else None
-    for name in ("warmup", "rounds"):
-        if getattr(args, name) is not None and getattr(args, name) < (name == "rounds"):
-            raise ShadelabError(f"bench: --{name} must be at least {int(name == 'rounds')}, "
-                                f"got {getattr(args, name)}")
+    for name, lo, hi in (("warmup", 0, MAX_WARMUP), ("rounds", 1, MAX_ROUNDS)):
+        value = getattr(args, name)
+        if value is not None and not lo <= value <= hi:
+            raise ShadelabError(f"bench: --{name} must be in {lo}..{hi:,}, got {value}")
     changes = dict(modes=args.modes, rings=rings, shininess=args.shininess, sizes=args.sizes,
                    frames=args.frames, warmup=args.warmup, rounds=args.rounds)
     custom = any(v is not None for v in changes.values())  # then the preset's name would mislead
@@ -134,15 +139,40 @@ def _check_values(args: argparse.Namespace) -> None:
     if not 0 < args.budget <= 1:
         raise ShadelabError(f"bench: --budget must be a ꟻLIP value in (0, 1], got {args.budget:g}")
     for faces in args.faces or ():
-        rings = rings_for_faces(faces)
-        try:
-            shape_params("sphere", {"segments": 2 * rings, "rings": rings})
-        except ValueError:
-            raise ShadelabError(f"bench: --faces {faces}: the benchmark's sphere has "
-                                f"{sphere_faces(2)} to {sphere_faces(MAX_RINGS):,} faces") from None
+        check_faces(faces)
     negative = [v for v in args.shininess or () if v < 0]
     if negative:
         raise ShadelabError(f"bench: --shininess must be >= 0, got {negative[0]:g}")
+
+
+def check_faces(faces: int, option: str = "--faces") -> int:
+    """A face count as typed within the benchmark sphere's range (not after rounding to a
+    ring count: `--faces 1` or `-5` would otherwise run the smallest sphere)."""
+    rings = rings_for_faces(faces)
+    try:
+        shape_params("sphere", {"segments": 2 * rings, "rings": rings})
+        in_range = sphere_faces(2) <= faces <= sphere_faces(MAX_RINGS)
+    except ValueError:
+        in_range = False
+    if not in_range:
+        raise ShadelabError(f"bench: {option} {faces}: the benchmark's sphere has "
+                            f"{sphere_faces(2)} to {sphere_faces(MAX_RINGS):,} faces")
+    return faces
+
+
+def faces_arg(text: str) -> int:
+    """argparse type: a face count in the benchmark sphere's range."""
+    try:
+        return check_faces(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    except ShadelabError:
+        raise argparse.ArgumentTypeError(f"{text!r}: the benchmark's sphere has {sphere_faces(2)} "
+                                         f"to {sphere_faces(MAX_RINGS):,} faces") from None
+
+
+FRAMES_ARG = int_in(1, MAX_FRAMES)
+WARMUP_ARG = int_in(0, MAX_WARMUP)
 
 
 def check_memory(plan: Plan, limit: int | None) -> None:

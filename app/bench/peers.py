@@ -29,8 +29,10 @@ that is not installed, or fails, is reported as such.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
+import select
 import subprocess
 import sys
 import time
@@ -40,7 +42,15 @@ from contextlib import contextmanager
 import numpy as np
 
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import common_options, csv_of, exit_status, prepare_out
+from app.bench.command import (
+    FRAMES_ARG,
+    WARMUP_ARG,
+    common_options,
+    csv_of,
+    exit_status,
+    faces_arg,
+    prepare_out,
+)
 from app.bench.handwritten import KINDS, baseline
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
@@ -217,22 +227,62 @@ def worker(argv: list[str]) -> int:
     return 0
 
 
+# How long a worker may take to answer: its setup (import, context, upload of up to 16M
+# faces), one frame. A worker that says nothing for that long is stopped and reported,
+# never waited on forever (a broken install can hang in its import or its GL library).
+READY_S = 600.0
+FRAME_S = 300.0
+# The optional peers, by the module a worker imports: one not installed is reported
+# without starting a worker.
+_OPTIONAL = {"pyrender": "pyrender", "pyvista": "pyvista"}
+
+
+def _missing(peer: str) -> str | None:
+    module = _OPTIONAL.get(peer)
+    if module is not None and importlib.util.find_spec(module) is None:
+        return f"not installed ({module}): pip install -e '.[peers]'"
+    return None
+
+
 class Peer:
     """A worker process holding one peer's context, mesh and framebuffer."""
 
     def __init__(self, peer: str, rings: int, size) -> None:
+        self.name = peer
+        self.proc: subprocess.Popen | None = None
+        self._pending = b""
+        missing = _missing(peer)
+        if missing is not None:
+            self.info = {"error": missing}
+            return
         cmd = [sys.executable, "-m", "app.bench.peers", peer, "--rings", str(rings),
                "--size", f"{size[0]}x{size[1]}"]
-        self.name = peer
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True)
-        self.info = self._read()
+                                     stderr=subprocess.DEVNULL, bufsize=0)
+        self.info = self._read(READY_S)
 
-    def _read(self) -> dict:
-        for line in self.proc.stdout:
-            if line.startswith("{"):
-                return json.loads(line)
-        return {"error": f"worker exited with {self.proc.wait()}"}
+    def _read(self, seconds: float) -> dict:
+        """The worker's next JSON line, or an error once it exits or says nothing for `seconds`."""
+        deadline = time.monotonic() + seconds
+        while True:
+            while b"\n" in self._pending:
+                line, self._pending = self._pending.split(b"\n", 1)
+                if line.startswith(b"{"):
+                    return json.loads(line)
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self._stop()
+                return {"error": f"no answer within {seconds:g} s (stopped)"}
+            if not select.select([self.proc.stdout], [], [], left)[0]:
+                continue
+            chunk = os.read(self.proc.stdout.fileno(), 1 << 16)
+            if not chunk:
+                return {"error": f"worker exited with {self.proc.wait()}"}
+            self._pending += chunk
+
+    def _stop(self) -> None:
+        self.proc.kill()
+        self.proc.wait()
 
     @property
     def ok(self) -> bool:
@@ -242,27 +292,33 @@ class Peer:
         """One frame's milliseconds, as the worker timed it; NaN once the peer has failed."""
         if not self.ok:
             return float("nan")
-        self.proc.stdin.write("frame\n")
-        self.proc.stdin.flush()
-        reply = self._read()
+        try:
+            self.proc.stdin.write(b"frame\n")
+            self.proc.stdin.flush()
+        except OSError:  # the worker is gone: _read says how
+            pass
+        reply = self._read(FRAME_S)
         if "ms" not in reply:
             self.info.update(reply)
             return float("nan")
         return reply["ms"]
 
     def close(self) -> dict:
+        if self.proc is None:
+            return self.info
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.write("quit\n")
+                self.proc.stdin.write(b"quit\n")
                 self.proc.stdin.flush()
-                self.info.update(self._read())
+                reply = self._read(FRAME_S)
+                if not ("error" in reply and "error" in self.info):  # keep the first reason
+                    self.info.update(reply)
             except (OSError, ValueError):  # the worker is gone already (Ctrl-C reaches it too)
                 pass
             try:
                 self.proc.wait(timeout=60)
             except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+                self._stop()
         return self.info
 
 
@@ -334,7 +390,8 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
              "[p25–p75].", "", "| size | faces | renderer | anti-aliasing | ms median [p25–p75] |",
              "|---|---:|---|---|---:|"]
     for r in rows:
-        time_text = r.get("error") or f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
+        time_text = r.get("error") or (f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
+                                       if "ms_median" in r else "no frame timed")
         lines.append(f"| {r['size']} | {faces_label(r['faces'])} | {r.get('renderer', r['peer'])} "
                      f"| {r.get('aa', '–')} | {time_text} |")
     cells = list(dict.fromkeys((r["size"], r["faces"]) for r in rows))
@@ -360,12 +417,13 @@ def peers_command(argv: list[str]) -> int:
     """Time every peer at every size; write peers.json and peers.md."""
     p = ArgumentParser(prog="shadelab bench peers", description=__doc__.splitlines()[0])
     common_options(p, "out/bench")
-    p.add_argument("--faces", type=csv_of(int), default=(20_000, 500_000),
+    p.add_argument("--faces", type=csv_of(faces_arg), default=(20_000, 500_000),
                    help="comma-separated sphere face counts (default 20000,500000)")
     p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)),
                    help="comma-separated image sizes WxH (default 512x512,1920x1080)")
-    p.add_argument("--frames", type=int, default=30, help="timed frames per peer and size (default 30)")
-    p.add_argument("--warmup", type=int, default=3, help="untimed frames before them (default 3)")
+    p.add_argument("--frames", type=FRAMES_ARG, default=30,
+                   help="timed frames per peer and size (default 30)")
+    p.add_argument("--warmup", type=WARMUP_ARG, default=3, help="untimed frames before them (default 3)")
     args = p.parse_args(argv)
     paths = {ext: args.out / f"peers.{ext}" for ext in ("json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)
@@ -377,7 +435,8 @@ def peers_command(argv: list[str]) -> int:
             for size in args.sizes:
                 for row in time_peers(rings, size, args.frames, args.warmup):
                     rows.append({"size": f"{size[0]}x{size[1]}", "faces": sphere_faces(rings), **row})
-                    text = row.get("error") or f"{row['ms_median']:.1f} ms"
+                    text = row.get("error") or (f"{row['ms_median']:.1f} ms" if "ms_median" in row
+                                                else "no frame timed")
                     print(f"{size[0]}x{size[1]} {faces_label(sphere_faces(rings))} {row['peer']}: {text}",
                           flush=True)
     except KeyboardInterrupt:  # keep the cells done so far, as the matrix does

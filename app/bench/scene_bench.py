@@ -20,8 +20,17 @@ from pathlib import Path
 from app.adaptive.choose import check_budget
 from app.adaptive.reference import alone, convergence, is_analytic, reference
 from app.adaptive.session import Session
-from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import MIN_FRAMES, common_options, csv_of, prepare_out, require_optional
+from app.argparsing import ArgumentParser, int_in, size_arg
+from app.bench.command import (
+    MAX_FRAMES,
+    MAX_ROUNDS,
+    MIN_FRAMES,
+    WARMUP_ARG,
+    common_options,
+    csv_of,
+    prepare_out,
+    require_optional,
+)
 from app.bench.machine import machine_info, machine_lines
 from app.bench.metrics import accuracy
 from app.bench.plot import pareto_plot
@@ -52,23 +61,27 @@ def parser() -> ArgumentParser:
     p.add_argument("scene", type=Path, help="scene TOML, or a mesh file (OBJ, PLY, STL, OFF, glTF/GLB)")
     common_options(p, "out/bench-scene")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240,640x480 (default: the scene's)")
-    p.add_argument("--frames", type=int, default=MIN_FRAMES, help=f"timed frames per cell (at least "
-                   f"{MIN_FRAMES})")
-    p.add_argument("--warmup", type=int, default=3, help="untimed frames first")
-    p.add_argument("--rounds", type=int, default=3, help="visits to each level its frames are spread over")
-    p.add_argument("--k", type=int, default=2, help="supersampling of the mesh reference (k x k)")
+    p.add_argument("--frames", type=int_in(MIN_FRAMES, MAX_FRAMES), default=MIN_FRAMES,
+                   help=f"timed frames per cell (at least {MIN_FRAMES})")
+    p.add_argument("--warmup", type=WARMUP_ARG, default=3, help="untimed frames first")
+    p.add_argument("--rounds", type=int_in(1, MAX_ROUNDS), default=3,
+                   help="visits to each level its frames are spread over")
+    p.add_argument("--k", type=int_in(1, MAX_K), default=2,
+                   help=f"supersampling of the mesh reference (k x k, at most {MAX_K})")
     p.add_argument("--budget", type=float, default=0.05,
                    help="mean ꟻLIP budget: per size and scope, the cheapest measured (mode, level) "
                         "within it is picked in the summary, and the plots draw it (default 0.05)")
     return p
 
 
+# The mesh reference is drawn k times wider and taller: 8 makes a 640x480 image 5120x3840.
+MAX_K = 8
+
+
 def scene_command(argv: list[str]) -> int:
     from app.platforms.headless import create_context
 
     args = parser().parse_args(argv)
-    if args.frames < MIN_FRAMES or args.k < 1:
-        raise_usage(f"--frames must be at least {MIN_FRAMES} and --k at least 1")
     check_budget(args.budget)  # before any work: a NaN would otherwise end as a traceback
     require_optional()
     scene = load_bench_scene(args.scene)
@@ -111,12 +124,6 @@ def pick_lines(rows: list[dict], budget: float) -> list[str]:
             f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms, ꟻLIP {r['object_flip']:.4f}" if r
             else "no mode or level meets it"))
     return lines
-
-
-def raise_usage(message: str) -> None:
-    from app.errors import ShadelabError
-
-    raise ShadelabError(f"bench SCENE: {message}")
 
 
 def bench_size(ctx, scene: Scene, size: tuple[int, int], args: argparse.Namespace

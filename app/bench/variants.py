@@ -31,8 +31,8 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
-from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import csv_of, one_of, prepare_out
+from app.argparsing import ArgumentParser, int_in, size_arg
+from app.bench.command import FRAMES_ARG, WARMUP_ARG, csv_of, faces_arg, one_of, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces
 from app.bench.timing import FrameStats, FrameTimer, round_robin
@@ -44,6 +44,7 @@ from app.scene.contract import MODES, Scene
 from app.scene.parse import parse_scene
 
 FLOAT32_VERTEX = POSITION_BYTES + 12
+MAX_RANDOM_NORMALS = 10_000_000  # 240 MB of float64 directions and their encodings
 
 
 # ---------------------------------------------------------------- scenes
@@ -294,10 +295,10 @@ def normal_encodings(ctx: moderngl.Context, opt: Options) -> list[str]:
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = ArgumentParser(prog="shadelab bench variants", description=__doc__.splitlines()[0])
     p.add_argument("--size", type=size_arg, default=(1920, 1080), help="frame size WxH (1920x1080)")
-    p.add_argument("--faces", type=int, default=100_000, help="faces of the bench mesh (about)")
-    p.add_argument("--frames", type=int, default=21, help="timed frames per kind (median)")
-    p.add_argument("--warmup", type=int, default=2, help="untimed frames per kind first")
-    p.add_argument("--random-normals", type=int, default=1_000_000,
+    p.add_argument("--faces", type=faces_arg, default=100_000, help="faces of the bench mesh (about)")
+    p.add_argument("--frames", type=FRAMES_ARG, default=21, help="timed frames per kind (median)")
+    p.add_argument("--warmup", type=WARMUP_ARG, default=2, help="untimed frames per kind first")
+    p.add_argument("--random-normals", type=int_in(1, MAX_RANDOM_NORMALS), default=1_000_000,
                    help="random unit directions for the encodings' worst-case error")
     p.add_argument("--modes", type=csv_of(one_of(MODES)), default=MODES,
                    help="comma-separated modes to time")

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from app.argparsing import ArgumentParser, size_arg
+from app.bench.command import FRAMES_ARG, WARMUP_ARG
 from app.bench.timing import FrameStats, FrameTimer, round_robin, wall_ms
 from app.errors import ShadelabError
 from app.files import write_text_atomic
@@ -36,8 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="shadelab bench viewer", description=__doc__.splitlines()[0])
     p.add_argument("scene", nargs="?", help="scene TOML (default: the bundled scene)")
     p.add_argument("--size", type=size_arg, default=DEFAULT_SIZE, help="WxH (default 1280x720)")
-    p.add_argument("--frames", type=int, default=60, help="timed frames per mode (default 60)")
-    p.add_argument("--warmup", type=int, default=5, help="untimed frames per mode (default 5)")
+    p.add_argument("--frames", type=FRAMES_ARG, default=60, help="timed frames per mode (default 60)")
+    p.add_argument("--warmup", type=WARMUP_ARG, default=5, help="untimed frames per mode (default 5)")
     p.add_argument("--hud", action="store_true", help="draw the HUD too (adds its cost)")
     p.add_argument("--no-headless", dest="headless", action="store_false",
                    help="skip the headless comparison")

@@ -416,9 +416,9 @@ def test_a_peer_worker_gone_before_close_is_no_crash():
     from app.bench.peers import Peer
 
     peer = object.__new__(Peer)  # a worker that exited at once, as Ctrl-C leaves one
-    peer.info = {"error": "gone"}
+    peer.info, peer._pending = {"error": "gone"}, b""
     peer.proc = subprocess.Popen([sys.executable, "-c", "pass"], stdin=subprocess.PIPE,
-                                 stdout=subprocess.PIPE, text=True)
+                                 stdout=subprocess.PIPE)
     peer.proc.stdout.read()
     peer.proc.stdin.close()  # writing "quit" now fails
     peer.proc.poll = lambda: None  # as if not reaped yet

@@ -130,3 +130,55 @@ def test_bench_variants_names_a_section_or_mode_it_does_not_have(tmp_path):
     assert_error_line(r, "--only", "'lights' is not one of frames, compile, memory, normals")
     r = shadelab("bench", "variants", "--modes", "phong,toon", cwd=tmp_path, cpu_s=30)
     assert_error_line(r, "--modes", "'toon'")
+
+
+@pytest.mark.parametrize("bench, option, words", [
+    ([], ["--frames", "1000000000000"], ["--frames must be at least 30", "at most 10,000", "got 1000000000000"]),
+    ([], ["--faces", "1"], ["--faces 1", "8 to 16,769,024 faces"]),
+    ([], ["--faces", "80,-5"], ["--faces -5", "8 to 16,769,024 faces"]),
+    ([], ["--warmup", "100000"], ["--warmup must be in 0..1,000"]),
+    ([], ["--rounds", "0"], ["--rounds must be in 1..100"]),
+    (["variants"], ["--random-normals", "-5"], ["--random-normals", "1..10,000,000", "'-5'"]),
+    (["variants"], ["--frames", "0"], ["--frames", "1..10,000", "'0'"]),
+    (["variants"], ["--faces", "1"], ["--faces", "'1'", "8 to 16,769,024 faces"]),
+    (["peers"], ["--frames", "0"], ["--frames", "1..10,000", "'0'"]),
+    (["peers"], ["--faces", "-5"], ["--faces", "'-5'"]),
+    (["viewer"], ["--frames", "100000000"], ["--frames", "1..10,000"]),
+    (["scene", "cube.obj"], ["--k", "1000"], ["--k", "1..8"]),
+    (["scene", "cube.obj"], ["--rounds", "100000"], ["--rounds", "1..100"]),
+    (["auto"], ["--budgets", "0.05,-1"], ["--budgets", "(0, 1]", "'-1'"]),
+])
+def test_every_bench_option_has_bounds_checked_before_the_run(tmp_path, bench, option, words):
+    """An absurd count ran for days (`--frames 1e12`), a zero or negative one ended in a
+    traceback or ran something else (`--faces 1`): refused in one line, nothing run."""
+    (tmp_path / "cube.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    r = shadelab("bench", *bench, *option, "--out", "b", cwd=tmp_path, cpu_s=30)
+    assert_error_line(r, *words)
+    assert r.stdout == "" and not (tmp_path / "b").exists()
+
+
+def test_a_peer_that_never_answers_is_stopped_and_reported():
+    """A worker that says nothing (a broken install can hang in its import) is stopped at
+    its deadline and reported as the peer's result, never waited on forever."""
+    import subprocess
+    import sys
+
+    from app.bench.peers import Peer
+
+    peer = Peer.__new__(Peer)
+    peer.name, peer._pending = "stuck", b""
+    peer.proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    peer.info = peer._read(0.5)
+    assert peer.info == {"error": "no answer within 0.5 s (stopped)"}
+    assert peer.proc.poll() is not None  # killed, not left behind
+    assert peer.frame() != peer.frame()  # NaN: the failed peer is skipped, not waited on
+
+
+def test_peers_not_installed_are_reported_without_a_worker(tmp_path, monkeypatch):
+    import app.bench.peers as peers
+
+    monkeypatch.setattr(peers, "_OPTIONAL", {"shadelab-msaa4": "no_such_module_here"})
+    peer = peers.Peer("shadelab-msaa4", 2, (16, 12))
+    assert peer.proc is None and peer.info["error"].startswith("not installed (no_such_module_here)")
+    assert peer.close() == peer.info
