@@ -133,7 +133,8 @@ def test_bench_variants_names_a_section_or_mode_it_does_not_have(tmp_path):
 
 
 @pytest.mark.parametrize("bench, option, words", [
-    ([], ["--frames", "1000000000000"], ["--frames must be at least 30", "at most 10,000", "got 1000000000000"]),
+    ([], ["--frames", "1000000000000"],
+     ["--frames must be at least 30", "at most 10,000", "got 1000000000000"]),
     ([], ["--faces", "1"], ["--faces 1", "8 to 16,769,024 faces"]),
     ([], ["--faces", "80,-5"], ["--faces -5", "8 to 16,769,024 faces"]),
     ([], ["--warmup", "100000"], ["--warmup must be in 0..1,000"]),
