@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import moderngl
 
 # glcontext's EGL backend also dlopens libGL.so.1 (libgl1) for GL function pointers.
@@ -20,7 +22,13 @@ class EGLBackend:
 
     @classmethod
     def create(cls, require: int) -> EGLBackend:
-        """Create a core context of at least `require` (glcontext makes it current)."""
+        """Create a core context of at least `require` (glcontext makes it current).
+
+        Mesa's libEGL prints its warnings (`failed to create dri2 screen`, for a bad
+        GALLIUM_DRIVER) straight to stderr, lines beside our one-line error: unless the
+        user chose a level, it is asked for fatal errors only (read when libEGL loads).
+        """
+        os.environ.setdefault("EGL_LOG_LEVEL", "fatal")
         return cls(moderngl.create_standalone_context(require=require, backend="egl"))
 
     def make_current(self) -> None:

@@ -47,6 +47,7 @@ else's texture or buffer.
 
 from __future__ import annotations
 
+import os
 import threading
 
 import moderngl
@@ -221,13 +222,17 @@ def create_context(backend: str = "auto", require: int = GL_REQUIRE) -> Headless
 
 
 def _failure_message(names: tuple[str, ...], failures: list[str], require: int) -> str:
-    """One line: what failed and what to install."""
+    """One line: what failed and what to install (or to unset: a GALLIUM_DRIVER that names
+    no driver fails every backend)."""
     version = version_text(require)
+    driver = os.environ.get("GALLIUM_DRIVER")
+    unset = "" if driver is None or any("GALLIUM_DRIVER" in f for f in failures) else \
+        f"; GALLIUM_DRIVER={driver!r} is set: unset it to use llvmpipe"
     if len(names) == 1:
         kind = _BACKEND_TYPES[names[0]]
         reason = failures[0].removeprefix(f"{kind.label}: ")
         return (
-            f"{kind.label} backend: no OpenGL {version}+ core context ({reason}); "
+            f"{kind.label} backend: no OpenGL {version}+ core context ({reason}{unset}); "
             f"it needs a driver with OpenGL {version}+ ({kind.packages})"
         )
-    return f"no headless OpenGL {version}+ ({'; '.join(failures)}): {_INSTALL_HINT}"
+    return f"no headless OpenGL {version}+ ({'; '.join(failures)}{unset}): {_INSTALL_HINT}"

@@ -106,6 +106,19 @@ def _attribs(major: int, minor: int) -> ctypes.Array[ctypes.c_int]:
     return (ctypes.c_int * len(values))(*values)
 
 
+# OSMesa is software only: with GALLIUM_DRIVER naming anything else (a typo, a GPU
+# driver, zink without Vulkan) libOSMesa segfaults in OSMesaCreateContextAttribs.
+SOFTWARE_DRIVERS = ("llvmpipe", "softpipe")
+
+
+def check_gallium_driver() -> None:
+    """OSMesaError, before libOSMesa is touched, when GALLIUM_DRIVER names no software driver."""
+    driver = os.environ.get("GALLIUM_DRIVER")
+    if driver is not None and driver not in SOFTWARE_DRIVERS:
+        raise OSMesaError(f"GALLIUM_DRIVER={driver!r} is not one of the software drivers OSMesa "
+                          f"renders with ({', '.join(SOFTWARE_DRIVERS)}); unset it or name one")
+
+
 class OSMesaLoader:
     """One OSMesa context plus its backing buffer, in moderngl's loader protocol.
 
@@ -122,6 +135,7 @@ class OSMesaLoader:
     @classmethod
     def create(cls, require: int = 330) -> OSMesaLoader:
         """Create a core-profile context of at least `require` and make it current."""
+        check_gallium_driver()
         lib = _load(library_name())
         for major, minor in candidate_versions(require):
             handle = lib.OSMesaCreateContextAttribs(_attribs(major, minor), None)

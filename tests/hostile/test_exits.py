@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from tests.support.cli import shadelab
+from tests.support.cli import cli_env, shadelab
 from tests.support.hostile import SMALL, assert_one_line_error
 
 # Every test here runs the real command in a subprocess (about a second each): out of
@@ -39,3 +39,12 @@ def test_a_closed_stderr_still_exits_with_the_code(tmp_path):
     r = shadelab("render", *SMALL, "--out", "missing/x.png", cwd=tmp_path,
                  preexec_fn=lambda: os.close(2))
     assert r.returncode == 2 and r.stdout == ""
+
+
+@pytest.mark.parametrize("backend", ["auto", "osmesa", "egl"])
+def test_a_gallium_driver_that_names_no_driver_is_one_line_not_a_crash(tmp_path, backend):
+    """libOSMesa segfaulted on GALLIUM_DRIVER=bogus, and libEGL printed its own warnings."""
+    r = shadelab("render", *SMALL, "--backend", backend, cwd=tmp_path,
+                 env=cli_env(GALLIUM_DRIVER="bogus"))
+    assert_one_line_error(r, "GALLIUM_DRIVER='bogus'")
+    assert list(tmp_path.iterdir()) == []
