@@ -5,7 +5,6 @@ and `scene_toml` writes the same scene as a TOML file that loads back to it
 exactly (floats are written as their shortest round-trip repr).
 """
 
-import json
 import os
 from pathlib import Path
 
@@ -124,15 +123,16 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         if up != "y":
             raise ShadelabError("init: --up needs a mesh file")
         return read_input(default_scene_path(), SCENE_LIMIT, "scene file").decode()
-    scene = mesh_scene(mesh, up)
     ref = os.path.relpath(Path(mesh).absolute(), Path(out).absolute().parent)
     if ref.startswith(".."):  # not beside or below the scene: a path that survives moving it
         ref = str(Path(mesh).absolute())
+    mesh_key = toml_string(ref, "the mesh's path")  # before the work: a name TOML cannot hold
+    scene = mesh_scene(mesh, up)
     cam, r, obj, m = scene.camera, scene.render, scene.objects[0], scene.objects[0].material
     key, fill = scene.lights
-    return "\n".join([
-        f"# A scene for {Path(mesh).name}, written by `shadelab init`: edit it, then",
-        f"# `shadelab render {out.name}` or `shadelab view {out.name}`. Every key but",
+    text = "\n".join([
+        f"# A scene for {_comment(Path(mesh).name)}, written by `shadelab init`: edit it, then",
+        f"# `shadelab render {_comment(out.name)}` or `shadelab view {_comment(out.name)}`. Every key but",
         "# [[object]] mesh is optional (docs/scene-format.md lists them all).",
         "",
         "# Framed from the front (+z) and a little above, at the distance where the mesh's",
@@ -159,7 +159,7 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         *_light_lines(fill),
         "",
         "[[object]]",
-        f"mesh = {json.dumps(ref)}",
+        f"mesh = {mesh_key}",
         f'up = "{obj.up}"  # the file\'s up axis: {", ".join(UP_AXES)}',
         f'normals = "{obj.normals}"  # auto: the file\'s vertex normals if it has them, else computed',
         f"crease_angle = {obj.crease_angle!r}  # computed normals keep edges sharper than this",
@@ -170,6 +170,42 @@ def scene_toml(mesh: Path | None, out: Path, up: str = "y") -> str:
         f"shininess = {m.shininess!r}",
         "",
     ])
+    _check_round_trip(text, ref)
+    return text
+
+
+def toml_string(text: str, what: str) -> str:
+    """`text` as a TOML basic string: quotes, backslashes and control characters escaped.
+    A name that is not UTF-8 (undecodable bytes arrive as lone surrogates) has no TOML
+    spelling at all: a one-line error, not a scene file that does not parse."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ShadelabError(f"{what} {text.encode('utf-8', 'backslashreplace').decode()!s} is not "
+                            f"valid UTF-8 (at character {exc.start}), which a TOML scene cannot name; "
+                            "rename the file") from None
+    escaped = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n",
+               "\f": "\\f", "\r": "\\r"}
+    return '"' + "".join(escaped.get(c) or (f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F
+                                              else c) for c in text) + '"'
+
+
+def _comment(text: str) -> str:
+    """`text` safe inside a TOML comment (one line, no control characters)."""
+    return "".join(c if c.isprintable() else "?" for c in text)
+
+
+def _check_round_trip(text: str, ref: str) -> None:
+    """The scene file parses, and names the mesh it was written for (belt and braces)."""
+    import tomllib
+
+    try:
+        mesh = tomllib.loads(text)["object"][0]["mesh"]
+    except (tomllib.TOMLDecodeError, KeyError, IndexError) as exc:
+        raise ShadelabError(f"init: the scene for {_comment(ref)} would not be valid TOML "
+                            f"({exc})") from None
+    if mesh != ref:
+        raise ShadelabError(f"init: the scene would name {_comment(mesh)}, not {_comment(ref)}")
 
 
 def _light_lines(light: Light) -> list[str]:

@@ -137,3 +137,29 @@ def test_an_output_name_that_is_not_utf8_is_written_and_named_byte_for_byte(tmp_
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert r.stdout == name + "\n"
     assert os.listdir(os.fsencode(tmp_path)) == [b"\xffout.png"]
+
+
+# ------------------------------------------------------------------ init
+
+TRIANGLE_OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+
+@pytest.mark.parametrize("name", ['we"ird.obj', "new\nline.obj", "back\\slash\t\x01.obj"])
+def test_init_of_a_mesh_with_quotes_or_newlines_writes_valid_toml(tmp_path, name):
+    import tomllib
+
+    (tmp_path / name).write_text(TRIANGLE_OBJ)
+    r = shadelab("init", name, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    scene = tomllib.loads((tmp_path / "scene.toml").read_text())
+    assert scene["object"][0]["mesh"] == name
+    r = shadelab("render", "scene.toml", *SMALL, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+
+
+def test_init_of_a_mesh_whose_name_is_not_utf8_is_one_line(tmp_path):
+    name = os.fsdecode(b"\xffmesh.obj")
+    (tmp_path / name).write_text(TRIANGLE_OBJ)
+    r = shadelab("init", name, cwd=tmp_path, encoding="utf-8", errors="surrogateescape")
+    assert_one_line_error(r, "not valid UTF-8", "rename the file")
+    assert names(tmp_path) == [name]
