@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import tempfile
 import time
@@ -18,7 +17,7 @@ from app.bench.recommend import recommend
 from app.bench.report import CsvLog, faces_label, summary_markdown, write_json
 from app.bench.run import Run, cell_costs, output_paths, plan_dict, run_matrix
 from app.errors import ShadelabError
-from app.files import check_regular, describe_os_error, write_text_atomic
+from app.files import check_replaceable, describe_os_error, write_text_atomic
 from app.geometry.shapes import shape_params
 from app.platforms.headless import BACKENDS
 from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
@@ -198,23 +197,18 @@ def require_optional() -> None:
 
 def prepare_out(out: Path, paths: list[Path], force: bool) -> None:
     """Create the folder and check it takes files; refuse to replace a previous run's files
-    unless --force, and then only regular files, which go now: no stale half of the old run
-    may sit beside the new one."""
-    taken = [p for p in paths if os.path.lexists(p)]
-    if taken and not force:
-        raise ShadelabError(f"{taken[0]}: already exists (use --force to replace the bench files in {out})")
+    unless --force (files.check_replaceable: and then only regular files), which go now:
+    no stale half of the old run may sit beside the new one."""
+    check_replaceable(paths, force, exists=f"already exists (use --force to replace the bench "
+                                           f"files in {out})")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for path in taken:
-            check_regular(path)
         with tempfile.TemporaryFile(dir=out):  # a read-only folder fails here, not after the run
             pass
-        for path in taken:
-            path.unlink()
+        for path in paths:
+            path.unlink(missing_ok=True)
     except OSError as exc:
         raise ShadelabError(f"{out}: cannot write the output folder: {describe_os_error(exc)}") from None
-    except ShadelabError as exc:
-        raise ShadelabError(f"{exc}; refusing to replace it") from None
 
 
 def matrix_command(argv: list[str]) -> int:
