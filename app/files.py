@@ -135,30 +135,63 @@ def _kind(mode: int) -> str:
 # ------------------------------------------------------------------ signals
 
 
+_held_depth = 0              # open signals_held blocks (any thread)
+_pending_signals: list[int] = []  # what arrived meanwhile, delivered when the last ends
+
+
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP (this thread) until the block ends; a pending one is
+    """Hold SIGINT, SIGTERM and SIGHUP until the block ends; one that arrived meanwhile is
     delivered then. Around steps that must not be cut in two (create and record a file,
-    rename a group into place)."""
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, _EXIT_SIGNALS)
+    rename a group into place).
+
+    Masking the thread alone is not enough: a signal delivered to another thread (a
+    driver's or BLAS's, which do not block it) still runs its Python handler in the main
+    thread at the next bytecode. So the handlers (`install_signal_exit`) also defer while
+    a block is open."""
+    global _held_depth
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _EXIT_SIGNALS)
+    _held_depth += 1
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        _held_depth -= 1
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if _held_depth == 0 and _pending_signals:
+            _deliver(_pending_signals[0])
 
 
 def install_signal_exit() -> None:
     """On SIGTERM or SIGHUP, remove what unfinished output groups made and exit at once
     with 128 + the signal (no exception: see the module's docstring). Ctrl-C stays
-    KeyboardInterrupt (the benchmarks keep the cells done); groups clean up on it too."""
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+    KeyboardInterrupt (the benchmarks keep the cells done); groups clean up on it too.
+    Both wait for an open `signals_held` block to end."""
+    handlers = {signal.SIGTERM: _terminate, signal.SIGHUP: _terminate, signal.SIGINT: _interrupt}
+    for sig, handler in handlers.items():
+        if sig == signal.SIGINT and signal.getsignal(sig) is not signal.default_int_handler:
+            continue  # SIGINT ignored (a background job) or handled by the caller: leave it
         with contextlib.suppress(ValueError, OSError):  # not the main thread
-            signal.signal(sig, _terminate)
+            signal.signal(sig, handler)
 
 
 def _terminate(signum: int, _frame: object) -> None:
+    if _held_depth:
+        _pending_signals.append(signum)
+        return
     _discard_live_groups()
     os._exit(128 + signum)
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    if _held_depth:
+        _pending_signals.append(signum)
+        return
+    raise KeyboardInterrupt
+
+
+def _deliver(signum: int) -> None:
+    _pending_signals.clear()
+    (_interrupt if signum == signal.SIGINT else _terminate)(signum, None)
 
 
 # ------------------------------------------------------------------ output groups

@@ -152,6 +152,28 @@ def test_sigterm_is_not_swallowed_by_code_that_catches_baseexception(tmp_path):
     assert r.returncode == 128 + signal.SIGTERM and "carried on" not in r.stdout
 
 
+HELD_ACROSS_THREADS = """
+import signal, sys, threading, time
+from app.files import install_signal_exit, signals_held
+install_signal_exit()
+other = threading.Thread(target=time.sleep, args=(30,), daemon=True)
+other.start()  # before the block: it does not inherit the block's mask
+with signals_held():
+    signal.pthread_kill(other.ident, getattr(signal, sys.argv[1]))
+    time.sleep(0.5)  # the main thread runs Python handlers here, whoever got the signal
+    print("held", flush=True)
+print("after the block", flush=True)
+"""
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", -signal.SIGINT)])  # KeyboardInterrupt
+def test_a_signal_another_thread_receives_still_waits_for_the_held_block(tmp_path, sig, code):
+    """The signal tests once raced: a SIGTERM delivered to a driver's thread ran its handler
+    between the temporary file's creation and its recording, and the file stayed."""
+    r = python(HELD_ACROSS_THREADS, sig, cwd=tmp_path)
+    assert r.stdout == "held\n" and r.returncode == code, (r.stdout, r.stderr)
+
+
 @pytest.mark.slow
 def test_sigterm_during_an_auto_render_exits_and_leaves_nothing(tmp_path):
     proc = start("render", "--size", "64x48", "--mode", "auto", cwd=tmp_path)
