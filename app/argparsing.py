@@ -8,6 +8,7 @@ import argparse
 import contextlib
 import os
 import sys
+from collections.abc import Callable
 
 from app.errors import one_line
 from app.scene.contract import MAX_SIZE
@@ -68,7 +69,7 @@ def memory_arg(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def int_in(lo: int, hi: int):
+def int_in(lo: int, hi: int) -> Callable[[str], int]:
     """argparse type: an integer in lo..hi, the error naming what was typed."""
     def parse(text: str) -> int:
         try:

@@ -7,13 +7,19 @@ import argparse
 import contextlib
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from app import __version__
 from app.argparsing import ArgumentParser, memory_arg, size_arg
 from app.errors import SceneError, ShadelabError, one_line, print_notes, print_warnings
 from app.files import describe_os_error, install_signal_exit
 from app.scene.contract import MODES, UP_AXES
+
+if TYPE_CHECKING:
+    from app.files import OutputGroup
+    from app.render.renderer import Renderer
 
 EXIT_USAGE = 2
 SCENE_HELP = ("scene TOML, or a mesh file (OBJ, PLY, STL, OFF, glTF/GLB) in a default scene "
@@ -133,13 +139,14 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _dumper(group, folder: Path | None, dumped: list[Path]):
+def _dumper(group: OutputGroup, folder: Path | None,
+            dumped: list[Path]) -> Callable[[Renderer], None] | None:
     """With --dump-shaders, what puts each program's GLSL into the output group, once the
     modes are drawn (the names come from the programs used)."""
     if folder is None:
         return None
 
-    def dump(renderer) -> None:
+    def dump(renderer: Renderer) -> None:
         for path, text in renderer.programs.dump_files(folder).items():
             group.add(path)
             group.write_bytes(path, text.encode("utf-8"))

@@ -17,10 +17,16 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from app.errors import ShadelabError
 from app.files import MESH_LIMIT, MIB, read_input
 from app.scene.contract import Scene, SceneObject
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from app.geometry.mesh_check import GltfCounts
 
 GIB = 1 << 30
 # CPU float64 copies while building + the GPU buffer, per vertex and per face.
@@ -95,7 +101,7 @@ def object_bytes(obj: SceneObject) -> int:
     return vertices * VERTEX_BYTES + faces * per_face + data
 
 
-def _file_faces(path) -> int:
+def _file_faces(path: Path) -> int:
     """The most faces a mesh file of this size can hold (each format's smallest face)."""
     try:
         size = os.stat(path).st_size
@@ -106,7 +112,7 @@ def _file_faces(path) -> int:
     return size // MESH_FILE_BYTES_PER_FACE.get(path.suffix.lower(), MIN_BYTES_PER_FACE) + 1
 
 
-def _gltf(path):
+def _gltf(path: Path) -> GltfCounts | None:
     """The glTF's counts from its scene graph, or None where it cannot be read (the loader
     then says why)."""
     from app.geometry.mesh_check import StructureError, gltf_counts
