@@ -3,6 +3,8 @@
 User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 """
 
+from __future__ import annotations
+
 import argparse
 import contextlib
 import os
