@@ -6,10 +6,11 @@ after the check still cannot hang the reader.
 
 Outputs: every command's files are one group (`claim_outputs`): an image and its
 sidecar, a strip's per-mode files, a folder of gallery files. Every target is
-checked and claimed before any work (an empty placeholder created O_EXCL, so two
-processes never pick the same default name), content goes to temporary files
-beside the targets, and `commit` renames them all into place with the exit
-signals held. Any failure, Ctrl-C, SIGTERM or SIGHUP before that leaves nothing
+checked before any work, and default names are claimed then too (an empty
+placeholder created O_EXCL, so two processes never pick the same `-N`); content
+goes to temporary files beside the targets, and `commit` puts them all in place
+with the exit signals held (a free explicit name is hard-linked, so it is never
+clobbered nor seen half made). Any failure, Ctrl-C, SIGTERM or SIGHUP before that leaves nothing
 new: temporaries, placeholders and folders the group made are removed. A file the
 user had is replaced only with `overwrite`, and never when it is not a regular
 file (a folder, a FIFO, `/dev/null`).
@@ -202,6 +203,9 @@ class _Target:
     path: Path
     placeholder: tuple[int, int] | None = None  # (dev, inode) of the empty file we created
     temp: str | None = None                     # the content, beside the target
+    # an explicit name that was free: hard-linked into place at commit, so it is never
+    # clobbered and never seen half made (a reader, the LOD cache, may be waiting for it)
+    fresh: bool = False
 
 
 _LIVE: list[OutputGroup] = []  # unfinished groups, for the signal handler and atexit
@@ -254,11 +258,8 @@ class OutputGroup:
             return path
         st = _replaceable(path, self.overwrite, self.exists)
         self._check_folder(path.parent, path)
-        if st is None:
-            self._placeholder(path)
-        else:  # replaced at commit: the folder must take the new file
-            self._probe(path.parent, path)
-            self._targets[path] = _Target(path)
+        self._probe(path.parent, path)  # the folder must take the new file: fail now
+        self._targets[path] = _Target(path, fresh=st is None)
         return path
 
     def folder(self, folder: str | Path) -> Path:
@@ -403,6 +404,8 @@ class OutputGroup:
                 if st is None or (st.st_dev, st.st_ino) != t.placeholder:
                     raise ShadelabError(f"{t.path}: taken by another program meanwhile; "
                                         "nothing written")
+            elif t.fresh and st is not None:  # created by someone else while we worked
+                raise ShadelabError(f"{t.path}: {self.exists}")
             elif st is not None and not stat.S_ISREG(st.st_mode):
                 raise ShadelabError(f"{t.path}: exists and is not a regular file "
                                     f"({_kind(st.st_mode)}); refusing to replace it")
@@ -410,23 +413,25 @@ class OutputGroup:
     def _rename_all(self) -> None:
         """os.replace each temporary onto its target; on an error, undo those done."""
         backups = {t.path: _backup(t.path) for t in self._targets.values()
-                   if t.placeholder is None and os.path.lexists(t.path)}
+                   if t.placeholder is None and not t.fresh and os.path.lexists(t.path)}
         done: list[_Target] = []
         try:
             for t in self._targets.values():
-                os.replace(t.temp, t.path)
+                _put_in_place(t)
                 done.append(t)
         except OSError as exc:
             failed = next(t for t in self._targets.values() if t not in done)
             for t in reversed(done):
                 _undo_rename(t, backups.pop(t.path, ""))
+            if isinstance(exc, FileExistsError):
+                raise ShadelabError(f"{failed.path}: {self.exists}") from None
             raise ShadelabError(f"{failed.path}: cannot write: {describe_os_error(exc)}") from None
         finally:
             for backup in backups.values():
                 if backup:
                     Path(backup).unlink(missing_ok=True)
         for t in done:
-            t.placeholder, t.temp = None, None
+            t.placeholder, t.temp, t.fresh = None, None, False
 
     def discard(self) -> None:
         """Remove every temporary, placeholder and new folder of the group; idempotent."""
@@ -521,14 +526,30 @@ def _backup(path: Path) -> str:
     return tmp
 
 
+def _put_in_place(t: _Target) -> None:
+    """The temporary onto its target: renamed over our placeholder or (overwrite) the
+    user's file; hard-linked to a fresh name, which fails if the name was taken meanwhile."""
+    if not t.fresh:
+        os.replace(t.temp, t.path)
+        return
+    try:
+        os.link(t.temp, t.path)
+    except OSError as exc:  # a file system without hard links: rename, if still free
+        if isinstance(exc, FileExistsError) or os.path.lexists(t.path):
+            raise FileExistsError(errno.EEXIST, "exists") from None
+        os.replace(t.temp, t.path)
+        return
+    os.unlink(t.temp)
+
+
 def _undo_rename(t: _Target, backup: str) -> None:
     """A renamed target of a failed commit: the user's file back from its hard-linked copy,
     or a new file removed (a replaced file without a copy keeps the new content: --force)."""
     if backup:
         os.replace(backup, t.path)
-    elif t.placeholder is not None:
+    elif t.placeholder is not None or t.fresh:
         Path(t.path).unlink(missing_ok=True)
-    t.placeholder, t.temp = None, None
+    t.placeholder, t.temp, t.fresh = None, None, False
 
 
 def _remove_placeholder(path: Path, ident: tuple[int, int]) -> None:

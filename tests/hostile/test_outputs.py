@@ -105,6 +105,19 @@ def test_default_names_are_claimed_before_the_work(tmp_path):
     assert names(tmp_path) == sorted(f"default-{m}-1.png" for m in MODES)
 
 
+def test_an_explicit_name_appears_only_complete(tmp_path):
+    """While it is written, an explicit --out does not exist (a reader waiting for it, as the
+    LOD cache's, never sees it empty or half made); a default name is a placeholder then."""
+    proc = start("render", *SMALL, "--out", "x.png", cwd=tmp_path, env=paused(1))
+    try:
+        wait_until(proc, lambda: leftovers(tmp_path) != [])
+        assert not (tmp_path / "x.png").exists()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        finish(proc)
+    assert names(tmp_path) == []
+
+
 @pytest.mark.parametrize("count", [2, 3])
 def test_concurrent_auto_renders_with_default_names_each_get_their_own_pair(tmp_path, count):
     procs = [start("render", "--size", "16x12", "--mode", "auto", cwd=tmp_path) for _ in range(count)]
