@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from app.adaptive.decimate import cache_dir
-from app.files import write_atomic
+from app.outputs import write_atomic
 from app.render.culling import cull_side, near_plane
 from app.render.renderer import Renderer
 from app.scene.contract import MODES, Camera

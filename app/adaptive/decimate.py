@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from app.errors import MeshError, ShadelabError
-from app.files import MESH_LIMIT, read_input, write_atomic
+from app.files import MESH_LIMIT, read_input
 from app.geometry.mesh import usable_faces
 from app.geometry.mesh_io import load_mesh_file
 from app.geometry.normals import weld
+from app.outputs import write_atomic
 
 CACHE_ENV = "SHADELAB_CACHE"
 

@@ -6,7 +6,7 @@ path), the image size, the budgets, the cost model's coefficients, the GL render
 and version strings, the shaders' sources, the package version and this module's
 FORMAT. An entry is a JSON file `decisions/<key>.json` in the cache folder
 ($SHADELAB_CACHE, else $XDG_CACHE_HOME/shadelab, else ~/.cache/shadelab), written
-atomically (app/files.py): concurrent writers of one key each write a whole file,
+atomically (app/outputs.py): concurrent writers of one key each write a whole file,
 and the last rename wins. An entry that does not read back as a decision of its key
 (truncated, edited, another format, not a file) is a miss, and the fresh decision
 replaces it. The folder holds at most MAX_ENTRIES entries: the least recently used go.
@@ -27,7 +27,7 @@ from app import __version__
 from app.adaptive.decimate import cache_dir, content_hash
 from app.adaptive.decision import Decision
 from app.errors import ShadelabError
-from app.files import write_atomic
+from app.outputs import write_atomic
 from app.resources import shader_dir
 from app.scene.contract import Scene
 

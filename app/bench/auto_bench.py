@@ -17,7 +17,9 @@ spread over frames (app/bench/auto_spread.py). app/bench/auto_report.py writes i
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import shutil
 import tempfile
 import time
@@ -41,7 +43,7 @@ from app.bench.auto_scenes import DEFAULT, QUICK, auto_scene, auto_scenes, scene
 from app.bench.auto_spread import viewer_spreads
 from app.bench.command import common_options, csv_of, prepare_out, require_optional
 from app.bench.machine import machine_info
-from app.files import write_atomic
+from app.outputs import write_atomic
 from app.resources import bundled_meshes, default_scene_path
 from app.scene.contract import MODES, Scene
 
@@ -55,13 +57,24 @@ HEAD_ROUNDS = 5
 ORBIT = 10.0  # degrees
 
 
+def _budget(text: str) -> float:
+    """argparse item type: a mean ꟻLIP in (0, 1], as --budget takes."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise argparse.ArgumentTypeError(f"a budget is a mean ꟻLIP in (0, 1], got {text!r}")
+    return value
+
+
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="shadelab bench auto", description="--mode auto against "
                        "always-Phong-full-detail and the exhaustive optimum.")
     p.add_argument("--quick", action="store_true", help="a smoke run: few scenes, small images")
     common_options(p, "out/bench-auto")
     p.add_argument("--sizes", type=csv_of(size_arg), help="e.g. 320x240")
-    p.add_argument("--budgets", type=csv_of(float), help=f"ꟻLIP budgets (default {BUDGETS})")
+    p.add_argument("--budgets", type=csv_of(_budget), help=f"ꟻLIP budgets (default {BUDGETS})")
     p.add_argument("--spread-size", type=size_arg, help="the viewer's window for the spreading of "
                    "a decision over frames (default 640x480; --quick 320x240)")
     p.add_argument("--no-calibrate", action="store_true",

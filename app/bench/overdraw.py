@@ -22,7 +22,7 @@ from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import common_options, csv_of, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene
-from app.files import write_atomic
+from app.outputs import write_atomic
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest, RenderOptions
 from app.resources import bundled_meshes

@@ -79,7 +79,8 @@ def peers_markdown(rows: list[dict], machine: dict) -> str:
              "[p25–p75].", "", "| size | faces | renderer | anti-aliasing | ms median [p25–p75] |",
              "|---|---:|---|---|---:|"]
     for r in rows:
-        time_text = r.get("error") or f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
+        time_text = r.get("error") or (f"{r['ms_median']:.1f} [{r['ms_p25']:.1f}–{r['ms_p75']:.1f}]"
+                                       if "ms_median" in r else "no frame timed")
         lines.append(f"| {r['size']} | {faces_label(r['faces'])} | {r.get('renderer', r['peer'])} "
                      f"| {r.get('aa', '–')} | {time_text} |")
     cells = list(dict.fromkeys((r["size"], r["faces"]) for r in rows))

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from app.bench.report import faces_label
-from app.files import write_atomic
+from app.outputs import write_atomic
 
 _COLOURS = {"flat": "#1f77b4", "gouraud": "#2ca02c", "phong": "#d62728"}
 

@@ -15,7 +15,8 @@ from typing import TextIO
 
 from app.bench.machine import machine_lines
 from app.errors import ShadelabError
-from app.files import describe_os_error, write_text_atomic
+from app.files import describe_os_error
+from app.outputs import write_text_atomic
 
 # The machine, in every row (`machine.cell_columns`): the same in all rows of a run.
 MACHINE_FIELDS = ("gl_renderer", "gl_version", "cpu", "versions")

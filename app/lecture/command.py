@@ -2,7 +2,10 @@
 `shadelab export SCENE --html OUT`: one scene's live view and its numbers per mode.
 
 Nothing is replaced without `force`: the names a run would write are checked
-before any drawing, and every file is written atomically (app/files.py).
+before any drawing, and the gallery is one output group
+(app.outputs.claim_outputs): every file is committed together at the end, so a
+failure or a signal leaves the complete gallery or nothing new (not a partial
+one that would block the rerun). An export is one file, written atomically.
 """
 
 import datetime
@@ -12,7 +15,6 @@ import time
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.files import write_atomic
 from app.lecture.gallery import Gallery, image_error
 from app.lecture.live import (
     LiveSpec,
@@ -27,6 +29,8 @@ from app.lecture.live import (
 from app.lecture.machine import machine
 from app.lecture.page import PageFigure, export_html, page_html
 from app.lecture.registry import FIGURES, Figure
+from app.output_steps import check_replaceable
+from app.outputs import OutputGroup, claim_outputs, write_atomic
 from app.platforms.headless import create_context
 from app.render.request import COVERAGE, DrawRequest
 from app.scene.parse import load_scene
@@ -44,24 +48,22 @@ def _clashes(out: Path, figures: list[Figure]) -> list[str]:
     return found
 
 
-def _prepare(out: Path, figures: list[Figure], force: bool) -> None:
+def _claim(out: Path, figures: list[Figure], force: bool) -> OutputGroup:
+    """The gallery's output group: DIR (made if missing), its index and numbers; the
+    figures' PNGs, named once drawn, join it as they are (`_draw_one`)."""
     if out.exists() and not out.is_dir():
         raise ShadelabError(f"{out}: exists and is not a folder")
-    clash = _clashes(out, figures) if out.exists() else []
-    if clash and not force:
-        raise ShadelabError(f"{clash[0]}: already exists (use --force to overwrite)")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ShadelabError(f"{out}: cannot create folder: {exc.strerror}") from None
+    check_replaceable(_clashes(out, figures) if out.exists() else [], force)
+    return claim_outputs([out / INDEX, out / NUMBERS], overwrite=force, folders=[out])
 
 
-def _draw_one(g: Gallery, f: Figure, out: Path, force: bool) -> PageFigure:
+def _draw_one(g: Gallery, f: Figure, out: Path, group: OutputGroup) -> PageFigure:
     result = f.draw(g, load_scene(f.scene_path()))
     files, images = [], []
     for panel in result.panels:
         name, png = f"{f.stem}-{panel.name}.png", png_bytes(panel.image)
-        write_atomic(out / name, lambda file, data=png: file.write(data), overwrite=force)
+        group.add(out / name)
+        group.write(out / name, lambda file, data=png: file.write(data))
         files.append(name)
         images.append(data_uri(png))  # the page embeds the very bytes written beside it
     def reference(r, scene, size) -> ReferenceImage:  # the figure's own ray casts, where it has one
@@ -81,7 +83,24 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
     figures = figures or FIGURES
     size = tuple(size or DEFAULT_SIZE)
     out = Path(out)
-    _prepare(out, figures, force)
+    with _claim(out, figures, force) as group:
+        drawn, facts, run = _draw_all(out, figures, size, backend, group)
+        numbers = {"machine": facts, "run": run,
+                   "figures": {str(p.number): {"title": p.title, "slide": p.slide,
+                                               "reference": p.result.reference,
+                                               "measures": p.result.measures,
+                                               "caption": p.result.caption,
+                                               "numbers": p.result.numbers,
+                                               "values": p.result.values,
+                                               "files": p.files} for p in drawn}}
+        group.write_bytes(out / NUMBERS, json.dumps(numbers, indent=2, default=float).encode())
+        group.write_bytes(out / INDEX, page_html(drawn, facts, run).encode())
+    return out / INDEX
+
+
+def _draw_all(out: Path, figures: list[Figure], size: tuple[int, int], backend: str,
+              group: OutputGroup) -> tuple[list[PageFigure], dict, dict]:
+    """Every figure drawn into `group`, with the machine's facts and the run's."""
     start = time.perf_counter()
     drawn: list[PageFigure] = []
     with create_context(backend) as headless:
@@ -91,23 +110,14 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
             for k, f in enumerate(figures, start=1):
                 t0 = time.perf_counter()
                 print(f"figure {k} of {len(figures)}: {f.number}. {f.title}", end="", flush=True)
-                drawn.append(_draw_one(g, f, out, force))
+                drawn.append(_draw_one(g, f, out, group))
                 print(f" ({time.perf_counter() - t0:.1f} s)", flush=True)
         finally:
             g.release()
     seconds = time.perf_counter() - start
     run = {"panel size": f"{size[0]}x{size[1]}", "date": datetime.date.today().isoformat(),
            "run time": f"{seconds:.1f} s for {len(drawn)} figures"}
-    numbers = {"machine": facts, "run": run,
-               "figures": {str(p.number): {"title": p.title, "slide": p.slide,
-                                           "reference": p.result.reference,
-                                           "measures": p.result.measures, "caption": p.result.caption,
-                                           "numbers": p.result.numbers, "values": p.result.values,
-                                           "files": p.files} for p in drawn}}
-    write_atomic(out / NUMBERS, lambda f: f.write(json.dumps(numbers, indent=2, default=float).encode()),
-                 overwrite=force)
-    return write_atomic(out / INDEX, lambda f: f.write(page_html(drawn, facts, run).encode()),
-                        overwrite=force)
+    return drawn, facts, run
 
 
 def _export_numbers(g: Gallery, scene, size: tuple[int, int]) -> list[tuple[str, str]]:
@@ -135,8 +145,7 @@ def run_export(scene_path: Path, out: Path, size: tuple[int, int] | None = None,
     from app.scene.parse import load_scene_or_mesh
 
     out = Path(out)
-    if (out.exists() or out.is_symlink()) and not force:
-        raise ShadelabError(f"{out}: already exists (use --force to overwrite)")
+    check_replaceable([out], force)
     scene = load_scene_or_mesh(Path(scene_path), up, size)
     size = tuple(size or scene.render.size)
     with create_context(backend) as headless:

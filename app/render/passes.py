@@ -63,8 +63,16 @@ class Passes:
 
     def __init__(self, ctx: moderngl.Context, programs: ProgramCache) -> None:
         self.ctx, self.programs = ctx, programs
-        self._query = ctx.query(samples=True)
+        # made on the first counted draw: moderngl cannot release a query, and the API
+        # makes a renderer per call (~100 B leaked a call when every one made one)
+        self._made: moderngl.Query | None = None
         self._overdraw: dict[int, _Overdraw] = {}  # by id(GpuMesh)
+
+    @property
+    def _query(self) -> moderngl.Query:
+        if self._made is None:
+            self._made = self.ctx.query(samples=True)
+        return self._made
 
     def plan(self, objects: list[ObjectDraw], frame: Frame, cull: bool, prepass: str,
              part: tuple[int, int]) -> list[ObjectDraw]:

@@ -128,6 +128,15 @@ def eye_scale(camera: Camera) -> float:
     return float(2.0 ** -round(np.log2(distance)))
 
 
+def _radius(d: np.ndarray) -> float:
+    """The largest |row| of `d`, scaled by a power of two first like `_norm`."""
+    peak = float(np.abs(d).max()) if d.size else 0.0
+    if not (peak > 0 and np.isfinite(peak)):
+        return peak
+    e = int(np.frexp(peak)[1])
+    return float(np.ldexp(np.linalg.norm(np.ldexp(d, -e), axis=1).max(), e))
+
+
 def _norm(v: np.ndarray) -> float:
     """|v| without overflow or underflow in the squares (scaled by a power of two first)."""
     peak = float(np.abs(v).max())
@@ -196,7 +205,7 @@ def framing_camera(points: np.ndarray, aspect: float, extent: np.ndarray | None 
     p = np.asarray(points, dtype=np.float64)
     p = p[np.isfinite(p).all(axis=1)]
     centre = (p.min(axis=0) + p.max(axis=0)) / 2
-    radius = float(np.linalg.norm(p - centre, axis=1).max())
+    radius = _radius(p - centre)  # scaled: a 1e-300 object must not square to 0
     if not radius > 0:  # a point (every axis scaled by 0): any distance the eye can stand off by
         radius = max(1e-6, 1e-12 * float(np.abs(centre).max()))
     right = _unit(np.cross(-VIEW_DIRECTION, camera.up))

@@ -25,6 +25,7 @@ from app.scene.contract import (
     MAX_INTENSITY,
     MAX_LIGHTS,
     MAX_SIZE,
+    MIN_FOV_Y,
     MODES,
     UP_AXES,
     Camera,
@@ -37,12 +38,13 @@ from app.scene.contract import (
 
 
 def load_scene_or_mesh(path: str | Path, up: str | None = None,
-                       size: tuple[int, int] | None = None) -> Scene:
+                       size: tuple[int, int] | None = None, max_memory: int | None = None) -> Scene:
     """A scene TOML, or a mesh file (any other suffix) in its default scene (app/scene/from_mesh.py).
 
     `up` (one of UP_AXES; None: the format's convention) and `size` shape a mesh's
     default scene; a scene file sets them itself (`[[object]] up`, `[render] size`), so
-    `up` is refused for one.
+    `up` is refused for one. A mesh is loaded to be framed, after its memory estimate is
+    checked against `max_memory`.
     """
     path = Path(path)
     if path.suffix.lower() != ".toml":
@@ -56,7 +58,7 @@ def load_scene_or_mesh(path: str | Path, up: str | None = None,
         if path.suffix.lower() not in SUPPORTED_SUFFIXES:
             raise SceneError(str(path), None, f"neither a scene (.toml) nor a mesh file "
                              f"({', '.join(SUPPORTED_SUFFIXES)})")
-        return mesh_scene(path, up, size)
+        return mesh_scene(path, up, size, max_memory)
     if up is not None:
         raise SceneError(str(path), None, "--up applies to a mesh file; a scene sets `up` "
                          "in each [[object]]")
@@ -111,6 +113,9 @@ def _camera(r: "_Reader", t: Any) -> Camera:
     )
     if cam.far <= cam.near:
         raise SceneError(r.source, "camera.far", f"must be greater than near ({cam.near:g})")
+    if cam.fov_y < MIN_FOV_Y:
+        raise SceneError(r.source, "camera.fov_y", f"must be >= {MIN_FOV_Y:g} degrees, the narrowest "
+                         f"view drawn exactly (finer pixels than float64 resolves), got {cam.fov_y!r}")
     check_camera(cam, r.source)
     return cam
 

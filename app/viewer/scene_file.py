@@ -1,7 +1,7 @@
 """The viewer's scene written back as TOML: the orbit camera, the edited lights and
 materials, the crease choice, so `shadelab render FILE` draws the same view headless.
 
-Written next to the screenshots under a new name (app/files.py write_new: never
+Written next to the screenshots under a new name (app/outputs.py write_new: never
 over a file). Every number is written as Python's shortest round-trip repr, so
 the file parses back to exactly the viewer's floats.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.files import write_new
+from app.outputs import write_new
 from app.scene.contract import Camera, Light, Scene, SceneObject
 
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")

@@ -7,13 +7,13 @@ on stderr with exit code 2, nothing of the user's changed, nothing left behind.
 
 import os
 import signal
-import time
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tests.support.cli import REPO, finish, python, shadelab, start
+from app.output_steps import DEBUG_PAUSE_ENV
+from tests.support.cli import REPO, cli_env, finish, python, shadelab, start, wait_until
 from tests.support.hostile import (
     SMALL,
     assert_one_line_error,
@@ -121,15 +121,67 @@ def test_a_full_stdout_after_the_image_is_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_while_encoding_removes_the_temporary_file(tmp_path):
-    proc = start("render", "--size", "4096x4096", "--out", "big.png", cwd=tmp_path)
-    deadline = time.monotonic() + 120
-    while not leftovers(tmp_path) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    assert leftovers(tmp_path), "the temporary file never appeared"
+    """The write pauses with its content in the temporary file (SHADELAB_DEBUG_PAUSE_WRITING,
+    app/output_steps.py): the signal lands while it is there, whatever the machine's load."""
+    proc = start("render", *SMALL, "--out", "big.png", cwd=tmp_path,
+                 env=cli_env(**{DEBUG_PAUSE_ENV: "1"}))
+    wait_until(proc, lambda: leftovers(tmp_path) != [])
     proc.send_signal(signal.SIGTERM)
     finish(proc)
     assert proc.returncode == 128 + signal.SIGTERM
-    assert leftovers(tmp_path) == [] and not (tmp_path / "big.png").exists()
+    assert list(tmp_path.iterdir()) == []  # neither the temporary file nor a placeholder
+
+
+SWALLOWS_EVERYTHING = """
+import os, signal, time
+from app.signals import install_signal_exit
+install_signal_exit()
+try:  # as trimesh's import guards and readers do
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(5)
+except BaseException:
+    pass
+print("carried on")
+"""
+
+
+def test_sigterm_is_not_swallowed_by_code_that_catches_baseexception(tmp_path):
+    """SIGTERM during `render --mode auto` once went on working: the handler raised
+    SystemExit inside trimesh's `except BaseException` import guards. It now exits."""
+    r = python(SWALLOWS_EVERYTHING, cwd=tmp_path)
+    assert r.returncode == 128 + signal.SIGTERM and "carried on" not in r.stdout
+
+
+HELD_ACROSS_THREADS = """
+import signal, sys, threading, time
+from app.signals import install_signal_exit, signals_held
+install_signal_exit()
+other = threading.Thread(target=time.sleep, args=(30,), daemon=True)
+other.start()  # before the block: it does not inherit the block's mask
+with signals_held():
+    signal.pthread_kill(other.ident, getattr(signal, sys.argv[1]))
+    time.sleep(0.5)  # the main thread runs Python handlers here, whoever got the signal
+    print("held", flush=True)
+print("after the block", flush=True)
+"""
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", -signal.SIGINT)])  # KeyboardInterrupt
+def test_a_signal_another_thread_receives_still_waits_for_the_held_block(tmp_path, sig, code):
+    """The signal tests once raced: a SIGTERM delivered to a driver's thread ran its handler
+    between the temporary file's creation and its recording, and the file stayed."""
+    r = python(HELD_ACROSS_THREADS, sig, cwd=tmp_path)
+    assert r.stdout == "held\n" and r.returncode == code, (r.stdout, r.stderr)
+
+
+@pytest.mark.slow
+def test_sigterm_during_an_auto_render_exits_and_leaves_nothing(tmp_path):
+    proc = start("render", "--size", "64x48", "--mode", "auto", cwd=tmp_path)
+    wait_until(proc, lambda: (tmp_path / "default-auto.json").exists())  # claimed: working
+    proc.send_signal(signal.SIGTERM)
+    finish(proc)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.slow
@@ -163,22 +215,36 @@ def test_jpeg_by_suffix_and_unknown_suffixes_refused_before_rendering(tmp_path):
 # ------------------------------------------------------------------ leaks
 
 LEAK_PROBE = """
-import sys
+import sys, threading
 from app.api import render
-def rss():
-    return int(open('/proc/self/statm').read().split()[1]) * 4096
-for _ in range(30):
-    render(size=(32, 24), backend=sys.argv[1])
-before = rss()
-for _ in range(200):
-    render(size=(32, 24), backend=sys.argv[1])
-print(rss() - before)
+from tests.support.memory import growth_per_call
+backend, threads = sys.argv[1], sys.argv[2] == "threads"
+def call():
+    render("assets/scenes/default.toml", size=(32, 24), backend=backend)
+def in_a_new_thread():
+    t = threading.Thread(target=call)
+    t.start()
+    t.join()
+print(growth_per_call(in_a_new_thread, blocks=6, per_block=10) if threads else
+      growth_per_call(call, blocks=10, per_block=50))
 """
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["egl", "osmesa"])
-def test_200_api_renders_grow_memory_by_less_than_4_mb(backend):
-    r = python(LEAK_PROBE, backend, cwd=REPO)
+def test_api_renders_grow_memory_by_less_than_2_kb_a_call(backend):
+    """The slope of resident memory over ten blocks of calls (tests/support/memory.py).
+    Measured: about 1.0 KB a call (EGL) and 1.3 KB (OSMesa), in the driver's draws; each
+    call compiling its programs anew, as the API did before its pool held them, 3.6 KB."""
+    r = python(LEAK_PROBE, backend, "one", cwd=REPO)
     assert r.returncode == 0, r.stderr
-    assert int(r.stdout) < 4 << 20
+    assert float(r.stdout) < 2048, f"{float(r.stdout):.0f} B a call"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_api_renders_each_from_a_new_thread_do_not_keep_a_context_each(backend):
+    """One context per thread, never released when the thread ended, grew 5-6 MB a call."""
+    r = python(LEAK_PROBE, backend, "threads", cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    assert float(r.stdout) < 100 << 10, f"{float(r.stdout) / 1024:.0f} KB a call"

@@ -14,7 +14,9 @@ APP = Path(__file__).resolve().parents[2] / "app"
 # Lowest first. Units in one layer may not import each other.
 LAYERS: list[tuple[str, ...]] = [
     ("app", "app.errors", "app.resources"),
-    ("app.files",),
+    ("app.files", "app.signals"),
+    ("app.output_steps",),
+    ("app.outputs",),
     ("app.images", "app.geometry", "app.platforms"),
     ("app.scene",),
     ("app.reference", "app.render"),
