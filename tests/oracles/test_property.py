@@ -20,7 +20,7 @@ module runs in seconds on llvmpipe.
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from app.reference.lighting import _unit, shade
@@ -143,8 +143,20 @@ def test_glsl_equation_agrees_with_the_reference_on_random_inputs(glsl, lights, 
 # ---------------------------------------------------------------- 2. whole renders
 
 
+# Found by this test: a thin mirrored box, culled, whose silhouette pixel GL's snapped
+# vertices cover by both a facing face and one facing away (the oracle's silhouette rule,
+# tests/support/numerics.py gouraud_reference).
+SILHOUETTE_TIE = parse_scene({
+    "render": {"size": list(SIZE), "two_sided": False}, "light": [],
+    "object": [{"mesh": "cube", "rotate": [-139.95507812, -98.5, -58.09960938],
+                "scale": [-0.5, -1.46610947, -0.13418362],
+                "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 1], "specular": [0, 0, 0],
+                             "emission": [0, 0, 0], "shininess": 0.0}}]}, "<property>")
+
+
 @PROPERTY
 @given(s=scene())
+@example(s=SILHOUETTE_TIE)
 def test_random_scenes_render_finite_and_as_the_reference_in_every_mode(renderer, s):
     renderer.load(s)
     for mode in MODES:

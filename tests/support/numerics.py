@@ -195,6 +195,14 @@ void main() { f_color = vec4(gl_FrontFacing ? v_front : v_back, 1.0); }
 def rasterise_vertex_colours(ctx, mesh, of, front, back, size) -> tuple[np.ndarray, np.ndarray]:
     """GL's interpolation of CPU-computed vertex colours over the same triangles:
     (H, W, 3) float colours and the covered mask."""
+    colours, covered, _ = rasterise_with_depth(ctx, mesh, of, front, back, size)
+    return colours, covered
+
+
+def rasterise_with_depth(ctx, mesh, of, front, back, size, facing_only: bool = False
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`rasterise_vertex_colours`, plus the window depth of each pixel (1 where uncovered);
+    `facing_only`: only the triangles wound to face the eye on screen (GL's own facing)."""
     prog = ctx.program(vertex_shader=_ORACLE_VS, fragment_shader=_ORACLE_FS)
     prog["u_mvp"].write(of.mvp.T.astype("f4").tobytes())
     data = np.hstack([mesh.positions, front, back]).astype("f4")
@@ -208,16 +216,22 @@ def rasterise_vertex_colours(ctx, mesh, of, front, back, size) -> tuple[np.ndarr
         fbo.clear(0, 0, 0, 0, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.front_face = "cw" if of.mirrored else "ccw"
+        if facing_only:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = "back"
         ctx.viewport = (0, 0, *size)
         vao.render()
+        ctx.disable(moderngl.CULL_FACE)
         ctx.front_face = "ccw"
         w, h = size
         img = np.frombuffer(fbo.read(components=4, dtype="f4", alignment=1),
                             np.float32).reshape(h, w, 4)[::-1]
+        z = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4", alignment=1),
+                          np.float32).reshape(h, w)[::-1]
     finally:
         for obj in (vao, vbo, ibo, fbo, rb, depth, prog):
             obj.release()
-    return img[..., :3].astype(np.float64), img[..., 3] > 0
+    return img[..., :3].astype(np.float64), img[..., 3] > 0, z.astype(np.float64)
 
 
 # Relative size of the input nudges that find a discontinuity of the equation (see `unstable`):
@@ -256,9 +270,25 @@ def phong_reference(t: FloatTargets, frame, material) -> np.ndarray:
                  lights, f32_material(material))
 
 
-def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def _inner(mask: np.ndarray) -> np.ndarray:
+    """Pixels of `mask` whose four neighbours are all in it."""
+    m = np.pad(mask, 1)
+    return mask & m[:-2, 1:-1] & m[2:, 1:-1] & m[1:-1, :-2] & m[1:-1, 2:]
+
+
+def _closer(image: np.ndarray | None, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pixels where `image` is nearer `a` than `b` (none without an image)."""
+    if image is None:
+        return np.zeros(a.shape[:2], bool)
+    return np.abs(image - a).max(axis=-1) < np.abs(image - b).max(axis=-1)
+
+
+def gouraud_reference(renderer, frame, size, obj_index: int = 0,
+                      rendered: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Vertex colours lit in float64 on the CPU (normal matrix as the shader's), rasterised by
-    GL, and the mask of pixels to compare: covered, in no triangle with an `unstable` vertex."""
+    GL, and the mask of pixels to compare: covered, in no triangle with an `unstable` vertex.
+    `rendered`: the image compared, which picks between the two faces a silhouette pixel
+    may show."""
     of, mesh = frame.objects[obj_index], renderer.meshes[obj_index]
     material = f32_material(renderer.scene.objects[obj_index].material)
     p = eye_positions(mesh, of)
@@ -272,6 +302,14 @@ def gouraud_reference(renderer, frame, size, obj_index: int = 0) -> tuple[np.nda
         back = shade(p, -n, lights, material)
         flag |= unstable(p, -n, lights, material)
     colours, covered = rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size)
+    facing, _, _ = rasterise_with_depth(renderer.ctx, mesh, of, front, back, size,
+                                        facing_only=True)
+    # On the silhouette, GL's snapped vertices let a face that faces away cover a pixel
+    # centre no face contains (the ray misses): without culling it may win the depth test
+    # there, culled the facing one does. Either is the nearest face extrapolated, so a
+    # silhouette pixel may show the one the facing triangles give (never an inner one).
+    edge = covered & ~_inner(covered)
+    colours = np.where((edge & _closer(rendered, facing, colours))[..., None], facing, colours)
     if flag.any():
         f3 = np.repeat(flag[:, None].astype(np.float64), 3, axis=1)
         spread, _ = rasterise_vertex_colours(renderer.ctx, mesh, of, f3, f3, size)
@@ -370,7 +408,7 @@ def reference_for(renderer, mode: str, t: FloatTargets, size) -> tuple[np.ndarra
         return phong_reference(t, frame, material), t.covered & steady
     if mode == "flat":
         return flat_reference(renderer, frame, t)
-    colours, covered = gouraud_reference(renderer, frame, size)
+    colours, covered = gouraud_reference(renderer, frame, size, rendered=t.color)
     return colours, covered & t.covered
 
 
