@@ -131,7 +131,7 @@ def interleave(positions: np.ndarray, normals: np.ndarray, name: str) -> bytes:
     data = np.zeros(len(positions), dtype=fields)
     data["position"] = positions
     data["normal"] = encode(normals, name)
-    assert data.dtype.itemsize == vertex_stride(name)
+    assert data.dtype.itemsize == POSITION_BYTES + enc.nbytes  # vertex_stride(name)
     return data.tobytes()
 
 

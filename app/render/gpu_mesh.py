@@ -162,8 +162,9 @@ class GpuMesh:
         if layout == "flat":
             vbo, ibo = self._flat_buffers()
             return binding(program, vbo, FLAT_FIELDS), ibo
-        ibo = self._adjacency_buffer() if layout == "adjacency" else self.ibo
-        return binding(program, self.vbo, self.fields), ibo
+        self._upload()
+        ibo = self._adjacency_buffer() if layout == "adjacency" else self._ibo
+        return binding(program, self._vbo, self.fields), ibo
 
     def upload_for(self, layout: str) -> None:
         """Create the buffers `layout` draws from, if not yet (the flat layout is built then),

@@ -204,7 +204,7 @@ class Renderer:
         """The frame a draw uses: `frame`'s, with near and far fitted to the visible geometry
         where the view takes the exact CPU path (EyeDraw.depth_range says why)."""
         camera = camera or self.scene_camera
-        frame = self.frame(camera, size[0] / size[1])
+        frame = prepare_frame(self.scene, camera, size[0] / size[1])
         span = self.eye_draw.depth_range(self.gpu_meshes, frame, size)
         if span is None:
             return frame
@@ -272,10 +272,11 @@ class Renderer:
                 set_lights(program, self.lights)
                 lit.add(program.glo)
             uniforms = (s, obj.material, self.lights)
+            exact = self.eye_draw.needed(gpu, of)
             objects.append(ObjectDraw(
                 gpu, of, key.layout, key.mode == "phong",
-                self._shader(gpu, of, frame, (key, program), uniforms, request.part),
-                exact=self.eye_draw.needed(gpu, of)))
+                self._shader(gpu, of, frame, (key, program), uniforms, request.part, exact),
+                exact=exact))
         o = self.options
         planned = self.passes.plan(objects, frame, o.cull, o.prepass, request.part)
         self.passes.draw(planned, request.part, request.count_fragments)
@@ -283,37 +284,29 @@ class Renderer:
 
     def _shader(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,
                 program: tuple[ProgramKey, moderngl.Program], uniforms: tuple,
-                part: tuple[int, int]) -> Callable[[], None]:
-        """What shades one object: its uniforms, its winding, then its faces."""
+                part: tuple[int, int], exact: bool) -> Callable[[], None]:
+        """What shades one object: its uniforms, its winding, then its faces: its own
+        buffers (`part`'s run of them), or where float32 cannot carry this view (`exact`: a
+        narrow fov_y, a huge triangle across a small near), float64 eye space clipped on the
+        CPU (all of it, in part 0)."""
         s, material, lights = uniforms
-
-        def shade() -> None:
-            _set_object_uniforms(program[1], s, of, material, lights)
-            self.ctx.front_face = "cw" if of.mirrored else "ccw"
-            self._draw_object(gpu, of, frame, program, uniforms, part)
-
-        return shade
-
-    def _draw_object(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,
-                     program: tuple[ProgramKey, moderngl.Program], uniforms: tuple,
-                     part: tuple[int, int]) -> None:
-        """The object's own buffers (`part`'s run of its faces), or where float32 cannot carry
-        this view (a narrow fov_y, a huge triangle across a small near), float64 eye space
-        clipped on the CPU (all of it, in part 0)."""
         key, prog = program
-        if not self.eye_draw.needed(gpu, of):
-            k, n = part
-            gpu.draw(prog, key.layout, (k * gpu.face_count // n, (k + 1) * gpu.face_count // n))
-            return
-        if part[0] != 0:
-            return
-        s, material, lights = uniforms
+        k, n = part
 
         def configure(p: moderngl.Program) -> None:
             set_lights(p, lights)
             _set_object_uniforms(p, s, of, material, lights)
 
-        self.eye_draw.draw(gpu, of, frame.projection, key, prog, configure)
+        def shade() -> None:
+            _set_object_uniforms(prog, s, of, material, lights)
+            self.ctx.front_face = "cw" if of.mirrored else "ccw"
+            if not exact:
+                gpu.draw(prog, key.layout, (k * gpu.face_count // n,
+                                            (k + 1) * gpu.face_count // n))
+            elif k == 0:
+                self.eye_draw.draw(gpu, of, frame.projection, key, prog, configure)
+
+        return shade
 
     def _stats(self, modes: list[str], drawn: list[ObjectDraw], counted: bool) -> DrawStats:
         """What the draw cost; fragments and visible samples where they were asked for (a
