@@ -94,7 +94,9 @@ class OutputGroup:
         st = replaceable(path, self.overwrite, self.exists)
         self._check_folder(path.parent, path)
         self._probe(path.parent, path)  # the folder must take the new file: fail now
-        self._targets[path] = Target(path, fresh=st is None)
+        # free now: never clobbered later, unless replacing is allowed (then a file that
+        # another writer puts there meanwhile is replaced like one that was there)
+        self._targets[path] = Target(path, fresh=st is None and not self.overwrite)
         return path
 
     def folder(self, folder: str | Path) -> Path:

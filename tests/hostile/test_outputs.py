@@ -12,7 +12,9 @@ import signal
 
 import pytest
 
+from app.errors import ShadelabError
 from app.output_steps import DEBUG_PAUSE_ENV
+from app.outputs import claim_outputs
 from tests.support.cli import cli_env, finish, shadelab, start, wait_until
 from tests.support.hostile import SMALL, assert_one_line_error, leftovers, no_core_and_small_files
 
@@ -176,3 +178,19 @@ def test_init_of_a_mesh_whose_name_is_not_utf8_is_one_line(tmp_path):
     r = shadelab("init", name, cwd=tmp_path, encoding="utf-8", errors="surrogateescape")
     assert_one_line_error(r, "not valid UTF-8", "rename the file")
     assert names(tmp_path) == [name]
+
+
+def test_a_file_created_meanwhile_is_replaced_with_force_and_kept_without(tmp_path):
+    """A name free when claimed and taken before the commit (a concurrent writer of the
+    decision cache): with overwrite the commit replaces it; without, it is kept and refused."""
+    forced, kept = tmp_path / "forced.json", tmp_path / "kept.json"
+    with claim_outputs([forced], overwrite=True) as group:
+        group.write_bytes(forced, b"ours")
+        forced.write_bytes(b"theirs")
+    assert forced.read_bytes() == b"ours"
+    with pytest.raises(ShadelabError, match="already exists"):
+        with claim_outputs([kept]) as group:
+            group.write_bytes(kept, b"ours")
+            kept.write_bytes(b"theirs")
+    assert kept.read_bytes() == b"theirs"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["forced.json", "kept.json"]
