@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from app.errors import ShadelabError
 
 
@@ -48,6 +50,8 @@ def _value(v: object) -> str:
         return json.dumps(v)
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, int | np.integer):  # an integer key (render.samples) refuses 0.0
+        return str(int(v))
     return repr(float(v))
 
 

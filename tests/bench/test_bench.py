@@ -649,3 +649,19 @@ def test_bench_overdraw_measures_culling_and_the_pre_pass_on_every_scene(tmp_pat
     assert sphere["plain"] > 1.1 and sphere["culled"] <= 1.05 and sphere["culled + pre-pass"] <= 1.01
     assert {m for s, m in rows if s == "bundled scene"} == {"flat", "gouraud", "phong"}
     assert "Pre-pass break-even" in (tmp_path / "od" / "overdraw.md").read_text()
+
+
+def test_bench_autos_scene_files_read_back_as_the_scenes_it_times(tmp_path):
+    """`bench auto` writes each scene as TOML for the child `shadelab render`: every one
+    parses back to the scene it times (an integer written as 0.0 was refused)."""
+    from app.bench.auto_runs import toml_text
+    from app.bench.auto_scenes import DEFAULT, auto_scenes, scene_data
+    from app.resources import bundled_meshes
+    from app.scene.parse import load_scene
+
+    for i, (spec, scene) in enumerate(auto_scenes(DEFAULT, specs=True)):
+        path = tmp_path / f"scene{i}.toml"
+        path.write_text(toml_text(scene_data(*spec, base=bundled_meshes())))
+        read = load_scene(path)
+        assert read.render.samples == scene.render.samples == 0
+        assert read.objects[0].material.shininess == scene.objects[0].material.shininess
