@@ -103,14 +103,14 @@ class CostModel:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-# CPU ms per unit of each feature, fitted by app/bench/auto_calibrate.py on the docs' 2-core
+# CPU ms per unit of each feature, fitted by app/bench/auto_calibrate.py at fd8051e on the 2-core
 # llvmpipe machine (docs/results/auto/default-cost-model.json; docs/adaptive.md, "The cost model").
 DEFAULT = CostModel({
-    "frame": 1.07, "pixel": 4.07e-07, "flat:F": 0.000147, "flat:FL": 0, "flat:S": 2.94e-06,
-    "flat:SL": 4.63e-07, "flat:Q": 0.000126, "flat:QL": 0, "gouraud:F": 0.00018, "gouraud:FL": 0,
-    "gouraud:S": 3.15e-06, "gouraud:SL": 4.95e-07, "gouraud:Q": 0.000125, "gouraud:QL": 0,
-    "phong:F": 0.000128, "phong:FL": 0, "phong:S": 3.65e-06, "phong:SL": 8.91e-06,
-    "phong:Q": 0.000148, "phong:QL": 6.02e-05,
+    "frame": 1.05, "pixel": 0, "flat:F": 8.99e-05, "flat:FL": 5.88e-06, "flat:S": 9.33e-06,
+    "flat:SL": 0, "flat:Q": 8.32e-05, "flat:QL": 0, "gouraud:F": 9.56e-05,
+    "gouraud:FL": 2.08e-06, "gouraud:S": 7e-06, "gouraud:SL": 0, "gouraud:Q": 0.000102,
+    "gouraud:QL": 0, "phong:F": 6.38e-05, "phong:FL": 0, "phong:S": 7.66e-06,
+    "phong:SL": 1.45e-05, "phong:Q": 0.00011, "phong:QL": 6.09e-05,
 }, "default")
 
 

@@ -69,6 +69,8 @@ _SHADELAB = {"shadelab": ("phong", 0, "vertex", True),
              "shadelab-gouraud": ("gouraud", 0, "vertex", True),
              "shadelab-flat": ("flat", 0, "vertex", True),
              "shadelab-flat-geometry": ("flat", 0, "geometry", True)}
+
+
 @contextmanager
 def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str, cull: bool
               ) -> Iterator[tuple[Callable, dict]]:
@@ -86,6 +88,7 @@ def _shadelab(rings: int, size, mode: str, samples: int, flat_path: str, cull: b
             # the evaluations and the overdraw (fragments per visible sample), once
             stats = renderer.render(DrawRequest(mode, size, count_fragments=True)).stats
             path = f", {flat_path} path" if mode == "flat" else ""
+            path += "" if cull else ", unculled"
             info = {"renderer": f"shadelab {mode}{path} ({gl_info(headless.ctx)['GL_RENDERER']})",
                     "aa": f"{samples}x MSAA" if samples else "off", "evaluations": stats.evaluations,
                     "overdraw": stats.overdraw, "culled": stats.culled,

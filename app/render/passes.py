@@ -25,9 +25,10 @@ from app.render.uniforms import set_uniform
 from app.scene.frame import Frame, ObjectFrame
 
 # A Phong object is pre-passed when it shades this many fragments per visible sample: the
-# pre-pass costs a depth-only draw (its vertex work again, and cheap fragments); measured
-# with `shadelab bench overdraw` (docs/performance.md#culling-draw-order-and-the-depth-pre-pass).
-PREPASS_OVERDRAW = 1.3
+# pre-pass costs a depth-only draw (its vertex work again, and cheap fragments). Set from
+# `shadelab bench overdraw`'s break-even, 1.78 on llvmpipe at f53147d (the bunny, 1.62
+# after culling, is 1.04-1.13x slower with it; docs/results/overdraw/overdraw.md).
+PREPASS_OVERDRAW = 1.8
 MEASURE_EVERY = 120  # draws between two measurements of an object's overdraw
 DEPTH_SPEC = program_spec({"vertex_shader": "depth.vert", "fragment_shader": "depth.frag"},
                           name="depth", about="depth only (app/render/passes.py)", kind="depth")

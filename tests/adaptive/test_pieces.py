@@ -139,8 +139,9 @@ def test_a_heavy_probe_drawn_in_parts_measures_what_one_draw_does(gl_ctx):
     from app.adaptive.plan import PART_MS
 
     scene = auto_scene("sphere", 3.0, 64.0, Path.cwd())  # its top level: 65k faces
-    whole = Session(gl_ctx, scene, (96, 72))
-    parts = Session(gl_ctx, scene, (96, 72), parts=True)
+    # big enough that the default cost model predicts the draw over PART_MS
+    whole = Session(gl_ctx, scene, (160, 120))
+    parts = Session(gl_ctx, scene, (160, 120), parts=True)
     try:
         c = parts.levels.phong_full(0)
         n = parts._parts(0, c)

@@ -30,7 +30,7 @@ from app.errors import SceneError  # noqa: E402
 from app.platforms.headless import create_context  # noqa: E402
 from app.reference.lighting import to_8bit  # noqa: E402
 from app.render.renderer import Renderer  # noqa: E402
-from tests import test_numerics as tn  # noqa: E402
+from tests.oracles import test_numerics as tn  # noqa: E402
 from tests.support import numerics as ns  # noqa: E402
 
 MODES = tn.MODES
