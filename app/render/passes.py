@@ -13,7 +13,7 @@ that counts fragments counts the visible samples too (`DrawStats.visible`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import moderngl
@@ -91,9 +91,13 @@ class Passes:
                                                      (prepass == "auto" and self._pays(o.gpu)))
         return [objects[i] for i in order]
 
-    def draw(self, objects: list[ObjectDraw], part: tuple[int, int], count: bool) -> None:
-        """Pre-pass, shade, then count: fills each object's fragments and visible samples
-        (when `count`, or when its overdraw is due to be measured)."""
+    def shading(self, objects: list[ObjectDraw], part: tuple[int, int], count: bool
+                ) -> Iterator[ObjectDraw]:
+        """The pre-pass, then each object in turn, set up for its shading (its culling, the
+        depth test, its counter running) for the caller to shade before asking for the next;
+        then the counts: fills each object's fragments and visible samples (when `count`, or
+        when its overdraw is due to be measured). The caller drives, so no pass calls back
+        into the renderer."""
         fbo = self.ctx.fbo
         if any(o.prepass for o in objects):
             self._depth_only(fbo, [o for o in objects if o.prepass], part, "<=", write=True)
@@ -104,10 +108,10 @@ class Passes:
             self.ctx.depth_func = "==" if o.prepass else "<="
             if count or o.measure:
                 with self._query:
-                    o.shade()
+                    yield o
                 o.fragments = self._query.samples
             else:
-                o.shade()
+                yield o
             self.ctx.depth_func = "<="
         counted = objects if count else measure
         if counted:

@@ -279,7 +279,8 @@ class Renderer:
                 exact=exact))
         o = self.options
         planned = self.passes.plan(objects, frame, o.cull, o.prepass, request.part)
-        self.passes.draw(planned, request.part, request.count_fragments)
+        for o in self.passes.shading(planned, request.part, request.count_fragments):
+            o.shade()
         return objects
 
     def _shader(self, gpu: GpuMesh, of: ObjectFrame, frame: Frame,

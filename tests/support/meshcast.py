@@ -13,10 +13,10 @@ rules, written here from their definitions, with the float64 numpy equation:
   two-sided), lit at the hit point.
 
 Nothing of the GPU's output is read: coverage, face and inputs come from geometry.
-Pixels the rasteriser may resolve differently are not compared (`comparable`): the
-silhouette and occlusion edges (a neighbour hits a face sharing no vertex, or nothing),
-for flat the face edges (a neighbour hits another face), and the equation's
-discontinuities (`numerics.unstable`).
+Pixels the rasteriser may resolve differently are not compared: the silhouette and
+occlusion edges (a neighbour hits a face sharing no vertex, or nothing), for flat the
+face edges (a neighbour hits another face), in a multisampled render the pixels a face
+edge crosses (`_one_face`), and the equation's discontinuities (`numerics.unstable`).
 """
 
 from __future__ import annotations
@@ -42,13 +42,16 @@ class Hits:
     front: np.ndarray  # (H, W) bool
 
 
-def pixel_rays(projection: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W, 3) ray origins on the near plane and unit directions through the pixel centres,
-    eye space, from a perspective projection's focal terms (transforms.perspective:
-    symmetric, so x_ndc = P00 x / -z); exact at any near and far, 1e-30 and 1e30 included."""
+def pixel_rays(projection: np.ndarray, size: tuple[int, int], corners: bool = False
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3) ray origins on the near plane and unit directions through the pixel centres
+    (`corners`: (H+1, W+1) through the pixels' corners), eye space, from a perspective
+    projection's focal terms (transforms.perspective: symmetric, so x_ndc = P00 x / -z);
+    exact at any near and far, 1e-30 and 1e30 included."""
     w, h = size
-    x = (np.arange(w) + 0.5) / w * 2 - 1
-    y = 1 - (np.arange(h) + 0.5) / h * 2
+    at = 0.0 if corners else 0.5
+    x = (np.arange(w + corners) + at) / w * 2 - 1
+    y = 1 - (np.arange(h + corners) + at) / h * 2
     d = np.stack(np.broadcast_arrays(x[None, :] / projection[0, 0], y[:, None] / projection[1, 1],
                                      -1.0), axis=-1)  # z = -1: scaled by the depth it reaches
     return d * near_far(projection)[0], d / np.linalg.norm(d, axis=-1, keepdims=True)
@@ -61,9 +64,10 @@ def near_far(projection: np.ndarray) -> tuple[float, float]:
 
 
 def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
-         size: tuple[int, int], mirrored: bool) -> Hits:
-    """Möller-Trumbore for every pixel against every face, in float64."""
-    origin, direction = pixel_rays(projection, size)
+         size: tuple[int, int], mirrored: bool, corners: bool = False) -> Hits:
+    """Möller-Trumbore for every pixel (`corners`: every pixel corner) against every face,
+    in float64."""
+    origin, direction = pixel_rays(projection, size, corners)
     far = near_far(projection)[1]
     o, d = origin.reshape(-1, 3), direction.reshape(-1, 3)
     v0, v1, v2 = (eye_vertices[faces[:, k]] for k in range(3))
@@ -90,7 +94,7 @@ def cast(eye_vertices: np.ndarray, faces: np.ndarray, projection: np.ndarray,
         closer = tk < best_t
         best_t[closer], best_f[closer] = tk[closer], start + k[closer]
         best_uv[closer] = np.stack([u[np.arange(len(o)), k], v[np.arange(len(o)), k]], 1)[closer]
-    h, w = size[1], size[0]
+    h, w = size[1] + corners, size[0] + corners
     bary = np.stack([1 - best_uv.sum(1), best_uv[:, 0], best_uv[:, 1]], axis=1)
     point = o + d * np.where(np.isfinite(best_t), best_t, 0.0)[:, None]
     geometric = np.cross(e1, e2)[np.maximum(best_f, 0)]
@@ -118,6 +122,9 @@ def reference(renderer, mode: str, size: tuple[int, int], index: int = 0
         steady = ~ns.unstable(centroid, normal, lights, material)[face]
         return colour, covered & steady & _same_face(hits.face)
     n = ns.f32(mesh.normals) @ of.normal_matrix.T
+    if renderer.scene.render.samples > 0:  # the image averages samples across the pixel
+        covered &= _one_face(hits.face, cast(eye, mesh.faces, frame.projection, size,
+                                             of.mirrored, corners=True).face)
     if mode == "gouraud":
         unit = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
         front = shade(eye, unit, lights, material)
@@ -136,6 +143,15 @@ def reference(renderer, mode: str, size: tuple[int, int], index: int = 0
     colour = shade(hits.point, normal, lights, material)
     steady = ~ns.unstable(hits.point, normal, lights, material)
     return colour, covered & steady & _smooth_interior(hits.face, mesh.faces)
+
+
+def _one_face(face: np.ndarray, corner_faces: np.ndarray) -> np.ndarray:
+    """Pixels whose four corners hit the face their centre does: the whole pixel lies in
+    that (convex) face, so its multisample average is the interpolation at about its
+    centre. Across a face edge the average mixes two faces' gradients, a few levels off
+    the centre's value where they are steep (a hard terminator), and is not compared."""
+    c = corner_faces
+    return (c[:-1, :-1] == face) & (c[:-1, 1:] == face) & (c[1:, :-1] == face) & (c[1:, 1:] == face)
 
 
 def _neighbours(a: np.ndarray, fill: int) -> list[np.ndarray]:
