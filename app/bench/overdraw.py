@@ -19,7 +19,7 @@ import numpy as np
 
 from app.adaptive.timing import TimingLoop, round_robin
 from app.argparsing import ArgumentParser, size_arg
-from app.bench.command import common_options, csv_of, exit_status, prepare_out
+from app.bench.command import FRAMES_ARG, common_options, csv_of, exit_status, prepare_out
 from app.bench.machine import load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene
 from app.outputs import write_atomic
@@ -129,7 +129,7 @@ def overdraw_command(argv: list[str]) -> int:
     common_options(p, "out/bench-overdraw")
     p.add_argument("--sizes", type=csv_of(size_arg), default=((512, 512), (1920, 1080)),
                    help="comma-separated image sizes WxH (default 512x512,1920x1080)")
-    p.add_argument("--frames", type=_frames, default=15, help="timed frames per way (1..1000; default 15)")
+    p.add_argument("--frames", type=FRAMES_ARG, default=15, help="timed frames per way (default 15)")
     args = p.parse_args(argv)
     paths = {ext: args.out / f"overdraw.{ext}" for ext in ("json", "md")}
     prepare_out(args.out, list(paths.values()), args.force)
@@ -156,12 +156,3 @@ def overdraw_command(argv: list[str]) -> int:
     write_atomic(paths["md"], lambda f: f.write(report.encode()), overwrite=True)
     print(report, end="")
     return exit_status("overdraw", rows, machine)
-
-
-def _frames(text: str) -> int:
-    import argparse
-
-    value = int(text)
-    if not 1 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"must be in 1..1000, got {text}")
-    return value
