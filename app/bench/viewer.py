@@ -21,7 +21,10 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from app.adaptive.timing import FrameStats, TimingLoop, round_robin, single_sampled, wall_ms
 from app.argparsing import ArgumentParser, size_arg
@@ -89,6 +92,7 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
                     ms = round_robin(_window_and_fbo(window, controller, timer.fbo), frames, warmup)
                     result["modes"][mode] = _summary(ms["window"])
                     result["modes"][mode]["offscreen_median_ms"] = _summary(ms["fbo"])["median_ms"]
+                    result["modes"][mode] |= _unculled(ms)
             finally:
                 timer.release()
             return result
@@ -99,8 +103,10 @@ def measure_window(scene: Path, size: tuple[int, int], frames: int, warmup: int,
 
 
 def _window_and_fbo(window, controller, fbo) -> dict[str, Callable[[], float]]:
-    """A window frame (poll + draw + swap + glFinish) and the same draw into `fbo` (draw +
-    glFinish, no poll, no swap), each returning its milliseconds."""
+    """A window frame (poll + draw + swap + glFinish), the same draw into `fbo` (draw +
+    glFinish, no poll, no swap), and a window frame with culling off (what the viewer drew
+    before it, docs/performance.md#culling-draw-order-and-the-depth-pre-pass), each
+    returning its milliseconds."""
     import glfw
 
     ctx = window.ctx
@@ -115,7 +121,25 @@ def _window_and_fbo(window, controller, fbo) -> dict[str, Callable[[], float]]:
         controller.on_render(fbo, time.perf_counter())
         ctx.finish()
 
-    return {"window": lambda: wall_ms(window_frame), "fbo": lambda: wall_ms(fbo_frame)}
+    def unculled_frame() -> None:
+        renderer = controller.renderer
+        culled = renderer.options
+        renderer.options = replace(culled, cull=False)
+        try:
+            window_frame()
+        finally:
+            renderer.options = culled
+
+    return {"window": lambda: wall_ms(window_frame), "fbo": lambda: wall_ms(fbo_frame),
+            "unculled": lambda: wall_ms(unculled_frame)}
+
+
+def _unculled(ms: dict[str, list[float]]) -> dict[str, float]:
+    """The unculled window frame's median and the paired median of culled over unculled
+    (the two alternate, so the i-th of each were drawn in the same round)."""
+    pairs = [a / b for a, b in zip(ms["window"], ms["unculled"], strict=False) if b > 0]
+    return {"unculled_median_ms": _summary(ms["unculled"])["median_ms"],
+            "culled_over_unculled": float(np.median(pairs)) if pairs else float("nan")}
 
 
 def measure_headless(scene: Path, size: tuple[int, int], frames: int, warmup: int) -> dict:
@@ -158,16 +182,18 @@ def format_table(report: dict) -> str:
     if head:
         lines.append(f"headless: {head['backend']}, {head['renderer']}")
     lines.append(f"{'mode':<9}{'window ms':>11}{'p90':>8}{'fps':>8}{'FBO ms':>9}{'window layer':>15}"
-                 + (f"{'headless ms':>13}" if head else ""))
+                 f"{'unculled':>10}{'ratio':>7}" + (f"{'headless ms':>13}" if head else ""))
     for mode in MODES:
         m = win["modes"][mode]
         row = (f"{mode:<9}{m['median_ms']:>11.2f}{m['p90_ms']:>8.2f}{1000 / m['median_ms']:>8.0f}"
-               f"{m['offscreen_median_ms']:>9.2f}{m['median_ms'] - m['offscreen_median_ms']:>+12.2f} ms")
+               f"{m['offscreen_median_ms']:>9.2f}{m['median_ms'] - m['offscreen_median_ms']:>+12.2f} ms"
+               f"{m['unculled_median_ms']:>10.2f}{m['culled_over_unculled']:>7.2f}")
         if head:
             row += f"{head['modes'][mode]['median_ms']:>13.2f}"
         lines.append(row)
     lines += ["(medians; window = poll + draw + swap + glFinish; FBO = the same draw into an offscreen",
               " framebuffer of the window's context, alternating frame by frame; window layer = window-FBO;",
+              " unculled = a window frame with culling off; ratio = culled / unculled, paired;",
               " headless = draw + glFinish in a separate EGL/OSMesa process, run after the window)"]
     return "\n".join(lines)
 
@@ -186,16 +212,18 @@ def markdown(report: dict, machine: dict) -> str:
               f"vsync off, HUD {'on' if report['hud'] else 'off'}, single-sampled (no "
               "multisampling, window and headless). Window = poll + draw + swap + "
               "glFinish; FBO = the same draw into an offscreen framebuffer of the window's context, "
-              "alternating frame by frame; window layer = window - FBO"
+              "alternating frame by frame; window layer = window - FBO; unculled = a window frame "
+              "with culling off, alternating with the others"
               + ("; headless = draw + glFinish in a separate EGL/OSMesa process, run after the "
                  "window." if head else "."), "",
-              "| mode | window ms | p90 ms | fps | FBO ms | window layer ms |"
-              + (" headless ms |" if head else ""),
-              "|---|---:|---:|---:|---:|---:|" + ("---:|" if head else "")]
+              "| mode | window ms | p90 ms | fps | FBO ms | window layer ms | window ms unculled "
+              "| culled / unculled (paired) |" + (" headless ms |" if head else ""),
+              "|---|---:|---:|---:|---:|---:|---:|---:|" + ("---:|" if head else "")]
     for mode in MODES:
         m = win["modes"][mode]
         row = (f"| {mode} | {m['median_ms']:.2f} | {m['p90_ms']:.2f} | {1000 / m['median_ms']:.0f} "
-               f"| {m['offscreen_median_ms']:.2f} | {m['median_ms'] - m['offscreen_median_ms']:+.2f} |")
+               f"| {m['offscreen_median_ms']:.2f} | {m['median_ms'] - m['offscreen_median_ms']:+.2f} "
+               f"| {m['unculled_median_ms']:.2f} | {m['culled_over_unculled']:.2f} |")
         lines.append(row + (f" {head['modes'][mode]['median_ms']:.2f} |" if head else ""))
     return "\n".join(lines) + "\n"
 

@@ -536,7 +536,8 @@ def test_variants_out_writes_its_tables_command_and_machine(tmp_path, capsys):
 def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
     from app.bench.viewer import markdown
 
-    modes = {m: {"median_ms": 4.0 + i, "p90_ms": 6.0, "offscreen_median_ms": 3.0 + i / 2}
+    modes = {m: {"median_ms": 4.0 + i, "p90_ms": 6.0, "offscreen_median_ms": 3.0 + i / 2,
+                 "unculled_median_ms": 5.0 + i, "culled_over_unculled": 0.9}
              for i, m in enumerate(MODES)}
     report = {"scene": "s.toml", "frames": 5, "hud": False,
               "window": {"framebuffer": [160, 120], "renderer": "R", "modes": modes},
@@ -545,7 +546,8 @@ def test_viewer_markdown_is_the_table_with_the_window_layer_and_machine():
     machine = {"command": "shadelab bench viewer", "cpu": "C", "cpu_count": 2, "platform": "P",
                "versions": {}, "date": "D", "commit": "abc1234", "load_average_start": [1.0, 1.0, 1.0]}
     md = markdown(report, machine)
-    assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 2.50 |" in md  # layer = window - FBO
+    # layer = window - FBO; then the unculled window frame and the paired ratio
+    assert "| phong | 6.00 | 6.00 | 167 | 4.00 | +2.00 | 7.00 | 0.90 | 2.50 |" in md
     assert "commit abc1234" in md and "- command: `shadelab bench viewer`" in md
 
 
