@@ -192,17 +192,11 @@ void main() { f_color = vec4(gl_FrontFacing ? v_front : v_back, 1.0); }
 """
 
 
-def rasterise_vertex_colours(ctx, mesh, of, front, back, size) -> tuple[np.ndarray, np.ndarray]:
+def rasterise_vertex_colours(ctx, mesh, of, front, back, size, facing_only: bool = False
+                             ) -> tuple[np.ndarray, np.ndarray]:
     """GL's interpolation of CPU-computed vertex colours over the same triangles:
-    (H, W, 3) float colours and the covered mask."""
-    colours, covered, _ = rasterise_with_depth(ctx, mesh, of, front, back, size)
-    return colours, covered
-
-
-def rasterise_with_depth(ctx, mesh, of, front, back, size, facing_only: bool = False
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`rasterise_vertex_colours`, plus the window depth of each pixel (1 where uncovered);
-    `facing_only`: only the triangles wound to face the eye on screen (GL's own facing)."""
+    (H, W, 3) float colours and the covered mask; `facing_only`: only the triangles wound
+    to face the eye on screen (GL's own facing)."""
     prog = ctx.program(vertex_shader=_ORACLE_VS, fragment_shader=_ORACLE_FS)
     prog["u_mvp"].write(of.mvp.T.astype("f4").tobytes())
     data = np.hstack([mesh.positions, front, back]).astype("f4")
@@ -226,12 +220,10 @@ def rasterise_with_depth(ctx, mesh, of, front, back, size, facing_only: bool = F
         w, h = size
         img = np.frombuffer(fbo.read(components=4, dtype="f4", alignment=1),
                             np.float32).reshape(h, w, 4)[::-1]
-        z = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4", alignment=1),
-                          np.float32).reshape(h, w)[::-1]
     finally:
         for obj in (vao, vbo, ibo, fbo, rb, depth, prog):
             obj.release()
-    return img[..., :3].astype(np.float64), img[..., 3] > 0, z.astype(np.float64)
+    return img[..., :3].astype(np.float64), img[..., 3] > 0
 
 
 # Relative size of the input nudges that find a discontinuity of the equation (see `unstable`):
@@ -302,8 +294,8 @@ def gouraud_reference(renderer, frame, size, obj_index: int = 0,
         back = shade(p, -n, lights, material)
         flag |= unstable(p, -n, lights, material)
     colours, covered = rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size)
-    facing, _, _ = rasterise_with_depth(renderer.ctx, mesh, of, front, back, size,
-                                        facing_only=True)
+    facing, _ = rasterise_vertex_colours(renderer.ctx, mesh, of, front, back, size,
+                                         facing_only=True)
     # On the silhouette, GL's snapped vertices let a face that faces away cover a pixel
     # centre no face contains (the ray misses): without culling it may win the depth test
     # there, culled the facing one does. Either is the nearest face extrapolated, so a
