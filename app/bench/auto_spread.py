@@ -1,7 +1,8 @@
 """How the viewer's auto quality spreads a decision over frames (a section of `bench auto`).
 
-AutoQuality (app/viewer/auto.py) is driven as the viewer drives it, one `update()` per
-frame on a headless context, then the view drawn offscreen as the viewer draws it:
+AutoQuality (app/viewer/auto.py) is driven as the viewer drives it, through the viewer's
+`auto_view` (its update, then the view drawn offscreen as the viewer draws it, or held
+while a still decision goes on, with the loop's wait for input slept):
 still (the error budgets) and moving (the camera turns a little every frame: the
 frame budget). Per frame: the wall ms `update()` took (its GL units of work; the CPU
 units run on the worker thread meanwhile), the whole frame's, and the frame rate
@@ -27,6 +28,8 @@ from app.resources import bundled_meshes, default_scene_path
 from app.scene.contract import Scene
 from app.scene.parse import load_scene
 from app.viewer.auto import AutoQuality
+from app.viewer.glstate import GLRegistry
+from app.viewer.held_view import HeldView, auto_view
 from app.viewer.options import DEFAULT_FRAME_BUDGET
 
 MAX_FRAMES = 5000
@@ -63,13 +66,14 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
     scene = with_camera(ctx, scene)
     camera = copy.deepcopy(scene.camera)
     auto = AutoQuality(ctx, frame_budget=frame_budget, model=model)
+    held = HeldView(ctx, GLRegistry())
     own = Renderer(ctx)
     screen = ctx.simple_framebuffer(size)
     deciding, whole, view = [], [], []
     seconds = 0.0  # wall time of the frames with auto: from `A` to the choice drawn
     try:
         own.load(scene)
-        _draw_view(ctx, screen, own, None, camera, size)  # its programs' first draw: not auto's
+        _draw(ctx, screen, own, None, camera, size)  # its programs' first draw: not auto's
         frame = 0
         while frame < MAX_FRAMES and not (auto.decision is not None and auto.deciding is None):
             block = time.perf_counter()
@@ -77,9 +81,10 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
                 if moving:
                     camera.eye = camera.eye + np.array([1e-3, 0.0, 0.0])
                 t0 = time.perf_counter()
-                auto.update(scene, camera, size, frame * FRAME_S)
-                deciding.append((time.perf_counter() - t0) * 1e3)
-                _draw_view(ctx, screen, own, auto, camera, size)
+                _, wait = auto_view(auto, held, screen, scene, camera, size, frame * FRAME_S, (),
+                                    lambda r, modes: _draw(ctx, screen, r or own, modes, camera, size))
+                deciding.append(auto.update_ms)
+                time.sleep(wait)  # the viewer's loop waits this long for input
                 whole.append((time.perf_counter() - t0) * 1e3)
                 frame += 1
                 if auto.decision is not None and auto.deciding is None:
@@ -87,12 +92,13 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
             seconds += time.perf_counter() - block
             for _ in range(BLOCK):  # the same view without auto: what the frame rate would be
                 t0 = time.perf_counter()
-                _draw_view(ctx, screen, own, None, camera, size)
+                _draw(ctx, screen, own, None, camera, size)
                 view.append((time.perf_counter() - t0) * 1e3)
         steps, message = list(auto.steps), auto.message
         cost = dict(auto.decision.cost_ms) if auto.decision is not None else {}
     finally:
         auto.release()
+        held.release()
         own.release()
         screen.release()
     kinds = {}
@@ -111,15 +117,14 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
             "kinds": kinds, "message": message, "decision_ms": cost}
 
 
-def _draw_view(ctx: moderngl.Context, screen: moderngl.Framebuffer, own: Renderer,
-               auto: AutoQuality | None, camera, size: tuple[int, int]) -> None:
-    """The viewer's view: the last complete choice, else the scene in its own mode."""
-    drawn = auto.drawing() if auto is not None else None
-    renderer, modes = drawn if drawn is not None else (own, own.scene.render.mode)
+def _draw(ctx: moderngl.Context, screen: moderngl.Framebuffer, renderer: Renderer,
+          modes, camera, size: tuple[int, int]) -> list:
+    """The viewer's view: `renderer` in `modes` (None: the scene's own mode), finished."""
     screen.use()
     screen.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-    renderer.draw(DrawRequest(modes, size, camera))
+    stats = renderer.draw(DrawRequest(modes or renderer.scene.render.mode, size, camera))
     ctx.finish()
+    return [stats]
 
 
 def spread_lines(rows: list[dict]) -> list[str]:

@@ -32,7 +32,10 @@ class Platform(Protocol):
 
 
 class WindowCallbacks(Protocol):
-    """What a window calls; key names are GLFW's tokens without ``KEY_`` ("M", "LEFT_BRACKET")."""
+    """What a window calls; key names are GLFW's tokens without ``KEY_`` ("M", "LEFT_BRACKET").
+    `wait_s`: how long the loop may wait for input before its next pass (0: at once)."""
+
+    wait_s: float
 
     def on_key(self, key: str, shift: bool = False, repeat: bool = False) -> None: ...
     def on_drag(self, button: str, dx: float, dy: float, window_height: float) -> None: ...
@@ -121,8 +124,11 @@ class WindowBase:
 
     def wait_time(self) -> float:
         """How long the loop waits for events before its next pass: IDLE_WAIT while idle
-        (sleep, do not spin), else 0 (poll and draw); a script never waits."""
-        return IDLE_WAIT if self.idle and self.on_frame is None else 0.0
+        (sleep, do not spin), else what the callbacks allow (a held view's frame time:
+        app/viewer/held_view.py; 0: poll and draw); a script never waits."""
+        if self.on_frame is not None:
+            return 0.0
+        return IDLE_WAIT if self.idle else getattr(self.callbacks, "wait_s", 0.0)
 
     def step(self, now: float) -> bool:
         """One pass of the render loop after the events: the script's hook, the callbacks'

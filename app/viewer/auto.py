@@ -7,7 +7,9 @@ rests at (VTK's interactive and still update rates). Deciding is spread over fra
 `update()` runs the session's GL units (a build, an upload, a reference band, a part of
 a probe: app/adaptive/plan.py) out of a credit of SHARE of each frame's own time, and
 hands the CPU-only units (ray casts, ꟻLIP, statistics) to a worker thread, so a frame
-never waits for them; the last complete choice is drawn meanwhile. The levels live in
+never waits for them; the last complete choice is drawn meanwhile. A frame that shows a
+held still view (app/viewer/held_view.py) hands deciding the time its redraw would have
+taken (`spare_ms`). The levels live in
 one Session per scene; a new scene releases them. `status_text` is the HUD's two lines.
 """
 
@@ -110,6 +112,7 @@ class AutoQuality:
         self._moved_at = float("-inf")
         self._last_update: tuple[float, float] | None = None  # (clock, its ms)
         self._rest_ms: collections.deque[float] = collections.deque(maxlen=REST_FRAMES)
+        self.spare_ms = 0.0
 
     @property
     def deciding(self) -> str | None:
@@ -122,6 +125,11 @@ class AutoQuality:
         return self._work is not None and not self._work.ready()
 
     @property
+    def update_ms(self) -> float:
+        """What the last `update()` took (its GL units of deciding), by its clock."""
+        return self._last_update[1] if self._last_update is not None else 0.0
+
+    @property
     def rest_ms(self) -> float:
         """What a frame costs besides deciding (median of the last few; the frame budget
         before one is measured)."""
@@ -132,12 +140,15 @@ class AutoQuality:
             self._executor = worker()
         return self._executor
 
-    def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float) -> None:
+    def update(self, scene: Scene, camera: Camera, size: tuple[int, int], now: float,
+               spare_ms: float = 0.0) -> None:
         """Before a frame: note camera motion, then spend this frame's credit on deciding
-        (the clock since the last update, less that update's own, is the rest of a frame)."""
+        (the clock since the last update, less that update's own, is the rest of a frame),
+        plus `spare_ms` the frame does not spend on drawing."""
         start = self.clock()
         if self._last_update is not None:
             self._rest_ms.append(max(0.0, (start - self._last_update[0]) * 1e3 - self._last_update[1]))
+        self.spare_ms = spare_ms
         try:
             self._update(scene, camera, size, now)
         finally:
@@ -194,8 +205,10 @@ class AutoQuality:
     def _step(self, target: Target) -> None:
         """GL units while the credit lasts and the worker is not busy; the decision once done."""
         start = self.clock()
-        # waiting for the worker saves up at most a few frames' credit: no burst of units
-        self.credit = min(self.credit + SHARE * self.rest_ms, CREDIT_FRAMES * SHARE * self.rest_ms)
+        # waiting for the worker saves up at most a few frames' credit: no burst of units;
+        # a held view's spare time is this frame's only
+        share = SHARE * self.rest_ms
+        self.credit = min(self.credit + share, CREDIT_FRAMES * share) + self.spare_ms
         try:
             while self.credit > 0 and self._work.ready():
                 step = next(self._work)
@@ -208,6 +221,7 @@ class AutoQuality:
                 del self._done[old]
             self._done[target] = done.value
             self.message = ""
+            self.credit = 0.0
             self._draw(done.value)
         except ShadelabError as exc:
             self._fail(target, exc)

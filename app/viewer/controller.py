@@ -10,7 +10,7 @@ what a frame is, app/viewer/compose.py; this module owns the scene's life
 import copy
 import json
 import sys
-from dataclasses import replace
+from dataclasses import astuple, replace
 from pathlib import Path
 
 import moderngl
@@ -28,6 +28,7 @@ from app.viewer.camera import OrbitCamera
 from app.viewer.commands import Command
 from app.viewer.compose import FrameComposer
 from app.viewer.glstate import GLRegistry
+from app.viewer.held_view import HeldView, auto_view
 from app.viewer.hooks import WindowHooks
 from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
@@ -65,6 +66,7 @@ class ViewerController:
         self.renderer = Renderer(ctx, self.shader_dir)
         self.shot = PendingShot()
         self.auto = AutoQuality(ctx, self.shader_dir, self.options.budget, self.options.frame_budget)
+        self.held, self.wait_s = HeldView(ctx, self.registry), 0.0  # a still view while auto decides
         self._title = ""
         try:
             self.composer = FrameComposer(ctx, self.renderer.programs, self.registry)
@@ -323,18 +325,17 @@ class ViewerController:
         self.drawn_samples = 0 if auto or moving or self.state.view == "difference" \
             else self.state.samples
         if not auto:
+            self.wait_s = self.held.forget()
             if not self.state.auto:
                 self.auto.release()
             return self.composer.draw_view(self.renderer, self.state, screen, self.size,
                                            self.orbit.camera, samples=self.drawn_samples)
-        self.auto.update(self.renderer.scene, self.orbit.camera, self.size, now)
-        drawn = self.auto.drawing()
-        if drawn is None:
-            return self.composer.draw_view(self.renderer, self.state, screen, self.size,
-                                           self.orbit.camera)
-        renderer, modes = drawn
-        return self.composer.draw_view(renderer, self.state, screen, self.size, self.orbit.camera,
-                                       modes)
+        scene = self.renderer.scene  # auto's last complete choice, else the scene's own mode
+        stats, self.wait_s = auto_view(
+            self.auto, self.held, screen, scene, self.orbit.camera, self.size, now,
+            (astuple(self.state), id(scene)), lambda r, modes: self.composer.draw_view(
+                r or self.renderer, self.state, screen, self.size, self.orbit.camera, modes))
+        return stats
 
     def hud_input(self, now: float) -> HudInput:
         """What the HUD shows this frame, frozen: copies of the state and status, and what
@@ -389,6 +390,7 @@ class ViewerController:
         """Release every GL object the controller and its renderer allocated."""
         if hasattr(self, "auto"):
             self.auto.release()
+            self.held.release()
         if hasattr(self, "composer"):
             self.composer.release()
         self.registry.release_all()

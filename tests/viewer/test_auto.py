@@ -220,15 +220,18 @@ def test_the_worker_keeps_frames_flowing_while_it_holds_a_unit(viewer):
 @pytest.mark.parametrize("dt", [1 / 60, 1 / 240])
 def test_the_gl_units_take_a_share_of_the_frame(gl_headless, tmp_path, dt):
     """A token bucket: by every frame, the GL units done have taken at most SHARE of the
-    frames' own time so far, plus the first frame's credit and one unit's overrun; so the
-    frame rate keeps 1 / (1 + SHARE) of its value on average. Same decision either way."""
+    frames' own time so far, plus what held frames did not spend on drawing (the view's
+    frame time each), the first frame's credit and one unit's overrun; so the frame rate
+    keeps 1 / (1 + SHARE) of its value on average. Same decision either way."""
     v = open_viewer(gl_headless, write_scene(tmp_path, shininess=40.0), tmp_path)
     try:
         auto = v.controller.auto
         v.key("A")
-        spent, own, worst = 0.0, 0.0, 0.0
+        spent, own, spare, worst, held = 0.0, 0.0, 0.0, 0.0, 0
         for _ in range(FRAMES * 4):
             v.frame(dt=dt)
+            spare, held = spare + auto.spare_ms, held + (auto.spare_ms > 0)
+            assert auto.spare_ms <= 1.5 * dt * 1e3  # a frame's time, never more
             if auto.deciding is None and auto.decision is not None:
                 break
             if auto.waiting:
@@ -236,7 +239,8 @@ def test_the_gl_units_take_a_share_of_the_frame(gl_headless, tmp_path, dt):
             gl = [s.ms for s in auto.steps[len(auto.steps) - auto.frame_steps:] if not s.queued]
             spent, own = spent + sum(gl), own + dt * 1e3
             worst = max([worst, *gl])
-            assert spent <= SHARE * own + SHARE * auto.frame_budget + worst + 1e-6
+            assert spent <= SHARE * own + spare + SHARE * auto.frame_budget + worst + 1e-6
+        assert held > 0  # the still view was held while deciding
         assert auto.decision is not None
         assert picks(auto.decision) == picks(oracle(v, budget=0.05))
     finally:
