@@ -18,10 +18,12 @@ import numpy as np
 
 from app.adaptive.timing import TimingLoop, round_robin
 from app.argparsing import size_arg
+from app.bench.command import FRAMES_ARG, WARMUP_ARG, csv_of, faces_arg, one_of
 from app.bench.machine import load_average
 from app.bench.matrix import bench_scene, rings_for_faces, sphere_faces
 from app.files import read_input
 from app.resources import shader_dir
+from app.scene.contract import MODES
 
 _MAX_SHADER = 1 << 20  # bytes of an --against file
 # guard -> (function signature in lighting.glsl, its plain body)
@@ -109,12 +111,12 @@ def time_guards(faces: int, sizes, frames: int, warmup: int, mode: str,
 
 def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="python -m app.bench.guards", description=__doc__.splitlines()[0])
-    p.add_argument("--faces", type=int, default=20_000)
-    p.add_argument("--sizes", type=lambda t: [size_arg(s) for s in t.split(",")],
-                   default=[(512, 512), (1920, 1080)])
-    p.add_argument("--frames", type=int, default=20)
-    p.add_argument("--warmup", type=int, default=3)
-    p.add_argument("--mode", default="phong")
+    # the benches' bounded types: a huge or negative count is one argparse line, not a hang
+    p.add_argument("--faces", type=faces_arg, default=20_000)
+    p.add_argument("--sizes", type=csv_of(size_arg), default=[(512, 512), (1920, 1080)])
+    p.add_argument("--frames", type=FRAMES_ARG, default=20)
+    p.add_argument("--warmup", type=WARMUP_ARG, default=3)
+    p.add_argument("--mode", type=one_of(MODES), default="phong")
     p.add_argument("--against", type=Path, help="another lighting.glsl to time beside (before/after)")
     a = p.parse_args(argv)
     print("\n".join(time_guards(a.faces, a.sizes, a.frames, a.warmup, a.mode, a.against)))

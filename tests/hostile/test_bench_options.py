@@ -183,3 +183,22 @@ def test_peers_not_installed_are_reported_without_a_worker(tmp_path, monkeypatch
     peer = peers.Peer("shadelab-msaa4", 2, (16, 12))
     assert peer.proc is None and peer.info["error"].startswith("not installed (no_such_module_here)")
     assert peer.close() == peer.info
+
+
+@pytest.mark.parametrize("option, words", [
+    (["--faces", "10000000000"], ["--faces", "16,769,024 faces"]),
+    (["--frames", "-1"], ["--frames", "1..10,000", "'-1'"]),
+    (["--warmup", "1e9"], ["--warmup", "'1e9'"]),
+    (["--mode", "x"], ["--mode", "'x'"]),
+    (["--sizes", "0x0"], ["--sizes", "'0x0'"]),
+])
+def test_the_guards_script_bounds_its_options(option, words, capsys):
+    """`python -m app.bench.guards` (the guards' costs, docs/numerics.md) takes the benches'
+    bounded option types: nothing unbounded reaches the timing loop."""
+    from app.bench import guards
+
+    with pytest.raises(SystemExit) as exit_:
+        guards.main(option)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and ": error: " in err[-1], err
+    assert all(w in err[-1] for w in words), err[-1]
