@@ -22,7 +22,7 @@ from app.render.request import DrawRequest, RenderOptions
 from app.resources import default_scene_path
 from app.scene.contract import MODES, Scene
 from app.scene.parse import load_scene, load_scene_or_mesh
-from app.scene.visibility import is_background, why_nothing_is_visible
+from app.scene.visibility import blank_warning
 
 __all__ = ["load_scene", "load_scene_or_mesh", "render", "render_modes", "default_scene_path"]
 
@@ -134,21 +134,13 @@ def render_modes(scene: Scene | str | Path | None = None, modes: tuple[str, ...]
                 notes(renderer.notes)
             images = {mode: renderer.render(DrawRequest(mode, size)).color for mode in modes}
             if warnings is not None:
-                warnings(_blank_warning(renderer, images, size or scene.render.size))
+                warnings(blank_warning(renderer.scene, renderer.meshes, renderer.scene_camera,
+                                       list(images.values()), size or scene.render.size))
             if after is not None:
                 after(renderer)
             return images
         finally:
             renderer.release()
-
-
-def _blank_warning(renderer: Renderer, images: dict[str, np.ndarray],
-                   size: tuple[int, int]) -> list[str]:
-    """One line saying why, where every image is the background colour alone."""
-    scene = renderer.scene
-    if not all(is_background(img, scene.render.background) for img in images.values()):
-        return []
-    return [why_nothing_is_visible(scene, renderer.meshes, renderer.scene_camera, tuple(size))]
 
 
 def render(scene: Scene | str | Path | None = None, mode: str | None = None,

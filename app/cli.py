@@ -213,6 +213,7 @@ def _render_auto(args: argparse.Namespace, scene, scene_path: Path) -> int:
     say_path(path)
     say_path(sidecar_path)
     print("\n".join(summary_lines(sidecar)))
+    print_warnings(sidecar["warnings"])  # a blank picture: why (app/scene/visibility.py)
     budget = sidecar["budget"]
     if budget["kind"] == "frame" and sidecar["measured_frame_ms"] > budget["ms"]:
         print_warnings([f"the frame measured {sidecar['measured_frame_ms']:.2f} ms, over "

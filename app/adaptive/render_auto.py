@@ -30,6 +30,7 @@ from app.adaptive.timing import TimingLoop, round_robin
 from app.render.renderer import Renderer
 from app.render.request import COVERAGE, DrawRequest
 from app.scene.contract import Scene
+from app.scene.visibility import blank_warning
 
 TIMED_FRAMES = 7  # per frame measured (the choice, and Phong at full detail), interleaved
 
@@ -141,7 +142,9 @@ def _draw_and_time(ctx, scene: Scene, ladders: list, decision: Decision, size
     try:
         renderers["chosen"].load(chosen_scene(scene, ladders, decision))
         renderers["phong_full"].load(phong_full_scene(scene, ladders))
-        image = renderers["chosen"].render(DrawRequest(decision.modes, size, scene.camera)).color
+        chosen = renderers["chosen"]
+        image = chosen.render(DrawRequest(decision.modes, size, scene.camera)).color
+        blank = blank_warning(chosen.scene, chosen.meshes, chosen.scene_camera, [image], size)
         modes = {"chosen": decision.modes, "phong_full": "phong"}
         runs = {k: (lambda k=k: loop.frame(modes[k], renderers[k], scene.camera)[0]) for k in renderers}
         ms = {k: float(np.median(v)) for k, v in round_robin(runs, TIMED_FRAMES, 2).items()}
@@ -149,7 +152,8 @@ def _draw_and_time(ctx, scene: Scene, ladders: list, decision: Decision, size
         loop.release()
         for r in renderers.values():
             r.release()
-    return image, {"measured_frame_ms": ms["chosen"], "phong_full_measured_frame_ms": ms["phong_full"],
+    return image, {"warnings": blank,
+                   "measured_frame_ms": ms["chosen"], "phong_full_measured_frame_ms": ms["phong_full"],
                    "measured_saving": ms["phong_full"] / ms["chosen"] if ms["chosen"] > 0 else 1.0}
 
 

@@ -26,6 +26,14 @@ def is_background(image: np.ndarray, background: np.ndarray) -> bool:
                  <= BACKGROUND_TOLERANCE).all())
 
 
+def blank_warning(scene: Scene, meshes: list[Mesh], camera: Camera, images: list[np.ndarray],
+                  size: tuple[int, int]) -> list[str]:
+    """One line saying why, where every image is the background colour alone; else none."""
+    if not all(is_background(img, scene.render.background) for img in images):
+        return []
+    return [why_nothing_is_visible(scene, meshes, camera, tuple(size))]
+
+
 def why_nothing_is_visible(scene: Scene, meshes: list[Mesh], camera: Camera,
                            size: tuple[int, int]) -> str:
     """One line: that nothing is visible at `size`, and each object's reason."""

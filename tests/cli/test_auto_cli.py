@@ -98,3 +98,21 @@ def test_bad_budgets_are_one_line_and_exit_2(tmp_path, args, message):
     err = done.stderr.strip()
     assert done.returncode == 2 and message in err and "\n" not in err, err
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.slow
+def test_a_blank_auto_picture_is_warned_about_with_the_reason_like_render(tmp_path):
+    """The camera looks away from the sphere: auto's choice costs nothing and errs nothing
+    there, which the printout must not pass off as a saving without saying the image is
+    blank and why (the same line plain render prints: app/scene/visibility.py)."""
+    (tmp_path / "away.toml").write_text(
+        '[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 10.0]\n[render]\nsize = [64, 48]\n'
+        '[[object]]\nmesh = "sphere"\n')
+    done = shadelab("render", "away.toml", "--mode", "auto", "--out", "a.png", cwd=tmp_path)
+    plain = shadelab("render", "away.toml", "--out", "p.png", cwd=tmp_path)
+    assert done.returncode == 0 and plain.returncode == 0, done.stderr + plain.stderr
+    warned = [x for x in done.stderr.splitlines() if x.startswith("shadelab: warning: ")]
+    assert warned == plain.stderr.strip().splitlines(), (done.stderr, plain.stderr)
+    assert "object[0] (sphere) is behind the camera" in warned[0]
+    assert json.loads((tmp_path / "a.json").read_text())["warnings"] == [
+        warned[0].removeprefix("shadelab: warning: ")]
