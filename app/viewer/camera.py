@@ -17,6 +17,7 @@ ORBIT_RADIANS_PER_PIXEL = 0.01
 ZOOM_PER_STEP = 0.9          # one scroll notch brings the eye 10% closer
 MIN_POLAR = math.radians(1.0)  # never orbit exactly onto the up axis (look_at degenerates)
 MIN_DISTANCE_FRACTION = 1e-3   # of the home distance: zooming stops before the target
+MIN_SCENE_SHARE = 0.1          # of the view's half height: the scene's smallest radius on screen
 
 
 def unit(v: np.ndarray) -> np.ndarray:
@@ -33,9 +34,11 @@ def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
 class OrbitCamera:
     """Mouse-driven camera around a target; remembers the home camera for reset."""
 
-    def __init__(self, camera: Camera) -> None:
+    def __init__(self, camera: Camera, points: np.ndarray | None = None) -> None:
+        """`points` (world, the scene's outline) bound how far zooming out goes."""
         self.home = copy.deepcopy(camera)
         self.camera = camera
+        self.sphere = bounding_sphere(points)
 
     @property
     def distance(self) -> float:
@@ -78,8 +81,29 @@ class OrbitCamera:
         cam, home = self.camera, self.home
         home_distance = float(np.linalg.norm(home.eye - home.target))
         distance = self.distance * ZOOM_PER_STEP ** steps
-        distance = max(distance, home_distance * MIN_DISTANCE_FRACTION)
+        distance = min(max(distance, home_distance * MIN_DISTANCE_FRACTION),
+                       max(self._farthest(), self.distance, home_distance))
         cam.eye = cam.target + unit(cam.eye - cam.target) * distance
         ratio = distance / home_distance if home_distance > 0 else 1.0
         cam.near = home.near * min(1.0, ratio)   # closer: a nearer near plane
         cam.far = home.far * max(1.0, ratio)     # farther: a farther far plane
+
+    def _farthest(self) -> float:
+        """The eye-to-target distance beyond which the scene's bounding sphere would span
+        less than MIN_SCENE_SHARE of the view (the eye within that reach of its centre)."""
+        if self.sphere is None:
+            return math.inf
+        centre, radius = self.sphere
+        reach = radius / (MIN_SCENE_SHARE * math.tan(math.radians(self.camera.fov_y) / 2))
+        return reach - float(np.linalg.norm(self.camera.target - centre))
+
+
+def bounding_sphere(points: np.ndarray | None) -> tuple[np.ndarray, float] | None:
+    """The centre of `points`' bounding box and the radius that holds them; None when
+    there are none (or they have no extent)."""
+    if points is None or not len(points):
+        return None
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    centre = (p.min(axis=0) + p.max(axis=0)) / 2
+    radius = float(np.linalg.norm(p - centre, axis=1).max())
+    return (centre, radius) if radius > 0 and math.isfinite(radius) else None

@@ -18,7 +18,7 @@ from app.geometry.transforms import look_at, perspective
 from app.render.programs import ProgramCache
 from app.render.renderer import Renderer
 from app.render.request import DrawRequest, DrawStats, Modes
-from app.scene.contract import MODES, Camera
+from app.scene.contract import MIN_FOV_Y, MODES, Camera
 from app.viewer.glstate import GLRegistry
 from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs
 from app.viewer.hud import Hud, HudLayout
@@ -99,7 +99,7 @@ def panel_camera(camera: Camera, window: tuple[int, int], panel: tuple[int, int]
     right /= np.linalg.norm(right)
     up = np.cross(right, f)
     aim = f + right * (cx * tan_x) + up * (cy * tan_half)
-    fov_y = min(math.degrees(2 * math.atan(half)), MAX_PANEL_FOV)
+    fov_y = min(max(math.degrees(2 * math.atan(half)), MIN_FOV_Y), MAX_PANEL_FOV)
     target = camera.eye + aim / np.linalg.norm(aim) * distance
     return dataclasses.replace(camera, target=target, fov_y=fov_y)
 

@@ -106,11 +106,12 @@ class ViewerController:
         self.auto.release()  # the old scene's levels
         self.own_normals = own
         self._file_camera = copy.deepcopy(scene.camera)
-        self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera))
-        if camera is not None:
-            self.orbit.camera = camera
         self.composer.object_points = self._outline_points()
         self.composer.scene_points = np.concatenate(self.composer.object_points)
+        self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera),
+                                 self.composer.scene_points)
+        if camera is not None:
+            self.orbit.camera = camera
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
         notes = self.renderer.notes  # what the load dropped or the picture will not show

@@ -33,6 +33,7 @@ from app.viewer.hud import FrameTimer
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import info_rect, split_rects
 from tests.support.cli import REPO, shadelab
+from tests.support.meshes import MESH_DIR
 from tests.support.viewer import HeadlessViewer, Viewer, XServer, write_scene
 
 SIZE = (320, 240)
@@ -711,6 +712,47 @@ def test_orbit_stops_short_of_the_poles():
     assert 0.5 < polar < 2.0 and np.linalg.norm(cam.eye) == pytest.approx(5.0)
     orbit.zoom(-10)  # zooming out moves the far plane with the eye
     assert cam.far > orbit.home.far
+
+
+def test_zoom_out_stops_while_the_scene_still_spans_a_tenth_of_the_view():
+    """Issue 24: scrolling on never zooms into a blank view (nor past MAX_COORDINATE)."""
+    from app.scene.contract import MAX_COORDINATE, Camera
+    from app.viewer.camera import MIN_DISTANCE_FRACTION, MIN_SCENE_SHARE
+
+    cam = Camera(eye=np.array([0.0, 0.0, 5.0]), target=np.zeros(3), fov_y=40.0)
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    orbit = OrbitCamera(cam, corners)
+    orbit.zoom(-10_000)
+    # the bounding sphere (radius sqrt 3) spans MIN_SCENE_SHARE of the half height, exactly
+    share = math.sqrt(3) / orbit.distance / math.tan(math.radians(20.0))
+    assert share == pytest.approx(MIN_SCENE_SHARE) and cam.far < MAX_COORDINATE
+    orbit.zoom(10_000)
+    assert orbit.distance == pytest.approx(5.0 * MIN_DISTANCE_FRACTION)
+    far = OrbitCamera(Camera(eye=np.array([0.0, 0.0, 500.0])), corners)
+    far.zoom(-3)  # a scene's own camera farther than that: zooming out stays where it is
+    assert far.distance == pytest.approx(500.0)
+
+
+def test_scrolling_out_far_on_a_mesh_leaves_it_drawn_in_view_and_split(gl_headless, tmp_path):
+    from app.scene.contract import MIN_FOV_Y
+
+    v = HeadlessViewer(gl_headless, MESH_DIR / "bunny.ply", (640, 480),
+                       ViewerOptions(screenshot_dir=tmp_path, samples=0))
+    try:
+        v.frame()
+        v.window.scroll(-2000)
+        background = np.round(np.array(v.controller.scene.render.background) * 255)
+        for key in ("", "B"):
+            if key:
+                v.key(key)
+            _, image = v.screenshot()
+            drawn = (np.abs(image.astype(float) - background) > 3).any(axis=2).sum()
+            assert drawn > 300, f"{key or 'view'}: {drawn} pixels of the bunny left"
+        cameras = [c for _, c in v.controller.composer.views(v.controller.state, (640, 480),
+                                                              v.controller.orbit.camera)]
+        assert len(cameras) == 3 and min(c.fov_y for c in cameras) > MIN_FOV_Y
+    finally:
+        v.close()
 
 
 def test_file_watcher_sees_edits_and_new_files(tmp_path):
