@@ -20,7 +20,7 @@ from app.render.renderer import Renderer
 from app.render.request import DrawRequest, DrawStats, Modes
 from app.scene.contract import MIN_FOV_Y, MODES, Camera
 from app.viewer.glstate import GLRegistry
-from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs
+from app.viewer.glyphs import Glyph, GlyphPainter, light_glyphs, meets
 from app.viewer.hud import Hud, HudLayout
 from app.viewer.normal_lines import NormalLines
 from app.viewer.overlays import (
@@ -45,11 +45,10 @@ BACKDROP = 0.5         # an object whose projection covers this share of the vie
 NdcRect = tuple[float, float, float, float]  # x0, y0, x1, y1 in the window's NDC
 
 
-def focus_rect(camera: Camera, aspect: float, parts: list[np.ndarray]) -> NdcRect | None:
-    """Where the scene's objects lie in the window's view: the union of each object's
-    projected extent (`parts`: its world points), clipped to the view, leaving out
-    backdrops (an object covering BACKDROP of the view) when other objects remain; None
-    when an object reaches behind the eye or nothing is in view."""
+def object_boxes(camera: Camera, aspect: float, parts: list[np.ndarray]) -> list[NdcRect] | None:
+    """Each object's projected extent in the window's view (`parts`: its world points),
+    clipped to the view, leaving out backdrops (an object covering BACKDROP of the view)
+    when other objects remain; None when an object reaches behind the eye."""
     view = look_at(camera.eye, camera.target, camera.up)
     mvp = perspective(camera.fov_y, aspect, camera.near, camera.far) @ view
     boxes = []
@@ -62,8 +61,14 @@ def focus_rect(camera: Camera, aspect: float, parts: list[np.ndarray]) -> NdcRec
         ndc = np.clip(clip[:, :2] / clip[:, 3:4], -1.0, 1.0)
         (x0, y0), (x1, y1) = ndc.min(axis=0), ndc.max(axis=0)
         if x1 > x0 and y1 > y0:
-            boxes.append((x0, y0, x1, y1))
-    framed = [b for b in boxes if (b[2] - b[0]) * (b[3] - b[1]) < BACKDROP * 4.0] or boxes
+            boxes.append((float(x0), float(y0), float(x1), float(y1)))
+    return [b for b in boxes if (b[2] - b[0]) * (b[3] - b[1]) < BACKDROP * 4.0] or boxes
+
+
+def focus_rect(camera: Camera, aspect: float, parts: list[np.ndarray]) -> NdcRect | None:
+    """Where the scene's objects lie in the window's view: the union of `object_boxes`;
+    None when an object reaches behind the eye or nothing is in view."""
+    framed = object_boxes(camera, aspect, parts)
     if not framed:
         return None
     b = np.array(framed)
@@ -165,20 +170,40 @@ class FrameComposer:
 
     def draw_hud(self, renderer: Renderer, state: ViewState, layout: HudLayout,
                  size: tuple[int, int], camera: Camera) -> None:
-        """The text boxes, then the light glyphs of each view over them (a light moved
-        behind the status must stay visible)."""
+        """The text boxes and the light glyphs of each view, placed off the boxes: over
+        them, except a glyph no place clears (a light behind the full panel), drawn under
+        its semi-opaque box so both stay visible and the text readable."""
         lights = renderer.scene.lights
         selected = state.light % len(lights) if lights else -1
-        self.hud.draw(layout, size, self.difference.draw_legend)
         self.last_glyphs = []
-        for rect, view_camera in self.views(state, size, camera):
-            x, y, _w, h = rect
-            top = size[1] - (y + h)  # the view's top row, y down
-            avoid = tuple((b.x - x, b.y - top, b.w, b.h) for b in self.hud.boxes)
-            glyphs = light_glyphs(renderer.scene, view_camera, rect[2:], selected,
-                                  self.scene_points, avoid)
+        over: list[tuple[Rect, list[Glyph]]] = []
+
+        def under(boxes: list) -> None:
+            for rect, view_camera in self.views(state, size, camera):
+                x, y, _w, h = rect
+                top = size[1] - (y + h)  # the view's top row, y down
+                avoid = tuple((b.x - x, b.y - top, b.w, b.h) for b in boxes)
+                glyphs = light_glyphs(renderer.scene, view_camera, rect[2:], selected,
+                                      self.scene_points, avoid)
+                self.last_glyphs.append((rect, glyphs))
+                self.glyphs.draw([g for g in glyphs if meets(g, avoid)], rect, size)
+                over.append((rect, [g for g in glyphs if not meets(g, avoid)]))
+
+        self.hud.draw(layout, size, self.difference.draw_legend,
+                      self._scene_rects(state, size, camera), under)
+        for rect, glyphs in over:
             self.glyphs.draw(glyphs, rect, size)
-            self.last_glyphs.append((rect, glyphs))
+
+    def _scene_rects(self, state: ViewState, size: tuple[int, int], camera: Camera
+                     ) -> list[tuple[int, int, int, int]]:
+        """The objects' projected boxes (window pixels, y down) the full panel keeps clear
+        of where a corner allows; none in the split view (its panel has its own cell)."""
+        if state.view == "split" or state.hud != "full" or min(size) < 1:
+            return []
+        w, h = size
+        return [(round((x0 + 1) / 2 * w), round((1 - y1) / 2 * h), round((x1 - x0) / 2 * w),
+                 round((y1 - y0) / 2 * h))
+                for x0, y0, x1, y1 in object_boxes(camera, w / h, self.object_points) or []]
 
     def views(self, state: ViewState, size: tuple[int, int], camera: Camera
               ) -> list[tuple[Rect, Camera]]:

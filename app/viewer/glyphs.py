@@ -29,7 +29,7 @@ RING_SEGMENTS = 16
 ARROW_LENGTH = 36        # pixels: a directional light's arrow
 ARROW_GAP = 6            # pixels between its tip and the scene's supporting line
 MIN_ARROW = 12           # pixels: shorter than this, the arrow moves to the view's edge
-SLIDE_STEP, SLIDES = 24, 6  # pixels: how an arrow slides along the outline off the HUD
+SLIDE_STEP = 24          # pixels: how an arrow slides along the outline off the HUD
 AXIAL = 0.2              # a light travelling within this (sine) of the view axis: from above
 ARROW_HEAD = 7           # pixels
 EDGE_ARROW = 16          # pixels: the arrow at the edge towards a light outside the view
@@ -93,17 +93,17 @@ def _bounds(outline: np.ndarray) -> Rect:
 
 
 def _clear_of(glyph: Glyph, size: tuple[int, int], inset: float, avoid: tuple[Rect, ...]) -> Glyph:
-    """An edge arrow slid along the view's edge, by up to SLIDES steps either way, off the
+    """An edge arrow slid along the view's edge, either way, off the
     `avoid` rects (the HUD's boxes, the scene's bounds); as it is when no place is clear."""
     tip, tail = np.array(glyph.at), np.array(glyph.tail)
     along = tip - tail
     across = np.array([-along[1], along[0]]) / max(float(np.linalg.norm(along)), 1e-9)
     lo, hi = np.full(2, inset / 2), np.array(size, dtype=np.float64) - inset / 2
-    for slide in (0, *[k * SLIDE_STEP * sign for k in range(1, SLIDES + 1) for sign in (1, -1)]):
+    for slide in _slides(size):
         moved = Glyph(glyph.light, "arrow", tuple(tip + across * slide),
                       tuple(tail + across * slide), glyph.color)
         inside = ((tip + across * slide >= lo) & (tip + across * slide <= hi)).all()
-        if inside and not any(_meets(moved, rect) for rect in avoid):
+        if inside and not meets(moved, avoid):
             return moved
     return glyph
 
@@ -125,7 +125,7 @@ def _direction_arrow(i: int, direction: np.ndarray, outline: np.ndarray, size: t
                      color: tuple, avoid: tuple[Rect, ...] = ()) -> Glyph:
     """An arrow along a directional light's on-screen travel, from the side it comes from,
     its tip ARROW_GAP beyond the outline's supporting line on that side (slid along that
-    line, by up to SLIDES steps either way, to keep clear of `avoid`)."""
+    line, either way, as far as the view reaches, to keep clear of `avoid`)."""
     travel = np.array([direction[0], -direction[1]], dtype=np.float64)  # screen: y down
     length = float(np.linalg.norm(travel))
     travel = travel / length if length > AXIAL else np.array([0.0, 1.0])
@@ -135,13 +135,13 @@ def _direction_arrow(i: int, direction: np.ndarray, outline: np.ndarray, size: t
     base = centre + source * (reach + ARROW_GAP)
     across = np.array([-source[1], source[0]])
     first: Glyph | None = None  # the unslid arrow, when nothing is clear
-    for slide in (0, *[k * SLIDE_STEP * sign for k in range(1, SLIDES + 1) for sign in (1, -1)]):
+    for slide in _slides(size):
         tip = base + across * slide
         room = _room(tip, source, size)
         if room < MIN_ARROW:
             continue
         glyph = Glyph(i, "arrow", tuple(tip), tuple(tip + source * min(ARROW_LENGTH, room)), color)
-        if not any(_meets(glyph, rect) for rect in avoid):
+        if not meets(glyph, avoid):
             return glyph
         first = first or glyph
     if first is not None:
@@ -152,12 +152,21 @@ def _direction_arrow(i: int, direction: np.ndarray, outline: np.ndarray, size: t
     return Glyph(i, "arrow", tuple(tail + travel * EDGE_ARROW), tuple(tail), color)
 
 
-def _meets(glyph: Glyph, rect: Rect) -> bool:
-    """Whether the glyph's lines (bounding box, ARROW_HEAD spare) touch a y-down rect."""
-    points = np.array([p for seg in glyph_segments(glyph) for p in seg])
-    (x0, y0), (x1, y1) = points.min(axis=0) - ARROW_HEAD, points.max(axis=0) + ARROW_HEAD
-    rx, ry, rw, rh = rect
-    return x0 < rx + rw and rx < x1 and y0 < ry + rh and ry < y1
+def meets(glyph: Glyph, rects: tuple[Rect, ...]) -> bool:
+    """Whether the glyph's lines (bounding box, ARROW_HEAD spare) touch any y-down rect
+    (plain floats: this runs for every slide tried, every frame)."""
+    points = [p for seg in glyph_segments(glyph) for p in seg]
+    xs, ys = [float(p[0]) for p in points], [float(p[1]) for p in points]
+    x0, y0 = min(xs) - ARROW_HEAD, min(ys) - ARROW_HEAD
+    x1, y1 = max(xs) + ARROW_HEAD, max(ys) + ARROW_HEAD
+    return any(x0 < rx + rw and rx < x1 and y0 < ry + rh and ry < y1 for rx, ry, rw, rh in rects)
+
+
+def _slides(size: tuple[int, int]) -> tuple[float, ...]:
+    """Offsets to try, nearest first, either way, as far as the view reaches: a large box
+    (the full panel, the key list) is left even when its edge is far."""
+    steps = -(-max(size) // SLIDE_STEP)
+    return (0.0, *[float(k * SLIDE_STEP * sign) for k in range(1, steps + 1) for sign in (1, -1)])
 
 
 def _room(start: np.ndarray, direction: np.ndarray, size: tuple[int, int]) -> float:

@@ -16,7 +16,7 @@ from PIL import Image
 
 from app.render.uniforms import set_uniform
 from app.viewer.glstate import GLRegistry
-from app.viewer.layout import Box, HudLayout, Placement, place
+from app.viewer.layout import Box, HudLayout, Placement, clear_corner, place
 from app.viewer.overlays import Rect, ScreenQuad
 from app.viewer.text import render_text
 
@@ -120,6 +120,7 @@ class Hud:
         self.scale = 1.0  # HiDPI: framebuffer pixels per window unit
         self.placement = Placement([])
         self._placed: tuple | None = None
+        self.corner = "top-left"  # where a lone full panel went last (app/viewer/layout.py)
 
     @property
     def font_px(self) -> int:
@@ -130,14 +131,24 @@ class Hud:
         return self.placement.boxes
 
     def draw(self, layout: HudLayout, viewport: tuple[int, int],
-             legend_drawer: Callable[[Rect, tuple[int, int]], None] | None = None) -> None:
-        """Blend the panels over whatever is in the bound framebuffer."""
+             legend_drawer: Callable[[Rect, tuple[int, int]], None] | None = None,
+             scene_rects: list[Rect] | None = None,
+             under: Callable[[list[Box]], None] | None = None) -> None:
+        """Blend the panels over whatever is in the bound framebuffer; a lone full panel
+        goes to the corner that covers least of `scene_rects` (pixels, y down). `under` is
+        called with the placed boxes before they are drawn (what goes beneath them)."""
         ctx = self.ctx
         key = (repr(layout), tuple(viewport), self.font_px, self.scale)
         if key != self._placed:  # the status text changes a few times a second, not per frame
             self.placement = place(layout, viewport, self.font_px, self.scale,
                                    round(MARGIN * self.scale))
             self._placed = key
+        if scene_rects and not layout.compact and not layout.help:
+            self.placement, self.corner = clear_corner(self.placement, viewport,
+                                                       round(MARGIN * self.scale), scene_rects,
+                                                       self.corner)
+        if under is not None:
+            under(self.placement.boxes)
         ctx.viewport = (0, 0, *viewport)
         ctx.disable(moderngl.DEPTH_TEST)
         ctx.enable(moderngl.BLEND)

@@ -6,9 +6,11 @@ the full panel wrapped to the area's width (the compact lines when it does not f
 key list goes under it, right-aligned, in columns of at least HELP_COLUMN_PX, and in pages
 when the window cannot hold it all: the font never shrinks below the HUD's. Split-view
 labels go top-left of their panels, the difference legend bottom-right, a notice in the
-middle. Pure placement over text measurements (app/viewer/text.py): no GL.
+middle. A lone full panel moves to the corner that covers least of the model
+(`clear_corner`). Pure placement over text measurements (app/viewer/text.py): no GL.
 """
 
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 
@@ -118,6 +120,35 @@ def _try(layout: HudLayout, size: tuple[int, int], font: int, scale: float, marg
         boxes += help_boxes
     fits = fits and all(b.inside(size) for b in boxes)
     return Placement(boxes, bar, fits, pages)
+
+
+CORNERS = ("top-left", "bottom-left", "top-right", "bottom-right")
+CORNER_GAIN = 0.05  # of the panel's area: the least gain that moves it from its last corner
+
+
+def clear_corner(placement: Placement, size: tuple[int, int], margin: int,
+                 scene_rects: list[Rect], last: str = "top-left") -> tuple[Placement, str]:
+    """A placement whose only box is the status, moved to the window corner where it
+    covers least of `scene_rects` (x, y down, w, h: the objects on screen), staying in
+    `last` unless another corner uncovers CORNER_GAIN of its area more; the corner."""
+    if [b.name for b in placement.boxes] != ["status"] or not placement.fits:
+        return placement, last
+    box = placement.boxes[0]
+    w, h = size
+
+    def moved(corner: str) -> Box:
+        x = margin if corner.endswith("left") else w - margin - box.w
+        y = margin if corner.startswith("top") else h - margin - box.h
+        return dataclasses.replace(box, x=max(x, 0), y=max(y, 0))
+
+    def covered(b: Box) -> int:
+        return sum(max(0, min(b.x + b.w, x + rw) - max(b.x, x)) *
+                   max(0, min(b.y + b.h, y + rh) - max(b.y, y)) for x, y, rw, rh in scene_rects)
+
+    best = min(CORNERS, key=lambda c: covered(moved(c)))
+    if covered(moved(last)) - covered(moved(best)) <= CORNER_GAIN * box.area:
+        best = last if last in CORNERS else best
+    return dataclasses.replace(placement, boxes=[moved(best)]), best
 
 
 def _area(rect: Rect | None, size: tuple[int, int]) -> Rect:

@@ -185,3 +185,53 @@ def test_the_compact_huds_second_line_says_the_last_change_for_a_few_seconds(gl_
         assert v.controller.hud.boxes[0].lines[1].startswith("!error")  # errors stay
     finally:
         v.close()
+
+
+def test_the_full_panel_goes_to_the_corner_the_objects_leave_free(gl_headless, tmp_path):
+    """Issue 24: on the bundled scene at 800x500 the objects stand in the middle of the
+    view; the full panel, top-left before, moves under them and covers none of them (the
+    floor, a backdrop, does not count); back to compact, the HUD is top-left again."""
+    from app.viewer.compose import object_boxes
+
+    v = HeadlessViewer(gl_headless, None, (800, 500), ViewerOptions(screenshot_dir=tmp_path))
+    try:
+        v.key("U")
+        (panel,) = v.controller.hud.boxes
+        assert v.controller.hud.placement.fits and panel.inside((800, 500))
+        c = v.controller
+        objects = object_boxes(c.orbit.camera, 800 / 500, c.composer.object_points)
+        assert len(objects) == 3  # sphere, cube, torus: the plane is a backdrop
+        for _x0, y0, _x1, y1 in objects:  # at most the edge rows of an object's box (3 %)
+            top, bottom = (1 - y1) / 2 * 500, (1 - y0) / 2 * 500
+            overlap = min(bottom, panel.y + panel.h) - max(top, panel.y)
+            assert overlap <= 0.03 * (bottom - top), (panel, top, bottom)
+        assert panel.y > 250  # the bottom corner: the objects stood under the top-left one
+        v.key("U", "U")
+        assert [(b.x, b.y) for b in v.controller.hud.boxes] == [(8, 8)]
+    finally:
+        v.close()
+
+
+def test_a_glyph_no_place_clears_of_the_full_panel_is_drawn_under_its_text(gl_headless, tmp_path):
+    """On bunny.ply the directional light's arrow has no place off the full panel along the
+    bunny's outline: it is drawn beneath the panel (dimmed by it), never over its text."""
+    from app.viewer.glyphs import SELECTED_COLOR, meets
+
+    v = HeadlessViewer(gl_headless, MESH_DIR / "bunny.ply", (640, 480),
+                       ViewerOptions(screenshot_dir=tmp_path, samples=0))
+    try:
+        v.key("U")
+        (panel,) = v.controller.hud.boxes
+        (_, glyphs), = v.controller.composer.last_glyphs
+        selected = glyphs[v.controller.state.light]
+        assert meets(selected, ((panel.x, panel.y, panel.w, panel.h),))  # the case at hand
+        _, shown = v.screenshot(hud=True)
+        inside = shown[panel.y:panel.y + panel.h, panel.x:panel.x + panel.w].astype(float)
+        exact = (np.abs(inside - np.array(SELECTED_COLOR[:3]) * 255) <= 3).all(axis=2)
+        assert not exact.any(), f"{exact.sum()} glyph pixels over the panel"
+        v.key("U", "U")  # compact: the arrow is clear of the HUD and drawn at full colour
+        _, shown = v.screenshot(hud=True)
+        assert ((np.abs(shown.astype(float) - np.array(SELECTED_COLOR[:3]) * 255) <= 3)
+                .all(axis=2).sum() > 20)
+    finally:
+        v.close()
