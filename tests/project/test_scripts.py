@@ -9,6 +9,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPTS = ("tests/oracles/measure_numerics.py", "docs/draw_layers.py", "docs/draw_meshes.py",
+           "docs/shoot_viewer.py",
            "docs/trace_walk.py")
 
 

@@ -122,6 +122,18 @@ def test_the_key_list_pages_show_every_key_once_in_the_huds_font(viewer):
         assert cells.count(gesture) == 1, gesture
     if viewer.window.size == (640, 480):
         assert pages >= 2  # pages, not a smaller font
+    assert BASE_FONT_PX >= MIN_FONT_PX and cap_height(BASE_FONT_PX) >= MIN_CAP_PX
+
+
+MIN_FONT_PX, MIN_CAP_PX = 13, 9  # the key list's smallest font, and its capitals' ink height
+
+
+def cap_height(font_px: int) -> int:
+    """Rows of ink in an "H" drawn by the HUD at `font_px`."""
+    image = np.asarray(render_text(["H"], font_px).convert("RGBA")).astype(int)
+    ink = np.abs(image - image[0, 0]).max(axis=2) > 60
+    rows = np.nonzero(ink.any(axis=1))[0]
+    return int(rows.max() - rows.min() + 1)
 
 
 def hud_share(v: HeadlessViewer) -> float:
