@@ -17,6 +17,7 @@ ORBIT_RADIANS_PER_PIXEL = 0.01
 ZOOM_PER_STEP = 0.9          # one scroll notch brings the eye 10% closer
 MIN_POLAR = math.radians(1.0)  # never orbit exactly onto the up axis (look_at degenerates)
 MIN_DISTANCE_FRACTION = 1e-3   # of the home distance: zooming stops before the target
+MAX_STEPS = 1000.0             # notches one scroll event counts at most (the bounds hold anyway)
 MIN_SCENE_SHARE = 0.1          # of the view's half height: the scene's smallest radius on screen
 
 
@@ -80,6 +81,7 @@ class OrbitCamera:
         """Scale the eye's distance; near and far follow so the scene is not clipped."""
         cam, home = self.camera, self.home
         home_distance = float(np.linalg.norm(home.eye - home.target))
+        steps = min(max(float(steps), -MAX_STEPS), MAX_STEPS)  # 0.9 ** -7000 overflows
         distance = self.distance * ZOOM_PER_STEP ** steps
         distance = min(max(distance, home_distance * MIN_DISTANCE_FRACTION),
                        max(self._farthest(), self.distance, home_distance))
