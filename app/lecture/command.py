@@ -89,6 +89,7 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
                    "figures": {str(p.number): {"title": p.title, "slide": p.slide,
                                                "reference": p.result.reference,
                                                "measures": p.result.measures,
+                                               "sampling": p.result.sampling,
                                                "caption": p.result.caption,
                                                "numbers": p.result.numbers,
                                                "values": p.result.values,

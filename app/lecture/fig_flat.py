@@ -7,10 +7,10 @@ from PIL import Image
 
 from app.geometry.shapes import make_shape, shape_params
 from app.lecture.diagrams import triangle_normal
-from app.lecture.gallery import Gallery, erode
+from app.lecture.gallery import PICTURE_SAMPLES, Gallery, erode
 from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, bands, line_plot
-from app.lecture.result import Panel, Result
+from app.lecture.result import Panel, Result, multisampled
 from app.reference.lighting import shade, to_8bit
 from app.scene.contract import Scene
 
@@ -70,7 +70,7 @@ def interior_jumps(image: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 def false_edges(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
-    flat, phong = g.render(scene, "flat"), g.render(scene, "phong")
+    flat, phong = g.render(scene, "flat"), g.picture(scene, "phong")  # flat's jumps are measured
     mask = erode(ref.covered, 2)
     jumps = {"flat": interior_jumps(flat, mask), "analytic": interior_jumps(ref.color, mask)}
     obj = scene.objects[0]
@@ -82,6 +82,7 @@ def false_edges(g: Gallery, scene: Scene) -> Result:
                f"{SLIDE_QUOTE} — an ugly artefact.")
     r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
     r.measures = "the largest colour jump between neighbouring pixels inside the sphere, in 8-bit levels"
+    r.sampling = multisampled(PICTURE_SAMPLES, "the flat panel")
     for name, j in jumps.items():
         r.add(f"largest jump between neighbouring pixels, {name}", f"{j.max()} levels",
               f"max_jump_{name}", int(j.max()))

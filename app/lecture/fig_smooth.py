@@ -8,10 +8,10 @@ import numpy as np
 
 from app.geometry.normals import WEIGHTINGS, angular_error_deg, face_normals
 from app.lecture.diagrams import arrows_over, project, vertex_buffer
-from app.lecture.gallery import FRAGMENT_BOUND, Gallery, erode, image_error
+from app.lecture.gallery import FRAGMENT_BOUND, PICTURE_SAMPLES, Gallery, erode, image_error
 from app.lecture.live import LiveSpec, Variant, changed
 from app.lecture.plots import Series, heat, line_plot
-from app.lecture.result import Panel, Result
+from app.lecture.result import Panel, Result, multisampled
 from app.reference.lighting import shade, to_8bit
 from app.resources import asset_dir, bundled_meshes
 from app.scene.contract import Scene
@@ -26,14 +26,17 @@ def gouraud(g: Gallery, scene: Scene) -> Result:
     for mode, label in (("flat", "flat: lit once per face"),
                         ("gouraud", "Gouraud: lit at the 3 vertices, colour interpolated"),
                         ("phong", "Phong: lit at every fragment")):
-        panels.append(Panel(mode, label, g.render(scene, mode)))
+        g.render(scene, mode)  # single-sampled: its fragments are counted
         counts[mode] = g.stats
+        panels.append(Panel(mode, label, g.picture(scene, mode)))
     r = Result(panels, "Gouraud shading (Henri Gouraud, 1971): apply the lighting at the 3 "
                "vertices of each triangle, then interpolate the colour across it. Lighting needs a "
                "normal, and a normal is defined for a face: for a vertex it must come from "
                "somewhere (figures 9 and 10).")
     r.reference = "the mesh's faces and vertices, and the pixels it covers"
     r.measures = "the renderer's count of lighting evaluations in one frame"
+    r.sampling = multisampled(PICTURE_SAMPLES) + "; the counts are of a single-sampled draw (one " \
+        "fragment a covered pixel)"
     for mode, s in counts.items():
         r.add(f"lighting evaluations per frame, {mode}", f"{s.evaluations} (one per {s.per})",
               f"evaluations_{mode}", s.evaluations)
@@ -140,7 +143,7 @@ def vertex_normals(g: Gallery, scene: Scene) -> Result:
     top = max(float(e.max()) for e in errors.values())
     g.renderer.load(_with(scene, normals="computed", weighting="uniform"))
     panels.append(Panel("vertex", "one vertex: its faces' N̂ (blue), their sum normalised (red), "
-                        "the exact normal (green)", one_vertex(g, scene, g.render(scene, "flat"))))
+                        "the exact normal (green)", one_vertex(g, scene, g.picture(scene, "flat"))))
     for w in WEIGHTINGS:
         g.renderer.load(_with(scene, normals="computed", weighting=w))
         panels.append(Panel(w, f"{w}" + (" (the slide's)" if w == "uniform" else "") +
@@ -154,7 +157,8 @@ def vertex_normals(g: Gallery, scene: Scene) -> Result:
         k = np.argmin(np.linalg.norm(mesh.positions - 1.0, axis=1))
         corner[w] = float(angular_error_deg(mesh.normals[k:k + 1], np.ones((1, 3)))[0])
         panels.append(Panel(f"fan-{w}", f"{w}: a corner shared by 8 + 1 + 1 triangles, "
-                            f"{corner[w]:.0f}° off the diagonal", g.render(s, "phong"), wrong=w == "uniform"))
+                            f"{corner[w]:.0f}° off the diagonal", g.picture(s, "phong"),
+                            wrong=w == "uniform"))
     r.panels = panels
     r.caption = ("The normal of a vertex shared by n triangles: N = N̂1 + … + N̂n, normalised (uniform "
                  "weighting, the slide's), beside weighting each face by its area or by its angle at "
@@ -164,6 +168,7 @@ def vertex_normals(g: Gallery, scene: Scene) -> Result:
     r.reference = ("the exact sphere's normal: at each vertex, and at each pixel's own surface point "
                    "(so the facets' position error is left out); the cube corner's diagonal")
     r.measures = "angles between normals, in degrees"
+    r.sampling = multisampled(PICTURE_SAMPLES, "the error maps (their pixels are measured normals)")
     r.add("fan cube: the corner's normal off the diagonal, uniform / angle",
           f"{corner['uniform']:.1f}° / {corner['angle']:.1f}°", "fan_corner", corner)
     return r

@@ -20,10 +20,11 @@ from app.render.request import TARGETS, DrawRequest, DrawStats, Rendered
 from app.render.targets import OffscreenTarget
 from app.render.uniforms import set_lights, set_material, set_object
 from app.render.variants import group_lights, object_keys
-from app.scene.contract import Scene
+from app.scene.contract import DEFAULT_SAMPLES, Scene
 from app.viewer.glstate import GLRegistry
 from app.viewer.overlays import NORMAL_LENGTH, MeshOverlays, OverlayPrograms
 
+PICTURE_SAMPLES = DEFAULT_SAMPLES  # the pictures' multisampling, whatever a scene file says
 TIMED_FRAMES = 9   # median of this many draws after WARM_FRAMES
 WARM_FRAMES = 2
 # Frame times the page quotes are taken at this size: large enough that the fragments, not
@@ -91,9 +92,16 @@ class Gallery:
         self._references: dict[str, Reference] = {}
 
     def render(self, scene: Scene, mode: str) -> np.ndarray:
-        """The normal renderer's image of `scene` in `mode` (its stats count the fragments)."""
+        """The normal renderer's image of `scene` in `mode`, single-sampled: a measurement (its
+        stats count the fragments). `picture` is the anti-aliased image for show."""
         self.renderer.load(scene)
         return self.renderer.render(DrawRequest(mode, self.size, count_fragments=True)).color
+
+    def picture(self, scene: Scene, mode: str) -> np.ndarray:
+        """`scene` in `mode` multisampled (PICTURE_SAMPLES), as `shadelab render` draws it: for
+        panels only shown, never measured (result.SINGLE_SAMPLED says why)."""
+        self.renderer.load(scene)
+        return self.renderer.render(DrawRequest(mode, self.size, samples=PICTURE_SAMPLES)).color
 
     def targets(self, scene: Scene, mode: str) -> Rendered:
         """Colour plus the eye-space position and normal the equation used."""

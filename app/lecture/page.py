@@ -133,7 +133,8 @@ def figure_html(f: PageFigure) -> str:
     rows = "".join(f"<tr><td>{escape(k)}</td><td class=\"number\">{escape(v)}</td></tr>"
                    for k, v in r.numbers)
     facts = "".join(f'<p class="facts"><b>{k}:</b> {escape(v)}</p>'
-                    for k, v in (("Reference", r.reference), ("The number measures", r.measures)) if v)
+                    for k, v in (("Reference", r.reference), ("The number measures", r.measures),
+                                ("Pictures", r.sampling)) if v)
     live = live_html(f.live) if f.live else ""
     return (f'<section id="figure-{f.number}" class="figure"><h2>{f.number}. {escape(f.title)}</h2>'
             f'<p class="slide">Slide: “{escape(f.slide)}”</p>'

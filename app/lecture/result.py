@@ -4,6 +4,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# A figure's rendered panels are single-sampled where its numbers (and the tests' oracles)
+# read those very pixels: a multisampled pixel on an edge mixes two faces, or a face and the
+# background, which no per-pixel equation or ray cast gives. Pictures only shown are
+# multisampled (Gallery.picture), as `shadelab render` draws them.
+SINGLE_SAMPLED = ("single-sampled (one sample per pixel, so edges are aliased): the numbers are "
+                  "read from these pixels, and a multisampled edge pixel mixes two faces or the "
+                  "background, which the per-pixel reference does not")
+
+
+def multisampled(samples: int, measured: str = "") -> str:
+    """The sampling line of a figure whose pictures are `samples`x multisampled; `measured`
+    names its panels that are single-sampled because its numbers read them."""
+    single = f"; {measured}: {SINGLE_SAMPLED}" if measured else ""
+    return f"{samples}x multisampled (anti-aliased, as `shadelab render` draws){single}"
+
 
 @dataclass
 class Panel:
@@ -27,6 +42,7 @@ class Result:
     values: dict[str, object] = field(default_factory=dict)
     reference: str = ""   # what the figure is compared against
     measures: str = ""    # what its numbers measure
+    sampling: str = SINGLE_SAMPLED  # how its rendered panels were sampled, and why
 
     def add(self, label: str, text: str, key: str, value: object) -> None:
         """Record one measurement both for the page and for numbers.json."""

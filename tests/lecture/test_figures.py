@@ -4,6 +4,7 @@ the float64 equation written out here or in app/reference, analytic geometry, th
 import numpy as np
 import pytest
 
+from app.api import render
 from app.geometry.shapes import make_shape
 from app.lecture.registry import figure
 from app.reference.lighting import shade, to_8bit
@@ -234,6 +235,29 @@ def test_8_evaluations_are_faces_vertices_and_fragments(run):
     covered = raycast(scene, SIZE).covered.sum()
     assert covered * 0.9 <= values["evaluations_phong"] <= 2 * covered  # fragments, with overdraw
     assert values["evaluations_flat"] < values["evaluations_phong"]
+
+
+def drawn(number: int, mode: str, samples: int) -> np.ndarray:
+    """Figure `number`'s scene in `mode` at SIZE, rendered here with `samples`."""
+    scene = scene_of(number)
+    scene.render.samples = samples
+    return render(scene, mode, SIZE).astype(int)
+
+
+@pytest.mark.parametrize("number, shown, measured", [(5, "phong", "flat"), (8, "phong", None)])
+def test_shown_pictures_are_multisampled_and_measured_ones_single_sampled(run, number, shown, measured):
+    """Issue 24: the lecture's pictures are anti-aliased like `shadelab render`'s, while a panel
+    its numbers read keeps one sample per pixel; each figure says which (numbers.json, page)."""
+    panel, single = run.panel(number, shown).astype(int), drawn(number, shown, 0)
+    assert np.abs(panel - drawn(number, shown, 4)).max() <= 1
+    edge = np.abs(panel - single).max(axis=-1) > 8  # the silhouette's blended pixels
+    assert edge.sum() > 50
+    if measured:
+        assert np.abs(run.panel(number, measured).astype(int) - drawn(number, measured, 0)).max() <= 1
+    for n, f in run.numbers["figures"].items():
+        assert f["sampling"].startswith(("single-sampled", "4x multisampled")), n
+    assert run.figure(number)["sampling"].startswith("4x multisampled")
+    assert run.figure(16)["sampling"].startswith("single-sampled")  # its panels are measured
 
 
 def welded(obj):
