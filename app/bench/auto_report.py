@@ -6,7 +6,7 @@ import statistics
 from pathlib import Path
 
 from app.bench.auto_spread import spread_lines
-from app.bench.machine import machine_lines
+from app.bench.machine import SINGLE_SAMPLED, machine_lines
 
 ORBIT_DEGREES = 10
 
@@ -57,7 +57,7 @@ def markdown(rows: list[dict], meta: dict) -> str:
     lines = ["# shadelab bench auto", "", *machine_lines(meta["machine"]), "",
              *meta["summary"]["lines"], "",
              f"Cost model: {cm['source']}{_fit_text(cm)}",
-             "",
+             "", SINGLE_SAMPLED, "",
              f"Budgets: mean ꟻLIP as in the budget column, worst 16x16 tile {meta['local_budget']:g} above "
              "Phong at full detail's (the default). Frame times: the exhaustive table's medians "
              "(15 frames a candidate, interleaved). The ratio: where auto's choice is not the optimum, "

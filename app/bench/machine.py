@@ -75,6 +75,13 @@ def cell_columns(info: dict) -> dict[str, str]:
             "versions": ", ".join(f"{k} {v}" for k, v in info["versions"].items())}
 
 
+# What a report says of its sampling, where all its renders are measurements (the matrix,
+# variants, overdraw and auto benches: their scenes and timing framebuffers are single-sampled).
+SINGLE_SAMPLED = ("Sampling: every frame time and error here is single-sampled (one sample per "
+                  "pixel, `render.samples = 0`: the exact path measurements use); `render` and "
+                  "`view` draw their pictures 4x multisampled.")
+
+
 def machine_lines(info: dict) -> list[str]:
     """The machine as a few Markdown lines."""
     gl = info.get("gl", {})

@@ -20,7 +20,7 @@ import numpy as np
 from app.adaptive.timing import TimingLoop, round_robin
 from app.argparsing import ArgumentParser, size_arg
 from app.bench.command import FRAMES_ARG, common_options, csv_of, exit_status, prepare_out
-from app.bench.machine import load_average, machine_info, machine_lines
+from app.bench.machine import SINGLE_SAMPLED, load_average, machine_info, machine_lines
 from app.bench.matrix import bench_scene
 from app.outputs import write_atomic
 from app.render.renderer import Renderer
@@ -108,7 +108,7 @@ def break_even(rows: list[dict]) -> float | None:
 def markdown(rows: list[dict], machine: dict, even: float | None) -> str:
     lines = ["# shadelab bench overdraw", "", *machine_lines(machine), "",
              "Phong, one frame of each way in turn; overdraw = fragments shaded per visible "
-             "sample (occlusion queries); ms medians; ratios paired per round.", "",
+             "sample (occlusion queries); ms medians; ratios paired per round.", "", SINGLE_SAMPLED, "",
              "| scene | size | mode | overdraw plain | culled | pre-pass | ms plain | culled | "
              "pre-pass | culled / plain | pre-pass / culled |", "|---|---|---|" + "---:|" * 8]
     for r in rows:

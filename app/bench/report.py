@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 from typing import TextIO
 
-from app.bench.machine import machine_lines
+from app.bench.machine import SINGLE_SAMPLED, machine_lines
 from app.errors import ShadelabError
 from app.files import describe_os_error
 from app.outputs import write_text_atomic
@@ -130,6 +130,7 @@ def summary_markdown(meta: dict, rows: list[dict], recommendation: dict) -> str:
              "image, *object* over the pixels either image covers (the total less the background "
              "both agree on), *shading* over pixels both images cover, silhouette band excluded. "
              "Frame times on a shared machine: compare them as ratios within one run.", "",
+             SINGLE_SAMPLED, "",
              "## Recommendation", "", *recommendation["lines"], ""]
     for width, height in plan["sizes"]:
         here = [r for r in rows if (r["width"], r["height"]) == (width, height)]

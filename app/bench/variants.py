@@ -34,7 +34,7 @@ import numpy as np
 from app.adaptive.timing import FrameStats, TimingLoop, round_robin
 from app.argparsing import ArgumentParser, int_in, size_arg
 from app.bench.command import FRAMES_ARG, WARMUP_ARG, csv_of, faces_arg, one_of, prepare_out
-from app.bench.machine import load_average, machine_info, machine_lines
+from app.bench.machine import SINGLE_SAMPLED, load_average, machine_info, machine_lines
 from app.bench.matrix import rings_for_faces
 from app.geometry.normal_encoding import NORMAL_ENCODINGS, POSITION_BYTES, measure, vertex_stride
 from app.outputs import write_text_atomic
@@ -354,7 +354,7 @@ def bench_variants(argv: list[str]) -> int:
     if md is not None:
         machine["load_average_end"] = load_average()
         write_text_atomic(md, "\n".join(["# shadelab bench variants", "", *machine_lines(machine),
-                                         "", *text[1:]]) + "\n", overwrite=True)
+                                         "", SINGLE_SAMPLED, "", *text[1:]]) + "\n", overwrite=True)
         print(f"wrote {md}")
     return 0
 

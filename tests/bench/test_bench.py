@@ -14,6 +14,7 @@ from PIL import Image
 
 import app.bench.run as bench_run
 from app.bench import main as bench_main
+from app.bench.machine import SINGLE_SAMPLED
 from app.bench.matrix import PRESETS, bench_scene, cells, rings_for_faces, sphere_faces
 from app.bench.metrics import error_stats, flip_map, interior
 from app.bench.recommend import recommend
@@ -45,6 +46,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert doc["meta"]["complete"] is True
     summary = (out / "summary.md").read_text()
     assert "## Recommendation" in summary and "| faces | mode | ms median" in summary
+    assert SINGLE_SAMPLED in summary  # issue 24: a measurement says it is single-sampled
     assert all(f"## {w}x{h}" in summary for w, h in QUICK.sizes)
     plot = Image.open(out / "pareto.png")
     strip = Image.open(out / "strip.png")
@@ -528,6 +530,7 @@ def test_variants_out_writes_its_tables_command_and_machine(tmp_path, capsys):
     table = [line for line in printed.splitlines() if line.startswith("| this renderer")]
     assert len(table) == 1 and table[0] in md  # the printed table, unchanged
     assert f"- command: `shadelab bench variants {' '.join(argv[2:])}`" in md
+    assert SINGLE_SAMPLED in md
     assert "- OpenGL: " in md and "load average" in md and "- CPU: " in md
     assert cli_main(argv) == 2  # a previous run's file is kept without --force
     assert cli_main([*argv, "--force"]) == 0
@@ -651,6 +654,7 @@ def test_bench_overdraw_measures_culling_and_the_pre_pass_on_every_scene(tmp_pat
     assert sphere["plain"] > 1.1 and sphere["culled"] <= 1.05 and sphere["culled + pre-pass"] <= 1.01
     assert {m for s, m in rows if s == "bundled scene"} == {"flat", "gouraud", "phong"}
     assert "Pre-pass break-even" in (tmp_path / "od" / "overdraw.md").read_text()
+    assert SINGLE_SAMPLED in (tmp_path / "od" / "overdraw.md").read_text()
 
 
 def test_bench_autos_scene_files_read_back_as_the_scenes_it_times(tmp_path):
