@@ -6,8 +6,10 @@ at each triangle's own centroid shows that diagonal wherever the light depends o
 point (point and spot lights, specular), though the quad is one face. So two triangles
 are lit as one face when they are coplanar and share an edge that is the longest of
 both: the diagonal of the quad they split (the two angles at each end of a triangle's
-longest side are acute, so the pair is a convex quad). The face is lit once, at the
-pair's area-weighted centroid, with their normal. Curved meshes (a scan, an icosphere)
+longest side are acute, so the pair is a convex quad). A triangle left alone whose only
+coplanar neighbour is alone too pairs with it across their shared edge, whichever it is
+(a coarse torus's outer quads, split along the shorter diagonal). The face is lit once, at
+the pair's area-weighted centroid, with their normal. Curved meshes (a scan, an icosphere)
 have no coplanar neighbours and keep their triangles; a fan of coplanar triangles (a
 cylinder's cap) pairs where a longest edge is shared, not as one polygon.
 """
@@ -61,7 +63,33 @@ def pairing(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.nd
     opposite = a[first, k[first]] == b[second, k[second]]  # run the edge oppositely: one side
     ok = flat & opposite
     out[first[ok]], out[second[ok]] = second[ok], first[ok]
-    return out, np.where(out >= 0, k, -1)
+    edge = np.where(out >= 0, k, -1)
+    one, other, one_edge, other_edge = _lone_coplanar(w, unit, out)
+    out[one], out[other] = other, one
+    edge[one], edge[other] = one_edge, other_edge
+    return out, edge
+
+
+def _lone_coplanar(w: np.ndarray, unit: np.ndarray, out: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The second rule: faces left unpaired (`out` -1) whose one coplanar unpaired neighbour
+    across an edge (two faces, run oppositely) has them as its one too. A coarse torus's
+    outer quads split along their shorter diagonal, which is no triangle's longest edge.
+    Returns the pairs' faces (one, other) and the corner starting each one's shared edge."""
+    a, b = w.ravel(), np.roll(w, -1, axis=1).ravel()     # half-edge 3f + k: corner k -> k+1
+    key = np.minimum(a, b) * (int(w.max()) + 1) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
+    runs = np.diff(np.r_[starts, len(key)])
+    i, j = order[starts[runs == 2]], order[starts[runs == 2] + 1]
+    fi, fj = i // 3, j // 3
+    ok = (fi != fj) & (a[i] == b[j]) & (out[fi] < 0) & (out[fj] < 0)
+    ok &= np.einsum("ij,ij->i", unit[fi], unit[fj]) >= COPLANAR
+    i, j, fi, fj = i[ok], j[ok], fi[ok], fj[ok]
+    count = np.bincount(np.r_[fi, fj], minlength=len(w))
+    lone = (count[fi] == 1) & (count[fj] == 1)
+    return fi[lone], fj[lone], i[lone] % 3, j[lone] % 3
 
 
 def adjacency(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:

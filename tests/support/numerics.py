@@ -343,7 +343,8 @@ def flat_faces(positions_eye: np.ndarray, faces: np.ndarray, mirrored: bool,
 def quad_partners(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Each face's quad partner (-1 for none), by the rule's words, one edge at a time: the
     faces whose strictly longest edge is one edge, exactly two of them, running it in
-    opposite directions, with unit normals within 1e-9 of parallel."""
+    opposite directions, with unit normals within 1e-9 of parallel; then, of the faces left,
+    two across any such edge that are each other's only coplanar neighbour left."""
     by_edge: dict[tuple, list[tuple[int, tuple]]] = {}
     key_of = {}
     for i, f in enumerate(np.asarray(faces).tolist()):
@@ -366,6 +367,23 @@ def quad_partners(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
         (i, (a, b)), (j, (c, d)) = pair
         if (a, b) == (d, c) and float(normal[i] @ normal[j]) >= 1 - 1e-9:
             mate[i], mate[j] = j, i
+    # then a face left alone pairs with its one coplanar alone neighbour, if it is that one's
+    halves: dict[tuple, list[tuple[int, tuple]]] = {}
+    for i, f in enumerate(np.asarray(faces).tolist()):
+        for k in range(3):
+            a, b = tuple(positions[f[k]] + 0.0), tuple(positions[f[(k + 1) % 3]] + 0.0)
+            halves.setdefault((min(a, b), max(a, b)), []).append((i, (a, b)))
+    near: dict[int, list[int]] = {}
+    for pair in halves.values():
+        if len(pair) == 2:
+            (i, (a, b)), (j, (c, d)) = pair
+            if i != j and (a, b) == (d, c) and mate[i] < 0 and mate[j] < 0 \
+                    and float(normal[i] @ normal[j]) >= 1 - 1e-9:
+                near.setdefault(i, []).append(j)
+                near.setdefault(j, []).append(i)
+    for i, js in near.items():
+        if len(js) == 1 and len(near[js[0]]) == 1:
+            mate[i] = js[0]
     return mate
 
 
