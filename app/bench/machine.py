@@ -78,7 +78,7 @@ def cell_columns(info: dict) -> dict[str, str]:
 # What a report says of its sampling, where all its renders are measurements (the matrix,
 # variants, overdraw and auto benches: their scenes and timing framebuffers are single-sampled).
 SINGLE_SAMPLED = ("Sampling: every frame time and error here is single-sampled (one sample per "
-                  "pixel, `render.samples = 0`: the exact path measurements use); `render` and "
+                  "pixel, render.samples = 0: the exact path measurements use); `render` and "
                   "`view` draw their pictures 4x multisampled.")
 
 

@@ -17,7 +17,7 @@ def multisampled(samples: int, measured: str = "") -> str:
     """The sampling line of a figure whose pictures are `samples`x multisampled; `measured`
     names its panels that are single-sampled because its numbers read them."""
     single = f"; {measured}: {SINGLE_SAMPLED}" if measured else ""
-    return f"{samples}x multisampled (anti-aliased, as `shadelab render` draws){single}"
+    return f"{samples}x multisampled (anti-aliased, as shadelab render draws pictures){single}"
 
 
 @dataclass
