@@ -47,9 +47,10 @@ def pair(left: tuple[str, np.ndarray], right: tuple[str, np.ndarray], name: str)
     print(f"wrote {OUT / name}")
 
 
-def seams(a: np.ndarray, b: np.ndarray) -> float:
-    """The share of pixels whose colours differ by more than 2 levels."""
-    return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 2).mean())
+def seams(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """The share of pixels (of `mask`'s, if given) whose colours differ by more than 2 levels."""
+    differ = np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 2
+    return float(differ.mean() if mask is None else differ[mask].mean())
 
 
 def up_axis() -> None:
@@ -62,8 +63,10 @@ def normal_rule() -> None:
     bunny = mesh_scene(MESHES / "bunny.ply", size=SIZE)
     default, old = picture(bunny), picture(with_normals(bunny, "computed", 30.0))
     smooth = picture(with_normals(bunny, "computed", NO_SPLIT))
+    covered = np.abs(smooth.astype(int) - np.round(bunny.render.background * 255)).sum(axis=2) > 6
     print(f"bunny.ply at {SIZE[0]}x{SIZE[1]}: pixels > 2 levels from smooth: default "
-          f"{seams(default, smooth):.1%}, crease 30 {seams(old, smooth):.1%}")
+          f"{seams(default, smooth):.1%}, crease 30 {seams(old, smooth):.1%} of the picture's, "
+          f"{seams(old, smooth, covered):.1%} of the bunny's")
     pair(("bunny.ply (default: smooth)", default), ("bunny.ply, crease 30 (seams)", old),
          "bunny.png")
     part = mesh_scene(MESHES / "featuretype.STL", size=SIZE)
