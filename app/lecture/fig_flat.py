@@ -5,6 +5,7 @@ import copy
 import numpy as np
 from PIL import Image
 
+from app.geometry.faces import partners
 from app.geometry.shapes import make_shape, shape_params
 from app.lecture.diagrams import triangle_normal
 from app.lecture.gallery import PICTURE_SAMPLES, Gallery, erode
@@ -89,6 +90,15 @@ def false_edges(g: Gallery, scene: Scene) -> Result:
     return r
 
 
+def seen_faces(g: Gallery, t) -> np.ndarray:
+    """Each pixel's face as flat lights it (app/geometry/faces.py): its triangle's index, or
+    for a quad's two triangles, lit as one, the lower of the two; from the loaded first mesh."""
+    mesh = g.renderer.meshes[0]
+    mate = partners(mesh.positions, mesh.faces)
+    face = np.clip(t.normal[..., 3].astype(np.int64), 0, len(mate) - 1)
+    return np.where(mate[face] >= 0, np.minimum(face, mate[face]), face)
+
+
 def row_steps(color: np.ndarray, face: np.ndarray, covered: np.ndarray,
               lit: np.ndarray | None = None) -> np.ndarray:
     """|colour step| (levels, red) wherever the middle row crosses from one face to the next
@@ -137,7 +147,7 @@ def more_faces(g: Gallery, scene: Scene) -> Result:
         frame = g.renderer.frame(None, g.size[0] / g.size[1])
         faces = len(g.renderer.meshes[0].faces)
         lit = lit_pixels(t, frame.lights)
-        steps = row_steps(t.color, t.normal[..., 3].astype(int), t.covered, lit)
+        steps = row_steps(t.color, seen_faces(g, t), t.covered, lit)
         width = lit[g.size[1] // 2].sum() / max(len(steps), 1)
         rows.append((faces, steps, width))
         if (segments, rings) == (params.get("segments"), params.get("rings")):
@@ -174,7 +184,8 @@ def more_faces(g: Gallery, scene: Scene) -> Result:
                "the eye sees small ones.")
     r.reference = "the exact sphere, ray cast in float64, for the profile (app/reference/raycast.py)"
     r.measures = ("the change of red level where the middle row crosses from one face to the next, "
-                  "counted only where both faces are lit (a boundary in the shadow has no step)")
+                  "counted only where both faces are lit (a boundary in the shadow has no step); a "
+                  "quad's two triangles are one face, lit once, so its diagonal is no boundary")
     for f, steps, width in rows:
         r.add(f"{f} faces: mean / largest step, {len(steps)} lit boundaries, {width:.1f} px a face",
               f"{steps.mean():.2f} / {steps.max()} levels", f"steps_{f}", [float(steps.mean()),

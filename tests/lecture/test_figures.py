@@ -12,6 +12,7 @@ from app.reference.raycast import pixel_rays, raycast
 from app.scene.frame import prepare_frame
 from app.scene.parse import load_scene
 from tests.support.lecture import SIZE, gallery_run
+from tests.support.numerics import quad_partners
 
 # These read one gallery run (a subprocess of `shadelab lecture`) or drive a browser or a
 # window: out of the fast developer loop, in CI (docs/testing.md).
@@ -107,9 +108,12 @@ def test_3_the_measured_core_and_cone_radii_match_the_angles(run):
         assert (red[inside[row] & (r > cone + pixel)] == 0).all()  # nothing outside the cone
 
 
-def eye_mesh(number: int):
+def eye_mesh(number: int, quads: bool = False):
     """Figure `number`'s first object as an analytic mesh in eye space, the scene's frame,
-    and each face's centroid and unit normal N = (v1 − v0) × (v2 − v0), seen side out."""
+    and each face's centroid and unit normal N = (v1 − v0) × (v2 − v0), seen side out;
+    with `quads`, a quad's two triangles (tests/support/numerics.py quad_partners) share
+    the pair's area-weighted centroid and normal, as flat lights them, and a fourth value
+    names each triangle's face (the lower index of a pair)."""
     scene = scene_of(number)
     obj = scene.objects[0]
     mesh = make_shape(obj.mesh, obj.params)
@@ -118,9 +122,18 @@ def eye_mesh(number: int):
     p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
     v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
     n = np.cross(v1 - v0, v2 - v0)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
     centre = (v0 + v1 + v2) / 3
-    return scene, frame, (v0, v1, v2), centre, n
+    face = np.arange(len(n))
+    if quads:
+        mate = quad_partners(mesh.positions, mesh.faces)
+        pair = mate >= 0
+        area = np.linalg.norm(n, axis=1)[:, None]
+        m = np.where(pair, mate, face)
+        centre = np.where(pair[:, None], (area * centre + area[m] * centre[m]) / (area + area[m]), centre)
+        n = np.where(pair[:, None], n + n[m], n)
+        face = np.where(pair, np.minimum(face, mate), face)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return scene, frame, (v0, v1, v2), centre, n, face
 
 
 def row_faces(frame, triangles, row: int) -> np.ndarray:
@@ -142,7 +155,7 @@ def row_faces(frame, triangles, row: int) -> np.ndarray:
 
 
 def test_4_each_face_has_the_equations_colour_at_its_centroid(run):
-    scene, frame, _, centre, n = eye_mesh(4)
+    scene, frame, _, centre, n, _ = eye_mesh(4)
     facing = np.sum(n * -centre, axis=1) / np.linalg.norm(centre, axis=1)
     front = facing > 0.3  # faces seen well enough to cover several pixels
     expected = to_8bit(shade(centre[front], n[front], frame.lights, scene.objects[0].material))
@@ -173,7 +186,7 @@ def test_5_flat_shading_shows_false_edges_the_sphere_does_not_have(run):
 
 @pytest.mark.parametrize("number", [6, 7])
 def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
-    scene, frame, triangles, centre, n = eye_mesh(number)
+    scene, frame, triangles, centre, n, lit_as = eye_mesh(number, quads=True)
     row = SIZE[1] // 2
     face = row_faces(frame, triangles, row)
     hit = face >= 0
@@ -181,7 +194,7 @@ def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
     expected = to_8bit(shade(centre[face[hit]], seen[face[hit]], frame.lights,
                              scene.objects[0].material))[:, 0].astype(int)
     got = run.panel(number, "flat")[row, hit, 0].astype(int)
-    f = face[hit]
+    f = lit_as[face[hit]]  # a quad's two triangles are one face: no step at its diagonal
     # both sample pixel centres, so only a centre on an edge can pick the other face
     assert hit.sum() > SIZE[0] // 2
     assert (np.abs(got - expected) <= 1).mean() > 0.95
