@@ -47,6 +47,11 @@ def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "obje
     return path
 
 
+# Where each mode's face counts sit by its points (offset points, alignment): on three
+# sides, so the modes' labels of one tessellation, often at one spot, do not overprint.
+_LABEL_AT = {"flat": (3, 3, "left"), "gouraud": (3, -9, "left"), "phong": (-3, 3, "right")}
+
+
 def _panel(ax, rows: list[dict], budget: float, metric: str) -> None:
     measured = [r for r in rows if r[metric] is not None]
     front = pareto_front([(r["ms_median"], max(r[metric], 1e-5)) for r in measured])
@@ -63,8 +68,9 @@ def _panel(ax, rows: list[dict], budget: float, metric: str) -> None:
         faces, x, y = zip(*points, strict=True)
         ax.plot(x, y, "o-", color=colour, label=mode, markersize=4, linewidth=1.2)
         for f, xi, yi in points:
-            ax.annotate(faces_label(f), (xi, yi), textcoords="offset points", xytext=(3, 3),
-                        fontsize=6, color=colour)
+            dx, dy, ha = _LABEL_AT[mode]
+            ax.annotate(faces_label(f), (xi, yi), textcoords="offset points", xytext=(dx, dy),
+                        fontsize=6, color=colour, ha=ha)
     ax.axhline(budget, color="0.4", linestyle="--", linewidth=0.8)
     ax.text(0.98, budget, f"budget {budget:g}", transform=ax.get_yaxis_transform(), fontsize=7,
             color="0.3", va="bottom", ha="right")
