@@ -5,12 +5,13 @@ import copy
 import numpy as np
 from PIL import Image
 
+from app.geometry.faces import partners
 from app.geometry.shapes import make_shape, shape_params
 from app.lecture.diagrams import triangle_normal
-from app.lecture.gallery import Gallery, erode
+from app.lecture.gallery import PICTURE_SAMPLES, Gallery, erode
 from app.lecture.live import LiveSpec, changed
 from app.lecture.plots import Series, bands, line_plot
-from app.lecture.result import Panel, Result
+from app.lecture.result import Panel, Result, multisampled
 from app.reference.lighting import shade, to_8bit
 from app.scene.contract import Scene
 
@@ -70,7 +71,7 @@ def interior_jumps(image: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 def false_edges(g: Gallery, scene: Scene) -> Result:
     ref = g.reference(scene)
-    flat, phong = g.render(scene, "flat"), g.render(scene, "phong")
+    flat, phong = g.render(scene, "flat"), g.picture(scene, "phong")  # flat's jumps are measured
     mask = erode(ref.covered, 2)
     jumps = {"flat": interior_jumps(flat, mask), "analytic": interior_jumps(ref.color, mask)}
     obj = scene.objects[0]
@@ -82,10 +83,20 @@ def false_edges(g: Gallery, scene: Scene) -> Result:
                f"{SLIDE_QUOTE} — an ugly artefact.")
     r.reference = "the exact sphere, ray cast in float64 (app/reference/raycast.py)"
     r.measures = "the largest colour jump between neighbouring pixels inside the sphere, in 8-bit levels"
+    r.sampling = multisampled(PICTURE_SAMPLES, "the flat panel")
     for name, j in jumps.items():
         r.add(f"largest jump between neighbouring pixels, {name}", f"{j.max()} levels",
               f"max_jump_{name}", int(j.max()))
     return r
+
+
+def seen_faces(g: Gallery, t) -> np.ndarray:
+    """Each pixel's face as flat lights it (app/geometry/faces.py): its triangle's index, or
+    for a quad's two triangles, lit as one, the lower of the two; from the loaded first mesh."""
+    mesh = g.renderer.meshes[0]
+    mate = partners(mesh.positions, mesh.faces)
+    face = np.clip(t.normal[..., 3].astype(np.int64), 0, len(mate) - 1)
+    return np.where(mate[face] >= 0, np.minimum(face, mate[face]), face)
 
 
 def row_steps(color: np.ndarray, face: np.ndarray, covered: np.ndarray,
@@ -136,7 +147,7 @@ def more_faces(g: Gallery, scene: Scene) -> Result:
         frame = g.renderer.frame(None, g.size[0] / g.size[1])
         faces = len(g.renderer.meshes[0].faces)
         lit = lit_pixels(t, frame.lights)
-        steps = row_steps(t.color, t.normal[..., 3].astype(int), t.covered, lit)
+        steps = row_steps(t.color, seen_faces(g, t), t.covered, lit)
         width = lit[g.size[1] // 2].sum() / max(len(steps), 1)
         rows.append((faces, steps, width))
         if (segments, rings) == (params.get("segments"), params.get("rings")):
@@ -173,7 +184,8 @@ def more_faces(g: Gallery, scene: Scene) -> Result:
                "the eye sees small ones.")
     r.reference = "the exact sphere, ray cast in float64, for the profile (app/reference/raycast.py)"
     r.measures = ("the change of red level where the middle row crosses from one face to the next, "
-                  "counted only where both faces are lit (a boundary in the shadow has no step)")
+                  "counted only where both faces are lit (a boundary in the shadow has no step); a "
+                  "quad's two triangles are one face, lit once, so its diagonal is no boundary")
     for f, steps, width in rows:
         r.add(f"{f} faces: mean / largest step, {len(steps)} lit boundaries, {width:.1f} px a face",
               f"{steps.mean():.2f} / {steps.max()} levels", f"steps_{f}", [float(steps.mean()),

@@ -4,6 +4,7 @@ the float64 equation written out here or in app/reference, analytic geometry, th
 import numpy as np
 import pytest
 
+from app.api import render
 from app.geometry.shapes import make_shape
 from app.lecture.registry import figure
 from app.reference.lighting import shade, to_8bit
@@ -11,6 +12,7 @@ from app.reference.raycast import pixel_rays, raycast
 from app.scene.frame import prepare_frame
 from app.scene.parse import load_scene
 from tests.support.lecture import SIZE, gallery_run
+from tests.support.numerics import quad_partners
 
 # These read one gallery run (a subprocess of `shadelab lecture`) or drive a browser or a
 # window: out of the fast developer loop, in CI (docs/testing.md).
@@ -106,9 +108,12 @@ def test_3_the_measured_core_and_cone_radii_match_the_angles(run):
         assert (red[inside[row] & (r > cone + pixel)] == 0).all()  # nothing outside the cone
 
 
-def eye_mesh(number: int):
+def eye_mesh(number: int, quads: bool = False):
     """Figure `number`'s first object as an analytic mesh in eye space, the scene's frame,
-    and each face's centroid and unit normal N = (v1 − v0) × (v2 − v0), seen side out."""
+    and each face's centroid and unit normal N = (v1 − v0) × (v2 − v0), seen side out;
+    with `quads`, a quad's two triangles (tests/support/numerics.py quad_partners) share
+    the pair's area-weighted centroid and normal, as flat lights them, and a fourth value
+    names each triangle's face (the lower index of a pair)."""
     scene = scene_of(number)
     obj = scene.objects[0]
     mesh = make_shape(obj.mesh, obj.params)
@@ -117,9 +122,18 @@ def eye_mesh(number: int):
     p = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
     v0, v1, v2 = (p[mesh.faces[:, k]] for k in range(3))
     n = np.cross(v1 - v0, v2 - v0)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
     centre = (v0 + v1 + v2) / 3
-    return scene, frame, (v0, v1, v2), centre, n
+    face = np.arange(len(n))
+    if quads:
+        mate = quad_partners(mesh.positions, mesh.faces)
+        pair = mate >= 0
+        area = np.linalg.norm(n, axis=1)[:, None]
+        m = np.where(pair, mate, face)
+        centre = np.where(pair[:, None], (area * centre + area[m] * centre[m]) / (area + area[m]), centre)
+        n = np.where(pair[:, None], n + n[m], n)
+        face = np.where(pair, np.minimum(face, mate), face)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return scene, frame, (v0, v1, v2), centre, n, face
 
 
 def row_faces(frame, triangles, row: int) -> np.ndarray:
@@ -141,7 +155,7 @@ def row_faces(frame, triangles, row: int) -> np.ndarray:
 
 
 def test_4_each_face_has_the_equations_colour_at_its_centroid(run):
-    scene, frame, _, centre, n = eye_mesh(4)
+    scene, frame, _, centre, n, _ = eye_mesh(4)
     facing = np.sum(n * -centre, axis=1) / np.linalg.norm(centre, axis=1)
     front = facing > 0.3  # faces seen well enough to cover several pixels
     expected = to_8bit(shade(centre[front], n[front], frame.lights, scene.objects[0].material))
@@ -172,7 +186,7 @@ def test_5_flat_shading_shows_false_edges_the_sphere_does_not_have(run):
 
 @pytest.mark.parametrize("number", [6, 7])
 def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
-    scene, frame, triangles, centre, n = eye_mesh(number)
+    scene, frame, triangles, centre, n, lit_as = eye_mesh(number, quads=True)
     row = SIZE[1] // 2
     face = row_faces(frame, triangles, row)
     hit = face >= 0
@@ -180,7 +194,7 @@ def test_6_7_the_middle_row_is_the_staircase_of_the_face_normals(run, number):
     expected = to_8bit(shade(centre[face[hit]], seen[face[hit]], frame.lights,
                              scene.objects[0].material))[:, 0].astype(int)
     got = run.panel(number, "flat")[row, hit, 0].astype(int)
-    f = face[hit]
+    f = lit_as[face[hit]]  # a quad's two triangles are one face: no step at its diagonal
     # both sample pixel centres, so only a centre on an edge can pick the other face
     assert hit.sum() > SIZE[0] // 2
     assert (np.abs(got - expected) <= 1).mean() > 0.95
@@ -234,6 +248,29 @@ def test_8_evaluations_are_faces_vertices_and_fragments(run):
     covered = raycast(scene, SIZE).covered.sum()
     assert covered * 0.9 <= values["evaluations_phong"] <= 2 * covered  # fragments, with overdraw
     assert values["evaluations_flat"] < values["evaluations_phong"]
+
+
+def drawn(number: int, mode: str, samples: int) -> np.ndarray:
+    """Figure `number`'s scene in `mode` at SIZE, rendered here with `samples`."""
+    scene = scene_of(number)
+    scene.render.samples = samples
+    return render(scene, mode, SIZE).astype(int)
+
+
+@pytest.mark.parametrize("number, shown, measured", [(5, "phong", "flat"), (8, "phong", None)])
+def test_shown_pictures_are_multisampled_and_measured_ones_single_sampled(run, number, shown, measured):
+    """Issue 24: the lecture's pictures are anti-aliased like `shadelab render`'s, while a panel
+    its numbers read keeps one sample per pixel; each figure says which (numbers.json, page)."""
+    panel, single = run.panel(number, shown).astype(int), drawn(number, shown, 0)
+    assert np.abs(panel - drawn(number, shown, 4)).max() <= 1
+    edge = np.abs(panel - single).max(axis=-1) > 8  # the silhouette's blended pixels
+    assert edge.sum() > 50
+    if measured:
+        assert np.abs(run.panel(number, measured).astype(int) - drawn(number, measured, 0)).max() <= 1
+    for n, f in run.numbers["figures"].items():
+        assert f["sampling"].startswith(("single-sampled", "4x multisampled")), n
+    assert run.figure(number)["sampling"].startswith("4x multisampled")
+    assert run.figure(16)["sampling"].startswith("single-sampled")  # its panels are measured
 
 
 def welded(obj):
