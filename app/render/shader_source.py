@@ -14,17 +14,21 @@ the line numbers carry the file too: file k's line n is numbered
 k * LINE_BLOCK + n, and `locate` decodes either form.
 """
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.files import SHADER_LIMIT, read_text_input
+from app.files import MIB, SHADER_LIMIT, read_text_input
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _VERSION = re.compile(r"^\s*#version\b")
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."; both start with string:line.
 _ERROR_LOCATION = re.compile(r"(\d+)[:(](\d+)")
+# Bounds of one stage's expansion: the bundled shaders nest 3 deep and expand to ~40 KiB.
+MAX_INCLUDE_DEPTH = 16
+MAX_EXPANDED_BYTES = 4 * MIB
 LINE_BLOCK = 10000  # lines per file in the numbering above; no shader file is that long
 ES_VERSION = "#version 300 es"
 # WebGL2 has no default float precision in fragment shaders; highp everywhere keeps the
@@ -69,10 +73,12 @@ def format_defines(defines: dict[str, object]) -> str:
 def load_source(shader_dir: Path, name: str, defines: dict[str, object] | None = None,
                 es: bool = False) -> ShaderSource:
     """Read `name` from shader_dir with includes inlined and defines after #version; with
-    `es`, as GLSL ES 3.00 (`es_text`). Raises ShaderCompileError for an unreadable file or
-    an include cycle."""
+    `es`, as GLSL ES 3.00 (`es_text`). Raises ShaderCompileError for an unreadable file, an
+    include cycle, includes nested deeper than MAX_INCLUDE_DEPTH or a text over
+    MAX_EXPANDED_BYTES (an include bomb: the viewer's hot reload must stay bounded)."""
     src = ShaderSource(text="")
-    src.text = _expand(shader_dir, name, src.files, format_defines(defines or {}), stack=())
+    src.text = _Expansion(shader_dir, src.files, name).expand(
+        name, format_defines(defines or {}), stack=())
     if es:
         src.text = es_text(src.text, name)
     return src
@@ -94,33 +100,57 @@ def es_text(text: str, name: str = "shader") -> str:
     return "\n".join(lines)
 
 
-def _expand(shader_dir: Path, name: str, files: list[str], defines: str, stack: tuple) -> str:
-    if name in stack:
-        raise ShaderCompileError(f"{name}: #include cycle through {' -> '.join(stack)}")
-    path = shader_dir / name
-    try:  # regular files only, bounded, UTF-8: the viewer's hot reload must never die or block
-        lines = read_text_input(path, SHADER_LIMIT, "shader file").splitlines()
-    except ShadelabError as exc:
-        where = f"{stack[-1]}: " if stack else ""
-        raise ShaderCompileError(f"{where}cannot read shader {exc}") from None
-    index = len(files)
-    files.append(name)
-    out = []
-    for number, line in enumerate(lines, start=1):
-        include = _INCLUDE.match(line)
-        if include:
-            out.append(_expand(shader_dir, include.group(1), files, "", stack + (name,)))
-            out.append(_line(number + 1, index))
-        elif _VERSION.match(line) and not stack:
-            out.append(line)
-            if defines:
-                out.append(defines)
-            out.append(_line(number + 1, index))
-        else:
-            out.append(line)
-    if stack:  # an included file starts at its own line 1
-        out.insert(0, _line(1, index))
-    return "\n".join(out)
+class _Expansion:
+    """One stage's include expansion: each file read once, the nesting and the text bounded."""
+
+    def __init__(self, shader_dir: Path, files: list[str], top: str) -> None:
+        self.shader_dir, self.files, self.top = shader_dir, files, top
+        self.lines: dict[str, list[str]] = {}
+        self.left = MAX_EXPANDED_BYTES
+
+    def expand(self, name: str, defines: str, stack: tuple) -> str:
+        if _key(name) in map(_key, stack):
+            raise ShaderCompileError(f"{name}: #include cycle through {' -> '.join(stack)}")
+        if len(stack) > MAX_INCLUDE_DEPTH:
+            raise ShaderCompileError(f"{self.top}: #include nested deeper than "
+                                     f"{MAX_INCLUDE_DEPTH} files (at {name})")
+        lines = self._read(name, stack)
+        index = len(self.files)
+        self.files.append(name)
+        out = [_line(1, index)] if stack else []  # an included file starts at its own line 1
+        for number, line in enumerate(lines, start=1):
+            include = _INCLUDE.match(line)
+            if include:
+                out.append(self.expand(include.group(1), "", stack + (name,)))
+                out.append(_line(number + 1, index))
+            elif _VERSION.match(line) and not stack:
+                out.append(line)
+                if defines:
+                    out.append(defines)
+                out.append(_line(number + 1, index))
+            else:
+                out.append(line)
+        text = "\n".join(out)
+        self.left -= len(text)  # counted at every level: an inlined file is counted again
+        if self.left < 0:
+            raise ShaderCompileError(f"{self.top}: its #includes expand to over "
+                                     f"{MAX_EXPANDED_BYTES // MIB} MiB of text")
+        return text
+
+    def _read(self, name: str, stack: tuple) -> list[str]:
+        if name not in self.lines:
+            try:  # regular files only, bounded, UTF-8: the viewer's hot reload must never block
+                text = read_text_input(self.shader_dir / name, SHADER_LIMIT, "shader file")
+            except ShadelabError as exc:
+                where = f"{stack[-1]}: " if stack else ""
+                raise ShaderCompileError(f"{where}cannot read shader {exc}") from None
+            self.lines[name] = text.splitlines()
+        return self.lines[name]
+
+
+def _key(name: str) -> str:
+    """The file an include names, spelled one way (`./a.glsl` and `a.glsl` are one file)."""
+    return os.path.normpath(name)
 
 
 def _line(number: int, index: int) -> str:
