@@ -31,15 +31,20 @@ def run_viewer(scene: str | None = None, options: ViewerOptions | None = None) -
     options.check()
     source = SceneSource(Path(scene) if scene else None, options.up)
     size = options.size or tuple(source.load().render.size)  # parse errors before a window
+    script = None
+    if options.script is not None:  # read and checked before a window opens, too
+        from app.viewer.script import read_script
+
+        script = read_script(options.script)
     window = Window("shadelab", size, vsync=options.vsync)
     try:
         controller = ViewerController(window.ctx, source, options, WindowHooks.of(window))
         try:
             window.attach(controller)
-            if options.script is not None:
+            if script is not None:
                 from app.viewer.script import Script
 
-                Script(options.script, window, controller).install()
+                Script(script, window, controller).install()
             return window.run(controller.hooks.announce)
         finally:
             controller.release()

@@ -16,49 +16,123 @@ does, only faster than xdotool can:
     drop PATH             a file dropped on the window
     stats [LABEL]         print `stats LABEL {json}` (GL objects, memory, compiles)
     quit                  close the window
+
+It is read as every input file is (app/files.py: a regular file, at most 1 MiB, UTF-8)
+and checked whole before the window opens: an unknown command or key, a bad count or
+size is one line naming the file, the line and the value (exit 2). It stays a hidden
+option: the Xvfb tests need the real window's key path in a subprocess, and a file is
+how they hand it the input.
 """
 
 import json
+import math
 import time
 from collections import deque
 from pathlib import Path
 
 import glfw
 
+from app.argparsing import MAX_SIZE
 from app.errors import ShadelabError
+from app.files import MIB, read_text_input
 from app.platforms.glfw_window import KEY_CODES, Window
 from app.viewer.controller import ViewerController
 
 RESIZE_TIMEOUT = 3.0
+SCRIPT_LIMIT = 1 * MIB    # a script is read as every input file is (app/files.py)
+MAX_COMMANDS = 1_000_000  # after `repeat`: a soak test plays some thousands
+MAX_FRAMES = 100_000      # one `frame N`
+BUTTONS = ("left", "right", "middle")
+
+
+def read_script(path: Path) -> list[list[str]]:
+    """A script file's commands, checked: a regular file within SCRIPT_LIMIT, UTF-8, every
+    command known with its arguments in range; else one ShadelabError line naming the file,
+    the line and the value. Read before the window opens."""
+    text = read_text_input(path, SCRIPT_LIMIT, "script")
+    try:
+        return parse_script(text)
+    except ShadelabError as exc:
+        raise ShadelabError(f"{path}: {exc}") from None
 
 
 def parse_script(text: str) -> list[list[str]]:
-    """Commands as word lists, `repeat` expanded."""
+    """Commands as word lists, `repeat` expanded, each checked (`check_command`)."""
     commands: list[list[str]] = []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
         times = 1
-        if line.startswith("repeat "):
-            _, count, line = line.split(None, 2)
-            if not count.isdigit():
-                raise ShadelabError(f"script line {number}: repeat needs a count, got {count!r}")
-            times = int(count)
+        if line.split()[0] == "repeat":
+            _, count, line = (line.split(None, 2) + ["", ""])[:3]
+            times = _number(count, int, 1, MAX_COMMANDS, f"line {number}: repeat's count")
         body = [part.split() for part in line.split(";") if part.strip()]
+        for command in body:
+            _check_command(command, f"line {number}")
+        if len(commands) + times * len(body) > MAX_COMMANDS:
+            raise ShadelabError(f"line {number}: over {MAX_COMMANDS:,} commands in all")
         commands += [list(c) for _ in range(times) for c in body]
     return commands
+
+
+def _check_command(words: list[str], where: str) -> None:
+    """Refuse an unknown command, a wrong count of arguments or a value out of range."""
+    name, *args = words
+    arity = {"key": (1, 1), "frame": (0, 1), "resize": (1, 1), "restore": (0, 0),
+             "drag": (3, 3), "scroll": (1, 1), "drop": (1, 1), "stats": (0, 1), "quit": (0, 0)}
+    if name not in arity:
+        raise ShadelabError(f"{where}: unknown command {name!r} (known: {', '.join(arity)})")
+    low, high = arity[name]
+    if not low <= len(args) <= high:
+        raise ShadelabError(f"{where}: {name} takes {low if low == high else f'{low} to {high}'} "
+                            f"argument{'s' if high != 1 else ''}, got {len(args)}")
+    if name == "key" and args[0].removeprefix("shift+") not in KEY_CODES:
+        raise ShadelabError(f"{where}: unknown key {args[0]!r} (GLFW's names: M, F12, LEFT_BRACKET)")
+    if name == "frame" and args:
+        _number(args[0], int, 1, MAX_FRAMES, f"{where}: frame's count")
+    if name == "resize":
+        _size(args[0], where)
+    if name == "drag":
+        if args[0] not in BUTTONS:
+            raise ShadelabError(f"{where}: drag's button must be one of {', '.join(BUTTONS)}, "
+                                f"got {args[0]!r}")
+        for value in args[1:]:
+            _number(value, float, -1e6, 1e6, f"{where}: drag's distance")
+    if name == "scroll":
+        _number(args[0], float, -1e6, 1e6, f"{where}: scroll's distance")
+
+
+def _number(text: str, kind: type, low: float, high: float, what: str) -> float:
+    try:
+        value = kind(text)
+    except ValueError:
+        raise ShadelabError(f"{what}: expected {'an integer' if kind is int else 'a number'}, "
+                            f"got {text!r}") from None
+    if not (math.isfinite(value) and low <= value <= high):
+        bounds = f"{low:,}..{high:,}" if kind is int else f"{low:g}..{high:g}"
+        raise ShadelabError(f"{what}: must be in {bounds}, got {text!r}")
+    return value
+
+
+def _size(text: str, where: str) -> tuple[int, int]:
+    """WxH of `resize`: 0x0 (minimised) or each side in 1..MAX_SIZE."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ShadelabError(f"{where}: resize expects WxH such as 800x600, got {text!r}") from None
+    if (w, h) != (0, 0) and not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise ShadelabError(f"{where}: resize's sides must be in 1..{MAX_SIZE} (or 0x0), "
+                            f"got {text!r}")
+    return w, h
 
 
 class Script:
     """Plays commands from the render loop, one frame's worth at a time."""
 
-    def __init__(self, path: Path, window: Window, controller: ViewerController) -> None:
-        try:
-            text = Path(path).read_text()
-        except OSError as exc:
-            raise ShadelabError(f"{path}: cannot read script: {exc.strerror}") from None
-        self.commands = deque(parse_script(text))
+    def __init__(self, commands: list[list[str]], window: Window,
+                 controller: ViewerController) -> None:
+        self.commands = deque(commands)  # read_script's, checked
         self.window, self.controller = window, controller
         self._wait = 0
 
@@ -72,10 +146,7 @@ class Script:
             return
         while self.commands:
             command, *args = self.commands.popleft()
-            handler = getattr(self, f"_cmd_{command}", None)
-            if handler is None:
-                raise ShadelabError(f"script: unknown command {command!r}")
-            if handler(*args):  # `frame`: this loop iteration draws the first one
+            if getattr(self, f"_cmd_{command}")(*args):  # `frame`: this loop iteration draws the first one
                 return
         self.window.on_frame = None  # done: back to an interactive window
 
@@ -91,7 +162,7 @@ class Script:
         return True
 
     def _cmd_resize(self, size: str) -> None:
-        w, h = (int(v) for v in size.lower().split("x"))
+        w, h = _size(size, "script")
         if w == 0 or h == 0:
             self.window.report_size(0, 0)
             return
