@@ -30,20 +30,28 @@ class Window(WindowBase):
     name = "glfw"
 
     def __init__(self, title: str, size: tuple[int, int], vsync: bool = True,
-                 visible: bool = True) -> None:
+                 visible: bool = True, fit_screen: bool = False) -> None:
+        """With `fit_screen`, a size larger than the screen opens a window of the screen's
+        size (`notes` says so): a larger one cannot be seen, and drawing it costs seconds a
+        frame. The driver's largest framebuffer bounds the window either way (where a
+        window manager honours the limit)."""
         super().__init__()
         self._errors: list[str] = []
+        self.notes: list[str] = []
         glfw.set_error_callback(lambda code, text: self._errors.append(_text(text)))
         if not glfw.init():
             raise BackendError(f"cannot open a window: {self._last_error()} (is DISPLAY set to "
                                "a running X server? use `shadelab render` without one)")
         try:
-            self.handle = self._create(title, size, visible)
+            self.handle = self._create(title, self._fit(size) if fit_screen else size, visible)
         except BaseException:
             glfw.terminate()
             raise
         self.make_current()
         self.ctx = moderngl.create_context(require=GL_REQUIRE)
+        self.side = min(int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
+                        *(int(v) for v in self.ctx.info["GL_MAX_VIEWPORT_DIMS"]))
+        glfw.set_window_size_limits(self.handle, 1, 1, self.side, self.side)
         self.set_vsync(vsync)
         self._buttons: set[str] = set()
         self._cursor: tuple[float, float] | None = None
@@ -61,6 +69,43 @@ class Window(WindowBase):
             raise BackendError(f"cannot create an OpenGL {version_text()} core window: "
                                f"{self._last_error()}")
         return handle
+
+    def _fit(self, size: tuple[int, int]) -> tuple[int, int]:
+        screen = self.screen_size()
+        if screen is None or (size[0] <= screen[0] and size[1] <= screen[1]):
+            return size
+        fitted = min(size[0], screen[0]), min(size[1], screen[1])
+        self.notes.append(f"note: {size[0]}x{size[1]} is larger than the screen "
+                          f"({screen[0]}x{screen[1]}): the window is {fitted[0]}x{fitted[1]}")
+        return fitted
+
+    def largest(self) -> tuple[int, int]:
+        """The largest window worth having: the driver's framebuffer, within the screen."""
+        screen = self.screen_size() or (self.side, self.side)
+        return min(self.side, screen[0]), min(self.side, screen[1])
+
+    def _on_framebuffer_size(self, width: int, height: int) -> None:
+        """Report the size; a window grown past `largest` (no window manager enforces the
+        limits: `xdotool windowsize`) is sized back, as every frame of it would cost seconds."""
+        self.report_size(width, height)
+        lw, lh = self.largest()
+        if width > lw or height > lh:
+            w, h = self.window_size()
+            scale = max(width / max(w, 1), height / max(h, 1), 1e-3)  # pixels per unit
+            glfw.set_window_size(self.handle, max(1, min(w, int(lw / scale))),
+                                 max(1, min(h, int(lh / scale))))
+
+    def screen_size(self) -> tuple[int, int] | None:
+        """The pixels of every monitor together (their bounding box); None if none is known."""
+        boxes = []
+        for monitor in glfw.get_monitors() or ():
+            mode, (x, y) = glfw.get_video_mode(monitor), glfw.get_monitor_pos(monitor)
+            if mode is not None:
+                boxes.append((x, y, x + mode.size.width, y + mode.size.height))
+        if not boxes:
+            return None
+        return (max(b[2] for b in boxes) - min(b[0] for b in boxes),
+                max(b[3] for b in boxes) - min(b[1] for b in boxes))
 
     def _last_error(self) -> str:
         return self._errors[-1] if self._errors else "GLFW failed without a message"
@@ -132,7 +177,7 @@ class Window(WindowBase):
         glfw.set_mouse_button_callback(h, self._on_button)
         glfw.set_cursor_pos_callback(h, self._on_cursor)
         glfw.set_scroll_callback(h, lambda _w, _dx, dy: callbacks.on_scroll(dy))
-        glfw.set_framebuffer_size_callback(h, lambda _w, w, fh: self.report_size(w, fh))
+        glfw.set_framebuffer_size_callback(h, lambda _w, w, fh: self._on_framebuffer_size(w, fh))
         glfw.set_window_iconify_callback(h, lambda _w, iconified: self.set_iconified(iconified))
         glfw.set_window_content_scale_callback(h, lambda _w, sx, _sy: callbacks.on_scale(sx))
         glfw.set_drop_callback(h, lambda _w, paths: callbacks.on_drop(list(paths)))

@@ -36,9 +36,11 @@ def run_viewer(scene: str | None = None, options: ViewerOptions | None = None) -
         from app.viewer.script import read_script
 
         script = read_script(options.script)
-    window = Window("shadelab", size, vsync=options.vsync)
+    window = Window("shadelab", size, vsync=options.vsync, fit_screen=True)
     try:
         controller = ViewerController(window.ctx, source, options, WindowHooks.of(window))
+        for note in window.notes:  # the size asked for is larger than the screen
+            controller.say(note)
         try:
             window.attach(controller)
             if script is not None:

@@ -37,6 +37,7 @@ from app.viewer.overlays import (
 from app.viewer.state import ViewState
 
 SEPARATOR_COLOR = (0.0, 0.0, 0.0)
+OUTLINE_POINTS = 20_000  # scene vertices kept to outline the scene for the light glyphs
 MAX_PANEL_FOV = 170.0  # degrees: a very thin panel gets a wide, not a degenerate, view
 PANEL_RIM = 0.06       # of each half of a panel left empty around what it frames
 BACKDROP = 0.5         # an object whose projection covers this share of the view (a floor)
@@ -121,6 +122,17 @@ class FrameComposer:
         self.scene_points = np.zeros((1, 3))
         self.object_points: list[np.ndarray] = []  # world, per object: what a panel frames
         self.last_glyphs: list[tuple[Rect, list[Glyph]]] = []  # the last HUD's, for tests
+
+    def outline(self, renderer: Renderer) -> None:
+        """Per object, up to OUTLINE_POINTS / objects of its world vertices (finite): what
+        the light glyphs keep clear of and a split panel frames."""
+        points = renderer.world_points()
+        counts = [len(m.positions) for m in renderer.meshes]
+        parts = np.split(points, np.cumsum(counts)[:-1]) if counts else [points]
+        keep = max(1, OUTLINE_POINTS // max(len(parts), 1))
+        self.object_points = [p[np.isfinite(p).all(axis=1)][::max(1, len(p) // keep)]
+                              for p in parts]
+        self.scene_points = np.concatenate(self.object_points)
 
     def warm_up(self, renderer: Renderer) -> None:
         """Draw each mode once offscreen, so whatever programs the renderer picks for this

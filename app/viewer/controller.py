@@ -39,8 +39,7 @@ from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
 from app.viewer.stats import debug_stats, window_title
 from app.viewer.status import HudInput, help_rows, hud_layout, per_pixel, screen_modes, short_paths
-
-OUTLINE_POINTS = 20_000  # scene vertices kept to outline the scene for the light glyphs
+from app.viewer.view_size import ViewFit, driver_max
 
 
 class ViewerController:
@@ -59,10 +58,12 @@ class ViewerController:
         self._message: tuple[str, float] = ("", 0.0)  # the HUD's message and since when
         self.status = ViewStatus()
         self.actions = Actions(self.state, self.status, self)
-        self.size = (0, 0)
+        self.size = (0, 0)         # what the view is drawn at: the window's, clamped (view_size)
+        self.window_size = (0, 0)  # the window's framebuffer as last reported
         self.timer = FrameTimer()
         self.registry = GLRegistry()
         self.renderer = Renderer(ctx, self.shader_dir)
+        self.fit = ViewFit(driver_max(ctx.info), self.options.memory_limit())
         self.shot = PendingShot()
         self.auto = AutoQuality(ctx, self.shader_dir, self.options.budget, self.options.frame_budget)
         self._title = ""
@@ -109,23 +110,13 @@ class ViewerController:
         self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera))
         if camera is not None:
             self.orbit.camera = camera
-        self.composer.object_points = self._outline_points()
-        self.composer.scene_points = np.concatenate(self.composer.object_points)
+        self.composer.outline(self.renderer)
         self.state.light = min(self.state.light, max(len(scene.lights) - 1, 0))
         self.composer.warm_up(self.renderer)
         notes = self.renderer.notes  # what the load dropped or the picture will not show
         if notes:  # the first on the HUD (an STL's up axis comes first), all on stderr
             self.status.message = f"note: {short_paths(notes[0], scene)}"
         print_notes(self.renderer.notes, "shadelab view")
-
-    def _outline_points(self) -> list[np.ndarray]:
-        """Per object, up to OUTLINE_POINTS / objects of its world vertices (finite): what
-        the light glyphs keep clear of and a split panel frames."""
-        points = self.renderer.world_points()
-        counts = [len(m.positions) for m in self.renderer.meshes]
-        parts = np.split(points, np.cumsum(counts)[:-1]) if counts else [points]
-        keep = max(1, OUTLINE_POINTS // max(len(parts), 1))
-        return [p[np.isfinite(p).all(axis=1)][::max(1, len(p) // keep)] for p in parts]
 
     # ------------------------------------------------------------ window callbacks
 
@@ -147,9 +138,18 @@ class ViewerController:
 
     def on_resize(self, width: int, height: int) -> None:
         """The framebuffer's new size in pixels; 0 x 0 (minimised) is allowed."""
-        self.size = (max(int(width), 0), max(int(height), 0))
+        self.window_size = (max(int(width), 0), max(int(height), 0))
+        self._fit()
         if not self.has_area:
             self.timer.pause()
+
+    def _fit(self) -> None:
+        """The drawn size: the window's within the driver, the screen and the memory limit at
+        the chosen anti-aliasing (app/viewer/view_size.py), with a HUD note when smaller."""
+        note = self.fit.update(self.window_size, self.hooks.screen_size(), self.state.samples)
+        self.size = self.fit.size
+        if note:
+            self.say(note)
 
     def on_scale(self, scale: float) -> None:
         """The window's content scale (HiDPI): the HUD's text follows it."""
@@ -168,7 +168,7 @@ class ViewerController:
         self.source = source
         self.scene_watcher.rescan()
         self.status.scene_error = ""
-        self._say(f"loaded: {source.path}")
+        self.say(f"loaded: {source.path}")
 
     @property
     def has_area(self) -> bool:
@@ -246,7 +246,8 @@ class ViewerController:
 
     # ------------------------------------------------------------ messages
 
-    def _say(self, text: str) -> None:
+    def say(self, text: str) -> None:
+        """A message on the HUD and on stdout."""
         self.status.message = text
         self.hooks.announce(text)
 
@@ -291,6 +292,7 @@ class ViewerController:
 
     def on_render(self, screen: moderngl.Framebuffer, now: float) -> bool:
         """Draw one frame into `screen` at the last on_resize size; False if there is no area."""
+        self._fit()
         if not self.has_area:
             return False
         self.timer.tick(now)

@@ -30,9 +30,12 @@ class WindowHooks:
     set_title: Callable[[str], None] = lambda title: None
     announce: Callable[[str], None] = stdout_line
     gl_loader: ProcLoader | None = None  # for the GL object probe in debug stats
+    screen_size: Callable[[], tuple[int, int] | None] = lambda: None  # None: unknown
 
     @classmethod
     def of(cls, window: WindowControls, announce: Callable[[str], None] = stdout_line) -> "WindowHooks":
-        """The hooks of a window (GLFW or headless): both offer the same four."""
+        """The hooks of a window (GLFW or headless): both offer the same four, and the
+        GLFW window the screen's size."""
         return cls(set_vsync=window.set_vsync, close=window.close, set_title=window.set_title,
-                   announce=announce, gl_loader=window.gl_loader)
+                   announce=announce, gl_loader=window.gl_loader,
+                   screen_size=getattr(window, "screen_size", lambda: None))

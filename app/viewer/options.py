@@ -10,8 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.adaptive.choose import DEFAULT_BUDGET, check_budget, check_frame_budget
-from app.argparsing import ArgumentParser, size_arg
+from app.argparsing import ArgumentParser, memory_arg, size_arg
 from app.errors import ShadelabError
+from app.scene.budget import default_limit
 from app.scene.contract import MODES, UP_AXES
 
 HUD_CHOICES = ("compact", "full", "off")  # app/viewer/state.py HUD_LEVELS, what U cycles
@@ -34,6 +35,7 @@ class ViewerOptions:
     up: str | None = None                 # a mesh file's up axis (default: its format's)
     budget: float = DEFAULT_BUDGET        # A, camera still: mean ꟻLIP per object
     frame_budget: float = DEFAULT_FRAME_BUDGET  # A, camera moving: milliseconds
+    max_memory: int | None = None         # the view's targets (default: half what is available)
 
     def check(self) -> None:
         """Refuse bad budgets or HUD levels (one-line ShadelabError) before any window opens."""
@@ -41,6 +43,10 @@ class ViewerOptions:
         check_frame_budget(self.frame_budget)
         if self.hud not in HUD_CHOICES:
             raise ShadelabError(f"--hud: expected one of {', '.join(HUD_CHOICES)}, got {self.hud!r}")
+
+    def memory_limit(self) -> int | None:
+        """The bytes the view's targets may take (app/viewer/view_size.py)."""
+        return default_limit() if self.max_memory is None else self.max_memory
 
     def screenshots(self) -> Path:
         if self.screenshot_dir is not None:
@@ -75,6 +81,9 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame-budget", type=float, default=DEFAULT_FRAME_BUDGET, metavar="MS",
                         help="auto (A), camera moving: frame milliseconds "
                              f"(default {DEFAULT_FRAME_BUDGET:g})")
+    parser.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
+                        help="memory the view's offscreen targets may take, e.g. 2G (default: "
+                             "half the available memory); a larger window is drawn smaller")
     parser.add_argument("--script", type=Path, help=argparse.SUPPRESS)  # debug and soak tests
     parser.add_argument("--poll-interval", type=float, default=0.25, help=argparse.SUPPRESS)
 
@@ -84,7 +93,8 @@ def options_from_args(args: argparse.Namespace) -> ViewerOptions:
                          vsync=args.vsync, hud=args.hud, samples=args.samples,
                          shader_dir=args.shader_dir,
                          script=args.script, poll_interval=args.poll_interval,
-                         up=args.up, budget=args.budget, frame_budget=args.frame_budget)
+                         up=args.up, budget=args.budget, frame_budget=args.frame_budget,
+                         max_memory=args.max_memory)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -167,8 +167,10 @@ class Script:
             self.window.report_size(0, 0)
             return
         glfw.set_window_size(self.window.handle, w, h)
+        largest = self.window.largest()  # a window past it is sized back to it
+        w, h = min(w, largest[0]), min(h, largest[1])
         deadline = time.monotonic() + RESIZE_TIMEOUT
-        while self.controller.size != self.window.framebuffer_size() or \
+        while self.controller.window_size != self.window.framebuffer_size() or \
                 self.window.window_size() != (w, h):
             if time.monotonic() > deadline:
                 raise ShadelabError(f"script: the window did not reach {w}x{h}")
