@@ -31,10 +31,11 @@ from app.viewer.glstate import GLRegistry
 from app.viewer.hooks import WindowHooks
 from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
+from app.viewer.loading import PendingLoad, SceneLoads
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import OverlayPrograms
 from app.viewer.scene_file import save_scene
-from app.viewer.scene_source import SceneSource, same_camera
+from app.viewer.scene_source import SceneSource
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
 from app.viewer.stats import debug_stats, window_title
@@ -42,7 +43,7 @@ from app.viewer.status import HudInput, help_rows, hud_layout, per_pixel, screen
 from app.viewer.view_size import ViewFit, driver_max
 
 
-class ViewerController:
+class ViewerController(SceneLoads):
     """Everything the viewer does between input and pixels; never creates a context."""
 
     def __init__(self, ctx: moderngl.Context, source: SceneSource,
@@ -64,6 +65,7 @@ class ViewerController:
         self.registry = GLRegistry()
         self.renderer = Renderer(ctx, self.shader_dir)
         self.fit = ViewFit(driver_max(ctx.info), self.options.memory_limit())
+        self.loading: PendingLoad | None = None  # a dropped or changed file being parsed
         self.shot = PendingShot()
         self.auto = AutoQuality(ctx, self.shader_dir, self.options.budget, self.options.frame_budget)
         self._title = ""
@@ -156,19 +158,10 @@ class ViewerController:
         self.composer.hud.scale = max(float(scale), 0.5)
 
     def on_drop(self, paths: list[str]) -> None:
-        """Files dropped on the window: load the first as a mesh (or .toml scene)."""
-        if not paths:
-            return
-        source = SceneSource(Path(paths[0]))
-        try:
-            self._install(source.load(), keep_camera=False)
-        except ShadelabError as exc:
-            self._error(f"cannot load {source.path.name}: {exc}")
-            return
-        self.source = source
-        self.scene_watcher.rescan()
-        self.status.scene_error = ""
-        self.say(f"loaded: {source.path}")
+        """Files dropped on the window: the first, a mesh (or .toml scene), is loaded on a
+        worker (app/viewer/loading.py) and drawn once `tick` finds it done."""
+        if paths:
+            self._start_load(SceneSource(Path(paths[0])), "drop")
 
     @property
     def has_area(self) -> bool:
@@ -263,6 +256,8 @@ class ViewerController:
             self.reload_shaders()
         if self.scene_watcher.poll(now):
             self.reload_scene()
+        if self.loading is not None:
+            self.finish_load(now)
 
     def reload_shaders(self) -> None:
         """Recompile every program; on an error keep drawing with the last good ones."""
@@ -274,19 +269,6 @@ class ViewerController:
         else:
             count = self.renderer.programs.compile_count
             self.hooks.announce(f"shaders reloaded (compile count {count})")
-
-    def reload_scene(self) -> None:
-        """Load the scene file again; on an error keep drawing the last good scene."""
-        try:
-            scene = self.source.load()
-            self._install(scene, keep_camera=same_camera(scene.camera, self._file_camera))
-        except ShadelabError as exc:
-            self.status.scene_error = str(exc)
-            self.hooks.announce(f"scene error: {exc}")
-        else:
-            self.status.scene_error = ""
-            self.hooks.announce(f"scene reloaded: {self.source.path}")
-        self.scene_watcher.rescan()  # the set of mesh files may have changed
 
     # ------------------------------------------------------------ drawing
 

@@ -18,6 +18,7 @@ from app.scene.contract import MODES, UP_AXES
 HUD_CHOICES = ("compact", "full", "off")  # app/viewer/state.py HUD_LEVELS, what U cycles
 
 SCREENSHOT_DIR_ENV = "SHADELAB_SCREENSHOT_DIR"
+LOAD_TIMEOUT = 60.0  # app/viewer/loading.py: a load not done by then is abandoned
 DEFAULT_FRAME_BUDGET = 33.0  # ms: auto's budget while the camera moves (30 fps)
 
 
@@ -36,6 +37,7 @@ class ViewerOptions:
     budget: float = DEFAULT_BUDGET        # A, camera still: mean ꟻLIP per object
     frame_budget: float = DEFAULT_FRAME_BUDGET  # A, camera moving: milliseconds
     max_memory: int | None = None         # the view's targets (default: half what is available)
+    load_timeout: float = LOAD_TIMEOUT    # seconds a dropped or changed file may take to load
 
     def check(self) -> None:
         """Refuse bad budgets or HUD levels (one-line ShadelabError) before any window opens."""

@@ -187,8 +187,11 @@ class Script:
     def _cmd_scroll(self, dy: str) -> None:
         self.controller.on_scroll(float(dy))
 
-    def _cmd_drop(self, path: str) -> None:
+    def _cmd_drop(self, path: str) -> bool:
+        """Drop, then wait for the worker's parse: this pass's tick installs it."""
         self.controller.on_drop([path])
+        self.controller.loading.wait(self.controller.options.load_timeout)
+        return True
 
     def _cmd_stats(self, label: str = "") -> None:
         stats = json.dumps(self.controller.debug_stats(), sort_keys=True)

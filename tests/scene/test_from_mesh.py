@@ -218,6 +218,7 @@ def test_the_viewer_says_a_meshs_dropped_faces_once_per_load_on_the_hud_and_term
         assert v.controller.status.message == f"note: {note.replace(str(mesh_dir) + '/', '')}"
         assert capsys.readouterr().err.count(note) == 1
         v.controller.reload_scene()  # the file is parsed from the cache: the note is said again
+        v.settle()
         assert capsys.readouterr().err.count(note) == 1
     finally:
         v.close()

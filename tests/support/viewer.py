@@ -83,6 +83,13 @@ class HeadlessViewer:
                 return found[0]
         raise AssertionError(f"no {prefix!r} line in {self.lines[seen:]}")
 
+    def settle(self) -> None:
+        """Let frames pass until a dropped or changed file is loaded (or refused): the
+        worker's parse is waited for with a generous bound, the window's tick installs it."""
+        while (load := self.controller.loading) is not None:
+            assert load.wait(120), f"{load.source.path} not loaded within 120 s"
+            self.frame()
+
     def screenshot(self, hud: bool = False) -> tuple[Path, np.ndarray]:
         """Press S (or Shift+S) and load the PNG the viewer says it wrote."""
         self.window.key("shift+S" if hud else "S")

@@ -292,6 +292,8 @@ def test_a_new_scene_releases_the_old_levels(viewer, tmp_path):
     old = c.auto.session
     path = write_scene(tmp_path, shininess=10.0, name="other.toml")
     c.on_drop([str(path)])
+    assert c.loading.wait(120)  # parsed on a worker; installed by the window's tick:
+    c.finish_load(viewer.now)   # looked at before a frame decides again
     assert not old.renderers and c.auto.session is None
     settle(viewer, "error")
     assert c.auto.session is not old and c.auto.session.scene.objects[0].material.shininess == 10.0

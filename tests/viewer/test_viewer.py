@@ -421,7 +421,7 @@ def test_drop_loads_a_mesh_file_and_rejects_a_bad_one(viewer, tmp_path):
     obj = tmp_path / "tetra.obj"
     obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
     viewer.window.drop(obj)
-    viewer.frame()
+    viewer.settle()
     renderer = viewer.controller.renderer
     assert sum(g.face_count for g in renderer.gpu_meshes) == 4
     assert viewer.window.title.startswith("shadelab - tetra.obj")
@@ -429,6 +429,7 @@ def test_drop_loads_a_mesh_file_and_rejects_a_bad_one(viewer, tmp_path):
     bad = tmp_path / "bad.obj"
     bad.write_text("this is not a mesh\n")
     viewer.window.drop(bad)
+    viewer.settle()
     assert viewer.controller.status.message.startswith("error: cannot load bad.obj")
     assert sum(g.face_count for g in renderer.gpu_meshes) == 4
 
