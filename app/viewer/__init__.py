@@ -29,13 +29,13 @@ def run_viewer(scene: str | None = None, options: ViewerOptions | None = None) -
 
     options = options or ViewerOptions()
     options.check()
-    source = SceneSource(Path(scene) if scene else None, options.up)
-    size = options.size or tuple(source.load().render.size)  # parse errors before a window
     script = None
-    if options.script is not None:  # read and checked before a window opens, too
+    if options.script is not None:  # read and checked before a window opens
         from app.viewer.script import read_script
 
         script = read_script(options.script)
+    source = SceneSource(Path(scene) if scene else None, options.up)
+    size = options.size or tuple(source.load().render.size)  # parse errors before a window
     window = Window("shadelab", size, vsync=options.vsync, fit_screen=True)
     try:
         controller = ViewerController(window.ctx, source, options, WindowHooks.of(window))

@@ -229,6 +229,7 @@ def test_a_load_that_does_not_finish_is_abandoned_while_the_window_draws(open_vi
 # ---------------------------------------------------------------- the script option
 
 
+@pytest.mark.slow  # a subprocess of the real command, as the hostile suites' cases
 def test_a_script_that_is_a_fifo_is_one_line_before_any_window(tmp_path):
     os.mkfifo(tmp_path / "script.txt")
     r = shadelab("view", "--script", "script.txt", cwd=tmp_path)  # watched for a hang
