@@ -61,6 +61,7 @@ class ViewerController(SceneLoads):
         self.actions = Actions(self.state, self.status, self)
         self.size = (0, 0)         # what the view is drawn at: the window's, clamped (view_size)
         self.window_size = (0, 0)  # the window's framebuffer as last reported
+        self.screen: tuple[int, int] | None = None  # every monitor's pixels (None: unknown)
         self.timer = FrameTimer()
         self.registry = GLRegistry()
         self.renderer = Renderer(ctx, self.shader_dir)
@@ -141,6 +142,7 @@ class ViewerController(SceneLoads):
     def on_resize(self, width: int, height: int) -> None:
         """The framebuffer's new size in pixels; 0 x 0 (minimised) is allowed."""
         self.window_size = (max(int(width), 0), max(int(height), 0))
+        self.screen = self.hooks.screen_size()  # asked here, not each frame
         self._fit()
         if not self.has_area:
             self.timer.pause()
@@ -148,7 +150,7 @@ class ViewerController(SceneLoads):
     def _fit(self) -> None:
         """The drawn size: the window's within the driver, the screen and the memory limit at
         the chosen anti-aliasing (app/viewer/view_size.py), with a HUD note when smaller."""
-        note = self.fit.update(self.window_size, self.hooks.screen_size(), self.state.samples)
+        note = self.fit.update(self.window_size, self.screen, self.state.samples)
         self.size = self.fit.size
         if note:
             self.say(note)
