@@ -71,7 +71,7 @@ class Window(WindowBase):
         return handle
 
     def _fit(self, size: tuple[int, int]) -> tuple[int, int]:
-        screen = self.screen_size()
+        screen = self._screen_units()
         if screen is None or (size[0] <= screen[0] and size[1] <= screen[1]):
             return size
         fitted = min(size[0], screen[0]), min(size[1], screen[1])
@@ -79,24 +79,33 @@ class Window(WindowBase):
                           f"({screen[0]}x{screen[1]}): the window is {fitted[0]}x{fitted[1]}")
         return fitted
 
+    def _scale(self) -> float:
+        """Framebuffer pixels per window unit (2 on a Retina screen, 1 on X)."""
+        (fw, fh), (w, h) = self.framebuffer_size(), self.window_size()
+        return max(fw / max(w, 1), fh / max(h, 1), 1e-3) if fw and w else 1.0
+
     def largest(self) -> tuple[int, int]:
-        """The largest window worth having: the driver's framebuffer, within the screen."""
-        screen = self.screen_size() or (self.side, self.side)
-        return min(self.side, screen[0]), min(self.side, screen[1])
+        """The largest window worth having, in window units: the driver's framebuffer,
+        within the screen."""
+        scale = self._scale()
+        screen = self._screen_units() or (self.side, self.side)
+        return min(int(self.side / scale), screen[0]), min(int(self.side / scale), screen[1])
 
     def _on_framebuffer_size(self, width: int, height: int) -> None:
         """Report the size; a window grown past `largest` (no window manager enforces the
         limits: `xdotool windowsize`) is sized back, as every frame of it would cost seconds."""
         self.report_size(width, height)
-        lw, lh = self.largest()
-        if width > lw or height > lh:
-            w, h = self.window_size()
-            scale = max(width / max(w, 1), height / max(h, 1), 1e-3)  # pixels per unit
-            glfw.set_window_size(self.handle, max(1, min(w, int(lw / scale))),
-                                 max(1, min(h, int(lh / scale))))
+        (w, h), (lw, lh) = self.window_size(), self.largest()
+        if width and (w > lw or h > lh):
+            glfw.set_window_size(self.handle, max(1, min(w, lw)), max(1, min(h, lh)))
 
     def screen_size(self) -> tuple[int, int] | None:
-        """The pixels of every monitor together (their bounding box); None if none is known."""
+        """The screen in framebuffer pixels (what the viewer's view is fitted to)."""
+        screen, scale = self._screen_units(), self._scale()
+        return None if screen is None else (int(screen[0] * scale), int(screen[1] * scale))
+
+    def _screen_units(self) -> tuple[int, int] | None:
+        """Every monitor together (their bounding box), in window units; None if unknown."""
         boxes = []
         for monitor in glfw.get_monitors() or ():
             mode, (x, y) = glfw.get_video_mode(monitor), glfw.get_monitor_pos(monitor)
