@@ -29,17 +29,24 @@ def run_viewer(scene: str | None = None, options: ViewerOptions | None = None) -
 
     options = options or ViewerOptions()
     options.check()
+    script = None
+    if options.script is not None:  # read and checked before a window opens
+        from app.viewer.script import read_script
+
+        script = read_script(options.script)
     source = SceneSource(Path(scene) if scene else None, options.up)
     size = options.size or tuple(source.load().render.size)  # parse errors before a window
-    window = Window("shadelab", size, vsync=options.vsync)
+    window = Window("shadelab", size, vsync=options.vsync, fit_screen=True)
     try:
         controller = ViewerController(window.ctx, source, options, WindowHooks.of(window))
+        for note in window.notes:  # the size asked for is larger than the screen
+            controller.say(note)
         try:
             window.attach(controller)
-            if options.script is not None:
+            if script is not None:
                 from app.viewer.script import Script
 
-                Script(options.script, window, controller).install()
+                Script(script, window, controller).install()
             return window.run(controller.hooks.announce)
         finally:
             controller.release()

@@ -32,19 +32,19 @@ from app.viewer.held_view import HeldView, auto_view
 from app.viewer.hooks import WindowHooks
 from app.viewer.hot_reload import FileWatcher, recompile_shaders, shader_files
 from app.viewer.hud import FrameTimer, Hud
+from app.viewer.loading import PendingLoad, SceneLoads
 from app.viewer.options import ViewerOptions
 from app.viewer.overlays import OverlayPrograms
 from app.viewer.scene_file import save_scene
-from app.viewer.scene_source import SceneSource, same_camera
+from app.viewer.scene_source import SceneSource
 from app.viewer.screenshots import PendingShot, screenshot_name
 from app.viewer.state import ViewState, ViewStatus
 from app.viewer.stats import debug_stats, window_title
 from app.viewer.status import HudInput, help_rows, hud_layout, per_pixel, screen_modes, short_paths
+from app.viewer.view_size import ViewFit, driver_max
 
-OUTLINE_POINTS = 20_000  # scene vertices kept to outline the scene for the light glyphs
 
-
-class ViewerController:
+class ViewerController(SceneLoads):
     """Everything the viewer does between input and pixels; never creates a context."""
 
     def __init__(self, ctx: moderngl.Context, source: SceneSource,
@@ -60,10 +60,14 @@ class ViewerController:
         self._message: tuple[str, float] = ("", 0.0)  # the HUD's message and since when
         self.status = ViewStatus()
         self.actions = Actions(self.state, self.status, self)
-        self.size = (0, 0)
+        self.size = (0, 0)         # what the view is drawn at: the window's, clamped (view_size)
+        self.window_size = (0, 0)  # the window's framebuffer as last reported
+        self.screen: tuple[int, int] | None = None  # every monitor's pixels (None: unknown)
         self.timer = FrameTimer()
         self.registry = GLRegistry()
         self.renderer = Renderer(ctx, self.shader_dir)
+        self.fit = ViewFit(driver_max(ctx.info), self.options.memory_limit())
+        self.loading: PendingLoad | None = None  # a dropped or changed file being parsed
         self.shot = PendingShot()
         self.auto = AutoQuality(ctx, self.shader_dir, self.options.budget, self.options.frame_budget)
         self.held, self.wait_s = HeldView(ctx, self.registry), 0.0  # a still view while auto decides
@@ -108,8 +112,7 @@ class ViewerController:
         self.auto.release()  # the old scene's levels
         self.own_normals = own
         self._file_camera = copy.deepcopy(scene.camera)
-        self.composer.object_points = self._outline_points()
-        self.composer.scene_points = np.concatenate(self.composer.object_points)
+        self.composer.outline(self.renderer)
         self.orbit = OrbitCamera(copy.deepcopy(self.renderer.scene_camera),
                                  self.composer.scene_points)
         if camera is not None:
@@ -120,15 +123,6 @@ class ViewerController:
         if notes:  # the first on the HUD (an STL's up axis comes first), all on stderr
             self.status.message = f"note: {short_paths(notes[0], scene)}"
         print_notes(self.renderer.notes, "shadelab view")
-
-    def _outline_points(self) -> list[np.ndarray]:
-        """Per object, up to OUTLINE_POINTS / objects of its world vertices (finite): what
-        the light glyphs keep clear of and a split panel frames."""
-        points = self.renderer.world_points()
-        counts = [len(m.positions) for m in self.renderer.meshes]
-        parts = np.split(points, np.cumsum(counts)[:-1]) if counts else [points]
-        keep = max(1, OUTLINE_POINTS // max(len(parts), 1))
-        return [p[np.isfinite(p).all(axis=1)][::max(1, len(p) // keep)] for p in parts]
 
     # ------------------------------------------------------------ window callbacks
 
@@ -150,28 +144,29 @@ class ViewerController:
 
     def on_resize(self, width: int, height: int) -> None:
         """The framebuffer's new size in pixels; 0 x 0 (minimised) is allowed."""
-        self.size = (max(int(width), 0), max(int(height), 0))
+        self.window_size = (max(int(width), 0), max(int(height), 0))
+        self.screen = self.hooks.screen_size()  # asked here, not each frame
+        self._fit()
         if not self.has_area:
             self.timer.pause()
+
+    def _fit(self) -> None:
+        """The drawn size: the window's within the driver, the screen and the memory limit at
+        the chosen anti-aliasing (app/viewer/view_size.py), with a HUD note when smaller."""
+        note = self.fit.update(self.window_size, self.screen, self.state.samples)
+        self.size = self.fit.size
+        if note:
+            self.say(note)
 
     def on_scale(self, scale: float) -> None:
         """The window's content scale (HiDPI): the HUD's text follows it."""
         self.composer.hud.scale = max(float(scale), 0.5)
 
     def on_drop(self, paths: list[str]) -> None:
-        """Files dropped on the window: load the first as a mesh (or .toml scene)."""
-        if not paths:
-            return
-        source = SceneSource(Path(paths[0]))
-        try:
-            self._install(source.load(), keep_camera=False)
-        except ShadelabError as exc:
-            self._error(f"cannot load {source.path.name}: {exc}")
-            return
-        self.source = source
-        self.scene_watcher.rescan()
-        self.status.scene_error = ""
-        self._say(f"loaded: {source.path}")
+        """Files dropped on the window: the first, a mesh (or .toml scene), is loaded on a
+        worker (app/viewer/loading.py) and drawn once `tick` finds it done."""
+        if paths:
+            self._start_load(SceneSource(Path(paths[0])), "drop")
 
     @property
     def has_area(self) -> bool:
@@ -249,7 +244,8 @@ class ViewerController:
 
     # ------------------------------------------------------------ messages
 
-    def _say(self, text: str) -> None:
+    def say(self, text: str) -> None:
+        """A message on the HUD and on stdout."""
         self.status.message = text
         self.hooks.announce(text)
 
@@ -265,6 +261,8 @@ class ViewerController:
             self.reload_shaders()
         if self.scene_watcher.poll(now):
             self.reload_scene()
+        if self.loading is not None:
+            self.finish_load(now)
 
     def reload_shaders(self) -> None:
         """Recompile every program; on an error keep drawing with the last good ones."""
@@ -277,23 +275,11 @@ class ViewerController:
             count = self.renderer.programs.compile_count
             self.hooks.announce(f"shaders reloaded (compile count {count})")
 
-    def reload_scene(self) -> None:
-        """Load the scene file again; on an error keep drawing the last good scene."""
-        try:
-            scene = self.source.load()
-            self._install(scene, keep_camera=same_camera(scene.camera, self._file_camera))
-        except ShadelabError as exc:
-            self.status.scene_error = str(exc)
-            self.hooks.announce(f"scene error: {exc}")
-        else:
-            self.status.scene_error = ""
-            self.hooks.announce(f"scene reloaded: {self.source.path}")
-        self.scene_watcher.rescan()  # the set of mesh files may have changed
-
     # ------------------------------------------------------------ drawing
 
     def on_render(self, screen: moderngl.Framebuffer, now: float) -> bool:
         """Draw one frame into `screen` at the last on_resize size; False if there is no area."""
+        self._fit()
         if not self.has_area:
             return False
         self.timer.tick(now)
