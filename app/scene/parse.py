@@ -7,6 +7,7 @@ SceneError, which the CLI prints as one line with exit code 2.
 import difflib
 import math
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -75,6 +76,7 @@ def load_scene(path: str | Path) -> Scene:
         raise SceneError(source, None, str(exc).removeprefix(f"{source}: ")) from None
     except UnicodeDecodeError as exc:
         raise SceneError(source, None, f"not UTF-8 text (byte {exc.start})") from None
+    check_key_parts(text, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -82,6 +84,38 @@ def load_scene(path: str | Path) -> Scene:
     except RecursionError:
         raise SceneError(source, None, "invalid TOML: nested too deeply") from None
     return parse_scene(data, source, path.resolve().parent)
+
+
+# tomllib's time grows with the square of a dotted key's parts (each prefix is looked up
+# again from the root) and with a table name's parts times the keys under it: a 130 KiB
+# file of one 10,000-part table name and 10,000 keys took 50 s, 290 KiB over 6 minutes.
+# The deepest key of the scene format has 3 parts (`object.material.ambient`), so 8 is
+# generous (a longer key is an unknown key, refused after the read anyway); at 8 the worst
+# such file reads at tomllib's speed for plain keys (3.4 MiB of 8-part keys under an
+# 8-part name: 6.7 s on a loaded 2-core machine, where 4 MiB of `keyN = 1` took 5.1 s).
+MAX_KEY_PARTS = 8
+_KEY_PART = r"""(?:(?<![A-Za-z0-9_-])[A-Za-z0-9_-]++|"(?:[^"\\\n]|\\.)*+"|'[^'\n]*+')"""
+# Multi-line strings and comments are skipped whole, so a path or text with many dots
+# inside a string is not a key; every other run of dot-joined parts is measured.
+_KEY_SCAN = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|#[^\n]*+|'
+                       rf"(?P<chain>{_KEY_PART}(?:[ \t]*+\.[ \t]*+{_KEY_PART})*+)")
+_PARTS = re.compile(_KEY_PART)
+
+
+def check_key_parts(text: str, source: str) -> None:
+    """Refuse, before tomllib reads it, a dotted key or table name of more than
+    MAX_KEY_PARTS parts (a linear scan; tomllib would take minutes). A key is on one line:
+    the scan runs only where a line has that many dots."""
+    if all(line.count(".") < MAX_KEY_PARTS for line in text.split("\n")):
+        return
+    for m in _KEY_SCAN.finditer(text):
+        chain = m.group("chain")
+        if chain and chain.count(".") >= MAX_KEY_PARTS and \
+                len(_PARTS.findall(chain)) > MAX_KEY_PARTS:
+            line = text.count("\n", 0, m.start()) + 1
+            raise SceneError(source, None, f"line {line}: a dotted key or table name of "
+                             f"{len(_PARTS.findall(chain)):,} parts, over the limit of "
+                             f"{MAX_KEY_PARTS} (scene keys have at most 3)")
 
 
 def parse_scene(data: dict, source: str = "<scene>", base_dir: Path | None = None) -> Scene:

@@ -69,6 +69,36 @@ def test_deeply_nested_toml_and_overlong_names_are_one_line(tmp_path):
     assert_one_line_error(shadelab("render", long, *SMALL, cwd=tmp_path), "file name too long")
 
 
+def test_a_table_name_of_many_parts_is_refused_before_tomllib_reads_it(tmp_path):
+    # 290 KiB: one 20,000-part table name and 20,000 keys under it took tomllib 6 minutes
+    deep = tmp_path / "dotted.toml"
+    deep.write_text("[" + ".".join(f"k{i}" for i in range(20_000)) + "]\n"
+                    + "".join(f"x{j} = 1\n" for j in range(20_000)))
+    r = shadelab("render", str(deep), *SMALL, cwd=tmp_path)
+    assert_one_line_error(r, "dotted.toml", "line 1", "20,000 parts", "limit of 8")
+
+
+@pytest.mark.parametrize("text, refused", [
+    (".".join(['"a"'] * 9) + " = 1\n", True),           # quoted parts count too
+    ("x = 1\n" + " . ".join(["a"] * 9) + " = 1\n", True),
+    ("[" + ".".join(["a"] * 8) + "]\nx = 1\n", False),  # 8 parts: at the limit
+    ('mesh = "' + ".".join(["a"] * 40) + '"\n', False),  # dots inside a string
+    ("# " + ".".join(["a"] * 40) + "\nx = 1\n", False),  # ... or a comment
+    ('x = """\n' + ".".join(["a"] * 40) + '\n"""\n', False),
+    ("x = [" + ", ".join(["1.5"] * 40) + "]\n", False),   # many floats on a line
+])
+def test_key_parts_are_counted_outside_strings_and_comments(text, refused):
+    from app.errors import SceneError
+    from app.scene.parse import check_key_parts
+
+    try:
+        check_key_parts(text, "s.toml")
+    except SceneError as exc:
+        assert refused and "over the limit of 8" in str(exc), exc
+    else:
+        assert not refused
+
+
 def test_a_scene_that_is_not_utf8_names_the_byte(tmp_path):
     bad = tmp_path / "latin.toml"
     bad.write_bytes(b"# caf\xe9\n")
