@@ -12,6 +12,7 @@ PLY, OBJ and OFF are checked here; glTF and GLB in app/geometry/gltf_check.py.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,12 +191,19 @@ def _check_ascii_row(e: _Element, k: int, tokens: list[bytes]) -> None:
 
 _OBJ_CHUNK = 64 * MIB  # scanned this much at a time: a few bytes of work arrays per byte
 _OBJ_WIDTHS = (3, 4, 6, 7)  # x y z, with w, with r g b, with both
+# trimesh makes one mesh of each material an OBJ's `usemtl` lines name (about 0.5 ms
+# each) and, when its library defines at most one, names them with a search through
+# those before (quadratic: 1,024 take 1.5 s, 4,000 took 6 s, 16,000 minutes). Real files name
+# tens to hundreds; shadelab draws none of them (the scene's material is used).
+MAX_OBJ_MATERIALS = 1024
+_USEMTL = re.compile(rb"usemtl ([^\n]*)")  # trimesh's own split: anywhere on a line
 
 
 def check_obj(data: bytes) -> None:
     """Every `v` line has the same count of numbers, one trimesh reads as x y z: it takes
     the first line's count for all of them, so `v x y` lines, or a line short of its
     neighbours, would become garbage vertices."""
+    _check_obj_materials(data)
     width, line = None, 0
     for start, end in _chunks(data):
         widths = _vertex_widths(np.frombuffer(data, np.uint8, end - start, start))
@@ -210,6 +218,15 @@ def check_obj(data: bytes) -> None:
             raise StructureError(f"vertex {k}: {int(widths[wrong[0]])} numbers on its `v` line "
                                  f"where the first has {width}")
         line += len(widths)
+
+
+def _check_obj_materials(data: bytes) -> None:
+    if data.count(b"usemtl ") <= MAX_OBJ_MATERIALS:
+        return
+    names = {m.strip() for m in _USEMTL.findall(data)}
+    if len(names) > MAX_OBJ_MATERIALS:
+        raise StructureError(f"its usemtl lines name {len(names):,} materials, over the limit "
+                             f"of {MAX_OBJ_MATERIALS:,} (each is a mesh of its own to the reader)")
 
 
 def _chunks(data: bytes) -> list[tuple[int, int]]:

@@ -218,8 +218,9 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
     """
     parts = []
     kinds = set()
+    world = _world_transforms(scene.graph)
     for node in scene.graph.nodes_geometry:
-        transform, geometry_name = scene.graph[node]
+        transform, geometry_name = world[node] if node in world else scene.graph[node]
         geometry = scene.geometry[geometry_name]
         kinds.add(type(geometry).__name__)
         if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces):
@@ -236,9 +237,36 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
     return positions, faces, normals
 
 
+def _world_transforms(graph: trimesh.scene.transforms.SceneGraph) -> dict:
+    """Each node's (transform from the base frame, geometry name), in one walk from the root:
+    trimesh's `graph[node]` finds each node's path again, its time growing with the square
+    of a chain's depth (a 2,000-node glTF chain took 75 s). The product is left to right
+    along the path and rigid transforms are repaired at the end, as trimesh does."""
+    from trimesh.transformations import fix_rigid
+
+    forest, found = graph.transforms, {}
+    children, edges = forest.children, forest.edge_data
+    todo = [(graph.base_frame, np.eye(4))]
+    while todo:
+        node, above = todo.pop()
+        for child in children.get(node, ()):
+            matrix = edges[(node, child)].get("matrix")
+            here = above if matrix is None else above @ np.asarray(matrix, dtype=np.float64)
+            geometry = forest.node_data[child].get("geometry")
+            if geometry is not None:
+                rigid = graph.repair_rigid
+                found[child] = (here if rigid is None else fix_rigid(here, rigid), geometry)
+            todo.append((child, here))
+    return found
+
+
 # trimesh's class names, as a user would say them.
 _KIND_WORDS = {"Trimesh": "a mesh without faces", "PointCloud": "points only",
                "Path3D": "lines only", "Path2D": "2D lines only"}
+
+
+_EYE = np.eye(4)
+_EYE_TOLERANCE = 1e-8 + 1e-5 * _EYE
 
 
 def _transformed(
@@ -250,7 +278,7 @@ def _transformed(
         raise MeshError("", f"its vertices have {width} coordinates, not 3 (x y z)")
     faces = np.asarray(geometry.faces, dtype=np.int64)
     normals = file_vertex_normals(geometry)
-    if np.allclose(transform, np.eye(4)):
+    if (np.abs(transform - _EYE) <= _EYE_TOLERANCE).all():  # np.allclose's test, a tenth the time
         return positions.copy(), faces.copy(), normals
     linear, offset = transform[:3, :3], transform[:3, 3]
     positions = positions @ linear.T + offset
