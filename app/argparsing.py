@@ -69,6 +69,12 @@ def memory_arg(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def memory_option(p: argparse.ArgumentParser, what: str) -> None:
+    """--max-memory, the budget `what` is checked against before the work (app/scene/budget.py)."""
+    p.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
+                   help=f"memory {what} may need, e.g. 8G (default: half the available memory)")
+
+
 def int_in(lo: int, hi: int) -> Callable[[str], int]:
     """argparse type: an integer in lo..hi, the error naming what was typed."""
     def parse(text: str) -> int:

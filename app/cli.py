@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from app import __version__
-from app.argparsing import ArgumentParser, memory_arg, size_arg
+from app.argparsing import ArgumentParser, memory_option, size_arg
 from app.errors import SceneError, ShadelabError, one_line, print_notes, print_warnings
 from app.files import describe_os_error
 from app.scene.contract import MODES, UP_AXES
@@ -62,8 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--dump-shaders", type=Path, metavar="DIR",
                         help="write the final GLSL of each program used, with its cache key, to DIR")
     _up_option(render)
-    render.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
-                        help="memory a scene may need, e.g. 8G (default: half the available memory)")
+    memory_option(render, "a scene")
     _backend_option(render)
 
     info = sub.add_parser("info", help="print the OpenGL backend, renderer and versions")
@@ -98,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     lecture.add_argument("--size", type=size_arg, help="panel size WxH (default: 320x240)")
     lecture.add_argument("--force", action="store_true", help="overwrite DIR's existing files")
     lecture.add_argument("--only", metavar="N,...", help="only these figures, e.g. 1,3,5")
+    memory_option(lecture, "one figure")
     _backend_option(lecture)
 
     export = sub.add_parser("export", help="write a scene's live WebGL2 view as one HTML file")
@@ -128,16 +128,19 @@ def cmd_render(args: argparse.Namespace) -> int:
     from app.api import default_scene_path, render_modes
     from app.images import image_format, image_writer, labelled_strip
     from app.outputs import claim_outputs
+    from app.scene.budget import check_images
     from app.scene.parse import load_scene_or_mesh
 
     scene_path = Path(args.scene) if args.scene else default_scene_path()
-    scene = load_scene_or_mesh(scene_path, args.up, args.size, args.max_memory)
+    kept = len(MODES) if args.mode == "all" else 1  # images held at once (a scene's mode is one)
+    strip = kept > 1 and not args.separate
+    scene = load_scene_or_mesh(scene_path, args.up, args.size, args.max_memory, kept, strip)
     mode = args.mode or scene.render.mode
     if mode == "auto" or any(v not in (None, False) for v in (
             args.budget, args.local_budget, args.frame_budget, args.verify, args.no_cache)):
         return _render_auto(args, scene, scene_path)
     modes = MODES if mode == "all" else (mode,)
-    strip = len(modes) > 1 and not args.separate
+    check_images(scene, args.size, args.max_memory, len(modes), strip)  # all it keeps, before the work
     names = _output_names(args, scene_path.stem, modes, strip)
     for path in names:  # refuse a bad name before the work, not after
         image_format(path)
@@ -288,7 +291,7 @@ def cmd_lecture(args: argparse.Namespace) -> int:
     from app.lecture.registry import parse_only
 
     figures = parse_only(args.only) if args.only else None
-    say_path(run_lecture(args.out, args.size, args.force, figures, args.backend))
+    say_path(run_lecture(args.out, args.size, args.force, figures, args.backend, args.max_memory))
     return 0
 
 

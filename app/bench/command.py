@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.argparsing import ArgumentParser, int_in, memory_arg, size_arg
+from app.argparsing import ArgumentParser, int_in, memory_option, size_arg
 from app.bench.machine import cell_columns, machine_info
 from app.bench.matrix import PRESETS, Plan, bench_scene, cells, rings_for_faces, sphere_faces, with_overrides
 from app.bench.progress import Progress, clock
@@ -109,8 +109,7 @@ def parser() -> argparse.ArgumentParser:
                    "(default 3)")
     p.add_argument("--budget", type=_finite, default=0.05,
                    help="error budget of the recommendation, in --metric's units (default 0.05)")
-    p.add_argument("--max-memory", type=memory_arg, metavar="SIZE",
-                   help="memory one image size may need, e.g. 8G (default: half the available memory)")
+    memory_option(p, "one image size")
     p.add_argument("--metric", choices=METRICS, default=METRICS[0],
                    help="the error the budget and the Pareto plot use: mean ꟻLIP over the pixels "
                         "either image covers (default), the whole image, or the silhouette-free interior")

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from app.errors import ShadelabError
-from app.lecture.gallery import Gallery, image_error
+from app.lecture.gallery import FRAGMENT_BOUND, Gallery, image_error
 from app.lecture.live import (
     LiveSpec,
     ReferenceImage,
@@ -33,9 +33,15 @@ from app.output_steps import check_replaceable
 from app.outputs import OutputGroup, claim_outputs, write_atomic
 from app.platforms.headless import create_context
 from app.render.request import COVERAGE, DrawRequest
+from app.scene.budget import Estimate, check_budget, default_limit, estimate, image_bytes
+from app.scene.contract import DEFAULT_SAMPLES
 from app.scene.parse import load_scene
 
 DEFAULT_SIZE = (320, 240)
+# What a figure holds per pixel of its panels: its panels and their PNGs, the float64
+# ray-cast reference and the live view's images. Measured by peak RSS, each figure on its
+# own between 640x480 and 1600x1200: 260 to 459 B a pixel (figure 3, the spotlight).
+FIGURE_BYTES_PER_PIXEL = 512
 INDEX, NUMBERS = "index.html", "numbers.json"
 
 
@@ -77,12 +83,29 @@ def _draw_one(g: Gallery, f: Figure, out: Path, group: OutputGroup) -> PageFigur
     return PageFigure(f.number, f.title, f.slide, result, files, images, live)
 
 
+def check_figures(figures: list[Figure], size: tuple[int, int], limit: int | None) -> None:
+    """Each figure's estimate must fit `limit` (default half the available memory), checked
+    for all before any is drawn: its scene's meshes (app/scene/budget.py), then
+    FIGURE_BYTES_PER_PIXEL a pixel of its panels, and one image at the size its frame
+    times are taken at."""
+    limit = default_limit() if limit is None else limit
+    images = (size[0] * size[1] * FIGURE_BYTES_PER_PIXEL
+              + image_bytes(FRAGMENT_BOUND, DEFAULT_SAMPLES))
+    for f in figures:
+        meshes = estimate(load_scene(f.scene_path())).meshes
+        check_budget(Estimate(meshes, images), limit,
+                     f"lecture figure {f.number} at {size[0]}x{size[1]}")
+
+
 def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = False,
-                figures: list[Figure] | None = None, backend: str = "auto") -> Path:
-    """Draw `figures` (default: all) into `out`; returns the index.html path."""
+                figures: list[Figure] | None = None, backend: str = "auto",
+                max_memory: int | None = None) -> Path:
+    """Draw `figures` (default: all) into `out`; returns the index.html path. Each figure's
+    memory estimate must fit `max_memory` (default: half the available memory)."""
     figures = figures or FIGURES
     size = tuple(size or DEFAULT_SIZE)
     out = Path(out)
+    check_figures(figures, size, max_memory)  # before any output is claimed or drawn
     with _claim(out, figures, force) as group:
         drawn, facts, run = _draw_all(out, figures, size, backend, group)
         numbers = {"machine": facts, "run": run,

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from app.errors import ShadelabError, StructureError
 from app.files import MESH_LIMIT, MIB, read_input
-from app.scene.contract import Scene, SceneObject
+from app.scene.contract import RenderSettings, Scene, SceneObject
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -43,10 +43,21 @@ MESH_FILE_BYTES_PER_FACE = {".stl": 50, ".ply": 15}
 INSTANCE_VERTEX_BYTES = 96
 INSTANCE_FACE_BYTES = 48
 MIN_BYTES_PER_FACE = 9
-# Per pixel of an image: colour + depth per sample, the resolved copy, and the
-# readback with its flipped copy and the encoder's buffer.
+# Per pixel of an image: colour + depth per sample, the resolved copy where multisampled,
+# and the readback with its flipped copy and the encoder's buffer. Measured by peak RSS
+# over the same command at 64x64 (in one process, 1536x1536 then 3072x3072): 25.3 B a
+# pixel single-sampled; at 4 samples 28 more.
 TARGET_BYTES_PER_SAMPLE = 8
-IMAGE_BYTES_PER_PIXEL = 4 + 3 * 3
+RESOLVED_BYTES_PER_PIXEL = 4
+IMAGE_BYTES_PER_PIXEL = 18
+# A command that keeps several images (render --mode all) holds each finished one (RGB)
+# while the next renders, and Pillow's copy of it when it is encoded; joining them into a
+# labelled strip holds, per image, its tile and its share of the strip too, plus Pillow's
+# copy of one tile and the readback buffers the allocator still holds from the drawing.
+# Measured as above, three single-sampled images: 32.3 B a pixel kept, 44.3 with the strip.
+KEPT_BYTES_PER_PIXEL = 4
+STRIP_BYTES_PER_PIXEL = 3 + 3
+STRIP_EXTRA_BYTES_PER_PIXEL = 4 + 14
 
 _UNITS = {"": 1, "k": 1 << 10, "m": MIB, "g": GIB, "t": 1 << 40}
 
@@ -123,21 +134,43 @@ def _gltf(path: Path) -> GltfCounts | None:
         return None
 
 
-def image_bytes(size: tuple[int, int], samples: int) -> int:
-    """An offscreen target of `size` with `samples`, and its readback."""
+def image_bytes(size: tuple[int, int], samples: int, images: int = 1, strip: bool = False) -> int:
+    """An offscreen target of `size` with `samples`, and its readback; with `images`, the
+    most a command keeping that many at once holds: while the last one renders, or while
+    they are joined into a labelled strip (`strip`)."""
     pixels = int(size[0]) * int(size[1])
-    return pixels * (TARGET_BYTES_PER_SAMPLE * max(1, samples) + IMAGE_BYTES_PER_PIXEL)
+    target = TARGET_BYTES_PER_SAMPLE * max(1, samples) + (RESOLVED_BYTES_PER_PIXEL if samples
+                                                          else 0)
+    drawing = target + IMAGE_BYTES_PER_PIXEL + KEPT_BYTES_PER_PIXEL * (images - 1)
+    joining = (images * (KEPT_BYTES_PER_PIXEL + STRIP_BYTES_PER_PIXEL)
+               + STRIP_EXTRA_BYTES_PER_PIXEL) if strip else 0
+    return pixels * max(drawing, joining)
 
 
-def check_mesh_file(obj: SceneObject, limit: int | None, what: str) -> None:
-    """Before a mesh file is parsed on its own (framed as a scene): its estimate must fit."""
-    check_budget(Estimate(object_bytes(obj), 0), default_limit() if limit is None else limit, what)
+def check_mesh_file(obj: SceneObject, render: RenderSettings, limit: int | None, what: str,
+                    images: int = 1, strip: bool = False) -> None:
+    """Before a mesh file is parsed on its own (framed as a scene): its estimate and the
+    images the command will keep (`render`'s size and samples) must fit, as a scene's must."""
+    need = Estimate(object_bytes(obj), image_bytes(render.size, render.samples, images, strip))
+    check_budget(need, default_limit() if limit is None else limit, what)
 
 
-def estimate(scene: Scene, size: tuple[int, int] | None = None) -> Estimate:
-    """What rendering `scene` at `size` (default: the scene's) needs."""
+def estimate(scene: Scene, size: tuple[int, int] | None = None, images: int = 1,
+             strip: bool = False) -> Estimate:
+    """What rendering `scene` at `size` (default: the scene's) needs, keeping `images` at
+    once (joined into a strip with `strip`)."""
     meshes = sum(object_bytes(obj) for obj in scene.objects)
-    return Estimate(meshes, image_bytes(size or scene.render.size, scene.render.samples))
+    return Estimate(meshes, image_bytes(size or scene.render.size, scene.render.samples, images,
+                                        strip))
+
+
+def check_images(scene: Scene, size: tuple[int, int] | None, limit: int | None,
+                 images: int = 1, strip: bool = False) -> None:
+    """Before a command renders: `scene` with the `images` it keeps at once must fit."""
+    w, h = size or scene.render.size
+    kept = f" ({images} images{' and their strip' if strip else ''})" if images > 1 else ""
+    check_budget(estimate(scene, (w, h), images, strip),
+                 default_limit() if limit is None else limit, f"{scene.source} at {w}x{h}{kept}")
 
 
 def available_memory() -> int | None:

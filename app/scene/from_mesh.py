@@ -90,16 +90,18 @@ def mesh_material() -> Material:
 
 
 def mesh_scene(path: str | Path, up: str | None = None, size: tuple[int, int] | None = None,
-               max_memory: int | None = None) -> Scene:
+               max_memory: int | None = None, images: int = 1, strip: bool = False) -> Scene:
     """The default scene for one mesh file, for an image of `size` (default: the contract's),
     with `up` its up axis (None: the format's, `file_up`). Raises MeshError for a bad file.
-    The file is framed from its vertices, so it is loaded here: first its memory estimate
-    must fit `max_memory` (app/scene/budget.py; default half the available memory)."""
+    The file is framed from its vertices, so it is loaded here: first its memory estimate,
+    with the `images` the command keeps at once (`strip`: joined), must fit `max_memory`
+    (app/scene/budget.py; default half the available memory), as a scene's must."""
     path = Path(path)
     render = RenderSettings() if size is None else RenderSettings(size=size)
     axis, why = (up, "") if up is not None else file_up(path)
     base_dir = Path(path.absolute().parent)
-    check_mesh_file(SceneObject(mesh=path.name, base_dir=base_dir), max_memory, str(path))
+    check_mesh_file(SceneObject(mesh=path.name, base_dir=base_dir), render, max_memory,
+                    str(path), images, strip)
     raw = load_mesh_file(path)
     normals, choice, normals_note = mesh_normals(raw)
     obj = SceneObject(mesh=path.name, base_dir=base_dir, up=axis,

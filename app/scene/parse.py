@@ -39,13 +39,14 @@ from app.scene.contract import (
 
 
 def load_scene_or_mesh(path: str | Path, up: str | None = None,
-                       size: tuple[int, int] | None = None, max_memory: int | None = None) -> Scene:
+                       size: tuple[int, int] | None = None, max_memory: int | None = None,
+                       images: int = 1, strip: bool = False) -> Scene:
     """A scene TOML, or a mesh file (any other suffix) in its default scene (app/scene/from_mesh.py).
 
     `up` (one of UP_AXES; None: the format's convention) and `size` shape a mesh's
     default scene; a scene file sets them itself (`[[object]] up`, `[render] size`), so
-    `up` is refused for one. A mesh is loaded to be framed, after its memory estimate is
-    checked against `max_memory`.
+    `up` is refused for one. A mesh is loaded to be framed, after its memory estimate (with
+    the `images` the command keeps at once, `strip`: joined) is checked against `max_memory`.
     """
     path = Path(path)
     if path.suffix.lower() != ".toml":
@@ -59,7 +60,7 @@ def load_scene_or_mesh(path: str | Path, up: str | None = None,
         if path.suffix.lower() not in SUPPORTED_SUFFIXES:
             raise SceneError(str(path), None, f"neither a scene (.toml) nor a mesh file "
                              f"({', '.join(SUPPORTED_SUFFIXES)})")
-        return mesh_scene(path, up, size, max_memory)
+        return mesh_scene(path, up, size, max_memory, images, strip)
     if up is not None:
         raise SceneError(str(path), None, "--up applies to a mesh file; a scene sets `up` "
                          "in each [[object]]")

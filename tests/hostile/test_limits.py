@@ -6,6 +6,7 @@ failure must be one line on stderr, exit code 2, and leave nothing behind.
 
 import os
 import shutil
+import struct
 from pathlib import Path
 
 import pytest
@@ -15,9 +16,9 @@ from app.render.renderer import Renderer
 from app.render.request import DrawRequest
 from app.render.shader_source import ShaderCompileError
 from app.resources import shader_dir
-from app.scene.budget import check_budget, estimate, parse_memory, shape_counts
+from app.scene.budget import check_budget, estimate, image_bytes, parse_memory, shape_counts
 from app.scene.parse import parse_scene
-from tests.support.cli import shadelab
+from tests.support.cli import python, shadelab
 from tests.support.hostile import (
     SMALL,
     assert_one_line_error,
@@ -82,6 +83,63 @@ def test_the_estimate_bounds_what_building_really_allocates():
         mesh = object_mesh(scene.objects[0], "<t>", "object[0].mesh")
         arrays = mesh.positions.nbytes + mesh.normals.nbytes + mesh.faces.nbytes
         assert arrays < estimate(scene).meshes < 40 * arrays, obj
+
+
+SINGLE_SAMPLED = '[render]\nsamples = 0\n[[object]]\nmesh = "sphere"\n'
+
+
+def test_mode_all_counts_every_image_it_keeps_and_its_strip(tmp_path):
+    (tmp_path / "s.toml").write_text(SINGLE_SAMPLED)
+    # one image at 16384x16384 is 6.5 GiB (it passed an 8G limit), the three modes and their
+    # strip 12 (measured near 10 GiB)
+    r = shadelab("render", "s.toml", "--mode", "all", "--size", "16384x16384", "--max-memory",
+                 "8G", cwd=tmp_path)
+    assert_one_line_error(r, "s.toml at 16384x16384 (3 images and their strip)", "12.0 GiB",
+                          "over the 8.0 GiB memory limit")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+    one, kept, strip = (image_bytes((1000, 1000), 0, n, s) for n, s in
+                        ((1, False), (3, False), (3, True)))
+    assert one < kept < strip
+
+
+def test_the_estimate_of_mode_all_bounds_its_measured_peak(tmp_path):
+    """Peak resident memory of `render --mode all` at 1536x1536 over the same at 64x64 (the
+    process's own, imports and programs, then paid): more than one image's estimate, within
+    the estimate of all it keeps."""
+    (tmp_path / "s.toml").write_text(SINGLE_SAMPLED)
+    code = ("import resource; from app.cli import main\n"
+            "peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
+            "run = lambda size, out: main(['render', 's.toml', '--mode', 'all', '--size', size, "
+            "'--out', out])\n"
+            "run('64x64', 'a.png'); base = peak(); run('1536x1536', 'b.png'); print(peak() - base)")
+    r = python(code, cwd=tmp_path, cpu_s=120)
+    assert r.returncode == 0, r.stderr
+    grown = int(r.stdout.split()[-1])
+    small, big = ((image_bytes((n, n), 0, 3, True), image_bytes((n, n), 0)) for n in (64, 1536))
+    assert big[1] - small[1] < grown <= big[0] - small[0], (grown, big, small)
+
+
+def test_a_mesh_file_on_the_command_line_is_refused_before_it_is_read(tmp_path):
+    """Its estimate with the image's fits no longer only without it: the file (whose face
+    count lies, so a read would say so) is refused by its size, never parsed."""
+    vertex = struct.pack("<3f", 0, 0, 0) * 3
+    face = struct.pack("<B3i", 3, 0, 1, 2)
+    (tmp_path / "big.ply").write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        b"property float y\nproperty float z\nelement face 99\n"
+        b"property list uchar int vertex_indices\nend_header\n" + vertex + face * 60_000)
+    # meshes: about 48 MiB by its size; one 4096x4096 image with 4 samples: 864 MiB
+    r = shadelab("render", "big.ply", "--size", "4096x4096", "--max-memory", "800M",
+                 "--out", "o.png", cwd=tmp_path)
+    assert_one_line_error(r, "big.ply", "needs about", "images 864.0 MiB",
+                          "over the 800.0 MiB memory limit")
+
+
+def test_lecture_has_a_memory_budget_checked_before_any_figure(tmp_path):
+    r = shadelab("lecture", "--out", "gallery", "--only", "1", "--size", "8192x8192",
+                 "--max-memory", "4G", cwd=tmp_path)
+    assert_one_line_error(r, "lecture figure 1 at 8192x8192", "over the 4.0 GiB memory limit")
+    assert list(tmp_path.iterdir()) == []  # nothing claimed, nothing drawn
 
 
 # ------------------------------------------------------------------ driver limits
