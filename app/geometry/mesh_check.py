@@ -196,6 +196,9 @@ _OBJ_WIDTHS = (3, 4, 6, 7)  # x y z, with w, with r g b, with both
 # those before (quadratic: 1,024 take 1.5 s, 4,000 took 6 s, 16,000 minutes). Real files name
 # tens to hundreds; shadelab draws none of them (the scene's material is used).
 MAX_OBJ_MATERIALS = 1024
+# Its material library is read whole, about 50 us a material (a 5.7 MB library of 200,000
+# took 9 s): a library may hold more than one file uses, so its bound is wider.
+MAX_LIBRARY_MATERIALS = 16 * MAX_OBJ_MATERIALS
 _USEMTL = re.compile(rb"usemtl ([^\n]*)")  # trimesh's own split: anywhere on a line
 
 
@@ -227,6 +230,13 @@ def _check_obj_materials(data: bytes) -> None:
     if len(names) > MAX_OBJ_MATERIALS:
         raise StructureError(f"its usemtl lines name {len(names):,} materials, over the limit "
                              f"of {MAX_OBJ_MATERIALS:,} (each is a mesh of its own to the reader)")
+
+
+def check_material_library(data: bytes) -> None:
+    """An OBJ's material library defines at most MAX_LIBRARY_MATERIALS materials."""
+    if (count := data.count(b"newmtl")) > MAX_LIBRARY_MATERIALS:
+        raise StructureError(f"its {count:,} newmtl lines are over the limit of "
+                             f"{MAX_LIBRARY_MATERIALS:,} materials in a library")
 
 
 def _chunks(data: bytes) -> list[tuple[int, int]]:

@@ -23,7 +23,7 @@ import trimesh
 from app.errors import MeshError, ShadelabError, StructureError
 from app.files import MESH_LIMIT, SCENE_LIMIT, read_input
 from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
-from app.geometry.mesh_check import check_structure
+from app.geometry.mesh_check import check_material_library, check_structure
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")
@@ -130,8 +130,11 @@ class ReferenceResolver(trimesh.resolvers.FilePathResolver):
         is_material = path.suffix.lower() == ".mtl"
         limit, what = (MATERIAL_LIMIT, "material library") if is_material else (MESH_LIMIT, "mesh file")
         try:
-            return read_input(path, limit, what)
-        except ShadelabError as exc:
+            data = read_input(path, limit, what)
+            if is_material:
+                check_material_library(data)
+            return data
+        except (ShadelabError, StructureError) as exc:
             self.refused.append(f"refers to {name}: {str(exc).removeprefix(f'{path}: ')}")
             raise
 

@@ -42,6 +42,21 @@ def test_many_usemtl_lines_of_few_materials_pass_the_check():
         check_obj(usemtl_obj([f"m{i}" for i in range(MAX_OBJ_MATERIALS + 1)]).encode())
 
 
+def test_a_material_library_of_too_many_materials_is_refused_after_its_bytes_are_read(tmp_path):
+    # trimesh builds every material a library defines (a 5.7 MB one of 200,000 took 9 s)
+    from app.errors import MeshError
+    from app.geometry.mesh_check import MAX_LIBRARY_MATERIALS
+    from app.geometry.mesh_io import load_mesh_file
+
+    (tmp_path / "big.mtl").write_text("".join(f"newmtl m{i}\nKd 0.5 0.5 0.5\n"
+                                              for i in range(MAX_LIBRARY_MATERIALS + 1)))
+    (tmp_path / "uses.obj").write_text("mtllib big.mtl\n" + usemtl_obj(["m5"]))
+    with pytest.raises(MeshError, match="refers to big.mtl: its 16,385 newmtl lines are over"):
+        load_mesh_file(tmp_path / "uses.obj")
+    (tmp_path / "big.mtl").write_text("newmtl m5\nKd 0.5 0.5 0.5\n")
+    assert len(load_mesh_file(tmp_path / "uses.obj").faces) == 1
+
+
 def chain_gltf(depth: int) -> str:
     """A chain of `depth` nodes, each a child of the one before, moved 1 along x from its
     parent and drawing the same triangle."""
