@@ -23,7 +23,7 @@ import trimesh
 from app.errors import MeshError, ShadelabError, StructureError
 from app.files import MESH_LIMIT, SCENE_LIMIT, read_input
 from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
-from app.geometry.mesh_check import check_structure
+from app.geometry.mesh_check import check_material_library, check_structure
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 _TEXT_FORMATS = ("obj", "off")
@@ -130,8 +130,11 @@ class ReferenceResolver(trimesh.resolvers.FilePathResolver):
         is_material = path.suffix.lower() == ".mtl"
         limit, what = (MATERIAL_LIMIT, "material library") if is_material else (MESH_LIMIT, "mesh file")
         try:
-            return read_input(path, limit, what)
-        except ShadelabError as exc:
+            data = read_input(path, limit, what)
+            if is_material:
+                check_material_library(data)
+            return data
+        except (ShadelabError, StructureError) as exc:
             self.refused.append(f"refers to {name}: {str(exc).removeprefix(f'{path}: ')}")
             raise
 
@@ -218,8 +221,9 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
     """
     parts = []
     kinds = set()
+    world = _world_transforms(scene.graph)
     for node in scene.graph.nodes_geometry:
-        transform, geometry_name = scene.graph[node]
+        transform, geometry_name = world[node] if node in world else scene.graph[node]
         geometry = scene.geometry[geometry_name]
         kinds.add(type(geometry).__name__)
         if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces):
@@ -236,9 +240,36 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
     return positions, faces, normals
 
 
+def _world_transforms(graph: trimesh.scene.transforms.SceneGraph) -> dict:
+    """Each node's (transform from the base frame, geometry name), in one walk from the root:
+    trimesh's `graph[node]` finds each node's path again, its time growing with the square
+    of a chain's depth (a 2,000-node glTF chain took 75 s). The product is left to right
+    along the path and rigid transforms are repaired at the end, as trimesh does."""
+    from trimesh.transformations import fix_rigid
+
+    forest, found = graph.transforms, {}
+    children, edges = forest.children, forest.edge_data
+    todo = [(graph.base_frame, np.eye(4))]
+    while todo:
+        node, above = todo.pop()
+        for child in children.get(node, ()):
+            matrix = edges[(node, child)].get("matrix")
+            here = above if matrix is None else above @ np.asarray(matrix, dtype=np.float64)
+            geometry = forest.node_data[child].get("geometry")
+            if geometry is not None:
+                rigid = graph.repair_rigid
+                found[child] = (here if rigid is None else fix_rigid(here, rigid), geometry)
+            todo.append((child, here))
+    return found
+
+
 # trimesh's class names, as a user would say them.
 _KIND_WORDS = {"Trimesh": "a mesh without faces", "PointCloud": "points only",
                "Path3D": "lines only", "Path2D": "2D lines only"}
+
+
+_EYE = np.eye(4)
+_EYE_TOLERANCE = 1e-8 + 1e-5 * _EYE
 
 
 def _transformed(
@@ -250,7 +281,7 @@ def _transformed(
         raise MeshError("", f"its vertices have {width} coordinates, not 3 (x y z)")
     faces = np.asarray(geometry.faces, dtype=np.int64)
     normals = file_vertex_normals(geometry)
-    if np.allclose(transform, np.eye(4)):
+    if (np.abs(transform - _EYE) <= _EYE_TOLERANCE).all():  # np.allclose's test, a tenth the time
         return positions.copy(), faces.copy(), normals
     linear, offset = transform[:3, :3], transform[:3, 3]
     positions = positions @ linear.T + offset
