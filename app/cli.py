@@ -5,6 +5,12 @@ User errors (bad scene, bad mesh, missing backend) print one line and exit 2.
 
 from __future__ import annotations
 
+from app.signals import INTERRUPTED, install_signal_exit
+
+# First, before the imports below (numpy alone is ~0.2 s): Ctrl-C or SIGTERM during them is
+# then one line and 130 / 143, not a traceback, nor swallowed by an import guard.
+install_signal_exit()
+
 import argparse
 import contextlib
 import os
@@ -18,7 +24,6 @@ from app.argparsing import ArgumentParser, memory_arg, size_arg
 from app.errors import SceneError, ShadelabError, one_line, print_notes, print_warnings
 from app.files import describe_os_error
 from app.scene.contract import MODES, UP_AXES
-from app.signals import install_signal_exit
 
 if TYPE_CHECKING:
     from app.outputs import OutputGroup
@@ -326,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ShadelabError, SceneError) as exc:
         return _fail(one_line(str(exc)))
     except KeyboardInterrupt:
-        _say_to_stderr("shadelab: interrupted")
+        _say_to_stderr(INTERRUPTED)
         return 130
     except OSError as exc:  # only stdout/stderr get here: every file path has its own message
         _quiet(1)

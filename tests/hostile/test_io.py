@@ -152,6 +152,38 @@ def test_sigterm_is_not_swallowed_by_code_that_catches_baseexception(tmp_path):
     assert r.returncode == 128 + signal.SIGTERM and "carried on" not in r.stdout
 
 
+INTERRUPTED_AT = """
+import os, runpy, signal, sys
+where = sys.argv.pop(1)
+class At:  # Ctrl-C as the named module starts importing: the same point whatever the load
+    def find_spec(self, name, path=None, target=None):
+        if name == where:
+            os.kill(os.getpid(), signal.SIGINT)
+sys.meta_path.insert(0, At())
+if where == "render":  # mid-render, outside any import
+    from app.render.renderer import Renderer
+    draw = Renderer.render
+    def render(self, request):
+        os.kill(os.getpid(), signal.SIGINT)
+        return draw(self, request)
+    Renderer.render = render
+sys.argv[0] = "shadelab"
+runpy.run_module("app", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.parametrize("where", ["numpy", "trimesh.path", "render"])
+def test_ctrl_c_at_any_point_is_one_line_and_130(tmp_path, where):
+    """Ctrl-C during the command's own start-up imports (numpy: ~0.2 s) was a traceback;
+    inside trimesh's `except BaseException` import guards (0.4-0.7 s) it was swallowed and
+    the render ran to exit 0. The signal is sent at a point named by what runs, not by a
+    delay, so the test sees the same on any machine."""
+    r = python(INTERRUPTED_AT, where, "render", *SMALL, "--mode", "all", "--dump-shaders", "d",
+               cwd=tmp_path)
+    assert (r.returncode, r.stderr, r.stdout) == (130, "shadelab: interrupted\n", "")
+    assert list(tmp_path.iterdir()) == []
+
+
 HELD_ACROSS_THREADS = """
 import signal, sys, threading, time
 from app.signals import install_signal_exit, signals_held
