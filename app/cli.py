@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "replacing a file)")
     render.add_argument("--separate", action="store_true",
                         help="with --mode all: one file per mode instead of a labelled strip")
-    render.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    render.add_argument("--force", action="store_true", help="with --out: replace an existing file")
     render.add_argument("--shaders", choices=["specialised", "uber"], default="specialised",
                         help="programs generated from the scene's structure (default), or one "
                              "uber program per mode driven by uniforms")
@@ -138,6 +138,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene_path = Path(args.scene) if args.scene else default_scene_path()
     scene = load_scene_or_mesh(scene_path, args.up, args.size, args.max_memory)
     mode = args.mode or scene.render.mode
+    _refuse_ignored(args, mode)
     if mode == "auto" or any(v not in (None, False) for v in (
             args.budget, args.local_budget, args.frame_budget, args.verify, args.no_cache)):
         return _render_auto(args, scene, scene_path)
@@ -161,6 +162,18 @@ def cmd_render(args: argparse.Namespace) -> int:
     for path in [*targets, *dumped]:
         say_path(path)
     return 0
+
+
+def _refuse_ignored(args: argparse.Namespace, mode: str) -> None:
+    """An option this combination would accept and ignore is refused, naming it."""
+    not_auto = "goes with --mode flat, gouraud, phong or all (auto draws its own choice)"
+    for given, what in [(args.separate and mode != "all", f"--separate goes with --mode all, not {mode}"),
+                        (args.dump_shaders is not None and mode == "auto", f"--dump-shaders {not_auto}"),
+                        (args.shaders == "uber" and mode == "auto", f"--shaders uber {not_auto}"),
+                        (args.force and args.out is None, "--force replaces the file --out names; "
+                         "default names never replace one (they take a free -N)")]:
+        if given:
+            raise ShadelabError(what)
 
 
 def _dumper(group: OutputGroup, folder: Path | None,
@@ -292,7 +305,7 @@ def cmd_lecture(args: argparse.Namespace) -> int:
     from app.lecture.command import run_lecture
     from app.lecture.registry import parse_only
 
-    figures = parse_only(args.only) if args.only else None
+    figures = parse_only(args.only) if args.only is not None else None  # "" is refused
     say_path(run_lecture(args.out, args.size, args.force, figures, args.backend))
     return 0
 
@@ -304,10 +317,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _has_display() -> bool:
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `shadelab` console script and `python -m app`."""
     closed = _reserve_standard_fds()
@@ -317,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:  # plain `shadelab`: the viewer, or headless without a display
-            if _has_display():
+            if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
                 args = build_parser().parse_args(["view"])
             else:
                 print("shadelab: no display found; rendering the default scene headless instead",

@@ -36,6 +36,7 @@ from app.render.request import COVERAGE, DrawRequest
 from app.scene.parse import load_scene
 
 DEFAULT_SIZE = (320, 240)
+MIN_SIZE = (64, 64)  # the plots' margins, ticks and labels (below about 40x50 they failed)
 INDEX, NUMBERS = "index.html", "numbers.json"
 
 
@@ -82,6 +83,9 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
     """Draw `figures` (default: all) into `out`; returns the index.html path."""
     figures = figures or FIGURES
     size = tuple(size or DEFAULT_SIZE)
+    if size[0] < MIN_SIZE[0] or size[1] < MIN_SIZE[1]:
+        raise ShadelabError(f"--size {size[0]}x{size[1]}: below the lecture's smallest panel size, "
+                            f"{MIN_SIZE[0]}x{MIN_SIZE[1]}")
     out = Path(out)
     with _claim(out, figures, force) as group:
         drawn, facts, run = _draw_all(out, figures, size, backend, group)

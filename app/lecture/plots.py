@@ -36,7 +36,7 @@ def line_plot(series: list[Series], size: tuple[int, int], title: str, x_label: 
     w, h = size
     img = Image.new("RGB", (w, h), BACKGROUND)
     draw = ImageDraw.Draw(img)
-    fs = max(10, h // 15)  # readable when the page shrinks a figure's row to fit 1280 px
+    fs = max(10, min(h // 15, w // 20))  # readable when the page shrinks a row to 1280 px
     left, right, top, bottom = 4 * fs, w - fs, 2 * fs, h - 3 * fs
     xs = np.concatenate([s.x for s in series])
     ys = np.concatenate([s.y for s in series])

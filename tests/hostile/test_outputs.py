@@ -66,6 +66,22 @@ def test_a_full_disk_leaves_no_auto_image_without_its_sidecar(tmp_path):
     assert names(tmp_path) == ["first"]
 
 
+def test_a_full_disk_leaves_no_new_dump_folder_nor_its_first_shader(tmp_path):
+    """Issue 26: --dump-shaders onto a full disk was said to leave the new folder and the
+    first shader. Room for the first file of the dump, not for the largest."""
+    first = tmp_path / "first"
+    first.mkdir()
+    r = shadelab("render", *SMALL, "--mode", "phong", "--dump-shaders", "glsl", "--out", "a.png",
+                 cwd=first)
+    assert r.returncode == 0, r.stderr
+    dumped = [first / line for line in r.stdout.split()[1:]]  # in the order they were written
+    sizes = [p.stat().st_size for p in dumped]  # phong's .vert (~2.7 kB), then its .frag (~12 kB)
+    r = shadelab("render", *SMALL, "--mode", "phong", "--dump-shaders", "glsl", "--out", "a.png",
+                 cwd=tmp_path, preexec_fn=no_core_and_small_files(limit_between(sizes[0], max(sizes))))
+    assert_one_line_error(r, "glsl", "cannot write")
+    assert names(tmp_path) == ["first"]
+
+
 def test_a_partial_gallery_never_blocks_the_rerun(tmp_path):
     out = tmp_path / "gallery"
     r = shadelab("lecture", "--out", str(out), "--only", "1", "--size", "64x48", cwd=tmp_path,

@@ -49,7 +49,8 @@ def start(*args: str, cwd: Path, env: dict[str, str] | None = None, argv: list[s
     be killed), stdout and stderr piped unless given."""
     popen.setdefault("stdout", subprocess.PIPE)
     popen.setdefault("stderr", subprocess.PIPE)
-    return subprocess.Popen(argv or command(*args), cwd=cwd, env=env or cli_env(), text=True,
+    env = {**(env or cli_env()), **getattr(popen.get("preexec_fn"), "child_env", {})}
+    return subprocess.Popen(argv or command(*args), cwd=cwd, env=env, text=True,
                             start_new_session=True, **popen)
 
 

@@ -48,8 +48,12 @@ def without_dac_override() -> None:
 
 
 def no_core_and_small_files(limit: int) -> Callable[[], None]:
-    """A preexec_fn under which no file can grow past `limit` bytes: a full disk."""
+    """A preexec_fn under which no file can grow past `limit` bytes: a full disk. Its
+    `child_env` (merged by tests/support/cli.py `start`) stops the child writing bytecode:
+    Python ignores a short write of a .pyc, so a module compiled under the limit was cached
+    cut at `limit` bytes, and every later run failed importing it (EOFError)."""
     def setup() -> None:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # write() then fails with EFBIG
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    setup.child_env = {"PYTHONDONTWRITEBYTECODE": "1"}  # type: ignore[attr-defined]
     return setup
