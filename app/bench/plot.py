@@ -4,7 +4,9 @@ count, and the Pareto front (the cells nothing beats in both) drawn behind."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 from app.bench.report import faces_label
 from app.outputs import write_atomic
@@ -25,8 +27,10 @@ def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]
     return front
 
 
-def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "object_flip") -> Path:
-    """Write the plot as PNG (matplotlib, an optional dependency: shadelab[bench])."""
+def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "object_flip",
+                write: Callable[[Path, Callable[[BinaryIO], None]], object] | None = None) -> Path:
+    """Write the plot as PNG (matplotlib, an optional dependency: shadelab[bench]), atomically
+    or through `write(path, writer)` (an output group's)."""
     from matplotlib.figure import Figure  # no pyplot: no global state, no GUI backend
 
     sizes = sorted({(r["width"], r["height"]) for r in rows})
@@ -43,7 +47,12 @@ def pareto_plot(rows: list[dict], path: Path, budget: float, metric: str = "obje
     for row in axes:
         row[0].set_ylabel(f"mean FLIP {_REGIONS.get(metric, metric)} (log)")
     axes[0][0].legend(fontsize=8, loc="best")
-    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), overwrite=True)
+    def save(f: BinaryIO) -> None:
+        fig.savefig(f, format="png", dpi=110)
+    if write is None:
+        write_atomic(path, save, overwrite=True)
+    else:
+        write(path, save)
     return path
 
 

@@ -29,20 +29,20 @@ from app.bench.command import (
     WARMUP_ARG,
     common_options,
     csv_of,
-    prepare_out,
     require_optional,
 )
 from app.bench.machine import machine_info, machine_lines
 from app.bench.metrics import accuracy
 from app.bench.plot import pareto_plot
 from app.bench.report import faces_label
-from app.errors import print_notes
-from app.outputs import write_atomic
+from app.errors import ShadelabError, print_notes
+from app.outputs import OutputGroup, claim_outputs
 from app.render.renderer import Renderer
 from app.render.request import TARGETS, DrawRequest
 from app.scene.contract import MODES, Scene
 from app.scene.object_mesh import scene_notes
 from app.scene.parse import load_scene_or_mesh
+from app.scene.visibility import why_nothing_is_visible
 
 FIELDS = ("scope", "mesh", "mode", "level", "lod", "faces", "vertices", "width", "height",
           "shininess", "ms_median", "ms_p25", "ms_p75", "ms_min", "ms_max", "frames", "evaluations",
@@ -88,20 +88,26 @@ def scene_command(argv: list[str]) -> int:
     scene = load_bench_scene(args.scene)
     paths = {n: args.out / f for n, f in (("csv", "scene.csv"), ("json", "scene.json"),
                                            ("markdown", "scene.md"))}
-    prepare_out(args.out, list(paths.values()), args.force)
-    print_notes(scene_notes(scene))  # once, not per size: the load's notes
-    start = time.perf_counter()
-    with create_context(args.backend) as headless:
-        machine = machine_info(headless.ctx, headless.backend, [str(a) for a in argv])
-        rows, notes = [], {}
-        for size in args.sizes or (scene.render.size,):
-            size_rows, size_notes = bench_size(headless.ctx, scene, size, args)
-            rows += size_rows
-            notes[f"{size[0]}x{size[1]}"] = size_notes
-    meta = {"machine": machine, "seconds": time.perf_counter() - start, "scene": str(args.scene),
-            "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes,
-            "samples": int(scene.render.samples)}
-    for path in write_outputs(rows, meta, args.out, paths, args.force):
+    scopes = [f"object[{i}]" for i in range(len(scene.objects))] + ["image"]
+    plots = {scope: args.out / _plot_name(scope) for scope in scopes}
+    # one output group, claimed before the work: a failure or a signal leaves none of it
+    with claim_outputs([*paths.values(), *plots.values()], overwrite=args.force, folders=[args.out],
+                       exists=f"already exists (use --force to replace the bench files in "
+                              f"{args.out})") as group:
+        print_notes(scene_notes(scene))  # once, not per size: the load's notes
+        start = time.perf_counter()
+        with create_context(args.backend) as headless:
+            machine = machine_info(headless.ctx, headless.backend, [str(a) for a in argv])
+            rows, notes = [], {}
+            for size in args.sizes or (scene.render.size,):
+                size_rows, size_notes = bench_size(headless.ctx, scene, size, args)
+                rows += size_rows
+                notes[f"{size[0]}x{size[1]}"] = size_notes
+        meta = {"machine": machine, "seconds": time.perf_counter() - start, "scene": str(args.scene),
+                "frames": args.frames, "k": args.k, "budget": args.budget, "references": notes,
+                "samples": int(scene.render.samples)}
+        write_outputs(rows, meta, paths, plots, group)
+    for path in [*paths.values(), *plots.values()]:
         print(path)
     print("\n".join(pick_lines(rows, args.budget, meta["samples"])))
     return 0
@@ -133,7 +139,8 @@ def pick_lines(rows: list[dict], budget: float, samples: int | None = None) -> l
         again = " (one object: the draws of object[0], timed again)" \
             if scope == "image" and objects == 1 else ""
         lines.append(f"- {size} {scope}: " + (
-            f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms [{r['ms_p25']:.2f}-"
+            "covers no pixel at this size (nothing to compare)" if r and r["object_mean_abs"] is None
+            else f"{r['mode']}, {r['lod']}: {r['ms_median']:.2f} ms [{r['ms_p25']:.2f}-"
             f"{r['ms_p75']:.2f}], ꟻLIP {r['object_flip']:.4f}{again}" if r
             else "no mode or level meets it"))
     return lines
@@ -145,6 +152,10 @@ def bench_size(ctx, scene: Scene, size: tuple[int, int], args: argparse.Namespac
     session = Session(ctx, scene, size, k=args.k)
     rows, notes = [], {}
     try:
+        image_ref = reference(ctx, session.full_detail(), size, args.k)
+        if not image_ref.covered.any():  # every row's error would compare two empty sets
+            raise ShadelabError(f"{_nothing_visible(ctx, session.full_detail(), size)}; "
+                                "nothing to measure")
         for i, lad in enumerate(session.ladders):
             renderers = {lv.index: session.renderer(i, lv.index) for lv in lad}
             ref = session.reference(i)
@@ -155,10 +166,19 @@ def bench_size(ctx, scene: Scene, size: tuple[int, int], args: argparse.Namespac
                 for mode in MODES:
                     rows.append(_row(f"object[{i}]", session.scene.objects[i], renderers[lv.index],
                                      mode, lv.index, lv.label, size, ref, times[lv.index][mode]))
-        rows += _image_rows(ctx, session, size, args, notes)
+        rows += _image_rows(ctx, session, size, args, notes, image_ref)
     finally:
         session.release()
     return rows, notes
+
+
+def _nothing_visible(ctx, scene: Scene, size: tuple[int, int]) -> str:
+    renderer = Renderer(ctx)
+    try:
+        renderer.load(scene)
+        return why_nothing_is_visible(scene, renderer.meshes, renderer.scene_camera, size)
+    finally:
+        renderer.release()
 
 
 def _reference_note(ctx, scene: Scene, size, k: int, kind: str) -> dict:
@@ -167,11 +187,11 @@ def _reference_note(ctx, scene: Scene, size, k: int, kind: str) -> dict:
     return {"kind": kind, "convergence": convergence(ctx, scene, size, k)}
 
 
-def _image_rows(ctx, session: Session, size, args, notes: dict) -> list[dict]:
-    """The whole image at each rung: every object at that level (or its last)."""
+def _image_rows(ctx, session: Session, size, args, notes: dict, ref) -> list[dict]:
+    """The whole image at each rung (every object at that level, or its last), against `ref`,
+    the full-detail image's reference."""
     rungs = max(len(lad) for lad in session.ladders)
     full = session.full_detail()
-    ref = reference(ctx, full, size, args.k)
     notes["image"] = _reference_note(ctx, full, size, args.k, ref.kind)
     renderers = {}
     try:
@@ -213,21 +233,22 @@ def _row(scope: str, obj, renderer: Renderer, mode: str, level: int, lod: str, s
             "reference": ref.kind}
 
 
-def write_outputs(rows: list[dict], meta: dict, out: Path, paths: dict, force: bool) -> list[Path]:
-    """CSV, JSON, Markdown and one Pareto plot per scope."""
+def _plot_name(scope: str) -> str:
+    return "pareto-" + scope.replace("[", "").replace("]", "") + ".png"
+
+
+def write_outputs(rows: list[dict], meta: dict, paths: dict, plots: dict, group: OutputGroup) -> None:
+    """CSV, JSON, Markdown and one Pareto plot per scope, into the claimed `group`."""
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=FIELDS)
     writer.writeheader()
     writer.writerows({k: "" if r.get(k) is None else r[k] for k in FIELDS} for r in rows)
     doc = json.dumps({"meta": meta, "rows": rows}, indent=1, allow_nan=False, default=float) + "\n"
-    written = [write_atomic(paths["csv"], lambda f: f.write(text.getvalue().encode()), force),
-               write_atomic(paths["json"], lambda f: f.write(doc.encode()), force),
-               write_atomic(paths["markdown"], lambda f: f.write(markdown(rows, meta).encode()), force)]
-    for scope in dict.fromkeys(r["scope"] for r in rows):
-        name = "pareto-" + scope.replace("[", "").replace("]", "") + ".png"
-        written.append(pareto_plot([r for r in rows if r["scope"] == scope], out / name,
-                                   meta["budget"]))
-    return written
+    group.write_bytes(paths["csv"], text.getvalue().encode())
+    group.write_bytes(paths["json"], doc.encode())
+    group.write_bytes(paths["markdown"], markdown(rows, meta).encode())
+    for scope, path in plots.items():
+        pareto_plot([r for r in rows if r["scope"] == scope], path, meta["budget"], write=group.write)
 
 
 def markdown(rows: list[dict], meta: dict) -> str:
@@ -252,10 +273,15 @@ def markdown(rows: list[dict], meta: dict) -> str:
               "## Every mode and level"]
     lines += ["", "| size | scope | mode | level | faces | ms median [p25–p75] | evaluations "
               "| ꟻLIP | mean abs | max abs | PSNR |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        psnr = "–" if r["object_psnr"] is None else f"{r['object_psnr']:.1f}"
+    for r in rows:  # an error is None where neither image covers a pixel of the object
+        flip, mean, worst, psnr = (_cell(r[k], f) for k, f in (
+            ("object_flip", ".4f"), ("object_mean_abs", ".2f"), ("object_max_abs", ""),
+            ("object_psnr", ".1f")))
         lines.append(f"| {r['width']}x{r['height']} | {r['scope']} | {r['mode']} | {r['lod']} "
                      f"| {faces_label(r['faces'])} | {r['ms_median']:.2f} [{r['ms_p25']:.2f}–"
-                     f"{r['ms_p75']:.2f}] | {r['evaluations']:,} | {r['object_flip']:.4f} "
-                     f"| {r['object_mean_abs']:.2f} | {r['object_max_abs']} | {psnr} |")
+                     f"{r['ms_p75']:.2f}] | {r['evaluations']:,} | {flip} | {mean} | {worst} | {psnr} |")
     return "\n".join(lines) + "\n"
+
+
+def _cell(value: float | None, spec: str) -> str:
+    return "–" if value is None else format(value, spec)

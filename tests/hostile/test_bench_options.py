@@ -183,3 +183,25 @@ def test_peers_not_installed_are_reported_without_a_worker(tmp_path, monkeypatch
     peer = peers.Peer("shadelab-msaa4", 2, (16, 12))
     assert peer.proc is None and peer.info["error"].startswith("not installed (no_such_module_here)")
     assert peer.close() == peer.info
+
+
+BEHIND = '[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 10]\n[[object]]\nmesh = "cube"\n'
+
+
+def test_bench_scene_that_shows_nothing_is_one_line_and_leaves_nothing(tmp_path):
+    """`bench SCENE` whose only object covers no pixel ended in a traceback (an error of
+    None formatted) and left scene.csv and scene.json: its files are one output group now."""
+    (tmp_path / "s.toml").write_text(BEHIND)
+    r = shadelab("bench", "s.toml", "--sizes", "32x24", "--out", "b", cwd=tmp_path, cpu_s=120)
+    assert_error_line(r, "s.toml", "nothing is visible at 32x24", "behind the camera",
+                      "nothing to measure")
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]  # not even the folder it made
+
+
+def test_an_object_that_covers_no_pixel_is_said_so_not_picked_with_no_error():
+    from app.bench.scene_bench import pick_lines
+
+    row = {"width": 32, "height": 24, "scope": "object[1]", "mode": "flat", "lod": "as given",
+           "ms_median": 1.0, "ms_p25": 1.0, "ms_p75": 1.0, "object_flip": 0.0, "object_mean_abs": None}
+    line = pick_lines([row], 0.05)[1]
+    assert line == "- 32x24 object[1]: covers no pixel at this size (nothing to compare)"
