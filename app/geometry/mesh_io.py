@@ -11,9 +11,13 @@ welded later by :func:`app.geometry.mesh.prepare_mesh`).
 
 from __future__ import annotations
 
-import functools
+import contextlib
 import io
 import os
+import threading
+import warnings
+from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,7 +25,7 @@ import numpy as np
 import trimesh
 
 from app.errors import MeshError, ShadelabError, StructureError
-from app.files import MESH_LIMIT, SCENE_LIMIT, read_input
+from app.files import MESH_LIMIT, SCENE_LIMIT, open_input, read_input
 from app.geometry.mesh import Mesh, check_coordinates, duplicate_and_degenerate, usable_faces
 from app.geometry.mesh_check import check_structure
 
@@ -39,23 +43,34 @@ def load_mesh_file(path: Path) -> Mesh:
     and building its levels of detail each ask for it. Its `notes` travel with it, so
     whoever loads it says them (once per load: app.errors.print_notes).
 
-    The cache holds a few recent files, keyed by path and (inode, size, mtime), so an
-    edited file is read again; each caller gets its own copy of the arrays.
+    The cache holds a few recent files, keyed by the resolved path and the file's identity
+    and version (device, inode, size, mtime), so an edited file is read again and one file
+    named two ways (`bunny.ply`, then the scene's absolute path) is parsed once, its notes
+    worded once; each caller gets its own copy of the arrays.
     """
     path = Path(path)
     try:
         st = os.stat(path)
-        version = (st.st_ino, st.st_size, st.st_mtime_ns)
     except OSError:
-        version = None  # _read_mesh_file says what is wrong with it
-    mesh = _cached_mesh(str(path), version) if version else _read_mesh_file(path)
+        st = None  # _read_mesh_file says what is wrong with it
+    if st is None:
+        mesh = _read_mesh_file(path)
+    else:
+        key = (os.path.realpath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+        with _CACHE_LOCK:
+            mesh = _CACHE.pop(key, None)
+        mesh = mesh or _read_mesh_file(path)
+        with _CACHE_LOCK:
+            _CACHE[key] = mesh  # the most recent last
+            while len(_CACHE) > _CACHE_SIZE:
+                _CACHE.popitem(last=False)
     return replace(mesh, positions=mesh.positions.copy(), faces=mesh.faces.copy(),
                    normals=None if mesh.normals is None else mesh.normals.copy())
 
 
-@functools.lru_cache(maxsize=4)
-def _cached_mesh(path: str, _version: tuple[int, int, int]) -> Mesh:
-    return _read_mesh_file(Path(path))
+_CACHE_SIZE = 4
+_CACHE: OrderedDict[tuple, Mesh] = OrderedDict()
+_CACHE_LOCK = threading.Lock()  # the API loads from any thread
 
 
 def _read_mesh_file(path: Path) -> Mesh:
@@ -84,9 +99,12 @@ def _read_mesh_file(path: Path) -> Mesh:
         raise MeshError(source, str(exc)) from None
     resolver = ReferenceResolver(path)
     try:
-        scene = _load_scene(data, suffix[1:], resolver)
-        resolver.raise_refused(source)
-        positions, faces, normals = _flatten(scene)
+        # trimesh's own arithmetic on a file's infinities warns; what it yields is checked
+        # below (a node's transform, the coordinates), so the user sees one line instead
+        with np.errstate(over="ignore", invalid="ignore"), _quiet_images():
+            scene = _load_scene(data, suffix[1:], resolver)
+            resolver.raise_refused(source)
+            positions, faces, normals = _flatten(scene)
         unused = unused_content(scene, suffix, resolver.textures)
     except MeshError as exc:  # raised by _flatten, which does not know the path
         raise MeshError(source, exc.message) from None
@@ -130,6 +148,9 @@ class ReferenceResolver(trimesh.resolvers.FilePathResolver):
         is_material = path.suffix.lower() == ".mtl"
         limit, what = (MATERIAL_LIMIT, "material library") if is_material else (MESH_LIMIT, "mesh file")
         try:
+            if not is_material and _is_image(path, limit, what):  # a texture named without
+                self.textures.append(name)                       # its suffix: not read either
+                raise FileNotFoundError(name)
             return read_input(path, limit, what)
         except ShadelabError as exc:
             self.refused.append(f"refers to {name}: {str(exc).removeprefix(f'{path}: ')}")
@@ -138,6 +159,18 @@ class ReferenceResolver(trimesh.resolvers.FilePathResolver):
     def raise_refused(self, source: str) -> None:
         if self.refused:
             raise MeshError(source, self.refused[0])
+
+
+# The first bytes of the image formats trimesh would hand to Pillow (which warns about, or
+# refuses, a 12000x12000 one as a decompression bomb).
+_IMAGE_MAGIC = (b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff", b"GIF87a", b"GIF89a", b"II*\0", b"MM\0*",
+                b"DDS ", b"\xabKTX", b"\x76\x2f\x31\x01", b"#?RADIANCE", b"#?RGBE")
+
+
+def _is_image(path: Path, limit: int, what: str) -> bool:
+    with open_input(path, limit, what) as (f, _):
+        head = f.read(16)
+    return head.startswith(_IMAGE_MAGIC) or (head[:4] == b"RIFF" and head[8:12] == b"WEBP")
 
 
 def unused_content(scene: trimesh.Scene, suffix: str, textures: list[str] = ()) -> tuple[str, ...]:
@@ -169,6 +202,17 @@ def _drop_repeats(source: str, positions: np.ndarray, faces: np.ndarray
                                             (degenerate, "degenerate")) if n]
     return faces[keep], (f"{source}: dropped {' and '.join(counts)} faces of {len(faces)} "
                          "(each surface is drawn once)",)
+
+
+@contextlib.contextmanager
+def _quiet_images() -> Iterator[None]:
+    """Pillow's warning for a huge image a glTF embeds: trimesh opens it (lazily: the pixels
+    are never decoded, shadelab draws no texture), and the note says the texture is ignored."""
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        yield
 
 
 def _load_scene(data: bytes, file_type: str, resolver: trimesh.resolvers.Resolver) -> trimesh.Scene:
@@ -223,7 +267,11 @@ def _flatten(scene: trimesh.Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray |
         geometry = scene.geometry[geometry_name]
         kinds.add(type(geometry).__name__)
         if isinstance(geometry, trimesh.Trimesh) and len(geometry.faces):
-            parts.append(_transformed(geometry, np.asarray(transform, dtype=np.float64)))
+            transform = np.asarray(transform, dtype=np.float64)
+            if not np.isfinite(transform).all():  # NaN or infinity in it or its parents'
+                raise MeshError("", f"node {node!r}: its transform (with its parents') is not "
+                                    "finite (NaN or infinity)")
+            parts.append(_transformed(geometry, transform))
     if not parts:
         found = ", ".join(sorted(_KIND_WORDS.get(k, k) for k in kinds)) if kinds else "nothing"
         raise MeshError("", f"contains no triangles (found: {found})")
@@ -253,7 +301,8 @@ def _transformed(
     if np.allclose(transform, np.eye(4)):
         return positions.copy(), faces.copy(), normals
     linear, offset = transform[:3, :3], transform[:3, 3]
-    positions = positions @ linear.T + offset
+    with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: check_coordinates says
+        positions = positions @ linear.T + offset
     if normals is not None:
         # normals take the inverse transpose (pinv: a singular node must not raise);
         # prepare_mesh renormalises them and replaces any that became zero
