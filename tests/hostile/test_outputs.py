@@ -84,11 +84,11 @@ def test_a_full_disk_leaves_no_new_dump_folder_nor_its_first_shader(tmp_path):
 
 def test_a_partial_gallery_never_blocks_the_rerun(tmp_path):
     out = tmp_path / "gallery"
-    r = shadelab("lecture", "--out", str(out), "--only", "1", "--size", "64x48", cwd=tmp_path,
+    r = shadelab("lecture", "--out", str(out), "--only", "1", "--size", "64x64", cwd=tmp_path,
                  preexec_fn=no_core_and_small_files(1200))
     assert r.returncode == 2 and "cannot write" in r.stderr.strip().splitlines()[-1], r.stderr
     assert not out.exists()  # the folder it made, removed with the rest
-    r = shadelab("lecture", "--out", str(out), "--only", "1", "--size", "64x48", cwd=tmp_path)
+    r = shadelab("lecture", "--out", str(out), "--only", "1", "--size", "64x64", cwd=tmp_path)
     assert r.returncode == 0, r.stderr  # no --force needed
     assert "index.html" in names(out) and leftovers(out) == []
 

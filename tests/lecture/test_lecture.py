@@ -69,15 +69,15 @@ def test_an_existing_folder_is_never_overwritten_without_force(tmp_path):
     out.mkdir()
     index = out / "index.html"
     index.write_text("mine")
-    r = shadelab("lecture", "--out", str(out), "--size", "32x24", "--only", "1", cwd=tmp_path)
+    r = shadelab("lecture", "--out", str(out), "--size", "64x64", "--only", "1", cwd=tmp_path)
     assert r.returncode == 2
     assert r.stderr.strip() == f"shadelab: error: {index}: already exists (use --force to overwrite)"
     assert index.read_text() == "mine" and sorted(p.name for p in out.iterdir()) == ["index.html"]
-    r = shadelab("lecture", "--out", str(out), "--size", "32x24", "--only", "1", "--force",
+    r = shadelab("lecture", "--out", str(out), "--size", "64x64", "--only", "1", "--force",
                  cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "figure 1 of 1:" in r.stdout and index.read_text() != "mine"
-    r = shadelab("lecture", "--out", str(out), "--size", "32x24", "--only", "1", cwd=tmp_path)
+    r = shadelab("lecture", "--out", str(out), "--size", "64x64", "--only", "1", cwd=tmp_path)
     assert r.returncode == 2 and "already exists" in r.stderr  # its own PNGs are protected too
 
 

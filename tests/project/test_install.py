@@ -32,7 +32,7 @@ def test_pip_install_renders_from_another_directory(tmp_path):
     assert str(REPO) not in where.stdout and "site-packages" in where.stdout
     # the lecture on a bare install: figure 13's fandisk.obj and the page's live-view script ship
     r = run([str(env_dir / "bin" / "shadelab"), "lecture", "--out", "g", "--only", "13",
-             "--size", "64x48"], cwd=work, env=clean_env)
+             "--size", "64x64"], cwd=work, env=clean_env)  # the lecture's smallest panel
     assert r.returncode == 0, r.stderr
     assert (work / "g" / "13-real-edges-fandisk-40.png").is_file()
     assert "function View(root)" in (work / "g" / "index.html").read_text()
