@@ -59,7 +59,8 @@ def load_mesh_file(path: Path) -> Mesh:
         key = (os.path.realpath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
         with _CACHE_LOCK:
             mesh = _CACHE.pop(key, None)
-        mesh = mesh or _read_mesh_file(path)
+        if mesh is None:
+            mesh = _read_mesh_file(path)
         with _CACHE_LOCK:
             _CACHE[key] = mesh  # the most recent last
             while len(_CACHE) > _CACHE_SIZE:
