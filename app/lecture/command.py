@@ -42,6 +42,7 @@ DEFAULT_SIZE = (320, 240)
 # ray-cast reference and the live view's images. Measured by peak RSS, each figure on its
 # own between 640x480 and 1600x1200: 260 to 459 B a pixel (figure 3, the spotlight).
 FIGURE_BYTES_PER_PIXEL = 512
+MIN_SIZE = (64, 64)  # the plots' margins, ticks and labels (below about 40x50 they failed)
 INDEX, NUMBERS = "index.html", "numbers.json"
 
 
@@ -104,6 +105,9 @@ def run_lecture(out: Path, size: tuple[int, int] | None = None, force: bool = Fa
     memory estimate must fit `max_memory` (default: half the available memory)."""
     figures = figures or FIGURES
     size = tuple(size or DEFAULT_SIZE)
+    if size[0] < MIN_SIZE[0] or size[1] < MIN_SIZE[1]:
+        raise ShadelabError(f"--size {size[0]}x{size[1]}: below the lecture's smallest panel size, "
+                            f"{MIN_SIZE[0]}x{MIN_SIZE[1]}")
     out = Path(out)
     check_figures(figures, size, max_memory)  # before any output is claimed or drawn
     with _claim(out, figures, force) as group:
