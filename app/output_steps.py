@@ -122,5 +122,5 @@ def debug_pause(tmp: str) -> None:
     if os.environ.get(DEBUG_PAUSE_ENV) != str(_writes):
         return
     print(f"shadelab: debug: paused writing {tmp}", file=sys.stderr, flush=True)
-    while True:
-        time.sleep(3600)
+    while True:  # short sleeps: a signal the kernel gave another thread (a driver's) runs
+        time.sleep(0.05)  # its Python handler in this one only between them

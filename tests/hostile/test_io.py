@@ -216,13 +216,18 @@ def test_ctrl_c_at_any_point_is_one_line_and_130(tmp_path, where):
 
 HELD_ACROSS_THREADS = """
 import signal, sys, threading, time
+import app.signals
 from app.signals import install_signal_exit, signals_held
 install_signal_exit()
 other = threading.Thread(target=time.sleep, args=(30,), daemon=True)
 other.start()  # before the block: it does not inherit the block's mask
 with signals_held():
     signal.pthread_kill(other.ident, getattr(signal, sys.argv[1]))
-    time.sleep(0.5)  # the main thread runs Python handlers here, whoever got the signal
+    # until the handler has run (in the main thread, whoever got the signal) and deferred
+    # it: however late a busy machine schedules the other thread, nothing races
+    start = time.monotonic()  # bounded: a lost signal fails the test, never hangs it
+    while not app.signals._pending_signals and time.monotonic() - start < 120:
+        time.sleep(0.01)
     print("held", flush=True)
 print("after the block", flush=True)
 """
