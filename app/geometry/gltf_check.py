@@ -27,6 +27,10 @@ _TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MA
 _HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_", "MSFT_texture_")
 _HARMLESS = {"KHR_lights_punctual"}
 _GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = 0x46546C67, 0x4E4F534A, 0x004E4942
+# Nodes a file may hold: the reader's time is linear in them but about 75 us each (trimesh
+# builds its scene graph node by node: 200,000 nodes in 4.5 MB took 15 s), so this keeps a
+# file of a few MB read in a few seconds; a large CAD assembly has some thousands.
+MAX_NODES = 65_536
 
 
 def check_gltf_text(data: bytes, folder: Path) -> None:
@@ -88,6 +92,10 @@ def _bin_length(data: bytes, size: int, at: int) -> int | None:
 def check_gltf(doc: dict, folder: Path, bin_length: int | None) -> list[int]:
     """Every buffer, view and accessor within the bytes there; the buffers' lengths."""
     _check_extensions(doc)
+    nodes = _list(doc, "nodes")
+    if len(nodes) > MAX_NODES:
+        raise StructureError(f"its {len(nodes):,} nodes are over the limit of {MAX_NODES:,} "
+                             "(the reader takes about 75 us a node)")
     lengths = [_buffer_length(i, b, folder, bin_length) for i, b in enumerate(_list(doc, "buffers"))]
     views = _list(doc, "bufferViews")
     for i, view in enumerate(views):

@@ -83,6 +83,15 @@ def test_a_deep_gltf_node_chain_is_read_in_time_that_grows_with_it(tmp_path):
     assert r.stdout.split() == ["5000", "5001.0"]  # node k is k + 1 along x
 
 
+def test_a_gltf_of_more_nodes_than_the_limit_is_refused_before_the_reader(tmp_path):
+    # 200,000 nodes in 4.5 MB read in 15 s (linear, trimesh's per-node work): a few MB in
+    # a few seconds means a bound on the count, checked on the JSON before trimesh
+    from app.geometry.gltf_check import MAX_NODES
+
+    (tmp_path / "wide.gltf").write_text(chain_gltf(MAX_NODES + 1))
+    assert_refused(tmp_path, "wide.gltf", f"{MAX_NODES + 1:,} nodes", f"limit of {MAX_NODES:,}")
+
+
 def test_the_one_walk_gives_trimesh_s_own_transforms(tmp_path):
     from app.geometry.mesh_io import _world_transforms
 
