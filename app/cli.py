@@ -12,7 +12,6 @@ from app.signals import INTERRUPTED, install_signal_exit
 install_signal_exit()
 
 import argparse
-import contextlib
 import os
 import sys
 from collections.abc import Callable
@@ -24,6 +23,7 @@ from app.argparsing import ArgumentParser, memory_option, size_arg
 from app.errors import SceneError, ShadelabError, one_line, print_notes, print_warnings
 from app.files import describe_os_error
 from app.scene.contract import MODES, UP_AXES
+from app.stdio import quiet, reserve_standard_fds, say_path, say_to_stderr
 
 if TYPE_CHECKING:
     from app.outputs import OutputGroup
@@ -323,7 +323,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `shadelab` console script and `python -m app`."""
-    closed = _reserve_standard_fds()
+    closed = reserve_standard_fds()
     if 1 in closed:  # `>&-`: the names of what was written could not be said
         return _fail("standard output is closed (nothing was done)")
     install_signal_exit()
@@ -344,58 +344,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ShadelabError, SceneError) as exc:
         return _fail(one_line(str(exc)))
     except KeyboardInterrupt:
-        _say_to_stderr(INTERRUPTED)
+        say_to_stderr(INTERRUPTED)
         return 130
     except OSError as exc:  # only stdout/stderr get here: every file path has its own message
-        _quiet(1)
+        quiet(1)
         return _fail(f"cannot write to standard output: {describe_os_error(exc)}")
 
 
-def say_path(path: Path | str) -> None:
-    """A written file's name on its own line of stdout, byte for byte as the file system
-    has it (a name that is not UTF-8 is printed as its bytes, as `ls` does)."""
-    sys.stdout.flush()
-    buffer = getattr(sys.stdout, "buffer", None)
-    if buffer is None:  # a text-only stream (tests): the name with undecodable bytes escaped
-        print(str(path).encode("utf-8", "backslashreplace").decode("utf-8"))
-        return
-    buffer.write(os.fsencode(path) + b"\n")
-    buffer.flush()
-
-
 def _fail(message: str) -> int:
-    _say_to_stderr(f"shadelab: error: {message}")
+    say_to_stderr(f"shadelab: error: {message}")
     return EXIT_USAGE
-
-
-def _say_to_stderr(line: str) -> None:
-    """One line on stderr; if stderr itself is full or closed, nothing (the exit code still
-    says it), and the interpreter's final flush must not fail either."""
-    try:
-        print(line, file=sys.stderr, flush=True)
-    except (OSError, ValueError, AttributeError):
-        _quiet(2)
-
-
-def _reserve_standard_fds() -> set[int]:
-    """Open /dev/null on any of fds 0-2 that is closed, so that no file this process opens
-    gets their numbers (a child's output would land in it); which were closed."""
-    closed = set()
-    for fd in (0, 1, 2):
-        try:
-            os.fstat(fd)
-        except OSError:
-            closed.add(fd)
-            _quiet(fd)
-    if sys.stderr is None:  # Python found fd 2 closed: print(file=None) would go to stdout
-        sys.stderr = open(os.devnull, "w")  # noqa: SIM115  (for the process's lifetime)
-    return closed
-
-
-def _quiet(fd: int) -> None:
-    """Point fd (1 or 2) at /dev/null so the interpreter's final flush does not fail again."""
-    with contextlib.suppress(OSError):
-        null = os.open(os.devnull, os.O_RDWR)
-        if null != fd:
-            os.dup2(null, fd)
-            os.close(null)

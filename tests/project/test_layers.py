@@ -13,7 +13,7 @@ APP = Path(__file__).resolve().parents[2] / "app"
 
 # Lowest first. Units in one layer may not import each other.
 LAYERS: list[tuple[str, ...]] = [
-    ("app", "app.errors", "app.resources"),
+    ("app", "app.errors", "app.resources", "app.stdio"),
     ("app.files", "app.signals"),
     ("app.output_steps",),
     ("app.outputs",),
