@@ -9,14 +9,15 @@ a probe: app/adaptive/plan.py) out of a credit of SHARE of each frame's own time
 hands the CPU-only units (ray casts, ꟻLIP, statistics) to a worker thread, so a frame
 never waits for them; the last complete choice is drawn meanwhile. A frame that shows a
 held still view (app/viewer/held_view.py) hands deciding the time its redraw would have
-taken (`spare_ms`). The levels live in
-one Session per scene; a new scene releases them. `status_text` is the HUD's two lines.
+taken (`spare_ms`). The levels live in one Session per scene; a new scene releases them.
+What the HUD says of all this is app/viewer/auto_text.py.
 """
 
 from __future__ import annotations
 
 import collections
 import copy
+import math
 import statistics
 import time
 from collections.abc import Callable
@@ -125,6 +126,11 @@ class AutoQuality:
         return self._work is not None and not self._work.ready()
 
     @property
+    def rest_known(self) -> bool:
+        """Whether `rest_ms` is a median of REST_FRAMES measured frames yet."""
+        return len(self._rest_ms) == REST_FRAMES
+
+    @property
     def update_ms(self) -> float:
         """What the last `update()` took (its GL units of deciding), by its clock."""
         return self._last_update[1] if self._last_update is not None else 0.0
@@ -210,8 +216,12 @@ class AutoQuality:
         share = SHARE * self.rest_ms
         self.credit = min(self.credit + share, CREDIT_FRAMES * share) + self.spare_ms
         try:
+            ran = 0
             while self.credit > 0 and self._work.ready():
+                if ran and self._predict(self._work.peek(), self._work.peek_like()) > self.credit:
+                    break  # it would overrun this frame's credit: the next frame starts with it
                 step = next(self._work)
+                ran += 1
                 self.frame_steps += 1
                 self.steps.append(step)
                 self.credit -= step.ms
@@ -227,6 +237,13 @@ class AutoQuality:
             self._fail(target, exc)
         finally:
             self.frame_ms.append((self.clock() - start) * 1e3)
+
+    def _predict(self, kind: str | None, like: object) -> float:
+        """A unit's ms on this thread: the most the last 4 like it took (else of its kind;
+        inf when none has run yet: a build, a compile)."""
+        same = [s.ms for s in self.steps if s.kind == kind and s.like == like][-4:] or \
+            [s.ms for s in self.steps if s.kind == kind][-4:]
+        return max(same) if same else math.inf
 
     def _fail(self, target: Target, exc: ShadelabError) -> None:
         self._stop_work()
@@ -311,78 +328,3 @@ def _budget_text(budget: dict) -> str:
     if budget["kind"] == "frame":
         return f"frame budget {budget['ms']:g} ms, camera moving"
     return f"error budget: mean FLIP {budget['flip']:g}, worst tile {budget['local']:g}, camera still"
-
-
-SHORT = {"flat": "flat", "gouraud": "Gour", "phong": "Phong"}
-LINE_ROOM = 110  # characters of the per-object line (the HUD's other lines are as long)
-
-
-def status_text(auto: AutoQuality, single_view: bool = True) -> list[str]:
-    """The HUD's auto lines (at most two): the budget in force, what the drawn choice
-    saves against always-Phong at full detail and the work in progress; then each object's
-    mode, faces and predicted mean ꟻLIP (objects past the line's room are counted)."""
-    if not single_view:
-        return ["auto (A): paused (single view only)"]
-    budget = (f"frame {auto.frame_budget:g} ms (moving)" if auto.moving
-              else f"FLIP {auto.budget:g}, tile {auto.local_budget:g} (still)")
-    d = auto.decision
-    head = f"auto (A): {budget}"
-    if d is not None:
-        last = ", last view's" if auto.deciding else ""
-        head += (f"; {d.budget['kind']} choice{last} {d.predicted_frame_ms:.1f} ms, "
-                 f"{d.saving:.1f}x vs Phong full")
-    else:
-        head += "; no choice yet"
-    if auto.deciding:
-        head += f"; deciding {len(auto.steps)}" + (" (worker)" if auto.waiting else "")
-    if auto.message:
-        return [head, auto.message]
-    if d is None:
-        return [head]
-    parts = [f"{c.object} {c.mesh.split('/')[-1]} {SHORT[c.mode]} {_faces(c.faces)} "
-             f"{c.predicted_error:.3f}{'' if c.within_budget else '!'}" for c in d.choices]
-    line, shown = "  ", 0
-    for p in parts:
-        if len(line) + len(p) > LINE_ROOM and shown:
-            break
-        line, shown = line + ("  " if shown else "") + p, shown + 1
-    if shown < len(parts):
-        line += f"  +{len(parts) - shown} more"
-    return [head, line]
-
-
-def _faces(n: int) -> str:
-    return f"{n / 1000:.1f}k" if n >= 1000 else str(n)
-
-
-@dataclass(frozen=True)
-class AutoText:
-    """What the HUD says of auto quality: `summary`, at most two lines (`status_text`: the
-    budget in force, the choice drawn and what it saves, the work in progress; a failure,
-    marked for the HUD's error style), and `details`, a line per object (the full panel)."""
-
-    summary: tuple[str, ...]
-    details: tuple[str, ...] = ()
-
-
-def auto_text(auto: AutoQuality, single_view: bool) -> AutoText:
-    """The HUD's auto lines, written here only (the HUD places them, never rewords them)."""
-    lines = status_text(auto, single_view)
-    if auto.message and len(lines) > 1:
-        lines = [lines[0], "!" + lines[1]]  # the HUD's error prefix (app/viewer/text.py)
-    d = auto.decision if single_view else None
-    details = [_choice_line(c) for c in d.choices[:AUTO_OBJECTS]] if d else []
-    if d is not None and len(d.choices) > AUTO_OBJECTS:
-        details.append(f"  ... {len(d.choices) - AUTO_OBJECTS} more objects")
-    return AutoText(tuple(lines), tuple(details))
-
-
-AUTO_OBJECTS = 4  # per-object lines of the full panel; more objects are counted
-
-
-def _choice_line(c) -> str:
-    names = {"flat": "flat", "gouraud": "Gouraud", "phong": "Phong"}
-    over = "" if c.within_budget else " over budget"
-    return (f"  {c.object} {c.mesh.split('/')[-1]}: {names[c.mode]}, {c.lod}, {c.faces:,} f, "
-            f"FLIP {c.predicted_error:.3f}, tile {c.predicted_local:.3f}, {c.predicted_ms:.1f} ms, "
-            f"{c.saving:.1f}x vs Phong full{over}")

@@ -23,7 +23,8 @@ from app.resources import shader_dir as default_shader_dir
 from app.scene.contract import Light, Scene
 from app.viewer import edits, keymap
 from app.viewer.actions import Actions
-from app.viewer.auto import STILL_AFTER, AutoQuality, auto_text, view_key
+from app.viewer.auto import STILL_AFTER, AutoQuality, view_key
+from app.viewer.auto_text import auto_text
 from app.viewer.camera import OrbitCamera
 from app.viewer.commands import Command
 from app.viewer.compose import FrameComposer

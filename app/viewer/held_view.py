@@ -91,7 +91,7 @@ def auto_view(auto: AutoQuality, held: HeldView, screen: moderngl.Framebuffer,
     if auto.deciding == "error" and held.holds(drawn_key):
         return held.show(screen), (held.ms / 1e3 if auto.waiting else 0.0)
     stats = draw(*(auto.drawing() or (None, None)))
-    if auto.deciding == "error":
+    if auto.deciding == "error" and auto.rest_known:  # held at what measured frames cost
         held.hold(screen, size, drawn_key, auto.rest_ms, stats)
     else:
         held.forget()

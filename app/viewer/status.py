@@ -11,7 +11,7 @@ from app.render.request import DrawStats
 from app.render.variants import ProgramKey
 from app.scene.contract import Scene
 from app.viewer import keymap
-from app.viewer.auto import AutoText
+from app.viewer.auto_text import AutoText
 from app.viewer.edits import ObjectNormals
 from app.viewer.hud import count, vec
 from app.viewer.layout import HudLayout

@@ -27,7 +27,8 @@ from app.render.renderer import Renderer
 from app.render.request import DrawRequest
 from app.scene.parse import load_scene
 from app.viewer import main as viewer_main
-from app.viewer.auto import SHARE, STILL_AFTER, status_text
+from app.viewer.auto import SHARE, STILL_AFTER
+from app.viewer.auto_text import status_text
 from app.viewer.commands import ChangeShininess
 from app.viewer.layout import Box
 from app.viewer.options import ViewerOptions
