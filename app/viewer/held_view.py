@@ -79,7 +79,7 @@ def auto_view(auto: AutoQuality, held: HeldView, screen: moderngl.Framebuffer,
     else drawn by `draw(renderer, modes)` (auto's choice, or None, None) and held if a
     still decision is in progress.
     Returns the draws' stats and how long the loop may wait for input before the next frame
-    (a held view's frame time while the worker holds the decision, else 0)."""
+    (what is left of a held view's frame time while the worker holds the decision, else 0)."""
     def key() -> tuple:
         d = auto.decision if auto.drawing() is not None else None
         return (view_key(camera, size), edits_key(scene), signature,
@@ -89,7 +89,9 @@ def auto_view(auto: AutoQuality, held: HeldView, screen: moderngl.Framebuffer,
     auto.update(scene, camera, size, now, spare_ms=held.ms if still and held.holds(key()) else 0.0)
     drawn_key = key()
     if auto.deciding == "error" and held.holds(drawn_key):
-        return held.show(screen), (held.ms / 1e3 if auto.waiting else 0.0)
+        # waiting for the worker, the loop waits out what is left of a drawn frame's time
+        wait = max(held.ms - auto.update_ms, 0.0) / 1e3 if auto.waiting else 0.0
+        return held.show(screen), wait
     stats = draw(*(auto.drawing() or (None, None)))
     if auto.deciding == "error" and auto.rest_known:  # held at what measured frames cost
         held.hold(screen, size, drawn_key, auto.rest_ms, stats)
