@@ -49,8 +49,8 @@ def viewer_spreads(ctx, size: tuple[int, int], model: CostModel | None = None) -
         for moving in (False, True):
             r = spread(ctx, scene, size, moving, model=model)
             rows.append(r)
-            print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: choice drawn after "
-                  f"{r['seconds']:.1f} s, {r['frames']} frames; frame rate {r['fps_ratio']:.0%} of the "
+            print(f"viewer {r['scene']} {size[0]}x{size[1]} {r['camera']}: {_drawn(r)}, "
+                  f"{r['frames']} frames; frame rate {r['fps_ratio']:.0%} of the "
                   f"view's without auto (frames median {r['frame_ms_median']:.1f} ms against "
                   f"{r['view_ms_median']:.1f}); deciding max {r['deciding_ms_max']:.1f} ms a frame",
                   flush=True)
@@ -95,6 +95,7 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
                 _draw(ctx, screen, own, None, camera, size)
                 view.append((time.perf_counter() - t0) * 1e3)
         steps, message = list(auto.steps), auto.message
+        drawn = auto.decision is not None and auto.deciding is None  # else MAX_FRAMES ran out
         cost = dict(auto.decision.cost_ms) if auto.decision is not None else {}
     finally:
         auto.release()
@@ -107,7 +108,7 @@ def spread(ctx: moderngl.Context, scene: Scene, size: tuple[int, int], moving: b
         kinds[kind] = {"units": sum(s.kind == kind for s in steps),
                        "median_ms": statistics.median(ms) if ms else 0.0, "max_ms": max(ms, default=0.0)}
     return {"scene": scene.source, "size": list(size), "camera": "moving" if moving else "still",
-            "frame_budget_ms": frame_budget, "seconds": seconds, "frames": len(deciding),
+            "frame_budget_ms": frame_budget, "seconds": seconds, "drawn": drawn, "frames": len(deciding),
             "units": len(steps), "worker_units": sum(s.queued for s in steps),
             "deciding_ms_median": statistics.median(deciding), "deciding_ms_max": max(deciding),
             "frames_over_budget": sum(ms > frame_budget for ms in deciding),
@@ -127,6 +128,12 @@ def _draw(ctx: moderngl.Context, screen: moderngl.Framebuffer, renderer: Rendere
     return [stats]
 
 
+def _drawn(r: dict) -> str:
+    if r["drawn"]:
+        return f"choice drawn after {r['seconds']:.1f} s"
+    return f"no choice drawn within {MAX_FRAMES:,} frames ({r['seconds']:.1f} s)"
+
+
 def spread_lines(rows: list[dict]) -> list[str]:
     """The Markdown table of `spread` rows."""
     lines = ["| scene | size | camera | choice drawn after s | frames | frame rate, share of the view's "
@@ -137,7 +144,8 @@ def spread_lines(rows: list[dict]) -> list[str]:
         kinds = ", ".join(f"{k} {v['units']} {v['median_ms']:.1f}/{v['max_ms']:.1f}"
                           for k, v in r["kinds"].items())
         lines.append(f"| {r['scene']} | {r['size'][0]}x{r['size'][1]} | {r['camera']} "
-                     f"| {r['seconds']:.1f} | {r['frames']} | {r['fps_ratio']:.0%} "
+                     f"| {r['seconds']:.1f}{'' if r['drawn'] else ' (not drawn)'} | {r['frames']} "
+                     f"| {r['fps_ratio']:.0%} "
                      f"| {r['frame_ms_median']:.1f} ({r['view_ms_median']:.1f}) | {r['frame_ms_max']:.1f} "
                      f"| {r['deciding_ms_median']:.1f} | {r['deciding_ms_max']:.1f} "
                      f"| {r['units']} ({r['worker_units']}) | {kinds} |")

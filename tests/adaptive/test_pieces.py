@@ -174,4 +174,5 @@ def test_bench_auto_reports_how_a_viewer_decision_is_spread(gl_ctx, moving):
     assert {"build", "probe", "errors"} <= set(row["kinds"]) and row["worker_units"] > 0
     assert row["frames"] >= 2 and row["seconds"] > 0 and row["fps_ratio"] > 0
     assert row["frame_ms_max"] >= row["deciding_ms_max"]
-    assert len(spread_lines([row])) == 3
+    assert row["drawn"] and len(spread_lines([row])) == 3  # a small scene decides in time
+    assert "(not drawn)" in spread_lines([{**row, "drawn": False}])[2]  # else the table says so
