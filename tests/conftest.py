@@ -1,6 +1,7 @@
 """Shared fixtures (helpers live in tests/support/). GL contexts for tests are created here and in
 tests/platforms/test_headless.py only."""
 
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -11,6 +12,13 @@ from app.platforms.headless import HeadlessContext, create_context
 from app.render.renderer import Renderer
 from tests.support.meshes import MESH_DIR
 from tests.support.numerics import GlslEquation
+
+# A suite started in the background by a non-interactive shell (`bash .ci/run &`, nohup)
+# inherits SIGINT ignored, and so would every command it runs: the Ctrl-C tests would see
+# an ignored signal. A handler here is reset to the default in each child at exec, as a
+# terminal starts them.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
