@@ -54,10 +54,12 @@ IMAGE_BYTES_PER_PIXEL = 18
 # while the next renders, and Pillow's copy of it when it is encoded; joining them into a
 # labelled strip holds, per image, its tile and its share of the strip too, plus Pillow's
 # copy of one tile and the readback buffers the allocator still holds from the drawing.
-# Measured as above, three single-sampled images: 32.3 B a pixel kept, 44.3 with the strip.
+# Measured as above, three single-sampled images: 32.3 B a pixel kept, 44.3 with the strip
+# (46.5 with each size in a process of its own, as tests/hostile/test_limits.py measures:
+# the extra 20 keeps the bound above that with a margin).
 KEPT_BYTES_PER_PIXEL = 4
 STRIP_BYTES_PER_PIXEL = 3 + 3
-STRIP_EXTRA_BYTES_PER_PIXEL = 4 + 14
+STRIP_EXTRA_BYTES_PER_PIXEL = 4 + 20
 
 _UNITS = {"": 1, "k": 1 << 10, "m": MIB, "g": GIB, "t": 1 << 40}
 

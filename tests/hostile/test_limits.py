@@ -91,10 +91,10 @@ SINGLE_SAMPLED = '[render]\nsamples = 0\n[[object]]\nmesh = "sphere"\n'
 def test_mode_all_counts_every_image_it_keeps_and_its_strip(tmp_path):
     (tmp_path / "s.toml").write_text(SINGLE_SAMPLED)
     # one image at 16384x16384 is 6.5 GiB (it passed an 8G limit), the three modes and their
-    # strip 12 (measured near 10 GiB)
+    # strip 13.5 (measured near 10 GiB)
     r = shadelab("render", "s.toml", "--mode", "all", "--size", "16384x16384", "--max-memory",
                  "8G", cwd=tmp_path)
-    assert_one_line_error(r, "s.toml at 16384x16384 (3 images and their strip)", "12.0 GiB",
+    assert_one_line_error(r, "s.toml at 16384x16384 (3 images and their strip)", "13.5 GiB",
                           "over the 8.0 GiB memory limit")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
     one, kept, strip = (image_bytes((1000, 1000), 0, n, s) for n, s in
@@ -103,18 +103,21 @@ def test_mode_all_counts_every_image_it_keeps_and_its_strip(tmp_path):
 
 
 def test_the_estimate_of_mode_all_bounds_its_measured_peak(tmp_path):
-    """Peak resident memory of `render --mode all` at 1536x1536 over the same at 64x64 (the
-    process's own, imports and programs, then paid): more than one image's estimate, within
-    the estimate of all it keeps."""
+    """Peak resident memory of `render --mode all` at 1536x1536 over the same at 64x64, each
+    in a process of its own (the imports and programs paid alike; within one process the
+    second run could reuse what the first freed, and once measured no growth at all): more
+    than one image's estimate, within the estimate of all it keeps."""
     (tmp_path / "s.toml").write_text(SINGLE_SAMPLED)
-    code = ("import resource; from app.cli import main\n"
-            "peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
-            "run = lambda size, out: main(['render', 's.toml', '--mode', 'all', '--size', size, "
-            "'--out', out])\n"
-            "run('64x64', 'a.png'); base = peak(); run('1536x1536', 'b.png'); print(peak() - base)")
-    r = python(code, cwd=tmp_path, cpu_s=120)
-    assert r.returncode == 0, r.stderr
-    grown = int(r.stdout.split()[-1])
+    code = ("import resource, sys; from app.cli import main\n"
+            "assert main(['render', 's.toml', '--mode', 'all', '--size', sys.argv[1], "
+            "'--out', sys.argv[1] + '.png']) == 0\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+    peaks = {}
+    for size in ("64x64", "1536x1536"):
+        r = python(code, size, cwd=tmp_path, cpu_s=120)
+        assert r.returncode == 0, r.stderr
+        peaks[size] = int(r.stdout.split()[-1])
+    grown = peaks["1536x1536"] - peaks["64x64"]
     small, big = ((image_bytes((n, n), 0, 3, True), image_bytes((n, n), 0)) for n in (64, 1536))
     assert big[1] - small[1] < grown <= big[0] - small[0], (grown, big, small)
 
