@@ -104,14 +104,16 @@ def test_mode_all_counts_every_image_it_keeps_and_its_strip(tmp_path):
 
 def test_the_estimate_of_mode_all_bounds_its_measured_peak(tmp_path):
     """Peak resident memory of `render --mode all` at 1536x1536 over the same at 64x64, each
-    in a process of its own (the imports and programs paid alike; within one process the
-    second run could reuse what the first freed, and once measured no growth at all): more
-    than one image's estimate, within the estimate of all it keeps."""
+    in a process of its own: more than one image's estimate, within the estimate of all it
+    keeps. The peak is the process's own (VmHWM): getrusage's ru_maxrss keeps, across exec,
+    the RSS of the forked copy of the test process (several hundred MB late in the suite),
+    which hid both peaks and measured no growth at all."""
     (tmp_path / "s.toml").write_text(SINGLE_SAMPLED)
-    code = ("import resource, sys; from app.cli import main\n"
+    code = ("import sys; from app.cli import main\n"
             "assert main(['render', 's.toml', '--mode', 'all', '--size', sys.argv[1], "
             "'--out', sys.argv[1] + '.png']) == 0\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+            "hwm = [x for x in open('/proc/self/status') if x.startswith('VmHWM:')][0]\n"
+            "print(int(hwm.split()[1]) * 1024)")
     peaks = {}
     for size in ("64x64", "1536x1536"):
         r = python(code, size, cwd=tmp_path, cpu_s=120)
