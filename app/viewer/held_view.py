@@ -80,10 +80,11 @@ def auto_view(auto: AutoQuality, held: HeldView, screen: moderngl.Framebuffer,
     still decision is in progress.
     Returns the draws' stats and how long the loop may wait for input before the next frame
     (what is left of a held view's frame time while the worker holds the decision, else 0)."""
-    def key() -> tuple:
+    shown = (view_key(camera, size), edits_key(scene), signature)  # what update() keeps
+
+    def key() -> tuple:  # ... and the choice drawn, which it may change
         d = auto.decision if auto.drawing() is not None else None
-        return (view_key(camera, size), edits_key(scene), signature,
-                tuple((c.mode, c.level) for c in d.choices) if d is not None else None)
+        return (*shown, tuple((c.mode, c.level) for c in d.choices) if d is not None else None)
 
     still = auto.deciding == "error"
     auto.update(scene, camera, size, now, spare_ms=held.ms if still and held.holds(key()) else 0.0)
